@@ -1,0 +1,154 @@
+"""The aircraft's underwater locator beacon (ULB) heard by a 5 Hz gated receiver.
+
+Facts (``shared/reference/acoustics.md``): 37.5 kHz, a pulse of about 10 ms about once a
+second (Dukane DK100-series manual 03-TM-0037, p. 15); source level about 160.5 dB re
+1 uPa at 1 m (SAE AS8045 minimum, an estimate to confirm against AS8045A); detection range
+1.8-3.6 km depending on ambient noise (Dukane manual).
+
+Propagation and detection (the passive sonar equation)::
+
+    TL(r)  = 20 log10(r / 1 m) + alpha(f) r                 spherical spreading + Thorp
+    alpha  = 0.11 f^2/(1+f^2) + 44 f^2/(4100+f^2) + 2.75e-4 f^2 + 0.003   (dB/km, f in kHz)
+    NL     = NSL_1kHz(sea state) - 17 log10(f / 1 kHz) + 10 log10(band / 1 Hz)    (Knudsen)
+    SE     = SL - TL - (NL - DI) - DT                       detected when SE >= 0
+
+(Thorp: Jensen et al., *Computational Ocean Acoustics*, sec. 1.5.2; Knudsen spectrum levels
+at 1 kHz of 55 / 61.5 / 66.5 dB re 1 uPa^2/Hz for sea states 1 / 2 / 4, falling 17 dB a
+decade, from acoustics.md; sea states 0, 3, 5, 6 are interpolated/extrapolated there in
+``KNUDSEN_1KHZ_DB`` and marked as such.) With the defaults (sea state 4, 100 Hz band,
+DI 0 dB, DT 10 dB) the beacon is detected out to about 2.1 km.
+
+**The sampling window (an assumption, stated).** The vehicle's receiver is a gated
+energy detector: sample ``k``, time-stamped ``t_k``, integrates the band over the window
+``(t_k - window_s, t_k]``. With ``window_s = 1 / sample_hz`` the windows of consecutive
+samples tile time without gaps or overlaps. A ping emitted at ``phase_s + n * period_s``
+reaches a receiver at range ``r`` after ``r / sound_speed_mps``; the window *catches* the
+ping when it contains the ping's midpoint, i.e. at least half of its energy (each ping is
+then caught by exactly one window of a gapless sampler). With a 1 s period and 5 Hz
+sampling one sample in five hears the pulse. A caught ping is measured at its full level
+(a peak detector over the window); a window without a ping holds ambient noise only and
+reads 0.
+
+**The reading that enters the fit.** ``reading`` is the received intensity in linear
+units relative to the source level: ``I / I_SL = 10 ** (-TL / 10)``, dimensionless (so the
+unknown true source level cancels: the Newton step is invariant to scaling the objective).
+With ``objective: inverse`` the fitted value is ``1 / I = r^2 * 10 ** (alpha r / 10 000)``
+(r in m, alpha in dB/km): r^2 *times the absorption factor*, which is close to 1 near the
+source (1.013 at 5 m, 1.31 at 100 m at 37.5 kHz) and makes the objective steeper, not
+biased, further out. ``absorption_corrected: true`` instead inverts the known
+transmission loss for r (the vehicle then needs the true source level) and reports
+``1 / r^2``, whose inverse is exactly r^2.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from missionsim.field.light import Objective
+from missionsim.spec import Spec
+
+#: Knudsen ambient-noise spectrum level at 1 kHz (dB re 1 uPa^2/Hz) by sea state.
+#: Sea states 1, 2, 4 are from acoustics.md; 0, 3, 5, 6 are linear inter/extrapolations
+#: in sea state (an estimate, about 5 dB per sea state above 2).
+KNUDSEN_1KHZ_DB: dict[int, float] = {
+    0: 44.5, 1: 55.0, 2: 61.5, 3: 64.5, 4: 66.5, 5: 68.5, 6: 70.0,
+}
+
+
+class PingerSpec(Spec):
+    """The aircraft's acoustic locator beacon (ULB) and the receiver that hears it."""
+
+    kind: Literal["pinger"] = "pinger"
+    position_m: tuple[float, float, float] = Field(
+        (0.0, 0.0, -4000.0), description="beacon position (m); z < 0 below the surface")
+    frequency_khz: float = Field(37.5, gt=0, description="carrier (kHz); SAE AS8045 37.5 +-1")
+    pulse_s: float = Field(0.010, gt=0, description="pulse length (s); about 10 ms")
+    period_s: float = Field(1.0, gt=0, description="time between pulses (s); about 1 s")
+    phase_s: float = Field(0.0, ge=0, description="emission time of the first pulse (s)")
+    source_level_db: float = Field(
+        160.5, description="SL (dB re 1 uPa at 1 m); SAE AS8045 minimum (estimate)")
+    sea_state: int = Field(4, ge=0, le=6, description="Knudsen sea state of ambient noise")
+    noise_1khz_db: float | None = Field(
+        None, description="override of the Knudsen spectrum level at 1 kHz (dB re 1 uPa^2/Hz)")
+    band_hz: float = Field(100.0, gt=0, description="receiver bandwidth (Hz)")
+    directivity_index_db: float = Field(0.0, ge=0, description="receiver DI (dB); 0 = omni")
+    detection_threshold_db: float = Field(10.0, description="DT (dB)")
+    sound_speed_mps: float = Field(1500.0, gt=0, description="for the ping's travel time")
+    window_s: float = Field(
+        0.2, gt=0, description="receiver integration window of one sample (s); "
+        "1 / sample_hz for a gapless sampler")
+    min_range_m: float = Field(1.0, gt=0, description="ranges are clipped below this (m)")
+    absorption_corrected: bool = Field(
+        False, description="report 1/r^2 (TL inverted for r) instead of 10^(-TL/10)")
+    objective: Objective = Field(
+        "inverse", description="how the reading becomes the fitted value; see field.light")
+
+
+def thorp_db_per_km(frequency_khz: float | np.ndarray) -> float | np.ndarray:
+    """Thorp's absorption coefficient (dB/km) at ``frequency_khz`` (Jensen et al. 1.5.2)."""
+    f2 = np.asarray(frequency_khz, float) ** 2
+    return 0.11 * f2 / (1 + f2) + 44 * f2 / (4100 + f2) + 2.75e-4 * f2 + 0.003
+
+
+def transmission_loss_db(spec: PingerSpec, range_m: np.ndarray) -> np.ndarray:
+    """TL = 20 log10(r / 1 m) + alpha r (spherical spreading plus Thorp absorption)."""
+    r = np.maximum(np.asarray(range_m, float), spec.min_range_m)
+    return 20.0 * np.log10(r) + thorp_db_per_km(spec.frequency_khz) * r / 1000.0
+
+
+def noise_level_db(spec: PingerSpec) -> float:
+    """NL in the receiver band (dB re 1 uPa^2): Knudsen spectrum level + 10 log10(band)."""
+    nsl_1k = spec.noise_1khz_db if spec.noise_1khz_db is not None \
+        else KNUDSEN_1KHZ_DB[spec.sea_state]
+    return nsl_1k - 17.0 * np.log10(spec.frequency_khz) + 10.0 * np.log10(spec.band_hz)
+
+
+def max_transmission_loss_db(spec: PingerSpec) -> float:
+    """The largest TL that still gives SE >= 0 (the figure of merit)."""
+    return (spec.source_level_db - (noise_level_db(spec) - spec.directivity_index_db)
+            - spec.detection_threshold_db)
+
+
+def detection_range_m(spec: PingerSpec) -> float:
+    """The range at which SE = 0 (bisection on the monotone TL)."""
+    fom = max_transmission_loss_db(spec)
+    lo, hi = spec.min_range_m, 1e6
+    if transmission_loss_db(spec, lo) > fom:
+        return 0.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if transmission_loss_db(spec, mid) <= fom else (lo, mid)
+    return lo
+
+
+def ping_in_window(spec: PingerSpec, range_m: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Whether the window ``(t - window_s, t]`` contains a ping's midpoint at range r.
+
+    The midpoint of ping n arrives at ``phase + n period + pulse / 2 + r / c``; it lies in
+    the window when ``(t - r/c - phase - pulse/2) mod period < window_s`` (for windows no
+    longer than the period).
+    """
+    u = np.asarray(t, float) - np.asarray(range_m, float) / spec.sound_speed_mps \
+        - spec.phase_s - 0.5 * spec.pulse_s
+    since = np.mod(u, spec.period_s)
+    return (since < spec.window_s) & (u >= 0.0)
+
+
+def pinger_reading(spec: PingerSpec, positions: np.ndarray,
+                   t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """Noise-free (reading, detected) at ``positions`` (..., D) and times ``t``.
+
+    ``detected`` needs a ping in the sample's window *and* SE >= 0; undetected readings
+    are 0. See the module docstring for the reading's units.
+    """
+    positions = np.asarray(positions, float)
+    src = np.asarray(spec.position_m[: positions.shape[-1]])
+    rel = positions - src
+    r = np.maximum(np.sqrt(np.einsum("...i,...i->...", rel, rel)), spec.min_range_m)
+    tl = transmission_loss_db(spec, r)
+    detected = ping_in_window(spec, r, t) & (tl <= max_transmission_loss_db(spec))
+    level = 1.0 / r**2 if spec.absorption_corrected else 10.0 ** (-tl / 10.0)
+    return np.where(detected, level, 0.0), detected
