@@ -1,0 +1,114 @@
+"""The III.E.3 buffer rules: capacities, best-k, wipe on broadcast, no repeats."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from missionsim.memory import MemorySpec, Mylightdata, Optdata, Scratch, make_row
+
+
+def row(v, x, y=0.0, z=0.0):
+    return make_row(v, (x, y, z))
+
+
+def test_default_sizes_are_the_thesis():
+    spec = MemorySpec()
+    assert (spec.mylightdata_rows, spec.optdata_rows, spec.scratch_rows) == (4, 20, 4)
+
+
+def test_optdata_appends_until_full_then_only_improvements():
+    opt = Optdata(3)
+    for i, v in enumerate([5.0, 3.0, 4.0]):
+        assert opt.offer(row(v, i), t=i).inserted
+    assert opt.full
+    assert not opt.offer(row(6.0, 10), t=5).inserted  # worse than the worst (5)
+    out = opt.offer(row(1.0, 11), t=6)
+    assert out.inserted and out.evicted == row(5.0, 0) and out.evicted_t == 0
+    assert sorted(r[0] for r in opt.rows) == [1.0, 3.0, 4.0]
+    assert not opt.offer(row(4.0, 12), t=7).inserted  # equal to worst: not better
+
+
+def test_optdata_rejects_repeats_and_keeps_the_better_value_at_a_place():
+    opt = Optdata(20)
+    assert opt.offer(row(5.0, 1, 2, 3), t=0).inserted
+    assert not opt.offer(row(5.0, 1, 2, 3), t=1).inserted  # exact repeat
+    assert not opt.offer(row(7.0, 1, 2, 3), t=2).inserted  # worse at the same place
+    out = opt.offer(row(4.0, 1, 2, 3), t=3)  # better at the same place replaces
+    assert out.inserted and out.evicted == row(5.0, 1, 2, 3)
+    assert len(opt) == 1
+
+
+def test_repeat_radius_is_a_parameter():
+    opt = Optdata(20, repeat_radius_m=0.5)
+    opt.offer(row(5.0, 0.0), t=0)
+    assert not opt.offer(row(6.0, 0.3), t=1).inserted
+    assert opt.offer(row(6.0, 0.6), t=2).inserted
+
+
+def test_mylightdata_keeps_best_k_and_is_wiped_by_drain():
+    my = Mylightdata(4)
+    for i, v in enumerate([9, 1, 8, 2, 7, 3, 6]):
+        my.offer(row(float(v), i), t=float(i))
+    rows, times = my.drain()
+    assert rows[:, 0].tolist() == [1.0, 2.0, 3.0, 6.0]  # best first
+    assert times.tolist() == [1.0, 3.0, 5.0, 6.0]
+    assert len(my) == 0
+    assert my.drain()[0].shape == (0, 4)
+
+
+def test_scratch_holds_at_most_its_capacity():
+    s = Scratch(4)
+    s.load(np.ones((4, 4)), np.zeros(4))
+    assert len(s.positives()) == 4
+    with pytest.raises(ValueError, match="does not fit Scratch"):
+        s.load(np.ones((5, 4)), np.zeros(5))
+    s.clear()
+    assert len(s) == 0
+
+
+def test_non_finite_values_never_enter():
+    opt = Optdata(4)
+    assert not opt.offer(row(float("inf"), 0), t=0).inserted
+    assert not opt.offer(row(float("nan"), 1), t=0).inserted
+
+
+values = st.floats(0.0, 100.0, allow_nan=False)
+coords = st.integers(0, 6).map(float)  # a small grid so repeats happen
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(values, coords, coords), max_size=60),
+       st.integers(1, 8))
+def test_optdata_invariants(offers, capacity):
+    opt = Optdata(capacity)
+    for i, (v, x, y) in enumerate(offers):
+        before = sorted(r[0] for r in opt.rows)
+        out = opt.offer(row(v, x, y), t=float(i))
+        opt.check()
+        after = sorted(r[0] for r in opt.rows)
+        if out.evicted is not None:  # only improvements displace a row
+            assert v < out.evicted[0]
+        if out.inserted and before and len(before) == capacity:
+            assert max(after) <= max(before)
+    # the stored places are distinct and each holds the best value offered there
+    best_at = {}
+    for v, x, y in offers:
+        best_at[(x, y)] = min(v, best_at.get((x, y), np.inf))
+    for v, x, y, _ in opt.rows:
+        assert v == best_at[(x, y)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(values, coords, coords), max_size=60), st.integers(1, 6))
+def test_mylightdata_holds_the_best_distinct_places(offers, capacity):
+    my = Mylightdata(capacity)
+    for i, (v, x, y) in enumerate(offers):
+        my.offer(row(v, x, y), t=float(i))
+        my.check()
+    best_at = {}
+    for v, x, y in offers:
+        best_at[(x, y)] = min(v, best_at.get((x, y), np.inf))
+    expect = sorted(best_at.values())[:capacity]
+    got, _ = my.drain()
+    assert got[:, 0].tolist() == expect
