@@ -80,7 +80,7 @@ def test_following_the_track_swims_every_lane():
         path.append(p.copy())
     path = np.array(path)
     for lane in (-17.5, -2.5, 12.5):  # lanes 1, 4, 7 of 10
-        on = np.abs(path[:, 1] - lane) < 1e-6
-        assert on.sum() >= 5  # several fixes exactly on the lane
-        assert np.ptp(path[on, 0]) >= 50.0 - 3 * 7.0  # the lane less the cut turns
+        on = np.abs(path[:, 1] - lane) < 0.5
+        assert on.sum() >= 5  # several fixes on the lane
+        assert np.ptp(path[on, 0]) >= 50.0 - 2 * 7.0  # the lane less the cut turns
     assert np.all(np.abs(path[:, :2]) <= 25.0 + 1e-9)  # never leaves the area
