@@ -206,6 +206,20 @@ def integrate(
                     success=bool(sol.success), message=str(sol.message))
 
 
+def check_problem(start, target, tf) -> tuple[np.ndarray, np.ndarray, float]:
+    """Validate a planning problem: finite 5-vectors and a positive finite ``tf`` (s)."""
+    start = np.asarray(start, dtype=float).reshape(-1)
+    target = np.asarray(target, dtype=float).reshape(-1)
+    if start.shape != (N_STATE,) or target.shape != (N_STATE,):
+        raise ValueError("start and target must be 5-vectors [alpha, beta, x, y, z]")
+    if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
+        raise ValueError("start and target must be finite")
+    tf = float(tf)
+    if not np.isfinite(tf) or tf <= 0.0:
+        raise ValueError(f"tf must be a positive finite time in s, got {tf}")
+    return start, target, tf
+
+
 def final_residual(
     final: np.ndarray, target: np.ndarray, *, free_heading: bool = False
 ) -> np.ndarray:

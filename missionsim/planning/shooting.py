@@ -129,7 +129,7 @@ class ShootingPlanner:
 
     def plan(self, start, target, tf: float) -> Manoeuvre:
         """Solve the two-point boundary-value problem from ``start`` to ``target`` in ``tf``."""
-        start, target, tf = _check_inputs(start, target, tf)
+        start, target, tf = costate.check_problem(start, target, tf)
         t0 = time.perf_counter()
         p_init = self.first_guess(start, target)
         fmap = ShootingMap(start, target, tf, free_heading=self.free_heading, R=self.R,
@@ -193,16 +193,3 @@ def _reason(converged, error, tol, message, backward, min_u3) -> str:
     if backward:
         head += f"; backward motion (min u3 = {min_u3:.3f} m/s, shooting cannot forbid it)"
     return head
-
-
-def _check_inputs(start, target, tf):
-    start = np.asarray(start, dtype=float).reshape(-1)
-    target = np.asarray(target, dtype=float).reshape(-1)
-    if start.shape != (costate.N_STATE,) or target.shape != (costate.N_STATE,):
-        raise ValueError("start and target must be 5-vectors [alpha, beta, x, y, z]")
-    if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
-        raise ValueError("start and target must be finite")
-    tf = float(tf)
-    if not np.isfinite(tf) or tf <= 0.0:
-        raise ValueError(f"tf must be a positive finite time in s, got {tf}")
-    return start, target, tf
