@@ -1,0 +1,52 @@
+"""What every built-in protocol shares: its inputs and the one way to send a packet."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import simpy
+
+from missionsim.comms.base import Node
+
+
+class ProtocolBase:
+    """Holds a protocol's inputs; ``send(node)`` is the only path to the channel."""
+
+    kind = ""
+
+    def __init__(self, spec, *, env: simpy.Environment, nodes: Sequence[Node], channel,
+                 rng: np.random.Generator, recorder, cycle_s: float = 7.0):
+        if cycle_s <= 0:
+            raise ValueError(f"cycle_s must be > 0, got {cycle_s}")
+        self.spec = spec
+        self.env = env
+        self.nodes = sorted(nodes, key=lambda n: n.id)
+        self.channel = channel
+        self.rng = rng
+        self.recorder = recorder
+        self.cycle_s = float(cycle_s)
+        self._index = {n.id: i for i, n in enumerate(self.nodes)}
+
+    def start(self) -> None:  # overridden
+        raise NotImplementedError
+
+    def notify_new_data(self, node_id: int, t: float) -> None:
+        """Default: a protocol on a fixed schedule ignores the hint."""
+
+    def send(self, node: Node) -> simpy.Event | None:
+        """Take ``node``'s packet and broadcast it; None if it cannot or has nothing.
+
+        A dead node, or one whose previous transmission is still on air (recorded as
+        ``tx_skipped``, reason ``busy``), sends nothing; ``take_packet`` is not called then.
+        """
+        if not node.alive:
+            return None
+        if self.channel.transmitting(node.id):
+            self.recorder.emit(self.env.now, node.id, "tx_skipped", reason="busy",
+                               busy_until_s=self.channel.tx_end_s(node.id))
+            return None
+        packet = node.take_packet(self.env.now)
+        if packet is None:
+            return None
+        return self.channel.transmit(node.id, packet)

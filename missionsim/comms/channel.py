@@ -1,0 +1,254 @@
+"""The acoustic channel: who receives what, when (requirement 5).
+
+A broadcast by ``sender`` that starts at ``t0`` is on air for
+``airtime = on-air bits / bit rate + preamble`` (``ChannelSpec.airtime_s``: the payload,
+``header + k * bytes_per_reading``, is padded to whole modem frames and split into modem
+packets of ``frames_per_packet`` frames, each with its own preamble, as the WHOI
+Micro-Modem does; ``shared/reference/acoustics.md``). For every other alive node within
+``max_range_m`` of the sender, ranges taken from ``node.position(t0)``, the packet's first
+bit arrives at ``t0 + range / c`` and its last at ``t0 + range / c + airtime``. The
+reception is then, in this order of precedence:
+
+1. lost to half-duplex (``half_duplex``): the receiver transmitted at some time during it;
+2. lost to a collision (``collisions``): another reception overlapped it at that receiver
+   (both are lost; touching intervals do not overlap);
+3. lost to the loss model (``loss``, drawn from the channel's own generator at ``t0``,
+   combined with any burst loss a fault has set);
+4. delivered: ``node.deliver(packet, t_end)``.
+
+Events recorded (``recorder.emit(t, vehicle, event, **fields)``): ``broadcast_start`` and
+``broadcast_end`` (vehicle = sender; ``bytes`` on air, ``payload_bytes``, ``seq``,
+``n_readings``, ``airtime_s``), and at each receiver's end time one of ``reception``,
+``collision`` or ``loss`` (vehicle = receiver; ``sender``, ``seq``, ``bytes``, ``delay_s``
+= propagation delay, ``range_m``; ``loss`` also a ``reason``: ``half_duplex`` or
+``channel``). Nothing is recorded for nodes out of range or dead.
+
+Cost: a broadcast costs O(N) position calls and two scheduled callbacks per receiver in
+range; each node keeps only the receptions in progress at it, so collision detection
+is O(receptions overlapping there).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+import simpy
+
+from missionsim.comms._timing import NORMAL, URGENT, call_at, timeout
+from missionsim.comms.base import Node, Packet
+from missionsim.comms.spec import ChannelSpec
+
+
+def make_packet(spec: ChannelSpec, *, sender: int, seq: int, readings: np.ndarray,
+                reading_times: np.ndarray, t_created: float) -> Packet:
+    """A :class:`Packet` whose ``n_bytes`` is computed from what it carries."""
+    readings = np.asarray(readings, dtype=float).reshape(-1, 4)
+    return Packet(sender=int(sender), seq=int(seq), readings=readings,
+                  t_created=float(t_created), reading_times=np.asarray(reading_times, float),
+                  n_bytes=spec.payload_bytes(len(readings)))
+
+
+class Transmission:
+    """What ``Channel.transmit`` starts: the event's value when the sender stops."""
+
+    __slots__ = ("sender", "packet", "t_start", "airtime_s", "on_air_bytes", "n_receivers")
+
+    def __init__(self, sender, packet, t_start, airtime_s, on_air_bytes, n_receivers):
+        self.sender = sender
+        self.packet = packet
+        self.t_start = t_start
+        self.airtime_s = airtime_s
+        self.on_air_bytes = on_air_bytes
+        self.n_receivers = n_receivers
+
+    @property
+    def t_end(self) -> float:
+        return self.t_start + self.airtime_s
+
+
+class _Reception:
+    """One packet on its way to one receiver."""
+
+    __slots__ = ("tx", "receiver", "delay_s", "range_m", "dropped", "deaf", "collided")
+
+    def __init__(self, tx: Transmission, receiver: int, delay_s: float, range_m: float,
+                 dropped: bool):
+        self.tx = tx
+        self.receiver = receiver
+        self.delay_s = delay_s
+        self.range_m = range_m
+        self.dropped = dropped
+        self.deaf = False
+        self.collided = False
+
+
+class Channel:
+    """The shared acoustic medium of one run (SimPy)."""
+
+    def __init__(self, env: simpy.Environment, spec: ChannelSpec, nodes: Iterable[Node],
+                 rng: np.random.Generator, recorder):
+        self.env = env
+        self.spec = spec
+        self.nodes = list(nodes)
+        self.rng = rng
+        self.recorder = recorder
+        self._by_id = {n.id: n for n in self.nodes}
+        if len(self._by_id) != len(self.nodes):
+            raise ValueError("node ids must be unique")
+        self._tx_end = {n.id: -np.inf for n in self.nodes}
+        self._hearing: dict[int, list[_Reception]] = {n.id: [] for n in self.nodes}
+        self._burst_p = 0.0
+        self.stats = dict.fromkeys(("broadcasts", "bytes_on_air", "airtime_s", "receptions",
+                                    "losses", "collisions"), 0)
+
+    # -- what protocols may ask -----------------------------------------------------------
+    def airtime_s(self, packet: Packet) -> float:
+        """Airtime (s) of ``packet``."""
+        return self.spec.airtime_s(packet.n_bytes)
+
+    def transmitting(self, node_id: int) -> bool:
+        """Is ``node_id``'s previous transmission still on air?"""
+        return self.env.now < self._tx_end[node_id]
+
+    def tx_end_s(self, node_id: int) -> float:
+        """When ``node_id``'s last transmission ends (s; -inf if it never sent)."""
+        return self._tx_end[node_id]
+
+    def busy(self, node_id: int) -> bool:
+        """Carrier sense: is ``node_id`` transmitting or hearing a packet now?"""
+        return self.transmitting(node_id) or bool(self._hearing[node_id])
+
+    def set_burst_loss(self, probability: float) -> None:
+        """Extra loss probability on every reception from now on (for burst-loss faults)."""
+        if not 0.0 <= probability <= 1.0:
+            raise ValueError(f"burst loss probability {probability} not in [0, 1]")
+        self._burst_p = float(probability)
+
+    # -- broadcasting ---------------------------------------------------------------------
+    def transmit(self, sender_id: int, packet: Packet) -> simpy.Event:
+        """Start broadcasting ``packet`` now; the event fires when the sender stops."""
+        now = self.env.now
+        sender = self._sender(sender_id, packet)
+        air = self.spec.airtime_s(packet.n_bytes)
+        on_air = self.spec.on_air_bytes(packet.n_bytes)
+        self._tx_end[sender_id] = now + air
+        if self.spec.half_duplex:
+            for rec in self._hearing[sender_id]:
+                rec.deaf = True
+        tx = Transmission(sender_id, packet, now, air, on_air, 0)
+        self._emit_start(tx)
+        tx.n_receivers = self._launch(tx, sender)
+        done = timeout(self.env, air, NORMAL, tx)
+        done.callbacks.append(self._on_broadcast_end)
+        return done
+
+    def broadcast_instantly(self, sender_id: int, packet: Packet) -> Transmission:
+        """The ideal link: deliver to every other alive node now, no airtime, no loss."""
+        now = self.env.now
+        self._sender(sender_id, packet, check_busy=False)
+        tx = Transmission(sender_id, packet, now, 0.0,
+                          self.spec.on_air_bytes(packet.n_bytes), 0)
+        self._emit_start(tx)
+        self._emit_end(tx)
+        for node in self.nodes:
+            if node.id != sender_id and node.alive:
+                tx.n_receivers += 1
+                self.stats["receptions"] += 1
+                self.recorder.emit(now, node.id, "reception", sender=sender_id,
+                                   seq=packet.seq, bytes=tx.on_air_bytes, delay_s=0.0,
+                                   range_m=np.nan)
+                node.deliver(packet, now)
+        return tx
+
+    # -- internals ------------------------------------------------------------------------
+    def _sender(self, sender_id: int, packet: Packet, check_busy: bool = True) -> Node:
+        sender = self._by_id[sender_id]
+        if not sender.alive:
+            raise RuntimeError(f"node {sender_id} is dead and cannot transmit")
+        if check_busy and self.transmitting(sender_id):
+            raise RuntimeError(f"node {sender_id} is still transmitting until "
+                               f"{self._tx_end[sender_id]:.3f} s (now {self.env.now:.3f} s)")
+        if packet.sender != sender_id:
+            raise ValueError(f"packet from {packet.sender} handed to sender {sender_id}")
+        k = len(packet.readings)
+        if k > self.spec.readings_per_packet:
+            raise ValueError(f"packet carries {k} readings > readings_per_packet "
+                             f"{self.spec.readings_per_packet}")
+        if packet.n_bytes < self.spec.payload_bytes(k):
+            raise ValueError(f"packet n_bytes {packet.n_bytes} < {self.spec.payload_bytes(k)} "
+                             f"needed for {k} readings (use comms.make_packet)")
+        return sender
+
+    def _launch(self, tx: Transmission, sender: Node) -> int:
+        """Schedule the start and end of the reception at every receiver in range."""
+        receivers = [n for n in self.nodes if n.id != tx.sender and n.alive]
+        if not receivers:
+            return 0
+        p0 = np.asarray(sender.position(tx.t_start), dtype=float)
+        pos = np.array([n.position(tx.t_start) for n in receivers], dtype=float)
+        ranges = np.sqrt(((pos - p0) ** 2).sum(axis=1))
+        dropped = self._draw_losses(ranges)
+        count = 0
+        for i in np.flatnonzero(ranges <= self.spec.max_range_m):
+            delay = float(ranges[i]) / self.spec.sound_speed_mps
+            rec = _Reception(tx, receivers[i].id, delay, float(ranges[i]), bool(dropped[i]))
+            call_at(self.env, delay, NORMAL, self._reception_starts, rec)
+            call_at(self.env, delay + tx.airtime_s, URGENT, self._reception_ends, rec)
+            count += 1
+        return count
+
+    def _draw_losses(self, ranges: np.ndarray) -> np.ndarray:
+        p = np.asarray(self.spec.loss.probability_at(ranges, self.spec.max_range_m), float)
+        if self._burst_p > 0.0:
+            p = 1.0 - (1.0 - p) * (1.0 - self._burst_p)
+        if not np.any(p > 0.0):
+            return np.zeros(len(ranges), dtype=bool)
+        return self.rng.random(len(ranges)) < p
+
+    def _reception_starts(self, rec: _Reception) -> None:
+        hearing = self._hearing[rec.receiver]
+        if self.spec.half_duplex and self.transmitting(rec.receiver):
+            rec.deaf = True
+        if self.spec.collisions and hearing:
+            rec.collided = True
+            for other in hearing:
+                other.collided = True
+        hearing.append(rec)
+
+    def _reception_ends(self, rec: _Reception) -> None:
+        self._hearing[rec.receiver].remove(rec)
+        node = self._by_id[rec.receiver]
+        if not node.alive:
+            return
+        now, tx = self.env.now, rec.tx
+        fields = dict(sender=tx.sender, seq=tx.packet.seq, bytes=tx.on_air_bytes,
+                      delay_s=rec.delay_s, range_m=rec.range_m)
+        if rec.deaf:
+            self.stats["losses"] += 1
+            self.recorder.emit(now, rec.receiver, "loss", reason="half_duplex", **fields)
+        elif rec.collided:
+            self.stats["collisions"] += 1
+            self.recorder.emit(now, rec.receiver, "collision", **fields)
+        elif rec.dropped:
+            self.stats["losses"] += 1
+            self.recorder.emit(now, rec.receiver, "loss", reason="channel", **fields)
+        else:
+            self.stats["receptions"] += 1
+            self.recorder.emit(now, rec.receiver, "reception", **fields)
+            node.deliver(tx.packet, now)
+
+    def _emit_start(self, tx: Transmission) -> None:
+        self.stats["broadcasts"] += 1
+        self.stats["bytes_on_air"] += tx.on_air_bytes
+        self.stats["airtime_s"] += tx.airtime_s
+        self.recorder.emit(tx.t_start, tx.sender, "broadcast_start", seq=tx.packet.seq,
+                           bytes=tx.on_air_bytes, payload_bytes=tx.packet.n_bytes,
+                           n_readings=len(tx.packet.readings), airtime_s=tx.airtime_s)
+
+    def _emit_end(self, tx: Transmission) -> None:
+        self.recorder.emit(tx.t_end, tx.sender, "broadcast_end", seq=tx.packet.seq,
+                           bytes=tx.on_air_bytes, airtime_s=tx.airtime_s)
+
+    def _on_broadcast_end(self, event: simpy.Event) -> None:
+        self._emit_end(event.value)

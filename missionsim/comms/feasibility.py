@@ -1,0 +1,51 @@
+"""Does a slot hold a packet? The check that rejects an impossible TDMA plan at load.
+
+A slot of ``slot_s`` seconds must hold the guard, the airtime of the largest packet and the
+longest propagation delay (``max_range_m / sound_speed_mps``), otherwise the last bits of
+one slot's broadcast reach a far receiver after the next slot's broadcast has begun
+(``shared/reference/acoustics.md``, *TDMA practice*: other simulators do not check this and
+their users saw zero throughput). The same test applies to the round robin's cycle, which
+the mission passes in (``cycle_slot_problem``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from missionsim.comms.spec import ChannelSpec, CommsSpec
+
+
+def required_slot_s(channel: ChannelSpec, guard_s: float = 0.0) -> float:
+    """Shortest slot (s) that holds airtime + max propagation + guard."""
+    return channel.max_airtime_s + channel.max_delay_s + guard_s
+
+
+def _problem(what: str, slot_s: float, channel: ChannelSpec, guard_s: float) -> str | None:
+    need = required_slot_s(channel, guard_s)
+    # NOTE: a tiny relative tolerance so that a slot sized exactly to the sum passes.
+    if slot_s >= need * (1 - 1e-12):
+        return None
+    return (f"{what} {slot_s:.2f} s cannot hold airtime {channel.max_airtime_s:.2f} s + "
+            f"max propagation {channel.max_delay_s:.2f} s + guard {guard_s:.2f} s = "
+            f"{need:.2f} s ({channel.max_packet_bytes} B payload at "
+            f"{channel.bitrate_bps:g} bps, max range {channel.max_range_m:g} m)")
+
+
+def slot_problem(comms: CommsSpec) -> str | None:
+    """Why ``comms``'s slotted protocol is infeasible, or None (used by ``CommsSpec``)."""
+    proto = comms.protocol
+    if proto.kind == "tdma":
+        return _problem("tdma slot", proto.slot_s, comms.channel, proto.guard_s)
+    return None
+
+
+def cycle_slot_problem(comms: CommsSpec, cycle_s: float) -> str | None:
+    """For the round robin: can one cycle of ``cycle_s`` s hold one broadcast?
+
+    Not enforced by ``CommsSpec`` (the cycle is the mission's parameter); the scenario may
+    call it to reject, and ``docs/comms.md`` says what happens when a broadcast overruns.
+    """
+    if comms.protocol.kind != "round_robin":
+        return None
+    return _problem("round_robin cycle", cycle_s, comms.channel, 0.0)

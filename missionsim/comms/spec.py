@@ -1,0 +1,204 @@
+"""The scenario's ``comms`` section: the acoustic channel and the MAC protocol.
+
+``CommsSpec(channel=ChannelSpec(...), protocol=<one of ProtocolSpec>)``; the default is the
+thesis's round robin (III.E) over a WHOI Micro-Modem at rate 0 (80 bps FH-FSK, one
+32-byte frame per packet; GobySoft goby3 ``mm_driver.cpp``, see
+``shared/reference/acoustics.md``). A slotted protocol whose slot cannot hold
+airtime + the longest propagation delay + guard is rejected when the section is validated
+(``missionsim.comms.feasibility``).
+
+Packet size (III.E: "broadcasting robots are restricted to sending 4 pieces of data").
+Each reading is encoded as four 16-bit fixed-point fields: value, x, y, z, i.e.
+``bytes_per_reading = 8`` (for example a value scaled to the detector's full scale and
+positions at 0.25 m resolution over +-8.19 km about the mission origin). Four readings make
+32 bytes, one rate-0 frame. The modem's own addressing (source, destination, rate, frame
+count) travels in the Micro-Modem's cycle-initialisation message, whose time on air is
+counted in ``preamble_s``; so the default application header is 0 bytes. A scenario that
+adds an application header (``header_bytes: 2`` for a sequence number and a reading count)
+pushes the packet into two frames (6.4 s at 80 bps): the channel pads and splits exactly as
+the modem would. The channel delivers the sender's floating-point readings unchanged: the
+encoding fixes the byte count, not a quantisation (0.25 m is far below the navigation error).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from missionsim.spec import Spec
+
+
+class ConstantLoss(Spec):
+    """Each reception is lost with the same probability, independently."""
+
+    kind: Literal["constant"] = "constant"
+    probability: float = Field(0.0, ge=0, le=1, description="loss probability per reception")
+
+    def probability_at(self, range_m, max_range_m: float):
+        """Loss probability at ``range_m`` (m; scalar or array)."""
+        return range_m * 0.0 + self.probability
+
+
+class RangeLoss(Spec):
+    """Loss grows with range: ``p(r) = p_near + (p_far - p_near) * (r / max_range)^exponent``.
+
+    A simple stand-in for a packet-error-rate curve: ``p_near`` at 0 m, ``p_far`` at the
+    channel's ``max_range_m`` (beyond it nothing arrives at all).
+    """
+
+    kind: Literal["range"] = "range"
+    p_near: float = Field(0.0, ge=0, le=1, description="loss probability at 0 m")
+    p_far: float = Field(0.5, ge=0, le=1, description="loss probability at max_range_m")
+    exponent: float = Field(2.0, gt=0, description="shape of the growth with range (-)")
+
+    def probability_at(self, range_m, max_range_m: float):
+        """Loss probability at ``range_m`` (m; scalar or array)."""
+        frac = (range_m / max_range_m) ** self.exponent
+        return self.p_near + (self.p_far - self.p_near) * frac
+
+
+LossSpec = Annotated[ConstantLoss | RangeLoss, Field(discriminator="kind")]
+
+
+class ChannelSpec(Spec):
+    """The acoustic channel between the vehicles' modems (requirement 5)."""
+
+    sound_speed_mps: float = Field(
+        1500.0, gt=0, description="speed of sound (m/s); 1,480-1,540 in the ocean")
+    bitrate_bps: float = Field(
+        80.0, gt=0, description="modem bit rate (bit/s); Micro-Modem rate 0 (FH-FSK) = 80")
+    frame_bytes: int = Field(
+        32, gt=0, description="bytes per modem frame; Micro-Modem rate 0 = 32")
+    frames_per_packet: int = Field(
+        1, gt=0, description="frames one modem packet carries (rate 0: 1); a longer "
+        "payload is sent as several packets back to back, each with its own preamble")
+    header_bytes: int = Field(
+        0, ge=0, description="application header bytes per packet (B); 0 because the "
+        "modem's cycle-init carries source and destination")
+    readings_per_packet: int = Field(
+        4, gt=0, description="the most readings one packet carries (III.E: 4, the "
+        "Mylightdata rows); sizes the largest packet for the slot check")
+    bytes_per_reading: int = Field(
+        8, gt=0, description="bytes per reading (B): value, x, y, z as 16-bit fixed point")
+    preamble_s: float = Field(
+        0.5, ge=0, description="acquisition/preamble and cycle-init time per modem packet "
+        "(s); an estimate, no published figure used")
+    max_range_m: float = Field(
+        2000.0, gt=0, description="beyond this range (m) nothing arrives; an estimate")
+    loss: LossSpec = Field(
+        default_factory=ConstantLoss, description="loss model: constant or by range")
+    half_duplex: bool = Field(
+        True, description="a modem cannot receive while it transmits")
+    collisions: bool = Field(
+        True, description="two receptions overlapping at one receiver are both lost")
+
+    def payload_bytes(self, n_readings: int) -> int:
+        """Bytes a packet of ``n_readings`` readings carries (header + readings)."""
+        return self.header_bytes + int(n_readings) * self.bytes_per_reading
+
+    def frames(self, n_bytes: int) -> int:
+        """Modem frames needed for ``n_bytes`` of payload (at least one)."""
+        return max(1, math.ceil(n_bytes / self.frame_bytes))
+
+    def modem_packets(self, n_bytes: int) -> int:
+        """Modem packets (each with its preamble) needed for ``n_bytes``."""
+        return math.ceil(self.frames(n_bytes) / self.frames_per_packet)
+
+    def on_air_bytes(self, n_bytes: int) -> int:
+        """Bytes on air after padding the payload to whole frames."""
+        return self.frames(n_bytes) * self.frame_bytes
+
+    def airtime_s(self, n_bytes: int) -> float:
+        """Time on air (s): padded frame bits / bit rate + one preamble per modem packet."""
+        bits = 8 * self.on_air_bytes(n_bytes)
+        return bits / self.bitrate_bps + self.modem_packets(n_bytes) * self.preamble_s
+
+    @property
+    def max_packet_bytes(self) -> int:
+        """Payload bytes of the largest packet (``readings_per_packet`` readings)."""
+        return self.payload_bytes(self.readings_per_packet)
+
+    @property
+    def max_airtime_s(self) -> float:
+        """Airtime (s) of the largest packet."""
+        return self.airtime_s(self.max_packet_bytes)
+
+    @property
+    def max_delay_s(self) -> float:
+        """The longest propagation delay (s): max_range / sound speed."""
+        return self.max_range_m / self.sound_speed_mps
+
+
+class RoundRobinSpec(Spec):
+    """The thesis's round robin (III.E): one owner per cycle, in turn."""
+
+    kind: Literal["round_robin"] = "round_robin"
+
+
+class TdmaSpec(Spec):
+    """Decentralized TDMA in the manner of Goby's MAC manager: slots from a shared clock."""
+
+    kind: Literal["tdma"] = "tdma"
+    slot_s: float = Field(10.0, gt=0, description="slot length (s); Goby's default is 10 s")
+    slots_per_cycle: int | None = Field(
+        None, gt=0, description="slots per TDMA cycle; None = one per vehicle; slot j "
+        "belongs to vehicle j mod N")
+    guard_s: float = Field(
+        0.5, ge=0, description="guard (s) after the slot start before transmitting")
+    clock_skew_s: float = Field(
+        0.0, ge=0, description="each node's clock is off by a constant drawn uniformly in "
+        "[-clock_skew_s, +clock_skew_s] (s); collisions become possible if > guard_s / 2")
+
+
+class AlohaSpec(Spec):
+    """Pure ALOHA: transmit after a random delay whenever data are pending."""
+
+    kind: Literal["aloha"] = "aloha"
+    mean_delay_s: float = Field(
+        7.0, gt=0, description="mean of the exponential delay (s) between data becoming "
+        "pending (or the end of the node's last transmission) and transmitting")
+
+
+class EventTriggeredSpec(Spec):
+    """III.E's "looser" protocol: broadcast when new good data exist, with backoff."""
+
+    kind: Literal["event_triggered"] = "event_triggered"
+    backoff_max_s: float = Field(
+        2.0, gt=0, description="a broadcast waits U(0, backoff_max_s) s after new data")
+    min_interval_s: float = Field(
+        7.0, ge=0, description="at least this long (s) between one node's broadcast starts")
+    carrier_sense: bool = Field(
+        True, description="defer while the node hears a reception in progress")
+    max_defers: int = Field(
+        8, ge=0, description="carrier-sense deferrals before transmitting anyway")
+
+
+class IdealSpec(Spec):
+    """Instant, lossless, all-to-all delivery: the bound no real protocol reaches."""
+
+    kind: Literal["ideal"] = "ideal"
+
+
+ProtocolSpec = Annotated[
+    RoundRobinSpec | TdmaSpec | AlohaSpec | EventTriggeredSpec | IdealSpec,
+    Field(discriminator="kind"),
+]
+
+
+class CommsSpec(Spec):
+    """The scenario's ``comms`` section: channel + protocol, checked together."""
+
+    channel: ChannelSpec = Field(default_factory=ChannelSpec, description="acoustic channel")
+    protocol: ProtocolSpec = Field(
+        default_factory=RoundRobinSpec, description="medium access protocol, by ``kind``")
+
+    @model_validator(mode="after")
+    def _slots_hold_a_packet(self) -> CommsSpec:
+        from missionsim.comms.feasibility import slot_problem
+
+        problem = slot_problem(self)
+        if problem is not None:
+            raise ValueError(problem)
+        return self
