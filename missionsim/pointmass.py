@@ -1,0 +1,224 @@
+"""The point-mass robustness model of II.C, batched over runs.
+
+Each *update* every robot moves once (II.A: "we move robot i and go through the same
+procedure with the next robot"); ``update_order="simultaneous"`` moves all robots on the
+same readings instead. A robot's step comes from the quadratic fit of the readings it
+knows (``missionsim.search.cooperative``); it moves by that step rotated about the
+vertical by the heading error, then takes a new reading (with sensor noise) at its new
+true position and reports it at its *believed* position (true + position error). The
+run converges after the first update at whose end every robot is within ``stop.radius_m``
+of the source; a run that reaches ``stop.max_updates`` is *not converged*.
+
+The readings a robot fits live in a ring buffer of ``history_updates * N`` rows per run
+(``method="thesis"``: N rows, i.e. each robot's latest reading, as in the thesis).
+
+Runs are vectorised: one call advances many runs with different error levels and starts
+at once. Each run draws its random numbers from its own streams (``missionsim.rng``) in
+a fixed order, so a run's result does not depend on what else is in its batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from missionsim import rng as rngmod
+from missionsim.field.light import light_reading, objective
+from missionsim.search import cooperative as coop
+from missionsim.team import start_positions
+
+_BLOCK = 32  # updates of random numbers drawn per run at a time
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Per-run parameters of a batch: the run id and its error levels."""
+
+    run: int
+    noise_pct: float
+    position_m: float
+    heading_deg: float
+
+
+@dataclass
+class BatchResult:
+    converged: np.ndarray  # (R,) bool
+    updates: np.ndarray  # (R,) int: updates done (the convergence update, or the limit)
+    lower_bound: np.ndarray  # (R,) updates with perfect information under the step cap
+    trace: pd.DataFrame | None = None
+
+
+class _Draws:
+    """Random numbers of one run, drawn ahead in blocks from its own streams."""
+
+    def __init__(self, root_seed: int, run: int, n: int, dims: int):
+        self.sensor = rngmod.stream(root_seed, run, "sensor")
+        self.position = rngmod.stream(root_seed, run, "position")
+        self.heading = rngmod.stream(root_seed, run, "heading")
+        self.n, self.dims = n, dims
+
+    def block(self):
+        n, d = self.n, self.dims
+        return (self.sensor.uniform(-1, 1, (_BLOCK, n)),
+                self.position.uniform(-1, 1, (_BLOCK, n, d)),
+                self.heading.uniform(-1, 1, (_BLOCK, n)))
+
+
+def lower_bound(starts: np.ndarray, source: np.ndarray, radius_m: float, step_m: float) -> np.ndarray:
+    """Updates needed with perfect information: the farthest robot flies straight in."""
+    dist = np.linalg.norm(starts - source, axis=-1).max(axis=-1)
+    return np.maximum(0, np.ceil((dist - radius_m) / step_m - 1e-9)).astype(int)
+
+
+def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResult:
+    """Advance every run of ``runs`` to convergence or the update limit.
+
+    ``scenario`` gives everything shared (team, source, search, stop, seed); each
+    ``RunSpec`` gives its own run index and error levels (they override
+    ``scenario.errors`` so that one batch can hold a whole table).
+    """
+    dims, n = scenario.dims, scenario.team.size
+    search, stop, source = scenario.search, scenario.stop, scenario.source
+    src = np.asarray(source.position_m[:dims], float)
+    nruns = len(runs)
+    cap = n * (1 if search.method == "thesis" else search.history_updates)
+    xy_only = scenario.errors.position_axes == "xy"
+
+    starts = np.stack([start_positions(scenario.team.start, n, dims, source.position_m,
+                                       rngmod.stream(scenario.seed, r.run, "start")) for r in runs])
+    noise = np.array([r.noise_pct / 100 for r in runs])
+    pos_err = np.array([r.position_m for r in runs])
+    heading = np.deg2rad([r.heading_deg for r in runs])
+    draws = [_Draws(scenario.seed, r.run, n, dims) for r in runs]
+    blocks = [None] * nruns
+
+    def draws_at(k: int, idx: np.ndarray):
+        """(sensor (R, n), position (R, n, d), heading (R, n)) for update k."""
+        j = k % _BLOCK
+        if j == 0:
+            for r in idx:
+                blocks[r] = draws[r].block()
+        return (np.stack([blocks[r][0][j] for r in idx]),
+                np.stack([blocks[r][1][j] for r in idx]),
+                np.stack([blocks[r][2][j] for r in idx]))
+
+    persistent = scenario.errors.position_model == "persistent"
+    offsets = np.stack([d.position.uniform(-1, 1, (n, dims)) for d in draws]) if persistent \
+        else None
+
+    def read(true, u_sensor, u_pos, idx, robots=slice(None)):
+        value = light_reading(source, true) * (1 + noise[idx, None] * u_sensor)
+        err = pos_err[idx, None, None] * (offsets[idx][:, robots] if persistent else u_pos)
+        if xy_only and dims == 3:
+            err[..., 2] = 0.0
+        return objective(source.objective, value), true + err
+
+    true = starts.copy()
+    values = np.zeros((nruns, cap))
+    points = np.zeros((nruns, cap, dims))
+    filled = np.zeros((nruns, cap), bool)
+    believed = np.zeros_like(true)
+    all_idx = np.arange(nruns)
+    us, up, uh = draws_at(0, all_idx)
+    val0, bel0 = read(true, us, up, all_idx)
+    values[:, :n], points[:, :n], filled[:, :n], believed[:] = val0, bel0, True, bel0
+    converged = np.zeros(nruns, bool)
+    updates = np.full(nruns, stop.max_updates)
+    rows = [] if trace else None
+    if trace:
+        _trace_rows(rows, runs, all_idx, 0, true, believed, val0, np.zeros_like(true),
+                    src, np.full((nruns, n), np.nan))
+
+    for k in range(1, stop.max_updates + 1):
+        idx = all_idx[~converged]
+        if idx.size == 0:
+            break
+        us, up, uh = draws_at(k, idx)
+        slot0 = (k * n) % cap
+        steps = np.zeros((idx.size, n, dims))
+        conds = np.zeros((idx.size, n))
+        if search.update_order == "simultaneous":
+            fit = coop.fit_quadratic(points[idx], values[idx], filled[idx], search.max_condition)
+            step, _ = coop.steps_for_centers(fit, believed[idx], search)
+            step = _fallback(step, fit, points[idx], values[idx], filled[idx], search)
+            steps[:] = step
+            conds[:] = fit.cond[:, None]
+            true[idx] += _rotate(step, heading[idx, None] * uh)
+            val, bel = read(true[idx], us, up, idx)
+            slots = (slot0 + np.arange(n)) % cap
+            values[idx[:, None], slots], points[idx[:, None], slots] = val, bel
+            filled[idx[:, None], slots] = True
+            believed[idx] = bel
+        else:
+            for i in range(n):
+                fit = coop.fit_quadratic(points[idx], values[idx], filled[idx],
+                                         search.max_condition)
+                step, _ = coop.step_from_fit(fit, believed[idx, i], search)
+                step = _fallback(step[:, None], fit, points[idx], values[idx], filled[idx],
+                                 search)[:, 0]
+                steps[:, i], conds[:, i] = step, fit.cond
+                true[idx, i] += _rotate(step, heading[idx] * uh[:, i])
+                val, bel = read(true[idx, i][:, None], us[:, i:i + 1], up[:, i:i + 1], idx,
+                                slice(i, i + 1))
+                slot = (slot0 + i) % cap
+                values[idx, slot], points[idx, slot] = val[:, 0], bel[:, 0]
+                filled[idx, slot] = True
+                believed[idx, i] = bel[:, 0]
+        dist = np.linalg.norm(true[idx] - src, axis=-1)
+        done = (dist <= stop.radius_m).all(axis=-1)
+        converged[idx[done]] = True
+        updates[idx[done]] = k
+        if trace:
+            _trace_rows(rows, runs, idx, k, true[idx], believed[idx], values[idx][:, :0] if False
+                        else _latest(values[idx], k, n, cap), steps, src, conds)
+    bound = lower_bound(starts, src, stop.radius_m, search.max_step_m)
+    frame = pd.DataFrame(rows) if trace else None
+    return BatchResult(converged, updates, bound, frame)
+
+
+def _latest(values, k, n, cap):
+    slots = ((k * n) % cap + np.arange(n)) % cap
+    return values[:, slots]
+
+
+def _fallback(step, fit, points, values, filled, search):
+    """Ill-posed fits: a capped step down a least-squares plane's gradient, or hold."""
+    bad = ~fit.well_posed
+    if not bad.any() or search.fallback == "min_norm":
+        enough = fit.count >= points.shape[-1] + 1
+        return np.where(enough[:, None, None], step, 0.0)
+    step = np.where(bad[:, None, None], 0.0, step)
+    if search.fallback == "gradient":
+        grad, ok = coop.fit_linear(points, values, filled, search.max_condition)
+        use = bad & ok
+        unit = -grad / np.maximum(np.linalg.norm(grad, axis=-1, keepdims=True), 1e-300)
+        step = np.where(use[:, None, None], unit[:, None, :] * search.max_step_m, step)
+    return step
+
+
+def _rotate(step: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotate the horizontal part of ``step`` (..., D) by ``angle`` (...) rad (heading error)."""
+    c, s = np.cos(angle), np.sin(angle)
+    out = step.copy()
+    out[..., 0] = c * step[..., 0] - s * step[..., 1]
+    out[..., 1] = s * step[..., 0] + c * step[..., 1]
+    return out
+
+
+def _trace_rows(rows, runs, idx, k, true, believed, reading, steps, src, conds):
+    dims = true.shape[-1]
+    axes = "xyz"[:dims]
+    dist = np.linalg.norm(true - src, axis=-1)
+    for a, r in enumerate(idx):
+        for i in range(true.shape[1]):
+            row = {"run": runs[r].run, "update": k, "vehicle": i}
+            for d, ax in enumerate(axes):
+                row[f"{ax}_m"] = true[a, i, d]
+                row[f"believed_{ax}_m"] = believed[a, i, d]
+                row[f"step_{ax}_m"] = steps[a, i, d]
+            row["objective"] = reading[a, i]
+            row["distance_m"] = dist[a, i]
+            row["fit_condition"] = conds[a, i]
+            rows.append(row)

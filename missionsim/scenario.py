@@ -1,0 +1,224 @@
+"""Scenarios: typed, frozen models loaded from YAML with precise error messages.
+
+``load(path)`` parses the YAML keeping every node's line, validates the whole document
+with pydantic, and on failure raises :class:`~missionsim.errors.ScenarioError` listing
+*every* problem as ``FILE:LINE: field.path: message``. ``with_overrides`` applies the
+dotted ``--set`` assignments of a sweep to the raw document before validation.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import Field, ValidationError, model_validator
+
+from missionsim.errors import Problem, ScenarioError
+from missionsim.field import SourceSpec
+from missionsim.field.light import LightSpec
+from missionsim.search.spec import SearchSpec
+from missionsim.spec import Spec
+from missionsim.team import ExplicitStart, TeamSpec
+
+
+class ErrorSpec(Spec):
+    """II.C's three error sources, each uniform in +- the given bound."""
+
+    sensor_noise_pct: float = Field(0.0, ge=0, le=100,
+                                    description="reading x (1 + U(-p, p)/100)")
+    position_m: float = Field(0.0, ge=0, description="believed = true + U(-e, e) per axis (m)")
+    position_axes: Literal["xyz", "xy"] = Field(
+        "xyz", description="axes the position error applies to (VIII.C used xy)")
+    position_model: Literal["fresh", "persistent"] = Field(
+        "fresh", description="fresh: a new error with every fix; persistent: one offset per "
+        "robot for the whole run (a biased positioning system)")
+    heading_deg: float = Field(0.0, ge=0, le=180,
+                               description="each step rotated about the vertical by U(-h, h) deg")
+
+
+class StopSpec(Spec):
+    radius_m: float = Field(5.0, gt=0, description="converged when every robot is this close (m)")
+    max_updates: int = Field(500, ge=1, description="update limit; reaching it = not converged")
+    max_time_s: float = Field(7200.0, gt=0, description="simulated-time limit of a mission (s)")
+
+
+class PoolSpec(Spec):
+    """The search volume. Default: the thesis's 50 x 50 x 8 m pool, centred on (0, 0)
+    horizontally, surface at z = 0 (z up)."""
+
+    low_m: tuple[float, float, float] = (-25.0, -25.0, -8.0)
+    high_m: tuple[float, float, float] = (25.0, 25.0, 0.0)
+
+
+class Scenario(Spec):
+    """One mission or point-mass experiment; defaults are the thesis's set-up."""
+
+    name: str = "unnamed"
+    description: str = ""
+    seed: int = Field(1, ge=0, description="root seed of the run (and of a sweep)")
+    model: Literal["pointmass", "mission"] = Field(
+        "pointmass", description="pointmass: the iteration model of II.C; mission: the "
+        "SimPy mission of Ch. III")
+    dims: Literal[2, 3] = 3
+    team: TeamSpec = Field(default_factory=TeamSpec)
+    source: SourceSpec = Field(default_factory=LightSpec)
+    search: SearchSpec = Field(default_factory=SearchSpec)
+    errors: ErrorSpec = Field(default_factory=ErrorSpec)
+    stop: StopSpec = Field(default_factory=StopSpec)
+    pool: PoolSpec = Field(default_factory=PoolSpec)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        start = self.team.start
+        if isinstance(start, ExplicitStart):
+            if len(start.positions_m) != self.team.size:
+                raise ValueError(f"team.start.positions_m has {len(start.positions_m)} "
+                                 f"positions but team.size is {self.team.size}")
+            bad = [i for i, p in enumerate(start.positions_m) if len(p) != self.dims]
+            if bad:
+                raise ValueError(f"team.start.positions_m[{bad[0]}] has "
+                                 f"{len(start.positions_m[bad[0]])} coordinates; dims is "
+                                 f"{self.dims}")
+        return self
+
+    def digest(self) -> str:
+        """A short hash of the validated scenario (changes whenever any value does)."""
+        text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------- YAML
+
+class _LineMap:
+    """Line numbers (1-based) of every node of a YAML document, keyed by path tuples."""
+
+    def __init__(self):
+        self.lines: dict[tuple, int] = {}
+
+    def build(self, node, path=()) -> Any:
+        self.lines[path] = node.start_mark.line + 1
+        if isinstance(node, yaml.MappingNode):
+            out = {}
+            for key_node, value_node in node.value:
+                key = yaml.safe_load(yaml.serialize(key_node))
+                self.lines[path + (key,)] = key_node.start_mark.line + 1
+                out[key] = self.build(value_node, path + (key,))
+                self.lines[path + (key,)] = key_node.start_mark.line + 1
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [self.build(v, path + (i,)) for i, v in enumerate(node.value)]
+        return yaml.safe_load(yaml.serialize(node))
+
+    def locate(self, loc: tuple, data) -> tuple[int | None, str]:
+        """The line of the deepest existing node on ``loc`` and the cleaned dotted path."""
+        path, shown, node = (), [], data
+        for i, part in enumerate(loc):
+            last = i == len(loc) - 1
+            if isinstance(node, dict) and part in node:
+                node, path = node[part], path + (part,)
+                shown.append(str(part))
+            elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+                node, path = node[part], path + (part,)
+                shown.append(f"[{part}]")
+            elif last or not isinstance(part, str) or not isinstance(node, dict):
+                shown.append(str(part))
+            # else: a union tag or model name pydantic inserts into the location: skip it
+        text = ".".join(shown).replace(".[", "[")
+        return self.lines.get(path), text
+
+
+def _parse(text: str, file: str) -> tuple[dict, _LineMap]:
+    lines = _LineMap()
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        msg = getattr(exc, "problem", None) or str(exc)
+        raise ScenarioError([Problem(file, line, "", f"YAML syntax error: {msg}")]) from None
+    if node is None:
+        return {}, lines
+    data = lines.build(node)
+    if not isinstance(data, dict):
+        raise ScenarioError([Problem(file, node.start_mark.line + 1, "",
+                                     "a scenario must be a mapping of sections")])
+    return data, lines
+
+
+def _message(err: dict) -> str:
+    kind = err.get("type", "")
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind == "missing":
+        return "required key is missing"
+    msg = err.get("msg", "invalid")
+    return msg.removeprefix("Value error, ")
+
+
+def validate(data: dict, file: str = "<scenario>", lines: _LineMap | None = None) -> Scenario:
+    """Validate a raw document; every problem is reported at once."""
+    lines = lines or _LineMap()
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        problems = []
+        for err in exc.errors():
+            line, path = lines.locate(tuple(err["loc"]), data)
+            problems.append(Problem(file, line, path, _message(err)))
+        raise ScenarioError(problems) from None
+
+
+def load_raw(path: str | Path) -> tuple[dict, _LineMap]:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError([Problem(str(path), None, "", f"cannot read: {exc.strerror}")]) from None
+    return _parse(text, str(path))
+
+
+def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+    """Load, apply ``overrides`` (dotted path -> value) and validate a scenario file."""
+    data, lines = load_raw(path)
+    if overrides:
+        data = with_overrides(data, overrides, str(path))
+    return validate(data, str(path), lines)
+
+
+def loads(text: str, file: str = "<string>") -> Scenario:
+    data, lines = _parse(text, file)
+    return validate(data, file, lines)
+
+
+def with_overrides(data: dict, overrides: dict[str, Any], file: str = "<scenario>") -> dict:
+    """A copy of ``data`` with each ``a.b.c = value`` assignment applied."""
+    out = copy.deepcopy(data)
+    for dotted, value in overrides.items():
+        keys = dotted.split(".")
+        if not all(keys):
+            raise ScenarioError([Problem(file, None, dotted, "empty key in dotted path")])
+        node = out
+        for key in keys[:-1]:
+            child = node.get(key)
+            if child is None:
+                child = node[key] = {}
+            if not isinstance(child, dict):
+                raise ScenarioError([Problem(file, None, dotted,
+                                             f"{key!r} is not a section, cannot set below it")])
+            node = child
+        node[keys[-1]] = value
+    return out
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value: YAML scalar syntax (``3``, ``0.5``, ``true``, ``[1, 2]``, ``flip``)."""
+    return yaml.safe_load(text)
+
+
+def schema() -> dict:
+    """The JSON Schema of the scenario format."""
+    return Scenario.model_json_schema()

@@ -1,0 +1,46 @@
+"""The scenario's ``search`` section: how the cooperative quadratic-Newton step is made."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from missionsim.spec import Spec
+
+Repair = Literal["flip", "clip", "shift", "gradient"]
+Method = Literal["thesis", "history", "trust_region"]
+
+
+class SearchSpec(Spec):
+    """Cooperative search (II.A-B, eqs. 2.1-2.7) and its improvements.
+
+    ``method``: ``thesis`` fits the readings of the current update only (the thesis's
+    method); ``history`` fits every reading of the last ``history_updates`` updates
+    (readings of a stationary source stay valid after the robot has moved on, and their
+    independent position and sensor errors average out); ``trust_region`` is ``history``
+    with the Hessian regularised so the step never leaves a ball where the model is trusted.
+    """
+
+    method: Method = Field("thesis", description="thesis | history | trust_region")
+    max_step_m: float = Field(1.0, gt=0, description="cap on the length of one update (m)")
+    hessian_repair: Repair = Field(
+        "flip", description="flip: |eigenvalues| when min eig < repair_tol (II.A); clip: "
+        "eigenvalues raised to repair_tol; shift: H + tau*I so min eig >= repair_tol; "
+        "gradient: a capped steepest-descent step whenever H is not positive definite")
+    repair_tol: float = Field(0.01, gt=0, description="eigenvalue threshold of the repair "
+                              "(objective units / m^2); the thesis's tol = 0.01")
+    max_condition: float = Field(
+        1e10, gt=1, description="fits whose scaled normal matrix has a larger condition "
+        "estimate are ill-posed: the step falls back (see ``fallback``)")
+    fallback: Literal["min_norm", "gradient", "hold"] = Field(
+        "min_norm", description="ill-posed quadratic fit (rank-deficient or condition above "
+        "max_condition): 'min_norm' steps on the minimum-norm least-squares fit (what "
+        "Matlab's pinv gives; the step is still capped), 'gradient' moves max_step_m down "
+        "the gradient of a least-squares plane (if that is well posed), 'hold' stays put")
+    history_updates: int = Field(
+        8, ge=1, description="history/trust_region: how many past updates' readings to fit")
+    update_order: Literal["sequential", "simultaneous"] = Field(
+        "sequential", description="sequential: robots move one after another within an "
+        "update, each using the latest readings (II.A: 'move robot i ... then the next "
+        "robot'); simultaneous: all robots fit the same readings, then all move")
