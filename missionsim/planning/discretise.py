@@ -1,0 +1,193 @@
+"""The discretised manoeuvre problem: RK4 of eq. 5.23 on N nodes, piecewise-constant controls.
+
+``nodes`` N gives N - 1 intervals of length h = tf / (N - 1); the control is constant on
+each interval and the state is advanced by ``substeps`` classical RK4 steps of h /
+substeps (4 by default). The same discretisation is used by DPIP and by the independent
+reference solvers, so their optima can be compared to round-off.
+
+# NOTE: shaped for speed. Under eq. 5.23 with a constant control, alpha and beta grow
+# linearly in time and the position rates depend on (alpha, beta, u3) only, never on the
+# position. RK4's stages then evaluate the rate at the start, the midpoint (twice) and the
+# end of each sub-step exactly, so one RK4 step *is* Simpson's rule on the sub-step and an
+# interval is composite Simpson on 2*substeps + 1 points. ``Discretisation`` uses that
+# closed form (vectorised over all intervals, with analytic first and second derivatives);
+# ``rk4_rollout`` is the plain step-by-step RK4, kept as the reference it is tested against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from missionsim.vehicle.kinematics import state_derivative
+
+#: Index of the terminal equalities in the state: beta, x, y, z (heading free).
+TERMINAL_INDEX = (1, 2, 3, 4)
+
+
+def rk4_step(q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """One classical RK4 step of eq. 5.23 with the control held constant."""
+    k1 = state_derivative(q, u)
+    k2 = state_derivative(q + 0.5 * dt * k1, u)
+    k3 = state_derivative(q + 0.5 * dt * k2, u)
+    k4 = state_derivative(q + dt * k3, u)
+    return q + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def rk4_rollout(start, controls, tf: float, substeps: int = 4) -> np.ndarray:
+    """Node states (N, 5) from piecewise-constant ``controls`` (N-1, 3) by plain RK4."""
+    controls = np.asarray(controls, dtype=float)
+    h = tf / len(controls)
+    states = [np.asarray(start, dtype=float)]
+    for u in controls:
+        q = states[-1]
+        for _ in range(substeps):
+            q = rk4_step(q, u, h / substeps)
+        states.append(q)
+    return np.array(states)
+
+
+def _directions(a: np.ndarray, b: np.ndarray):
+    """Unit nose direction d(alpha, beta) = (ca cb, sa cb, -sb) and its derivatives."""
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    zero = np.zeros_like(a)
+    d = np.stack([ca * cb, sa * cb, -sb], axis=-1)
+    d_a = np.stack([-sa * cb, ca * cb, zero], axis=-1)
+    d_b = np.stack([-ca * sb, -sa * sb, -cb], axis=-1)
+    return d, d_a, d_b, (ca, sa, cb, sb)
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """N nodes over [0, tf], piecewise-constant controls, RK4 with ``substeps`` an interval."""
+
+    nodes: int
+    tf: float
+    substeps: int = 4
+
+    def __post_init__(self):
+        if self.nodes < 2:
+            raise ValueError(f"need at least 2 nodes, got {self.nodes}")
+        if not (np.isfinite(self.tf) and self.tf > 0):
+            raise ValueError(f"final time must be finite and > 0 s, got {self.tf}")
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
+        points = 2 * self.substeps + 1
+        dt = self.h / self.substeps
+        simpson = np.ones(points)
+        simpson[1:-1:2] = 4.0
+        simpson[2:-1:2] = 2.0
+        object.__setattr__(self, "_tau", np.linspace(0.0, self.h, points))
+        object.__setattr__(self, "_w", simpson * dt / 6.0)
+
+    @property
+    def intervals(self) -> int:
+        return self.nodes - 1
+
+    @property
+    def h(self) -> float:
+        """Interval length (s)."""
+        return self.tf / (self.nodes - 1)
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.linspace(0.0, self.tf, self.nodes)
+
+    def cost(self, controls: np.ndarray, weight: np.ndarray) -> float:
+        """sum_k h u_k' R u_k: the integral of u'Ru for piecewise-constant controls."""
+        return float(self.h * np.einsum("ki,ij,kj->", controls, weight, controls))
+
+    def _angles(self, start, controls):
+        h = self.h
+        alpha = start[0] + h * np.concatenate([[0.0], np.cumsum(controls[:, 0])])
+        beta = start[1] + h * np.concatenate([[0.0], np.cumsum(controls[:, 1])])
+        a = alpha[:-1, None] + self._tau[None, :] * controls[:, 0:1]
+        b = beta[:-1, None] + self._tau[None, :] * controls[:, 1:2]
+        return alpha, beta, a, b
+
+    def rollout(self, start, controls) -> np.ndarray:
+        """Node states (N, 5) from the start state and controls (N-1, 3)."""
+        alpha, beta, a, b = self._angles(start, controls)
+        d = _directions(a, b)[0]
+        steps = controls[:, 2:3] * np.einsum("j,kjc->kc", self._w, d)
+        pos = start[2:5] + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+        return np.column_stack([alpha, beta, pos])
+
+    def jacobians(self, start, controls):
+        """States (N, 5) and the interval maps' Jacobians A (N-1, 5, 5), B (N-1, 5, 3)."""
+        alpha, beta, a, b = self._angles(start, controls)
+        d, d_a, d_b, _ = _directions(a, b)
+        w, wt = self._w, self._w * self._tau
+        u3 = controls[:, 2:3]
+        g = np.einsum("j,kjc->kc", w, d)
+        steps = u3 * g
+        pos = start[2:5] + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+        states = np.column_stack([alpha, beta, pos])
+        m = len(controls)
+        A = np.broadcast_to(np.eye(5), (m, 5, 5)).copy()
+        A[:, 2:5, 0] = u3 * np.einsum("j,kjc->kc", w, d_a)
+        A[:, 2:5, 1] = u3 * np.einsum("j,kjc->kc", w, d_b)
+        B = np.zeros((m, 5, 3))
+        B[:, 0, 0] = self.h
+        B[:, 1, 1] = self.h
+        B[:, 2:5, 0] = u3 * np.einsum("j,kjc->kc", wt, d_a)
+        B[:, 2:5, 1] = u3 * np.einsum("j,kjc->kc", wt, d_b)
+        B[:, 2:5, 2] = g
+        return states, A, B
+
+    def lagrangian_hessians(self, states, controls, lam_next) -> np.ndarray:
+        """Hessians (N-1, 8, 8) of lam_{k+1}' F(x_k, u_k) in (x_k, u_k) = (a, b, x, y, z, u1, u2, u3).
+
+        ``lam_next`` (N-1, 5) holds the multiplier of each interval's end state.
+        """
+        a = states[:-1, 0:1] + self._tau[None, :] * controls[:, 0:1]
+        b = states[:-1, 1:2] + self._tau[None, :] * controls[:, 1:2]
+        ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+        c = lam_next[:, None, 2:5]                       # (M, 1, 3) position multipliers
+        cx, cy, cz = c[..., 0], c[..., 1], c[..., 2]
+        e_aa = -cx * ca * cb - cy * sa * cb               # c . d_aa
+        e_ab = cx * sa * sb - cy * ca * sb                # c . d_ab
+        e_bb = -cx * ca * cb - cy * sa * cb + cz * sb     # c . d_bb
+        e_a = -cx * sa * cb + cy * ca * cb                # c . d_a
+        e_b = -cx * ca * sb - cy * sa * sb - cz * cb      # c . d_b
+        E = np.stack([e_aa, e_ab, e_bb, e_a, e_b], axis=-1)   # (M, J, 5)
+        w, tau = self._w, self._tau
+        s0, s1, s2 = (np.einsum("j,kjq->kq", w * tau**p, E) for p in (0, 1, 2))
+        u3 = controls[:, 2]
+        m = len(controls)
+        H = np.zeros((m, 8, 8))
+        ia, ib, i1, i2, i3 = 0, 1, 5, 6, 7
+
+        def put(i, j, v):
+            H[:, i, j] = v
+            H[:, j, i] = v
+
+        put(ia, ia, u3 * s0[:, 0])
+        put(ia, ib, u3 * s0[:, 1])
+        put(ib, ib, u3 * s0[:, 2])
+        put(ia, i1, u3 * s1[:, 0])
+        put(ia, i2, u3 * s1[:, 1])
+        put(ib, i1, u3 * s1[:, 1])
+        put(ib, i2, u3 * s1[:, 2])
+        put(i1, i1, u3 * s2[:, 0])
+        put(i1, i2, u3 * s2[:, 1])
+        put(i2, i2, u3 * s2[:, 2])
+        put(ia, i3, s0[:, 3])
+        put(ib, i3, s0[:, 4])
+        put(i1, i3, s1[:, 3])
+        put(i2, i3, s1[:, 4])
+        return H
+
+
+def costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
+    """Backward adjoint lam_k = A_k' lam_{k+1}, lam_N = ``lam_final``: shape (N, 5).
+
+    Exact for a cost that does not depend on the state (as here: only u'Ru).
+    """
+    m = len(A)
+    lam = np.empty((m + 1, A.shape[1]))
+    lam[m] = lam_final
+    for k in range(m - 1, -1, -1):
+        lam[k] = A[k].T @ lam[k + 1]
+    return lam

@@ -1,0 +1,404 @@
+"""DPIP: dynamic programming with interior points (thesis ch. VII.C-E).
+
+Sequential quadratic programming on the discretised manoeuvre problem of
+:mod:`missionsim.planning.discretise` (Dohrmann & Robinett, JOTA 1997 and 1999):
+
+    min  sum_k h u_k' R u_k
+    s.t. x_{k+1} = F(x_k, u_k)  (RK4 of eq. 5.23),  x_0 = start,
+         beta_N, x_N, y_N, z_N = the target's  (final heading free),
+         u3_k >= u3_min  (forward motion only)  and optional bounds lo <= u_k <= hi.
+
+Each outer (SQP) iteration linearises the dynamics about the rolled-out trajectory and
+builds the *exact* Hessian of the Lagrangian (cost Hessian 2hR plus the costate-weighted
+second derivatives of the RK4 interval maps; costates from the adjoint of the current
+terminal multipliers), so the method is Newton's, not Gauss-Newton. The QP subproblem,
+with the control bounds, is solved by a primal-dual interior-point method (Mehrotra
+predictor-corrector); every interior-point step is one Riccati recursion
+(:mod:`missionsim.planning.riccati`), O(N). The SQP step is damped by backtracking on an
+l1 merit function, J + rho |psi|_1, and the trajectory is always the nonlinear rollout of
+the controls, so the dynamics hold exactly at every iterate.
+
+Iterations counted and reported are the outer SQP iterations (as the thesis's tables
+count them: "this does not account for the subproblems computed by the interior
+points", VII.F); the interior-point steps are reported separately in ``info``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from missionsim.planning import riccati
+from missionsim.planning.base import Manoeuvre
+from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
+
+N_STATES, N_CONTROLS, N_TERMINAL = 5, 3, len(TERMINAL_INDEX)
+
+
+def thesis_first_guess(start, target, intervals: int) -> np.ndarray:
+    """The thesis's first control history (VII.D): u1 = +1 if the target lies to the
+    left of the body, -1 to the right, u2 = 0, u3 = 1 throughout.
+
+    A target on the body's nose line gets u1 = 0 when it is ahead and u1 = +1 (turn
+    left; either side is as good) otherwise. Straight above, below or behind, a straight
+    first guess would make the first QP infeasible: its linearisation cannot shorten x
+    below u3_min * tf without turning.
+    """
+    alpha = float(start[0])
+    dx, dy = float(target[2] - start[2]), float(target[3] - start[3])
+    ahead = np.cos(alpha) * dx + np.sin(alpha) * dy
+    left = -np.sin(alpha) * dx + np.cos(alpha) * dy
+    scale = max(1e-9, 1e-9 * np.hypot(dx, dy))
+    if left > scale:
+        u1 = 1.0
+    elif left < -scale:
+        u1 = -1.0
+    else:
+        u1 = 0.0 if ahead > scale else 1.0
+    guess = np.zeros((intervals, N_CONTROLS))
+    guess[:, 0] = u1
+    guess[:, 2] = 1.0
+    return guess
+
+
+@dataclass
+class _QPResult:
+    d: np.ndarray
+    nu: np.ndarray
+    z_lo: np.ndarray
+    z_hi: np.ndarray
+    iterations: int
+    ok: bool
+    reason: str = ""
+
+
+@dataclass
+class DPIPPlanner:
+    """The thesis's DPIP path planner behind the ``Planner`` protocol.
+
+    ``tol``: KKT tolerance (stationarity per unit time, final-constraint error and
+    complementarity); ``max_iterations``: SQP iteration limit (always respected);
+    ``nodes``: N (N - 1 control intervals); ``substeps``: RK4 steps an interval;
+    ``u3_min``: the forward-motion bound (m/s); ``lower``/``upper``: optional control
+    bounds [u1, u2, u3] (None or +-inf entries mean unbounded); ``weight``: R (3x3,
+    identity by default).
+    """
+
+    tol: float = 1e-8
+    max_iterations: int = 50
+    nodes: int = 25
+    substeps: int = 4
+    u3_min: float = 0.01
+    lower: tuple | None = None
+    upper: tuple | None = None
+    weight: np.ndarray | None = None
+    max_inner_iterations: int = 100
+    name: str = "dpip"
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    # ---- public -------------------------------------------------------------------
+    def plan(self, start, target, tf: float, initial_controls=None) -> Manoeuvre:
+        """Plan from ``start`` to ``target`` (both [alpha, beta, x, y, z]) in ``tf`` s."""
+        t0 = time.perf_counter()
+        start, target, tf = _validated(start, target, tf)
+        disc = self._discretisation(tf)
+        lo, hi = self._bounds()
+        verdict = _reachability(start, target, tf, lo, hi)
+        guess = (thesis_first_guess(start, target, disc.intervals) if initial_controls is None
+                 else np.array(initial_controls, dtype=float).reshape(disc.intervals, 3))
+        guess = _interior(guess, lo, hi)
+        if verdict:
+            return self._result(disc, start, target, guess, 0, False, verdict, t0, {}, lo, hi)
+        return self._solve(disc, start, target, guess, lo, hi, t0)
+
+    # ---- set-up -------------------------------------------------------------------
+    def _discretisation(self, tf: float) -> Discretisation:
+        key = (int(self.nodes), float(tf), int(self.substeps))
+        disc = self._cache.get(key)
+        if disc is None:
+            disc = self._cache[key] = Discretisation(*key)
+        return disc
+
+    def _bounds(self):
+        lo = np.full(3, -np.inf) if self.lower is None else np.array(self.lower, float)
+        hi = np.full(3, np.inf) if self.upper is None else np.array(self.upper, float)
+        lo = np.where(np.isnan(lo), -np.inf, lo)
+        hi = np.where(np.isnan(hi), np.inf, hi)
+        lo[2] = max(lo[2], self.u3_min)
+        if np.any(lo >= hi):
+            raise ValueError(f"empty control box: lower {lo.tolist()} vs upper {hi.tolist()}")
+        return lo, hi
+
+    def _weight(self) -> np.ndarray:
+        return np.eye(3) if self.weight is None else np.asarray(self.weight, float)
+
+    # ---- the SQP loop ---------------------------------------------------------------
+    def _solve(self, disc, start, target, U, lo, hi, t0) -> Manoeuvre:
+        R = self._weight()
+        h = disc.h
+        Psi = np.zeros((N_TERMINAL, N_STATES))
+        Psi[np.arange(N_TERMINAL), TERMINAL_INDEX] = 1.0
+        penalty = 0.0
+        goal = target[list(TERMINAL_INDEX)]
+        nu = np.zeros(N_TERMINAL)
+        z_lo = z_hi = None
+        rho = 1.0
+        inner_total, backtracks, regularised = 0, 0, 0
+        X, A, B = disc.jacobians(start, U)
+        reason, converged, it = "", False, 0
+        kkt = {}
+        for it in range(1, self.max_iterations + 1):
+            psi = X[-1, list(TERMINAL_INDEX)] - goal
+            lam = _costates(A, Psi.T @ nu)
+            Hst = disc.lagrangian_hessians(X, U, lam[1:])
+            Hst[:, 5:, 5:] += 2.0 * h * R
+            grad = 2.0 * h * U @ R.T
+            G, Haug = riccati.augmented_system(A, B, Hst[:, :5, :5], Hst[:, :5, 5:],
+                                               Hst[:, 5:, 5:], N_TERMINAL)
+            qp, penalty, shift = self._qp(G, Haug, Psi, grad, U, lo, hi, psi, z_lo, z_hi, h,
+                                          penalty)
+            regularised += shift > 0
+            inner_total += qp.iterations
+            if not qp.ok:
+                reason = f"QP subproblem failed at SQP iteration {it}: {qp.reason}"
+                break
+            d = qp.d
+            # l1 merit: J + rho |psi|_1, rho above the QP's multipliers.
+            rho = max(rho, 1.5 * float(np.max(np.abs(qp.nu))) + 1e-6)
+            merit0 = disc.cost(U, R) + rho * np.abs(psi).sum()
+            slope = float(np.sum(grad * d)) - rho * np.abs(psi).sum()
+            step, U_new = 1.0, None
+            for _ in range(40):
+                U_try = U + step * d
+                X_try = disc.rollout(start, U_try)
+                psi_try = X_try[-1, list(TERMINAL_INDEX)] - goal
+                merit = disc.cost(U_try, R) + rho * np.abs(psi_try).sum()
+                if merit <= merit0 + 1e-4 * step * min(slope, 0.0) + 1e-13 * abs(merit0):
+                    U_new = U_try
+                    break
+                step *= 0.5
+                backtracks += 1
+            if U_new is None:
+                reason = f"line search failed at SQP iteration {it}"
+                break
+            U = U_new
+            nu = nu + step * (qp.nu - nu)
+            z_lo = qp.z_lo if z_lo is None else z_lo + step * (qp.z_lo - z_lo)
+            z_hi = qp.z_hi if z_hi is None else z_hi + step * (qp.z_hi - z_hi)
+            X, A, B = disc.jacobians(start, U)
+            kkt = _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi)
+            if max(kkt.values()) <= self.tol:
+                converged = True
+                reason = f"converged: KKT error {max(kkt.values()):.2e} <= tol {self.tol:g}"
+                break
+        else:
+            reason = (f"iteration limit {self.max_iterations} reached: KKT error "
+                      f"{max(kkt.values()) if kkt else float('nan'):.2e}")
+        info = {"inner_iterations": inner_total, "backtracks": backtracks,
+                "regularised_iterations": int(regularised), "nu": nu.tolist(),
+                "kkt": {k: float(v) for k, v in kkt.items()}, "merit_rho": rho,
+                "terminal_penalty": penalty}
+        return self._result(disc, start, target, U, it, converged, reason, t0, info, lo, hi)
+
+    def _result(self, disc, start, target, U, iterations, converged, reason, t0, info,
+                lo, hi) -> Manoeuvre:
+        X = disc.rollout(start, U)
+        goal = target[list(TERMINAL_INDEX)]
+        error = float(np.max(np.abs(X[-1, list(TERMINAL_INDEX)] - goal)))
+        bound_violation = float(np.max(np.maximum(lo - U, U - hi)))
+        return Manoeuvre(
+            times=disc.times, states=X, controls=U, cost=disc.cost(U, self._weight()),
+            iterations=int(iterations), constraint_error=max(error, bound_violation, 0.0),
+            converged=bool(converged), reason=reason, method=self.name,
+            seconds=time.perf_counter() - t0, info=info)
+
+    # ---- the QP subproblem: primal-dual interior point, Riccati steps ---------------
+    def _qp(self, G, Haug, Psi, grad, U, lo, hi, psi, z_lo, z_hi, h, penalty):
+        """Solve the SQP step's QP, convexifying when a stage's Q_uu is not positive definite.
+
+        First remedy: a terminal penalty 1/2 c |Psi dx_N + psi|^2 in the QP. It vanishes at
+        the QP's solution (the terminal equality holds exactly there), so it changes neither
+        the step nor the multipliers, yet by Finsler's lemma it makes every Q_uu positive
+        definite once c is large enough whenever the Hessian is positive definite on the
+        constraints' null space. Only if that fails is the control Hessian shifted
+        (Levenberg-Marquardt), which does change the step.
+        """
+        shift = 0.0
+        tries = [(penalty * 10.0**i, 0.0) for i in range(5)] if penalty > 0 else \
+            [(0.0, 0.0)] + [(10.0**i, 0.0) for i in range(5)]
+        tries += [(tries[-1][0], 1e-4 * h * 10.0**i) for i in range(8)]
+        for penalty, shift in tries:
+            P_terminal = riccati.terminal_matrix(Psi, penalty * Psi.T @ Psi)
+            q_terminal = penalty * Psi.T @ psi
+            try:
+                qp = self._interior_point(G, Haug, P_terminal, q_terminal, grad, U, lo, hi,
+                                          psi, z_lo, z_hi, h, shift)
+                return qp, penalty, shift
+            except riccati.NotPositiveDefinite:
+                continue
+            except np.linalg.LinAlgError as exc:
+                return _QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
+                                 f"terminal constraints not controllable ({exc})"), penalty, shift
+        return (_QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
+                          "Hessian could not be convexified"), penalty, shift)
+
+    def _interior_point(self, G, Haug, P_terminal, q_terminal, grad, U, lo, hi, psi, z_lo,
+                        z_hi, h, shift) -> _QPResult:
+        has_lo = np.broadcast_to(np.isfinite(lo), U.shape)
+        has_hi = np.broadcast_to(np.isfinite(hi), U.shape)
+        lo_f = np.where(np.isfinite(lo), lo, 0.0)
+        hi_f = np.where(np.isfinite(hi), hi, 0.0)
+        d = np.zeros_like(U)
+        s_lo = np.where(has_lo, U - lo_f, 1.0)
+        s_hi = np.where(has_hi, hi_f - U, 1.0)
+        mu0 = 1e-3 * h
+        z_lo = np.where(has_lo, mu0 / s_lo if z_lo is None else np.maximum(z_lo, 1e-12 * h), 0.0)
+        z_hi = np.where(has_hi, mu0 / s_hi if z_hi is None else np.maximum(z_hi, 1e-12 * h), 0.0)
+        n_ineq = max(1, int(has_lo.sum() + has_hi.sum()))
+        mu_target = 0.1 * self.tol * h
+        residual = 1.0
+        nu = np.zeros(N_TERMINAL)
+        for it in range(1, self.max_inner_iterations + 1):
+            sig = z_lo / s_lo + z_hi / s_hi
+            fac = riccati.factor_augmented(G, Haug, P_terminal, N_STATES, N_TERMINAL,
+                                           huu_shift=sig + shift)
+
+            it_state = (fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi, q_terminal)
+            mu = float((s_lo * z_lo * has_lo).sum() + (s_hi * z_hi * has_hi).sum()) / n_ineq
+            zero = np.zeros_like(U)
+            dd, dz_lo, dz_hi, _ = _newton(it_state, zero, zero)
+            a_aff = _max_step([(s_lo, dd, has_lo), (s_hi, -dd, has_hi),
+                               (z_lo, dz_lo, has_lo), (z_hi, dz_hi, has_hi)], 1.0)
+            mu_aff = float(((s_lo + a_aff * dd) * (z_lo + a_aff * dz_lo) * has_lo).sum()
+                           + ((s_hi - a_aff * dd) * (z_hi + a_aff * dz_hi) * has_hi).sum())
+            mu_aff /= n_ineq
+            sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
+            target_mu = max(sigma * mu, mu_target)
+            t_lo = np.where(has_lo, target_mu - dd * dz_lo, 0.0)
+            t_hi = np.where(has_hi, target_mu + dd * dz_hi, 0.0)
+            dd, dz_lo, dz_hi, nu_new = _newton(it_state, t_lo, t_hi)
+            frac = max(0.99, 1.0 - mu)
+            alpha = _max_step([(s_lo, dd, has_lo), (s_hi, -dd, has_hi),
+                               (z_lo, dz_lo, has_lo), (z_hi, dz_hi, has_hi)], frac)
+            d = d + alpha * dd
+            z_lo = z_lo + alpha * dz_lo
+            z_hi = z_hi + alpha * dz_hi
+            nu = nu + alpha * (nu_new - nu)
+            # NOTE: the slacks are iterated, not recomputed from U + d, so that they keep
+            # their relative precision when a bound is active (s ~ 1e-10 against u3 ~ 0.01).
+            s_lo = np.where(has_lo, s_lo + alpha * dd, 1.0)
+            s_hi = np.where(has_hi, s_hi - alpha * dd, 1.0)
+            residual *= 1.0 - alpha
+            mu = float((s_lo * z_lo * has_lo).sum() + (s_hi * z_hi * has_hi).sum()) / n_ineq
+            if residual <= 1e-12 and mu <= 2.0 * mu_target:
+                return _QPResult(d, nu, z_lo, z_hi, it, True)
+            if not np.all(np.isfinite(d)) or float(np.max(np.abs(nu))) > 1e12:
+                return _QPResult(d, nu, z_lo, z_hi, it, False,
+                                 "interior-point iterates diverged (infeasible QP: target "
+                                 "unreachable within the control bounds?)")
+        return _QPResult(d, nu, z_lo, z_hi, self.max_inner_iterations, False,
+                         f"interior point did not converge in {self.max_inner_iterations} steps "
+                         f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
+                         "unreachable within the control bounds?)")
+
+
+# ---- helpers ----------------------------------------------------------------------
+def _validated(start, target, tf):
+    start = np.asarray(start, dtype=float).reshape(-1)
+    target = np.asarray(target, dtype=float).reshape(-1)
+    if start.shape != (5,) or target.shape != (5,):
+        raise ValueError("start and target must be states [alpha, beta, x, y, z] (5 values)")
+    if not np.all(np.isfinite(start)):
+        raise ValueError(f"start state is not finite: {start.tolist()}")
+    # the target's heading is free, so only its constrained entries must be finite
+    if not np.all(np.isfinite(target[list(TERMINAL_INDEX)])):
+        raise ValueError(f"target pitch/position is not finite: {target.tolist()}")
+    tf = float(tf)
+    if not (np.isfinite(tf) and tf > 0):
+        raise ValueError(f"final time must be finite and > 0 s, got {tf}")
+    return start, target, tf
+
+
+def _reachability(start, target, tf, lo, hi) -> str:
+    """A reason string if the target is provably out of reach under the bounds, else ''."""
+    dist = float(np.linalg.norm(target[2:5] - start[2:5]))
+    vmax = hi[2]
+    if np.isfinite(vmax) and dist > vmax * tf * (1.0 + 1e-12):
+        return (f"unreachable: distance {dist:.3g} m exceeds max speed {vmax:g} m/s x "
+                f"tf {tf:g} s")
+    dbeta = float(target[1] - start[1])
+    rate = hi[1] if dbeta > 0 else -lo[1]
+    if np.isfinite(rate) and abs(dbeta) > rate * tf * (1.0 + 1e-12):
+        return f"unreachable: pitch change {dbeta:.3g} rad exceeds pitch-rate bound x tf"
+    return ""
+
+
+def _interior(U, lo, hi) -> np.ndarray:
+    """Move a first guess strictly inside the control box (margin: 1% of a finite box
+    width, at most 1e-3)."""
+    U = np.array(U, dtype=float)
+    width = hi - lo
+    margin = np.where(np.isfinite(width), np.minimum(0.01 * np.where(np.isfinite(width),
+                                                                    width, 0.0), 1e-3), 1e-3)
+    return np.clip(U, lo + margin, hi - margin)
+
+
+def _newton(state, t_lo, t_hi):
+    """One primal-dual Newton step of the QP's barrier problem (one Riccati solve).
+
+    Complementarity targets ``t_lo``/``t_hi`` (mu, or Mehrotra's corrected values); the
+    linear term of the LQ problem folds in the barrier gradient and the dual update
+    z_new = t/s - (z/s) ds, so the LQ solution is the new QP iterate itself.
+    """
+    fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi, q_terminal = state
+    sig_lo, sig_hi = z_lo / s_lo, z_hi / s_hi
+    b = grad - t_lo / s_lo + t_hi / s_hi - (sig_lo + sig_hi) * d
+    zeros_x = np.zeros((len(d), N_STATES))
+    _, d_new, nu_new = riccati.solve(fac, zeros_x, b, psi, q_terminal)
+    dd = d_new - d
+    dz_lo = np.where(has_lo, t_lo / s_lo - sig_lo * dd - z_lo, 0.0)
+    dz_hi = np.where(has_hi, t_hi / s_hi + sig_hi * dd - z_hi, 0.0)
+    return dd, dz_lo, dz_hi, nu_new
+
+
+def _max_step(pairs, frac: float) -> float:
+    """Largest alpha in (0, 1] keeping every v + alpha dv >= (1 - frac) v (masked)."""
+    alpha = 1.0
+    for v, dv, mask in pairs:
+        neg = mask & (dv < 0)
+        if np.any(neg):
+            alpha = min(alpha, float(np.min(-frac * v[neg] / dv[neg])))
+    return alpha
+
+
+def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
+    """Adjoint lam_k = A_k' lam_{k+1} for eq. 5.23's interval maps (cost free of states).
+
+    # NOTE: shaped for speed. A_k = I except the (x, y, z) x (alpha, beta) block, so the
+    # position costates are constant and the angle costates are reversed cumulative sums.
+    """
+    m_st = len(A)
+    lam = np.empty((m_st + 1, N_STATES))
+    lam[:, 2:5] = lam_final[2:5]
+    incr = np.einsum("kpa,p->ka", A[:, 2:5, 0:2], lam_final[2:5])
+    tail = np.cumsum(incr[::-1], axis=0)[::-1]
+    lam[:m_st, 0:2] = lam_final[0:2] + tail
+    lam[m_st, 0:2] = lam_final[0:2]
+    return lam
+
+
+def _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi) -> dict:
+    """Stationarity (per unit time), final-constraint and complementarity errors."""
+    h = disc.h
+    lam = _costates(A, Psi.T @ nu)
+    stat = 2.0 * h * U @ R.T + np.einsum("kia,ki->ka", B, lam[1:])
+    has_lo, has_hi = np.isfinite(lo), np.isfinite(hi)
+    stat = stat - np.where(has_lo, z_lo, 0.0) + np.where(has_hi, z_hi, 0.0)
+    s_lo = np.where(has_lo, U - np.where(has_lo, lo, 0.0), 0.0)
+    s_hi = np.where(has_hi, np.where(has_hi, hi, 0.0) - U, 0.0)
+    comp = max(float(np.max(np.abs(s_lo * z_lo))), float(np.max(np.abs(s_hi * z_hi))))
+    feas = float(np.max(np.abs(X[-1, list(TERMINAL_INDEX)] - goal)))
+    return {"stationarity": float(np.max(np.abs(stat))) / h, "feasibility": feas,
+            "complementarity": comp / h}
