@@ -11,6 +11,18 @@ Neither knows the search algorithm* (DESIGN.md).
 - The :class:`Channel` (``missionsim.comms.channel``) computes airtime, propagation delay,
   loss and collisions, and calls ``node.deliver(packet, t)`` on each receiver that gets it.
 - Protocols register themselves by ``kind`` (``missionsim.comms.registry``).
+
+Conventions both sides rely on (documented additions; the classes are unchanged):
+
+- Node ids are unique ints; protocols order nodes by id (the round robin's turn order).
+- ``Packet.n_bytes`` is the payload the packet carries (header + readings), at least
+  ``ChannelSpec.payload_bytes(len(readings))``; build packets with
+  ``missionsim.comms.make_packet``, which computes it. The channel pads it to modem frames.
+- The mission calls ``notify_new_data(node_id, t)`` each time a node's Mylightdata gains a
+  reading. A protocol never calls back into the node from inside that call: it takes the
+  packet later (at the earliest at the end of the same instant).
+- ``take_packet`` is called only on alive nodes, and only when the packet will be sent at
+  once; ``deliver`` is called only on alive nodes, never with the node's own packet.
 """
 
 from __future__ import annotations

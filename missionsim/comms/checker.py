@@ -174,12 +174,12 @@ def _check_transmissions(run: TeamRun) -> None:
             _fail(f"node {sender} started at {t:.3f} s while its previous transmission "
                   f"was on air until {last_end[sender]:.3f} s")
         last_end[sender] = t + air
-    if len(seen) != len(taken):
-        _fail(f"{len(taken) - len(seen)} packets were taken (Mylightdata wiped) but never "
-              "transmitted")
     for node in run.nodes:
         if node.violations:
             _fail(node.violations[0])
+    if len(seen) != len(taken):
+        _fail(f"{len(taken) - len(seen)} packets were taken (Mylightdata wiped) but never "
+              "transmitted")
     if run.recorder.count("broadcast_start") != len(run.channel.sent):
         _fail("the recorder's broadcast_start rows do not match the transmissions")
 
