@@ -40,6 +40,8 @@ class SearchSpec(Spec):
         "the gradient of a least-squares plane (if that is well posed), 'hold' stays put")
     history_updates: int = Field(
         8, ge=1, description="history/trust_region: how many past updates' readings to fit")
+    update_period_s: float = Field(
+        1.0, gt=0, description="point-mass model: simulated time one update stands for (s)")
     update_order: Literal["sequential", "simultaneous"] = Field(
         "sequential", description="sequential: robots move one after another within an "
         "update, each using the latest readings (II.A: 'move robot i ... then the next "

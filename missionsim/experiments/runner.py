@@ -1,0 +1,60 @@
+"""One run of a scenario, whatever its model, as one result row (and optionally events).
+
+This is the unit of work of sweeps and of ``missionsim run``: it takes only picklable
+inputs (a validated ``Scenario`` and a run index) and touches no global state, so it can
+execute in this process, a worker process or a Dask worker with identical results.
+"""
+
+from __future__ import annotations
+
+import time
+
+import pandas as pd
+
+from missionsim import __version__
+
+
+def run_one(scenario, run: int = 0, *, events: bool = False) -> tuple[dict, pd.DataFrame | None]:
+    """Simulate run ``run`` of ``scenario``; returns (summary row, event table or None).
+
+    The row always has: ``run``, ``seed``, ``converged``, ``updates``, ``sim_time_s``,
+    ``wall_time_s``; models add their own metrics.
+    """
+    start = time.perf_counter()
+    if scenario.model == "pointmass":
+        row, frame = _pointmass(scenario, run, events)
+    elif scenario.model == "mission":
+        row, frame = _mission(scenario, run, events)
+    else:  # pragma: no cover - the scenario model forbids other values
+        raise ValueError(f"unknown model {scenario.model!r}")
+    row = {"run": int(run), "seed": int(scenario.seed), **row,
+           "wall_time_s": time.perf_counter() - start}
+    return row, frame
+
+
+def _pointmass(scenario, run, events):
+    from missionsim import pointmass
+
+    err = scenario.errors
+    spec = pointmass.RunSpec(run, err.sensor_noise_pct, err.position_m, err.heading_deg)
+    res = pointmass.simulate(scenario, [spec], trace=events)
+    updates = int(res.updates[0])
+    row = {"converged": bool(res.converged[0]), "updates": updates,
+           "sim_time_s": updates * scenario.search.update_period_s,
+           "lower_bound": int(res.lower_bound[0])}
+    return row, res.trace
+
+
+def _mission(scenario, run, events):
+    from missionsim.log import Recorder
+    from missionsim.mission.run import simulate_mission
+
+    recorder = Recorder(run)
+    row = simulate_mission(scenario, run, recorder)
+    return dict(row), (recorder.frame() if events else None)
+
+
+def summary(scenario, row: dict) -> dict:
+    """The ``summary.json`` of one run."""
+    return {**row, "scenario": scenario.name, "scenario_hash": scenario.digest(),
+            "model": scenario.model, "version": __version__}
