@@ -83,7 +83,11 @@ class DPIPPlanner:
     ``nodes``: N (N - 1 control intervals); ``substeps``: RK4 steps an interval;
     ``u3_min``: the forward-motion bound (m/s); ``lower``/``upper``: optional control
     bounds [u1, u2, u3] (None or +-inf entries mean unbounded); ``weight``: R (3x3,
-    identity by default).
+    identity by default); ``multiplier_guess``: "zeros" (the thesis's first guess
+    for the Lagrange multipliers, the default) or "least-squares" (the terminal multipliers that
+    best satisfy stationarity at the first guess, so the very first step is already
+    a full Newton step); ``max_step``: recompute a QP step longer than this (inf-norm
+    of the control change) with a shifted Hessian, a crude trust region (off by default).
     """
 
     tol: float = 1e-8
@@ -95,6 +99,8 @@ class DPIPPlanner:
     upper: tuple | None = None
     weight: np.ndarray | None = None
     max_inner_iterations: int = 100
+    multiplier_guess: str = "zeros"
+    max_step: float = float("inf")
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -146,7 +152,10 @@ class DPIPPlanner:
         z_lo = z_hi = None
         rho = 1.0
         inner_total, backtracks, regularised = 0, 0, 0
+        history: list[dict] = []
         X, A, B = disc.jacobians(start, U)
+        if self.multiplier_guess == "least-squares":
+            nu = _least_squares_multipliers(A, B, Psi, 2.0 * h * U @ R.T)
         reason, converged, it = "", False, 0
         kkt = {}
         for it in range(1, self.max_iterations + 1):
@@ -189,6 +198,9 @@ class DPIPPlanner:
             z_hi = qp.z_hi if z_hi is None else z_hi + step * (qp.z_hi - z_hi)
             X, A, B = disc.jacobians(start, U)
             kkt = _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi)
+            history.append({"step": step, "inner": qp.iterations, "penalty": penalty,
+                            "shift": shift, "d_max": float(np.max(np.abs(d))),
+                            "kkt": max(kkt.values()), "cost": disc.cost(U, R)})
             if max(kkt.values()) <= self.tol:
                 converged = True
                 reason = f"converged: KKT error {max(kkt.values()):.2e} <= tol {self.tol:g}"
@@ -199,7 +211,7 @@ class DPIPPlanner:
         info = {"inner_iterations": inner_total, "backtracks": backtracks,
                 "regularised_iterations": int(regularised), "nu": nu.tolist(),
                 "kkt": {k: float(v) for k, v in kkt.items()}, "merit_rho": rho,
-                "terminal_penalty": penalty}
+                "terminal_penalty": penalty, "history": history}
         return self._result(disc, start, target, U, it, converged, reason, t0, info, lo, hi)
 
     def _result(self, disc, start, target, U, iterations, converged, reason, t0, info,
@@ -226,21 +238,31 @@ class DPIPPlanner:
         (Levenberg-Marquardt), which does change the step.
         """
         shift = 0.0
-        tries = [(penalty * 10.0**i, 0.0) for i in range(5)] if penalty > 0 else \
-            [(0.0, 0.0)] + [(10.0**i, 0.0) for i in range(5)]
-        tries += [(tries[-1][0], 1e-4 * h * 10.0**i) for i in range(8)]
-        for penalty, shift in tries:
+        base = [penalty] if penalty > 0 else [0.0, 1.0]
+        tries = [(c, 0.0) for c in base] + [(base[-1] * 10.0**i, 0.0) for i in (1, 2, 3, 4)]
+        shifts = [(None, 1e-3 * 4.0**i) for i in range(10)]
+        best = None
+        for penalty, shift in tries + shifts:
+            if penalty is None:  # shifted tries keep the last penalty tried
+                penalty = best[1] if best else tries[-1][0]
             P_terminal = riccati.terminal_matrix(Psi, penalty * Psi.T @ Psi)
             q_terminal = penalty * Psi.T @ psi
             try:
                 qp = self._interior_point(G, Haug, P_terminal, q_terminal, grad, U, lo, hi,
-                                          psi, z_lo, z_hi, h, shift)
-                return qp, penalty, shift
+                                          psi, z_lo, z_hi, h, shift * h)
+                # a crude trust region: an overlong step (far from the solution, nearly
+                # singular reduced Hessian) is recomputed with a larger shift
+                if not qp.ok or float(np.max(np.abs(qp.d))) <= self.max_step or shift >= 200:
+                    return qp, penalty, shift * h
+                best = (qp, penalty, shift * h)
+                continue
             except riccati.NotPositiveDefinite:
                 continue
             except np.linalg.LinAlgError as exc:
                 return _QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
                                  f"terminal constraints not controllable ({exc})"), penalty, shift
+        if best is not None:
+            return best
         return (_QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
                           "Hessian could not be convexified"), penalty, shift)
 
@@ -387,6 +409,17 @@ def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
     lam[:m_st, 0:2] = lam_final[0:2] + tail
     lam[m_st, 0:2] = lam_final[0:2]
     return lam
+
+
+def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
+    """nu minimising |grad + (d psi / d u)' nu|: the classic first multiplier estimate."""
+    cols = []
+    for row in Psi:  # one adjoint pass per terminal equality (4 here)
+        lam = _costates(A, row)
+        cols.append(np.einsum("kia,ki->ka", B, lam[1:]).ravel())
+    jac_t = np.array(cols).T                       # (M*3, c)
+    nu, *_ = np.linalg.lstsq(jac_t, -grad.ravel(), rcond=None)
+    return nu
 
 
 def _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi) -> dict:

@@ -1,0 +1,107 @@
+"""Independent reference solvers on DPIP's discretisation: CasADi + IPOPT or FATROP.
+
+The NLP is built here from scratch in CasADi SX (multiple shooting: node states and
+interval controls as variables, RK4 with the same sub-steps written out symbolically),
+so it shares nothing with DPIP's code but the problem statement: piecewise-constant
+controls on N - 1 intervals, cost sum h u'u, u3 >= u3_min, final beta/x/y/z fixed.
+CasADi is a development dependency, imported only here.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _casadi():
+    try:
+        import casadi
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("the reference solvers need casadi (pip install casadi)") from exc
+    return casadi
+
+
+@dataclass
+class CasadiReference:
+    """``solve(start, target, u_guess)`` on N nodes over tf with ``solver`` ipopt|fatrop."""
+
+    nodes: int
+    tf: float
+    solver: str = "ipopt"
+    substeps: int = 4
+    u3_min: float = 0.01
+    tol: float = 1e-10
+    _built: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        self._build()
+
+    def _build(self):
+        ca = _casadi()
+        m, sub = self.nodes - 1, self.substeps
+        h = self.tf / m
+        q, u = ca.SX.sym("q", 5), ca.SX.sym("u", 3)
+        rate = ca.vertcat(u[0], u[1], u[2] * ca.cos(q[0]) * ca.cos(q[1]),
+                          u[2] * ca.sin(q[0]) * ca.cos(q[1]), -u[2] * ca.sin(q[1]))
+        f = ca.Function("f", [q, u], [rate])
+        qk, dt = q, h / sub
+        for _ in range(sub):
+            k1 = f(qk, u)
+            k2 = f(qk + dt / 2 * k1, u)
+            k3 = f(qk + dt / 2 * k2, u)
+            k4 = f(qk + dt * k3, u)
+            qk = qk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        step = ca.Function("F", [q, u], [qk])
+        par = ca.SX.sym("p", 10)  # start (5), target (5)
+        w, g, J = [], [], 0
+        X = [ca.SX.sym(f"x{k}", 5) for k in range(m + 1)]
+        U = [ca.SX.sym(f"u{k}", 3) for k in range(m)]
+        for k in range(m):  # stage-wise ordering (x_k, u_k), as FATROP's structure needs
+            w += [X[k], U[k]]
+            if k == 0:
+                g.append(X[0] - par[0:5])
+            g.append(X[k + 1] - step(X[k], U[k]))
+            J += h * ca.dot(U[k], U[k])
+        w.append(X[m])
+        g.append(X[m][1:5] - par[6:10])
+        nlp = {"x": ca.vertcat(*w), "f": J, "g": ca.vertcat(*g), "p": par}
+        if self.solver == "ipopt":
+            opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": self.tol,
+                    "ipopt.sb": "yes"}
+        elif self.solver == "fatrop":
+            opts = {"structure_detection": "auto", "print_time": False,
+                    "fatrop.print_level": 0, "fatrop.tol": self.tol,
+                    "equality": [True] * int(ca.vertcat(*g).numel())}
+        else:
+            raise ValueError(f"unknown solver {self.solver!r} (ipopt or fatrop)")
+        self._built["solver"] = ca.nlpsol("ref", self.solver, nlp, opts)
+        lbx, ubx = [], []
+        for _ in range(m):
+            lbx += [-np.inf] * 5 + [-np.inf, -np.inf, self.u3_min]
+            ubx += [np.inf] * 8
+        lbx += [-np.inf] * 5
+        ubx += [np.inf] * 5
+        self._built["lbx"], self._built["ubx"] = np.array(lbx), np.array(ubx)
+
+    def solve(self, start, target, u_guess, x_guess) -> dict:
+        """Optimum from the given first guess: cost, controls (N-1, 3), states (N, 5)."""
+        m = self.nodes - 1
+        w0 = []
+        for k in range(m):
+            w0 += list(x_guess[k]) + list(u_guess[k])
+        w0 += list(x_guess[m])
+        solver = self._built["solver"]
+        t0 = time.perf_counter()
+        sol = solver(x0=np.array(w0), lbx=self._built["lbx"], ubx=self._built["ubx"], lbg=0,
+                     ubg=0, p=np.concatenate([start, target]))
+        seconds = time.perf_counter() - t0
+        wv = np.array(sol["x"]).ravel()
+        stats = solver.stats()
+        xs = np.array([wv[8 * k:8 * k + 5] for k in range(m)] + [wv[8 * m:8 * m + 5]])
+        us = np.array([wv[8 * k + 5:8 * k + 8] for k in range(m)])
+        return {"cost": float(sol["f"]), "controls": us, "states": xs, "seconds": seconds,
+                "success": bool(stats.get("success", False)),
+                "iterations": int(stats.get("iter_count", -1)),
+                "status": str(stats.get("return_status", ""))}

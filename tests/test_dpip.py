@@ -1,0 +1,185 @@
+"""DPIP: the Riccati recursion, the thesis's Tables XXVIII-XXX, bad cases."""
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from missionsim.planning import get_planner, riccati
+from missionsim.planning.discretise import Discretisation
+from missionsim.planning.dpip import DPIPPlanner, thesis_first_guess
+
+TABLES = Path("/work/shared/reference/thesis_tables.yaml")
+REFERENCE_COSTS = {  # dpip.md: computed independently on this discretisation
+    (0, 0, 1, 0, 0): 1.0000, (0, 0, 0, 1, 0): 5.6391, (0, 0, 0, 0, 1): 15.568,
+    (0, 0, 0.7, 0.7, 0): 2.4920, (0, 0, 0.57, 0.57, 0.57): 5.4081,
+}
+
+
+def _rows():
+    if not TABLES.exists():
+        return []
+    data = yaml.safe_load(TABLES.read_text())["dpip"]
+    return [row for table in data.values() for row in table]
+
+
+def _id(row):
+    return f"{row['final'][2:]}-N{row['nodes']}-tf{row['tf']}"
+
+
+ROWS = _rows()
+FAST = [r for r in ROWS if tuple(r["final"]) in {(0, 0, 1, 0, 0), (0, 0, 0.7, 0.7, 0),
+                                                  (0, 0, -0.7, 0.7, 0)}]
+
+
+def _random_lq(rng, M, n, m, c):
+    A = rng.normal(size=(M, n, n)) * 0.5 + np.eye(n)
+    B = rng.normal(size=(M, n, m))
+    W = rng.normal(size=(M, n + m, n + m))
+    H = np.einsum("kij,klj->kil", W, W) + 0.1 * np.eye(n + m)
+    return (A, B, H[:, :n, :n], H[:, :n, n:], H[:, n:, n:], rng.normal(size=(c, n)),
+            rng.normal(size=c), rng.normal(size=(M, n)), rng.normal(size=(M, m)),
+            0.3 * np.eye(n), rng.normal(size=n))
+
+
+def _dense_kkt(A, B, Hxx, Hxu, Huu, Psi, r, qx, qu, HM, qM):
+    M, n, m, c = len(A), A.shape[1], B.shape[2], len(Psi)
+    nx, nv = M * n, M * n + M * m
+    xi = lambda k: slice((k - 1) * n, k * n)  # noqa: E731
+    ui = lambda k: slice(nx + k * m, nx + (k + 1) * m)  # noqa: E731
+    H, g = np.zeros((nv, nv)), np.zeros(nv)
+    for k in range(M):
+        H[ui(k), ui(k)] += Huu[k]
+        g[ui(k)] += qu[k]
+        if k > 0:
+            H[xi(k), xi(k)] += Hxx[k]
+            H[xi(k), ui(k)] += Hxu[k]
+            H[ui(k), xi(k)] += Hxu[k].T
+            g[xi(k)] += qx[k]
+    H[xi(M), xi(M)] += HM
+    g[xi(M)] += qM
+    E, e = np.zeros((M * n + c, nv)), np.zeros(M * n + c)
+    for k in range(M):
+        rows = slice(k * n, (k + 1) * n)
+        E[rows, xi(k + 1)] = -np.eye(n)
+        E[rows, ui(k)] = B[k]
+        if k > 0:
+            E[rows, xi(k)] = A[k]
+    E[M * n:, xi(M)] = Psi
+    e[M * n:] = -r
+    kkt = np.block([[H, E.T], [E, np.zeros((len(e), len(e)))]])
+    sol = np.linalg.solve(kkt, np.concatenate([-g, e]))
+    return (sol[:nx].reshape(M, n), sol[nx:nv].reshape(M, m),
+            sol[nv + M * n:], sol[nv:nv + M * n].reshape(M, n))
+
+
+@pytest.mark.parametrize("seed,M,n,m,c", [(0, 6, 4, 2, 2), (1, 8, 5, 3, 4), (2, 3, 2, 1, 1)])
+def test_riccati_matches_dense_kkt(seed, M, n, m, c):
+    A, B, Hxx, Hxu, Huu, Psi, r, qx, qu, HM, qM = _random_lq(np.random.default_rng(seed),
+                                                            M, n, m, c)
+    fac = riccati.factor(A, B, Hxx, Hxu, Huu, Psi, HM)
+    xs, us, nu = riccati.solve(fac, qx, qu, r, qM)
+    lam = riccati.lq_costates(A, Hxx, Hxu, qx, xs, us, Psi, nu, HM, qM)
+    x_d, u_d, nu_d, lam_d = _dense_kkt(A, B, Hxx, Hxu, Huu, Psi, r, qx, qu, HM, qM)
+    np.testing.assert_allclose(xs[1:], x_d, atol=1e-12)
+    np.testing.assert_allclose(us, u_d, atol=1e-12)
+    np.testing.assert_allclose(nu, nu_d, atol=1e-12)
+    np.testing.assert_allclose(lam[1:], lam_d, atol=1e-12)
+
+
+def test_riccati_rejects_an_indefinite_stage():
+    A, B, Hxx, Hxu, Huu, Psi, *_ = _random_lq(np.random.default_rng(5), 4, 3, 2, 1)
+    Huu = Huu.copy()
+    Huu[2] = -np.eye(2) * 100.0
+    with pytest.raises(riccati.NotPositiveDefinite):
+        riccati.factor(A, B, Hxx, Hxu, Huu, Psi)
+
+
+def _reference_cost(row):
+    casadi = pytest.importorskip("casadi", reason="casadi (dev dependency) not installed")
+    del casadi
+    from missionsim.planning.reference import CasadiReference
+
+    target = np.array(row["final"], float)
+    ref = CasadiReference(row["nodes"], float(row["tf"]), "ipopt")
+    U = thesis_first_guess(np.zeros(5), target, row["nodes"] - 1)
+    X = Discretisation(row["nodes"], float(row["tf"])).rollout(np.zeros(5), U)
+    out = ref.solve(np.zeros(5), target, U, X)
+    assert out["success"], out["status"]
+    return out["cost"]
+
+
+def _check_row(row):
+    target = np.array(row["final"], float)
+    m = DPIPPlanner(nodes=row["nodes"]).plan(np.zeros(5), target, row["tf"])
+    assert m.converged, m.reason
+    assert m.constraint_error <= 1e-6
+    assert np.all(m.controls[:, 2] >= 0.01)
+    assert m.iterations <= row["iterations"], f"{m.iterations} SQP iterations"
+    assert m.cost == pytest.approx(_reference_cost(row), rel=1e-4)
+    known = REFERENCE_COSTS.get(tuple(row["final"]))
+    if known is not None and row["nodes"] == 25 and row["tf"] == 1:
+        assert m.cost == pytest.approx(known, rel=1e-4)
+
+
+@pytest.mark.parametrize("row", FAST, ids=_id)
+def test_thesis_rows_fast_subset(row):
+    _check_row(row)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("row", ROWS, ids=_id)
+def test_thesis_rows_all(row):
+    _check_row(row)
+
+
+def test_result_is_a_valid_manoeuvre():
+    m = get_planner("dpip").plan(np.zeros(5), np.array([0, 0, 0.7, 0.7, 0.0]), 1.0)
+    assert m.times.shape == (25,) and m.states.shape == (25, 5) and m.controls.shape == (24, 3)
+    assert m.duration_s == pytest.approx(1.0)
+    assert m.method == "dpip" and m.info["inner_iterations"] >= m.iterations
+    np.testing.assert_allclose(m.states[-1, 1:], [0, 0.7, 0.7, 0], atol=1e-8)
+
+
+def test_start_away_from_origin_is_translation_and_rotation_invariant():
+    base = DPIPPlanner().plan(np.zeros(5), np.array([0, 0, 0.7, 0.7, 0.0]), 1.0)
+    a = 0.8
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    start = np.array([a, 0, 5.0, -3.0, 2.0])
+    offset = rot @ np.array([0.7, 0.7])
+    target = np.array([0, 0, 5.0 + offset[0], -3.0 + offset[1], 2.0])
+    moved = DPIPPlanner().plan(start, target, 1.0)
+    assert moved.converged and moved.cost == pytest.approx(base.cost, rel=1e-6)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_inputs_raise(bad):
+    planner = DPIPPlanner()
+    with pytest.raises(ValueError, match="finite"):
+        planner.plan(np.array([0, 0, bad, 0, 0]), np.array([0, 0, 1, 0, 0.0]), 1.0)
+    with pytest.raises(ValueError, match="finite"):
+        planner.plan(np.zeros(5), np.array([0, 0, 1, bad, 0.0]), 1.0)
+    with pytest.raises(ValueError, match="final time"):
+        planner.plan(np.zeros(5), np.array([0, 0, 1, 0, 0.0]), bad)
+
+
+def test_unreachable_target_is_reported_not_searched():
+    m = DPIPPlanner(upper=(np.inf, np.inf, 1.5)).plan(np.zeros(5), np.array([0, 0, 5, 0, 0.0]),
+                                                      1.0)
+    assert not m.converged and "unreachable" in m.reason and m.iterations == 0
+
+
+def test_iteration_limit_is_respected():
+    m = DPIPPlanner(max_iterations=2).plan(np.zeros(5), np.array([0, 0, -1, 0, 0.0]), 3.0)
+    assert m.iterations <= 2 and not m.converged and "iteration limit" in m.reason
+
+
+def test_target_behind_with_too_little_time_and_bounded_turn_rate_ends_cleanly():
+    planner = DPIPPlanner(lower=(-1.0, -1.0, 0.01), upper=(1.0, 1.0, 2.0), max_iterations=30)
+    t0 = time.perf_counter()
+    m = planner.plan(np.zeros(5), np.array([0, 0, -0.5, 0, 0.0]), 0.5)
+    assert time.perf_counter() - t0 < 30.0
+    assert not m.converged and m.reason
+    assert m.iterations <= 30
