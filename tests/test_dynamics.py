@@ -66,10 +66,11 @@ def test_kane_equations_match_a_direct_vector_computation():
     accel = np.array([udot[2], u[0] * u[2] * np.cos(beta), -u[1] * u[2]])  # eq. 4.18
     partial_w = [np.array([-np.sin(beta), 0, np.cos(beta)]), np.array([0, 1.0, 0]), np.zeros(3)]
     partial_v = [np.zeros(3), np.zeros(3), np.array([1.0, 0, 0])]
-    inertia_forces = [pv @ (m * accel) + pw @ hdot for pv, pw in zip(partial_v, partial_w)]
+    pairs = list(zip(partial_v, partial_w, strict=True))
+    inertia_forces = [pv @ (m * accel) + pw @ hdot for pv, pw in pairs]
     f = dyn.body_forces(beta, u, udot)
     moment = np.array([0.0, f[2] * arm, -f[1] * arm])  # M = -L b1 x F
-    active = [pv @ f + pw @ moment for pv, pw in zip(partial_v, partial_w)]
+    active = [pv @ f + pw @ moment for pv, pw in pairs]
     np.testing.assert_allclose(active, inertia_forces, rtol=1e-7, atol=1e-9)
 
 

@@ -1,0 +1,147 @@
+"""Command line of the planners: ``plan``, ``plot-manoeuvre``, ``timing-map``."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+
+def _state(text: str) -> np.ndarray:
+    values = [float(v) for v in text.split(",")]
+    if len(values) != 5:
+        raise ValueError(f"expected 5 comma-separated values A,B,X,Y,Z, got {text!r}")
+    return np.array(values)
+
+
+def _add_problem_arguments(p):
+    p.add_argument("--final", required=True, help="target state alpha,beta,x,y,z (rad, m)")
+    p.add_argument("--start", default="0,0,0,0,0", help="start state (default: origin)")
+    p.add_argument("--nodes", type=int, default=25, help="number of nodes N")
+    p.add_argument("--tf", type=float, default=None,
+                   help="final time (s); default: the eqs. 8.2-8.3 rule")
+    p.add_argument("--method", default="dpip",
+                   choices=["dpip", "shooting", "genetic", "straight"])
+    p.add_argument("--max-iterations", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0, help="seed for randomised planners")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("plan", help="plan one manoeuvre and print it")
+    _add_problem_arguments(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_plan)
+
+    p = subparsers.add_parser("plot-manoeuvre", help="draw a manoeuvre like Figs. 34-36 (PNG)")
+    _add_problem_arguments(p)
+    p.add_argument("--out", required=True, help="PNG path")
+    p.set_defaults(func=_cmd_plot)
+
+    p = subparsers.add_parser("timing-map", help="Fig. 37 from DPIP solves (PNG + CSV)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--spacing", type=float, default=0.2, help="grid spacing (m)")
+    p.add_argument("--nodes", type=int, default=25)
+    p.add_argument("--max-iterations", type=int, default=10,
+                   help="a tf counts as enough if DPIP converges within this many iterations")
+    p.set_defaults(func=_cmd_timing_map)
+
+
+def _planner(args):
+    from missionsim.planning import get_planner
+
+    options = {}
+    if args.method == "dpip":
+        options["nodes"] = args.nodes
+    if args.max_iterations is not None and args.method != "straight":
+        options["max_iterations"] = args.max_iterations
+    try:
+        return get_planner(args.method, **options)
+    except TypeError:  # a planner with other option names: fall back on its defaults
+        return get_planner(args.method)
+
+
+def _solve(args):
+    from missionsim.planning.timing import integration_time
+
+    start, target = _state(args.start), _state(args.final)
+    tf = args.tf if args.tf is not None else integration_time(start, target)
+    return _planner(args).plan(start, target, tf)
+
+
+def _cmd_plan(args) -> int:
+    try:
+        m = _solve(args)
+    except (ValueError, ImportError) as exc:
+        print(f"plan: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(m.to_dict()))
+    else:
+        print(f"method {m.method}: converged={m.converged} ({m.reason})")
+        print(f"cost {m.cost:.6f}, iterations {m.iterations}, final-constraint error "
+              f"{m.constraint_error:.2e}, {m.seconds * 1e3:.1f} ms")
+        print("   t (s)    alpha     beta        x        y        z |      u1      u2      u3")
+        controls = np.asarray(m.controls)
+        for k, (t, q) in enumerate(zip(m.times, m.states, strict=True)):
+            u = controls[min(k, len(controls) - 1)] if k < len(controls) else None
+            tail = "" if u is None else " | " + " ".join(f"{v:7.3f}" for v in u)
+            print(f"{t:8.3f} " + " ".join(f"{v:8.4f}" for v in q) + tail)
+    return 0 if m.converged else 1
+
+
+def _cmd_plot(args) -> int:
+    from missionsim.planning.plot import plot_manoeuvre
+
+    try:
+        m = _solve(args)
+    except (ValueError, ImportError) as exc:
+        print(f"plot-manoeuvre: {exc}", file=sys.stderr)
+        return 2
+    plot_manoeuvre(m, args.out)
+    print(f"wrote {args.out} (converged={m.converged}, cost {m.cost:.4f})")
+    return 0
+
+
+def timing_map_frame(spacing: float = 0.2, nodes: int = 25, max_iterations: int = 10,
+                     times=(1.0, 2.0, 3.0)):
+    """Fig. 37 data: for each grid point within 1 m, the smallest tf DPIP reaches it in."""
+    import pandas as pd
+
+    from missionsim.planning.dpip import DPIPPlanner
+    from missionsim.planning.timing import integration_time
+
+    planner = DPIPPlanner(nodes=nodes, max_iterations=max_iterations)
+    grid = np.arange(-1.0, 1.0 + 1e-9, spacing)
+    rows = []
+    for x in grid:
+        for y in grid:
+            if np.hypot(x, y) > 1.0 + 1e-9 or np.hypot(x, y) < 1e-9:
+                continue
+            target = np.array([0, 0, x, y, 0.0])
+            row = {"x": round(x, 6), "y": round(y, 6),
+                   "tf_rule": integration_time(np.zeros(5), target), "tf_needed": np.nan}
+            for tf in times:
+                m = planner.plan(np.zeros(5), target, tf)
+                row[f"iterations_{tf:g}s"] = m.iterations
+                row[f"converged_{tf:g}s"] = m.converged
+                if m.converged and np.isnan(row["tf_needed"]):
+                    row["tf_needed"] = tf
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _cmd_timing_map(args) -> int:
+    from pathlib import Path
+
+    from missionsim import io
+    from missionsim.planning.plot import plot_timing_map
+
+    frame = timing_map_frame(args.spacing, args.nodes, args.max_iterations)
+    out = Path(args.out)
+    io.write_csv(out / "timing_map.csv", frame)
+    plot_timing_map(frame, out / "timing_map.png")
+    agree = float((frame["tf_rule"] == frame["tf_needed"]).mean())
+    print(f"wrote {out / 'timing_map.csv'} and {out / 'timing_map.png'}: {len(frame)} points, "
+          f"rule agrees with the solves at {agree:.0%}")
+    return 0
