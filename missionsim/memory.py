@@ -18,16 +18,22 @@ picks.
   the worst stored row, which it replaces; no repeats.
 - **Scratch** (4 rows): a received packet's rows before they are sorted into Optdata.
 
-**Repeats.** Two rows are the same reading when their positions lie within
-``repeat_radius_m`` of each other (default 1 micrometre, i.e. the same believed place:
-a vehicle holding station samples the same believed position 20 times in a cycle). A
-repeat never adds a row; when it is better than the stored row it *replaces* it (an
-improvement, which III.E.3 lets in), otherwise it is dropped. Mylightdata applies the
-same rule, so a broadcast never spends its 4 rows on one place.
+**Repeats.** Two rows are the same reading when their believed positions fall in the same
+cell of a grid of ``repeat_cell_m`` (default 0.25 m, about one sample's travel at 1 m/s
+and 5 Hz; 0 means *exactly* the same position). A repeat never adds a row; when it is
+better than the stored row it *replaces* it (an improvement, which III.E.3 lets in),
+otherwise it is dropped. Mylightdata applies the same rule, so a broadcast never spends
+its 4 rows on one place. Why a cell and not exact equality: a vehicle holding station
+samples one believed place 20 times a cycle, and once the first vehicles reach the source
+every better reading lies there; with exact equality Optdata then fills with 20 readings a
+few centimetres apart, the quadratic seen through them is flat (the light's readings are
+clipped at ``min_range_m``) and a vehicle still metres away holds still forever. With
+0.25 m cells the 20 rows span about half a metre or more, and the fit stays informative.
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -44,8 +50,9 @@ class MemorySpec(Spec):
     mylightdata_rows: int = Field(4, ge=1, description="Mylightdata rows (the thesis: 4)")
     optdata_rows: int = Field(20, ge=1, description="Optdata rows (the thesis: 20)")
     scratch_rows: int = Field(4, ge=1, description="Scratch rows (the thesis: 4)")
-    repeat_radius_m: float = Field(
-        1e-6, ge=0, description="rows whose positions are closer than this are repeats (m)")
+    repeat_cell_m: float = Field(
+        0.25, ge=0, description="rows whose positions share a grid cell of this size are "
+        "repeats (m); 0 = only identical positions")
 
 
 class Offer(NamedTuple):
@@ -54,6 +61,9 @@ class Offer(NamedTuple):
     inserted: bool
     evicted: Row | None = None
     evicted_t: float | None = None
+
+
+_REJECTED = Offer(False)
 
 
 def make_row(value: float, position) -> Row:
@@ -71,11 +81,13 @@ class _Buffer:
 
     name = "buffer"
 
-    def __init__(self, capacity: int, repeat_radius_m: float = 1e-6):
+    def __init__(self, capacity: int, repeat_cell_m: float = 0.25):
         self.capacity = int(capacity)
-        self.repeat_r2 = float(repeat_radius_m) ** 2
+        self.cell = float(repeat_cell_m)
         self.rows: list[Row] = []
         self.times: list[float] = []
+        self._index: dict[tuple, int] = {}
+        self._worst_value = -math.inf
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -84,38 +96,51 @@ class _Buffer:
     def full(self) -> bool:
         return len(self.rows) >= self.capacity
 
-    def _repeat_of(self, row: Row) -> int:
-        _, x, y, z = row
-        r2 = self.repeat_r2
-        for i, (_, a, b, c) in enumerate(self.rows):
-            if (a - x) ** 2 + (b - y) ** 2 + (c - z) ** 2 <= r2:
-                return i
-        return -1
+    def key(self, row: Row) -> tuple:
+        """The repeat key of a row: its grid cell (or exact position when the cell is 0)."""
+        c = self.cell
+        if c <= 0.0:
+            return row[1:]
+        return (math.floor(row[1] / c), math.floor(row[2] / c), math.floor(row[3] / c))
 
     def _worst(self) -> int:
         values = [r[0] for r in self.rows]
         return values.index(max(values))
 
-    def _replace(self, i: int, row: Row, t: float) -> Offer:
+    def _replace(self, i: int, row: Row, t: float, key: tuple) -> Offer:
         old, old_t = self.rows[i], self.times[i]
+        del self._index[self.key(old)]
+        self._index[key] = i
         self.rows[i], self.times[i] = row, float(t)
+        self._worst_value = max(r[0] for r in self.rows)
         return Offer(True, old, old_t)
 
     def offer(self, row: Row, t: float) -> Offer:
         """Offer one row sampled at ``t``; the III.E.3 rule decides whether it enters."""
-        if not np.isfinite(row[0]):
-            return Offer(False)
-        i = self._repeat_of(row)
+        # NOTE: fast reject. When full, a row no better than the worst can neither replace
+        # the worst nor a repeat (a repeat must beat its stored row, which is <= worst).
+        if self._worst_value <= row[0] and len(self.rows) >= self.capacity:
+            return _REJECTED
+        if not math.isfinite(row[0]):
+            return _REJECTED
+        key = self.key(row)
+        i = self._index.get(key, -1)
         if i >= 0:
-            return self._replace(i, row, t) if row[0] < self.rows[i][0] else Offer(False)
+            return self._replace(i, row, t, key) if row[0] < self.rows[i][0] else Offer(False)
         if not self.full:
+            self._index[key] = len(self.rows)
             self.rows.append(row)
             self.times.append(float(t))
+            self._worst_value = max(self._worst_value, row[0])
             return Offer(True)
         worst = self._worst()
         if row[0] < self.rows[worst][0]:
-            return self._replace(worst, row, t)
+            return self._replace(worst, row, t, key)
         return Offer(False)
+
+    def clear(self) -> None:
+        self.rows, self.times, self._index = [], [], {}
+        self._worst_value = -math.inf
 
     def array(self) -> np.ndarray:
         """The rows as a (n, 4) array (value, x, y, z)."""
@@ -124,11 +149,10 @@ class _Buffer:
     def check(self) -> None:
         """Raise AssertionError when an invariant is broken (used by the tests)."""
         assert len(self.rows) == len(self.times) <= self.capacity, "over capacity"
-        for i in range(len(self.rows)):
-            rest = self.rows[i + 1:]
-            for other in rest:
-                d2 = sum((a - b) ** 2 for a, b in zip(self.rows[i][1:], other[1:], strict=True))
-                assert d2 > self.repeat_r2, "repeated reading"
+        keys = [self.key(r) for r in self.rows]
+        assert len(set(keys)) == len(keys), "repeated reading"
+        assert self._index == {k: i for i, k in enumerate(keys)}, "index out of date"
+        assert not self.rows or self._worst_value == max(r[0] for r in self.rows)
 
 
 class Mylightdata(_Buffer):
@@ -141,7 +165,7 @@ class Mylightdata(_Buffer):
         order = sorted(range(len(self.rows)), key=lambda i: self.rows[i][0])
         rows = np.array([self.rows[i] for i in order], float).reshape(-1, 4)
         times = np.array([self.times[i] for i in order], float)
-        self.rows, self.times = [], []
+        self.clear()
         return rows, times
 
 

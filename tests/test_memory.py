@@ -39,11 +39,15 @@ def test_optdata_rejects_repeats_and_keeps_the_better_value_at_a_place():
     assert len(opt) == 1
 
 
-def test_repeat_radius_is_a_parameter():
-    opt = Optdata(20, repeat_radius_m=0.5)
-    opt.offer(row(5.0, 0.0), t=0)
-    assert not opt.offer(row(6.0, 0.3), t=1).inserted
+def test_repeat_cell_is_a_parameter():
+    opt = Optdata(20, repeat_cell_m=0.5)
+    opt.offer(row(5.0, 0.1), t=0)
+    assert not opt.offer(row(6.0, 0.4), t=1).inserted  # same 0.5 m cell
     assert opt.offer(row(6.0, 0.6), t=2).inserted
+    exact = Optdata(20, repeat_cell_m=0.0)
+    exact.offer(row(5.0, 0.1), t=0)
+    assert exact.offer(row(6.0, 0.1 + 1e-9), t=1).inserted
+    assert not exact.offer(row(6.0, 0.1), t=2).inserted
 
 
 def test_mylightdata_keeps_best_k_and_is_wiped_by_drain():
@@ -74,14 +78,14 @@ def test_non_finite_values_never_enter():
 
 
 values = st.floats(0.0, 100.0, allow_nan=False)
-coords = st.integers(0, 6).map(float)  # a small grid so repeats happen
+coords = st.integers(0, 6).map(float)  # a small grid (1 m cells) so repeats happen
 
 
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(values, coords, coords), max_size=60),
        st.integers(1, 8))
 def test_optdata_invariants(offers, capacity):
-    opt = Optdata(capacity)
+    opt = Optdata(capacity, repeat_cell_m=1.0)
     for i, (v, x, y) in enumerate(offers):
         before = sorted(r[0] for r in opt.rows)
         out = opt.offer(row(v, x, y), t=float(i))
@@ -102,7 +106,7 @@ def test_optdata_invariants(offers, capacity):
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(values, coords, coords), max_size=60), st.integers(1, 6))
 def test_mylightdata_holds_the_best_distinct_places(offers, capacity):
-    my = Mylightdata(capacity)
+    my = Mylightdata(capacity, repeat_cell_m=1.0)
     for i, (v, x, y) in enumerate(offers):
         my.offer(row(v, x, y), t=float(i))
         my.check()

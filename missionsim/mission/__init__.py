@@ -1,0 +1,19 @@
+"""The SimPy mission of Ch. III: vehicles, their cycle, buffers, phases and the team."""
+
+from missionsim.mission.run import simulate_mission, write_mission
+from missionsim.mission.spec import (
+    BurstLossSpec,
+    CycleSpec,
+    FailureSpec,
+    FaultsSpec,
+    MissionSpec,
+    OutageSpec,
+)
+from missionsim.mission.team import MissionContext, build_mission
+from missionsim.mission.vehicle import COOPERATIVE, EXHAUSTIVE, Vehicle
+
+__all__ = [
+    "COOPERATIVE", "EXHAUSTIVE", "BurstLossSpec", "CycleSpec", "FailureSpec", "FaultsSpec",
+    "MissionContext", "MissionSpec", "OutageSpec", "Vehicle", "build_mission",
+    "simulate_mission", "write_mission",
+]

@@ -1,0 +1,74 @@
+"""One leg of a vehicle's motion between two position fixes: what it believes, where it is.
+
+Dead reckoning (III.E): from the last fix the vehicle believes it moves along its plan, a
+straight line at constant speed in the exhaustive phase, the planned manoeuvre (then
+station keeping) in the cooperative phase. The true motion is the same displacement
+rotated by the leg's heading error about the vertical (II.C) plus the water current::
+
+    believed(t) = p_bel0  + d(t - t0)
+    true(t)     = p_true0 + R d(t - t0) + current * (t - t0)
+
+``d`` is either ``velocity * tau`` or a piecewise-linear path (the manoeuvre's node
+positions, held at the last node after it ends).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def heading_rotation(angle_rad: float, dims: int) -> np.ndarray:
+    """Rotation about the vertical (the x-y plane) by ``angle_rad``, (dims, dims)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    rot = np.eye(dims)
+    rot[:2, :2] = [[c, -s], [s, c]]
+    return rot
+
+
+class Leg:
+    """A leg starting at ``t0``: believed and true positions at any later time."""
+
+    __slots__ = ("t0", "p_true0", "p_bel0", "rot", "current", "velocity", "times", "disp")
+
+    def __init__(self, t0: float, p_true0, p_bel0, rot: np.ndarray, current: np.ndarray,
+                 velocity=None, times=None, disp=None):
+        self.t0 = float(t0)
+        self.p_true0 = np.asarray(p_true0, float)
+        self.p_bel0 = np.asarray(p_bel0, float)
+        self.rot = rot
+        self.current = current
+        dims = self.p_bel0.shape[0]
+        self.velocity = np.zeros(dims) if velocity is None else np.asarray(velocity, float)
+        self.times = None if times is None else np.asarray(times, float)
+        self.disp = None if disp is None else np.asarray(disp, float)
+
+    @property
+    def end_s(self) -> float:
+        """When the planned path ends (t0 for a velocity leg, which never ends)."""
+        return self.t0 if self.times is None else self.t0 + float(self.times[-1])
+
+    def displacement(self, t) -> np.ndarray:
+        """Believed displacement since ``t0`` at ``t`` (scalar -> (D,), array -> (n, D))."""
+        tau = np.asarray(t, float) - self.t0
+        if self.times is None:
+            return tau[..., None] * self.velocity
+        cols = [np.interp(tau, self.times, self.disp[:, i]) for i in range(self.disp.shape[1])]
+        return np.stack(cols, axis=-1)
+
+    def believed(self, t) -> np.ndarray:
+        return self.p_bel0 + self.displacement(t)
+
+    def true(self, t) -> np.ndarray:
+        tau = np.asarray(t, float) - self.t0
+        return self.p_true0 + self.displacement(t) @ self.rot.T + tau[..., None] * self.current
+
+    def remainder(self, t: float, p_true: np.ndarray, p_bel: np.ndarray, rot) -> Leg:
+        """The rest of this leg's plan from ``t``, re-anchored at a new belief ``p_bel``."""
+        if self.times is None:
+            return Leg(t, p_true, p_bel, rot, self.current, velocity=self.velocity)
+        tau = t - self.t0
+        keep = self.times > tau
+        times = np.concatenate([[0.0], self.times[keep] - tau])
+        now = self.displacement(t)
+        disp = np.vstack([np.zeros_like(now), self.disp[keep] - now])
+        return Leg(t, p_true, p_bel, rot, self.current, times=times, disp=disp)

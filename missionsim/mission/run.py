@@ -1,0 +1,86 @@
+"""Run one mission and summarise it.
+
+``simulate_mission(scenario, run, recorder)`` is a plain module-level function of picklable
+inputs with no global state, so a pool of worker processes (or Dask) can call it; the
+same ``(scenario, run)`` always gives the same event table.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from missionsim import io
+from missionsim.mission.team import build_mission
+from missionsim.mission.vehicle import COOPERATIVE
+
+
+def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> dict:
+    """Simulate run ``run`` of ``scenario`` (``model: mission``); returns the summary.
+
+    Summary keys: ``converged``, ``reason`` (why not, else ""), ``t_first_detection_s``,
+    ``t_all_cooperative_s``, ``t_converged_s`` (NaN when it did not happen), ``updates``
+    (update rounds: cycles in which at least one vehicle updated), ``vehicle_updates``,
+    ``bytes_on_air``, ``broadcasts``, ``receptions``, ``losses``, ``collisions``,
+    ``info_age_mean_s`` (mean over updates of the mean age of the Optdata readings each
+    used), ``info_age_max_s``, ``failed_vehicles``, ``cooperative_vehicles``,
+    ``t_end_s``, ``team_size``.
+    """
+    if recorder is None:
+        from missionsim.log import Recorder
+
+        recorder = Recorder(run)
+    ctx = build_mission(scenario, run, recorder, planner)
+    t_max = float(scenario.stop.max_time_s)
+    stop = ctx.env.timeout(t_max)
+    ctx.env.run(until=ctx.done | stop)
+    for v in ctx.vehicles:  # samples queued up to the end instant
+        v.advance(ctx.env.now)
+    mon = ctx.monitor
+    if not ctx.done.triggered:
+        mon.reason = f"time limit ({t_max:g} s) reached before all vehicles were within " \
+                     f"{scenario.stop.radius_m:g} m of the source"
+    if mon.reason and math.isnan(mon.t_first_detection_s):
+        mon.reason += "; the source was never detected"
+    stats = ctx.channel.stats
+    return {
+        "converged": not math.isnan(mon.t_converged_s),
+        "reason": mon.reason,
+        "t_first_detection_s": mon.t_first_detection_s,
+        "t_all_cooperative_s": mon.t_all_cooperative_s,
+        "t_converged_s": mon.t_converged_s,
+        "t_end_s": float(ctx.env.now),
+        "updates": mon.rounds,
+        "vehicle_updates": mon.vehicle_updates,
+        "bytes_on_air": int(stats["bytes_on_air"]),
+        "broadcasts": int(stats["broadcasts"]),
+        "receptions": int(stats["receptions"]),
+        "losses": int(stats["losses"]),
+        "collisions": int(stats["collisions"]),
+        "info_age_mean_s": sum(mon.ages) / len(mon.ages) if mon.ages else math.nan,
+        "info_age_max_s": mon.max_age_s,
+        "failed_vehicles": [v.id for v in ctx.vehicles if not v.alive],
+        "cooperative_vehicles": sum(v.phase == COOPERATIVE for v in ctx.vehicles),
+        "team_size": len(ctx.vehicles),
+        "run": int(run),
+        "seed": int(scenario.seed),
+    }
+
+
+def write_mission(scenario, run: int, out_dir: str | os.PathLike) -> dict:
+    """Simulate and write ``out_dir/events.parquet`` and ``out_dir/summary.json``."""
+    from missionsim.log import Recorder
+
+    recorder = Recorder(run)
+    summary = simulate_mission(scenario, run, recorder)
+    out = Path(out_dir)
+    io.write_parquet(out / "events.parquet", recorder.frame())
+    io.write_json(out / "summary.json", {k: _json(v) for k, v in summary.items()})
+    return summary
+
+
+def _json(v):
+    if isinstance(v, float) and math.isnan(v):
+        return None
+    return v

@@ -1,0 +1,117 @@
+"""The scenario's ``mission`` section: the III.E cycle, buffers, phases, comms, faults.
+
+Every number of the thesis's cycle is a parameter: a ``positioning_s`` window in which each
+vehicle receives its position from the external positioning system, then ``sampling_s``
+of sampling at ``sample_hz`` (2 s + 5 s at 5 Hz = 25 samples, a 7 s cycle). See
+``docs/mission.md`` for the interpretation of each rule.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+
+from missionsim.comms.spec import CommsSpec
+from missionsim.memory import MemorySpec
+from missionsim.search.exhaustive import ExhaustiveSpec
+from missionsim.spec import Spec
+
+
+class CycleSpec(Spec):
+    """The round-robin cycle of III.E (Fig. 11)."""
+
+    positioning_s: float = Field(2.0, gt=0, description="positioning window (s); fix at its end")
+    sampling_s: float = Field(5.0, gt=0, description="sampling window (s)")
+    sample_hz: float = Field(5.0, gt=0, description="sampling rate (Hz)")
+
+    @property
+    def cycle_s(self) -> float:
+        """The cycle length (s): positioning + sampling (7 s)."""
+        return self.positioning_s + self.sampling_s
+
+    @property
+    def n_samples(self) -> int:
+        """Samples per cycle: sampling_s * sample_hz (25)."""
+        return int(round(self.sampling_s * self.sample_hz))
+
+    @model_validator(mode="after")
+    def _whole_samples(self) -> CycleSpec:
+        n = self.sampling_s * self.sample_hz
+        if abs(n - round(n)) > 1e-9 or round(n) < 1:
+            raise ValueError(f"sampling_s * sample_hz = {n:g} must be a whole number >= 1")
+        return self
+
+
+class FailureSpec(Spec):
+    """A vehicle that stops for good at ``t_s``: it no longer moves, samples or talks."""
+
+    vehicle: int = Field(ge=0, description="vehicle id")
+    t_s: float = Field(ge=0, description="failure time (s)")
+
+
+class OutageSpec(Spec):
+    """The positioning system gives no fix in ``[t_start_s, t_end_s)``."""
+
+    t_start_s: float = Field(ge=0, description="outage start (s)")
+    t_end_s: float = Field(gt=0, description="outage end (s)")
+    vehicles: list[int] | None = Field(None, description="affected vehicles; None = all")
+
+
+class BurstLossSpec(Spec):
+    """Extra loss probability on every reception in ``[t_start_s, t_end_s)``."""
+
+    t_start_s: float = Field(ge=0, description="burst start (s)")
+    t_end_s: float = Field(gt=0, description="burst end (s)")
+    probability: float = Field(1.0, ge=0, le=1, description="loss probability in the burst")
+
+
+class FaultsSpec(Spec):
+    """Faults injected into a mission (requirement 10)."""
+
+    failures: list[FailureSpec] = Field(default_factory=list)
+    outages: list[OutageSpec] = Field(default_factory=list)
+    burst_loss: list[BurstLossSpec] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _windows(self) -> FaultsSpec:
+        for what, windows in (("outages", self.outages), ("burst_loss", self.burst_loss)):
+            for w in windows:
+                if w.t_end_s <= w.t_start_s:
+                    raise ValueError(f"{what}: t_end_s {w.t_end_s} <= t_start_s {w.t_start_s}")
+        bursts = sorted(self.burst_loss, key=lambda w: w.t_start_s)
+        for a, b in zip(bursts, bursts[1:], strict=False):
+            if b.t_start_s < a.t_end_s:
+                raise ValueError(f"burst_loss windows overlap at {b.t_start_s} s")
+        return self
+
+
+class MissionSpec(Spec):
+    """The SimPy mission of Ch. III (``model: mission``)."""
+
+    cycle: CycleSpec = Field(default_factory=CycleSpec)
+    update_policy: Literal["after_fix"] = Field(
+        "after_fix", description="cooperative vehicles make one update per cycle, right "
+        "after their position fix, unless still flying the previous manoeuvre")
+    memory: MemorySpec = Field(default_factory=MemorySpec)
+    exhaustive: ExhaustiveSpec = Field(default_factory=ExhaustiveSpec)
+    comms: CommsSpec = Field(default_factory=CommsSpec)
+    current_mps: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="water current (m/s), added to the true motion only")
+    faults: FaultsSpec = Field(default_factory=FaultsSpec)
+    planner: str = Field("straight", description="manoeuvre planner by name")
+    planner_options: dict[str, Any] = Field(
+        default_factory=dict, description="keyword options of the planner")
+    manoeuvre_speed_mps: float = Field(
+        1.0, gt=0, description="a step of length L is planned with tf = L / this speed (s)")
+    log_samples: bool = Field(True, description="record one 'sample' row per sample")
+    log_buffers: bool = Field(True, description="record buffer_insert / buffer_evict rows")
+
+    @model_validator(mode="after")
+    def _cycle_holds_a_broadcast(self) -> MissionSpec:
+        from missionsim.comms.feasibility import cycle_slot_problem
+
+        problem = cycle_slot_problem(self.comms, self.cycle.cycle_s)
+        if problem is not None:
+            raise ValueError(problem)
+        return self

@@ -1,0 +1,333 @@
+"""The SimPy ``Vehicle`` process: the cycle of III.E for one AUV.
+
+Cycle ``c`` starts at ``c * T`` (T = positioning_s + sampling_s = 7 s):
+
+1. **Positioning window** ``[cT, cT + 2)``: the position from the external system arrives
+   at the window's end, ``t_fix = cT + 2``, as the true position plus the position error
+   (II.C: uniform +-e per axis). During an outage there is no fix and the vehicle keeps
+   its dead-reckoned belief (``outage`` row).
+2. **Decision at the fix.** Exhaustive phase: a straight leg along the lawnmower track at
+   constant speed until the next fix. Cooperative phase (``update_policy: after_fix``):
+   one update per cycle, the capped Newton step fitted on Optdata about the believed
+   position, flown as a timed manoeuvre from the ``Planner``; a vehicle still flying its
+   previous manoeuvre at a fix continues it (re-anchored at the new belief) and makes no
+   update that cycle. The true motion adds the leg's heading error and the current.
+3. **Sampling window** ``(t_fix, t_fix + 5]``: 25 samples at 5 Hz, sample ``k`` at
+   ``t_fix + (k + 1) / hz`` (its window ends then; ``field.pinger``). Each sample's
+   believed position is the dead reckoning of the current leg.
+4. The broadcast at the cycle's end belongs to the MAC protocol (``take_packet``).
+
+Buffers (III.E.3, ``missionsim.memory``): a positive sample's row (objective value,
+believed position) is offered to Mylightdata and to Optdata; received packets go through
+Scratch into Optdata. The phase switches the moment an Optdata insertion first makes the
+fit well posed (``search.cooperative.well_posed``: count *and* conditioning).
+
+NOTE (speed): the 25 samples' positions, readings and noise are computed in one vectorised
+call at the fix (the leg is fixed until the next fix) and queued with their exact times.
+They enter the buffers *lazily but in time order*: the queue is applied up to ``t``
+whenever anything can observe or change the buffers at ``t`` (a delivery, a
+``take_packet`` or ``pending`` call, the next fix, a failure, the end of the run), so
+every buffer operation happens in the same order, with the same timestamps, as it would
+sample by sample. A protocol that listens to ``notify_new_data`` (ideal,
+event-triggered) instead gets a wake-up at every positive sample, so it is notified at
+the sample's own time. Phase checks of one batch are one batched ``well_posed`` call, and
+the cooperative updates of all vehicles at one fix are one batched ``newton_step`` call
+(``missionsim.mission.team.UpdateBatch``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import simpy
+
+from missionsim.comms.channel import make_packet
+from missionsim.field import objective, reading
+from missionsim.memory import Mylightdata, Optdata, Scratch
+from missionsim.mission.motion import Leg, heading_rotation
+from missionsim.search.cooperative import n_coefficients, well_posed
+from missionsim.search.exhaustive import TrackFollower
+
+EXHAUSTIVE, COOPERATIVE = "exhaustive", "cooperative"
+
+
+class Vehicle:
+    """One AUV: implements ``missionsim.comms.base.Node``."""
+
+    def __init__(self, vid: int, ctx, start: np.ndarray, waypoints: np.ndarray,
+                 rngs: dict[str, np.random.Generator]):
+        self.id = int(vid)
+        self.ctx = ctx
+        self.env: simpy.Environment = ctx.env
+        self.dims = ctx.dims
+        mem = ctx.mission.memory
+        self.mylightdata = Mylightdata(mem.mylightdata_rows, mem.repeat_cell_m)
+        self.optdata = Optdata(mem.optdata_rows, mem.repeat_cell_m)
+        self.scratch = Scratch(mem.scratch_rows)
+        self.follower = TrackFollower(start, waypoints)
+        self.rng_sensor = rngs["sensor"]
+        self.rng_position = rngs["position"]
+        self.rng_heading = rngs["heading"]
+        start = np.asarray(start, float)
+        self.leg = Leg(0.0, start, start, np.eye(self.dims), ctx.current)
+        self.phase = EXHAUSTIVE
+        self.updates = 0
+        self.seq = 0
+        self._alive = True
+        self._heading = 0.0
+        self._queue: list[tuple] = []
+        self._qi = 0
+        self.t_switch_s = math.nan
+        self.t_fail_s = math.inf
+        self.process = self.env.process(self._run())
+
+    # -- Node ---------------------------------------------------------------------------
+    @property
+    def alive(self) -> bool:
+        return self._alive
+
+    def position(self, t: float) -> np.ndarray:
+        return self.leg.true(t)
+
+    def pending(self) -> int:
+        self.advance(self.env.now)
+        return len(self.mylightdata)
+
+    def take_packet(self, t: float):
+        self.advance(t)
+        if not self._alive or not len(self.mylightdata):
+            return None
+        rows, times = self.mylightdata.drain()
+        self.seq += 1
+        return make_packet(self.ctx.channel_spec, sender=self.id, seq=self.seq,
+                           readings=rows, reading_times=times, t_created=t)
+
+    def deliver(self, packet, t: float) -> None:
+        if not self._alive:
+            return
+        self.advance(t)
+        out: list[tuple] = []
+        checks: list[tuple] = []
+        self.scratch.load(packet.readings, packet.reading_times)
+        for row, t_row in self.scratch.positives():
+            self._offer_optdata(row, t_row, t, packet.sender, out, checks)
+        self.scratch.clear()
+        self._resolve_phase(checks, out)
+        for t_k, event, fields in out:
+            self.ctx.recorder.emit(t_k, self.id, event, **fields)
+
+    # -- the cycle ----------------------------------------------------------------------
+    def _run(self):
+        cyc = self.ctx.mission.cycle
+        c = 0
+        try:
+            while True:
+                t_fix = c * cyc.cycle_s + cyc.positioning_s
+                yield self.env.timeout(t_fix - self.env.now)
+                self.advance(t_fix)
+                p_true, p_bel, rot = self._fix(t_fix)
+                if self.phase == EXHAUSTIVE:
+                    self._exhaustive_leg(t_fix, p_true, p_bel, rot)
+                elif t_fix < self.leg.end_s - 1e-12:  # still flying the last manoeuvre
+                    self.leg = self.leg.remainder(t_fix, p_true, p_bel, rot)
+                else:
+                    result = yield self.ctx.batch.request(self, p_bel)
+                    self._cooperative_update(t_fix, p_true, p_bel, rot, *result)
+                self._queue_samples(t_fix)
+                c += 1
+        except simpy.Interrupt:
+            return
+
+    def fail(self, t: float) -> None:
+        """Stop for good (a fault): no motion, samples, buffers or transmissions after ``t``."""
+        if not self._alive:
+            return
+        self.advance(t, strict=True)
+        self._queue, self._qi = [], 0
+        here = self.leg.true(t)
+        self.leg = Leg(t, here, self.leg.believed(t), np.eye(self.dims), 0.0 * self.ctx.current)
+        self._alive = False
+        self.t_fail_s = t
+        self.ctx.recorder.emit(t, self.id, "failure", phase=self.phase)
+        if self.process.is_alive and self.env.active_process is not self.process:
+            self.process.interrupt("failure")
+
+    # -- the fix and the decision -------------------------------------------------------
+    def _fix(self, t: float):
+        p_true = self.leg.true(t)
+        rec = self.ctx.recorder
+        if self.ctx.in_outage(self.id, t):
+            p_bel = self.leg.believed(t)
+            rec.emit(t, self.id, "outage", kind="positioning", x=p_bel[0], y=p_bel[1],
+                     z=_z(p_bel))
+        else:
+            p_bel = p_true + self.ctx.position_error(self.rng_position)
+            rec.emit(t, self.id, "fix", x=p_bel[0], y=p_bel[1], z=_z(p_bel),
+                     true_x=p_true[0], true_y=p_true[1], true_z=_z(p_true))
+        rot = heading_rotation(self.ctx.heading_error(self.rng_heading), self.dims)
+        return p_true, p_bel, rot
+
+    def _exhaustive_leg(self, t, p_true, p_bel, rot) -> None:
+        spec = self.ctx.mission.exhaustive
+        leg_m = spec.speed_mps * self.ctx.mission.cycle.cycle_s
+        direction = self.follower.direction(p_bel, leg_m)
+        if np.any(direction[:2]):
+            self._heading = math.atan2(direction[1], direction[0])
+        self.leg = Leg(t, p_true, p_bel, rot, self.ctx.current,
+                       velocity=spec.speed_mps * direction)
+
+    def fit_inputs(self):
+        """Optdata's (points, values, sample times) for the update batch."""
+        return self.optdata.points_values(self.dims)
+
+    def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times) -> None:
+        ctx = self.ctx
+        ages = t - times
+        self.updates += 1
+        ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
+                          cond=float(cond), n_readings=len(times),
+                          step_x=step[0], step_y=step[1], step_z=_z(step),
+                          x=p_bel[0], y=p_bel[1], z=_z(p_bel),
+                          age_mean_s=float(ages.mean()) if len(ages) else math.nan,
+                          age_max_s=float(ages.max()) if len(ages) else math.nan)
+        ctx.monitor.on_update(self, t, ages)
+        length = float(np.linalg.norm(step))
+        if length <= 1e-12:
+            self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
+            return
+        man = self._plan(p_bel, step, length)
+        times = man.times - man.times[0]
+        disp = man.states[:, 2:2 + self.dims] - man.states[0, 2:2 + self.dims]
+        self.leg = Leg(t, p_true, p_bel, rot, ctx.current, times=times, disp=disp)
+        ctx.recorder.emit(t, self.id, "manoeuvre_start", duration_s=man.duration_s,
+                          target_x=p_bel[0] + step[0], target_y=p_bel[1] + step[1],
+                          target_z=_z(p_bel + step), converged=bool(man.converged),
+                          method=man.method)
+        end = self.env.timeout(man.duration_s)
+        end.callbacks.append(lambda _ev: self._manoeuvre_end())
+
+    def _plan(self, p_bel, step, length):
+        heading = math.atan2(step[1], step[0]) if abs(step[0]) + abs(step[1]) > 0 \
+            else self._heading
+        start = np.array([self._heading, 0.0, *_xyz(p_bel)])
+        target = np.array([heading, 0.0, *_xyz(p_bel + step)])
+        tf = length / self.ctx.mission.manoeuvre_speed_mps
+        man = self.ctx.planner.plan(start, target, tf)
+        self._heading = float(man.states[-1, 0])
+        return man
+
+    def _manoeuvre_end(self) -> None:
+        if not self._alive:
+            return
+        p = self.leg.believed(self.env.now)
+        self.ctx.recorder.emit(self.env.now, self.id, "manoeuvre_end", x=p[0], y=p[1], z=_z(p))
+
+    # -- sampling -----------------------------------------------------------------------
+    def _queue_samples(self, t_fix: float) -> None:
+        """Compute this window's samples (vectorised) and queue them with their times."""
+        ctx = self.ctx
+        cyc = ctx.mission.cycle
+        times = t_fix + np.arange(1, cyc.n_samples + 1) / cyc.sample_hz
+        p_true = self.leg.true(times)
+        p_bel = self.leg.believed(times)
+        g, detected = reading(ctx.source, p_true, times)
+        g = g * ctx.sensor_noise(self.rng_sensor, len(times))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            values = objective(ctx.source.objective, g)
+        bel3 = _pad3(p_bel).tolist()
+        tru3 = _pad3(p_true).tolist()
+        self._queue = list(zip(times.tolist(), bel3, tru3, g.tolist(), detected.tolist(),
+                               values.tolist(), strict=True))
+        self._qi = 0
+        if ctx.wants_notifications:
+            for k in np.flatnonzero(detected):
+                wake = self.env.timeout(float(times[k]) - self.env.now)
+                wake.callbacks.append(self._wake)
+
+    def _wake(self, event) -> None:
+        if self._alive:
+            self.advance(self.env.now)
+
+    def advance(self, t: float, strict: bool = False) -> None:
+        """Apply the queued samples with time <= t (< t if ``strict``), in time order."""
+        q, i = self._queue, self._qi
+        if i >= len(q) or not self._alive:
+            return
+        ctx = self.ctx
+        out: list[tuple] = []  # rows to record, in time order
+        checks: list[tuple] = []  # (position in out, time, Optdata points) after insertions
+        log = ctx.mission.log_samples
+        while i < len(q) and (q[i][0] < t or (not strict and q[i][0] == t)):
+            t_k, bel, tru, g, det, val = q[i]
+            i += 1
+            if log:
+                out.append((t_k, "sample", dict(
+                    x=bel[0], y=bel[1], z=bel[2], true_x=tru[0], true_y=tru[1],
+                    true_z=tru[2], reading=g, detected=det, value=val)))
+            if det:
+                ctx.monitor.on_detection(self, t_k)
+                self._offer_own((val, bel[0], bel[1], bel[2]), t_k, out, checks)
+        self._qi = i
+        self._resolve_phase(checks, out)
+        emit = ctx.recorder.emit
+        for t_k, event, fields in out:
+            emit(t_k, self.id, event, **fields)
+
+    # -- buffers ------------------------------------------------------------------------
+    def _offer_own(self, row, t: float, out, checks) -> None:
+        got = self.mylightdata.offer(row, t)
+        self._log_offer(self.mylightdata, got, row, t, self.id, out)
+        if got.inserted and self.ctx.wants_notifications:
+            self.ctx.protocol.notify_new_data(self.id, t)
+        self._offer_optdata(row, t, t, self.id, out, checks)
+
+    def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks) -> None:
+        got = self.optdata.offer(row, t_row)
+        self._log_offer(self.optdata, got, row, t, origin, out)
+        if (got.inserted and self.phase == EXHAUSTIVE
+                and len(self.optdata) >= n_coefficients(self.dims)):
+            checks.append((len(out), t, self.optdata.points_values(self.dims)[0]))
+
+    def _log_offer(self, buf, got, row, t, origin, out) -> None:
+        if not got.inserted or not self.ctx.mission.log_buffers:
+            return
+        out.append((t, "buffer_insert", dict(buffer=buf.name, origin=origin, value=row[0],
+                                             x=row[1], y=row[2], z=row[3], rows=len(buf))))
+        if got.evicted is not None:
+            ev = got.evicted
+            out.append((t, "buffer_evict", dict(buffer=buf.name, value=ev[0], x=ev[1],
+                                                y=ev[2], z=ev[3], rows=len(buf))))
+
+    def _resolve_phase(self, checks, out) -> None:
+        """Switch phase at the first insertion after which the fit is well posed."""
+        if not checks or self.phase != EXHAUSTIVE:
+            return
+        m = max(len(p) for _, _, p in checks)
+        pts = np.zeros((len(checks), m, self.dims))
+        mask = np.zeros((len(checks), m), bool)
+        for b, (_, _, p) in enumerate(checks):
+            pts[b, : len(p)] = p
+            mask[b, : len(p)] = True
+        ok = well_posed(pts, mask, self.ctx.search)
+        if not ok.any():
+            return
+        b = int(np.argmax(ok))
+        pos, t, p = checks[b]
+        self.phase = COOPERATIVE
+        self.t_switch_s = t
+        out.insert(pos, (t, "phase_switch", dict(phase=COOPERATIVE, n_readings=len(p))))
+        self.ctx.monitor.on_phase_switch(self, t)
+
+
+def _z(p) -> float:
+    return float(p[2]) if len(p) > 2 else 0.0
+
+
+def _xyz(p) -> list[float]:
+    return [float(p[0]), float(p[1]), _z(p)]
+
+
+def _pad3(p: np.ndarray) -> np.ndarray:
+    """(n, D) -> (n, 3), z = 0 in 2D."""
+    return p if p.shape[-1] == 3 else np.concatenate([p, np.zeros(p.shape[:-1] + (1,))], -1)
