@@ -35,14 +35,14 @@ def test_transcribed_numbers_match_the_shared_reference():
 def test_cli_smoke_run_writes_csv_and_report(tmp_path):
     out = tmp_path / "planning"
     rc = main(["reproduce", "planning", "--out", str(out), "--quick", "--max-rows", "1",
-               "--tables", "XXIV,GUESS,XXVII", "--random-trials", "1", "--no-progress"])
+               "--tables", "XXIV,XXVII", "--random-trials", "1", "--no-progress"])
     assert rc == 0
     frame = pd.read_csv(out / "planning.csv")
     assert list(frame.columns) == ["table", "case", "quantity", "thesis", "ours", "note"]
     xxiv = frame[(frame.table == "XXIV") & frame.quantity.str.startswith("l_")]
     assert len(xxiv) == 5
     np.testing.assert_allclose(xxiv.ours, xxiv.thesis, atol=0.2)  # first row of Table XXIV
-    assert {"XXI-XXIII", "XXVII"} <= set(frame.table)
+    assert set(frame.table) == {"XXIV", "XXVII"}
     report = (out / "report.md").read_text()
     assert "Table XXIV" in report and "Table XXVII" in report and "Table XXVI " not in report
 

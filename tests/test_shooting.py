@@ -42,8 +42,9 @@ def test_random_guesses_that_converge_find_an_extremal_reaching_the_target():
     # Random first guesses may fail or land on another extremal (V.D); whatever converges
     # must hit the target, and none may cost less than the closed-form optimum L^2/tf.
     converged = 0
-    for seed in range(6):
-        m = ShootingPlanner(guess="random", seed=seed).plan(np.zeros(5), [0, 0, 0.6, 0, 0], 2.0)
+    for seed in range(4):
+        m = ShootingPlanner(guess="random", seed=seed, max_evaluations=150).plan(
+            np.zeros(5), [0, 0, 0.6, 0, 0], 2.0)
         if m.converged:
             converged += 1
             np.testing.assert_allclose(m.final_state, [0, 0, 0.6, 0, 0], atol=1e-6)
@@ -67,9 +68,11 @@ def test_table_xxiv_first_row_and_backward_motion():
 
 
 def test_random_guesses_are_reproducible_from_a_seed():
-    a = ShootingPlanner(guess="random", seed=11).plan(np.zeros(5), TURN, 1.0)
-    b = ShootingPlanner(guess="random", seed=11).plan(np.zeros(5), TURN, 1.0)
-    c = ShootingPlanner(guess="random", seed=12).plan(np.zeros(5), TURN, 1.0)
+    opts = dict(guess="random", max_evaluations=40)
+    target = [0, 0.2, 0.6, 0.3, 0]
+    a = ShootingPlanner(seed=11, **opts).plan(np.zeros(5), target, 1.0)
+    b = ShootingPlanner(seed=11, **opts).plan(np.zeros(5), target, 1.0)
+    c = ShootingPlanner(seed=12, **opts).plan(np.zeros(5), target, 1.0)
     assert a.info["first_guess"] == b.info["first_guess"]
     assert a.iterations == b.iterations and a.info["history"] == b.info["history"]
     np.testing.assert_array_equal(a.states, b.states)

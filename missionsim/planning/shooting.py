@@ -103,7 +103,7 @@ class ShootingPlanner:
     def __init__(self, *, guess="difference", method: str = "hybr", tol: float = 1e-6,
                  max_evaluations: int = 1000, seed: int = 0, run: int = 0,
                  random_range: tuple[float, float] = (0.0, 1.0), free_heading: bool = False,
-                 nodes: int = 25, R=None, p_max: float = 1e3,
+                 nodes: int = 25, R=None, p_max: float = 50.0,
                  rng: np.random.Generator | None = None):
         if isinstance(guess, str) and guess not in GUESS_RULES:
             raise ValueError(f"guess must be one of {GUESS_RULES} or a 5-vector, got {guess!r}")
