@@ -150,3 +150,9 @@ def test_combined_error_is_zero_at_the_known_straight_line_costates():
     err = ga.combined_error(np.array([[0, 0, 1.0, 0, 0], [0, 0, 0.5, 0, 0]]), np.zeros(5),
                             np.array([0, 0, 1.0, 0, 0]), 1.0)
     np.testing.assert_allclose(err, [0.0, 0.5], atol=1e-8)
+
+
+def test_max_iterations_is_an_alias_of_the_generation_limit():
+    m = ga.GeneticPlanner(population=6, max_iterations=2, target_error=0.0, converge_tol=0.0,
+                          seed=2).plan(np.zeros(5), [0, 0, 1, 0, 0], 1.0)
+    assert m.iterations == 2

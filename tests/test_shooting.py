@@ -109,3 +109,8 @@ def test_bad_options_raise():
         ShootingPlanner(guess="psychic")
     with pytest.raises(ValueError):
         ShootingPlanner(method="newton")
+
+
+def test_max_iterations_is_an_alias_of_the_evaluation_budget():
+    m = ShootingPlanner(guess=[0, 0, 0, 0, 0.0], max_iterations=3).plan(np.zeros(5), TURN, 1.0)
+    assert m.iterations <= 3 and not m.converged

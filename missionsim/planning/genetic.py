@@ -157,6 +157,7 @@ class GeneticPlanner:
     ``max_seconds`` (optional wall-clock cap), ``converge_tol`` (population collapsed
     when every gene's spread is below it), ``seed``/``run`` (stream
     ``missionsim.rng.stream(seed, run, "genetic")``), ``nodes``, ``R``.
+    ``max_iterations`` is accepted as another name for ``max_generations``.
     """
 
     name = "genetic"
@@ -166,7 +167,9 @@ class GeneticPlanner:
                  target_error: float = 0.1, max_generations: int = 2000,
                  max_seconds: float | None = None, converge_tol: float = 1e-4,
                  seed: int = 0, run: int = 0, nodes: int = 25, R=None,
-                 rng: np.random.Generator | None = None):
+                 rng: np.random.Generator | None = None, max_iterations: int | None = None):
+        if max_iterations is not None:  # the registry's common name for the work limit
+            max_generations = max_iterations
         if population < 2 or children < 2 or children % 2:
             raise ValueError("population must be >= 2 and children an even number >= 2")
         if not 1 <= crossover_points <= N_GENES * GENE_BITS - 1:

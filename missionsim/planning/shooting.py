@@ -96,6 +96,7 @@ class ShootingPlanner:
     ``random_range`` (interval of random guesses), ``free_heading`` (replace the final
     heading condition by ``p_alpha(tf) = 0``; the thesis's fsolve fixed all five final
     states), ``nodes`` (node times of the returned manoeuvre), ``R`` (control weights).
+    ``max_iterations`` is accepted as another name for ``max_evaluations``.
     """
 
     name = "shooting"
@@ -104,7 +105,9 @@ class ShootingPlanner:
                  max_evaluations: int = 1000, seed: int = 0, run: int = 0,
                  random_range: tuple[float, float] = (0.0, 1.0), free_heading: bool = False,
                  nodes: int = 25, R=None, p_max: float = 50.0,
-                 rng: np.random.Generator | None = None):
+                 rng: np.random.Generator | None = None, max_iterations: int | None = None):
+        if max_iterations is not None:  # the registry's common name for the work limit
+            max_evaluations = max_iterations
         if isinstance(guess, str) and guess not in GUESS_RULES:
             raise ValueError(f"guess must be one of {GUESS_RULES} or a 5-vector, got {guess!r}")
         if method not in ROOT_METHODS:
