@@ -87,6 +87,7 @@ class _Buffer:
         self.rows: list[Row] = []
         self.times: list[float] = []
         self._index: dict[tuple, int] = {}
+        self._values: list[float] = []
         self._worst_value = -math.inf
 
     def __len__(self) -> int:
@@ -96,6 +97,13 @@ class _Buffer:
     def full(self) -> bool:
         return len(self.rows) >= self.capacity
 
+    def keys(self, positions: np.ndarray) -> list[tuple]:
+        """Repeat keys of many (n, 3) positions at once (vectorised ``key``)."""
+        if self.cell <= 0.0:
+            return [tuple(p) for p in np.asarray(positions, float).tolist()]
+        cells = np.floor(np.asarray(positions, float) / self.cell).astype(np.int64)
+        return [tuple(c) for c in cells.tolist()]
+
     def key(self, row: Row) -> tuple:
         """The repeat key of a row: its grid cell (or exact position when the cell is 0)."""
         c = self.cell
@@ -104,26 +112,30 @@ class _Buffer:
         return (math.floor(row[1] / c), math.floor(row[2] / c), math.floor(row[3] / c))
 
     def _worst(self) -> int:
-        values = [r[0] for r in self.rows]
-        return values.index(max(values))
+        return self._values.index(self._worst_value)
 
     def _replace(self, i: int, row: Row, t: float, key: tuple) -> Offer:
         old, old_t = self.rows[i], self.times[i]
         del self._index[self.key(old)]
         self._index[key] = i
         self.rows[i], self.times[i] = row, float(t)
-        self._worst_value = max(r[0] for r in self.rows)
+        self._values[i] = row[0]
+        self._worst_value = max(self._values)
         return Offer(True, old, old_t)
 
-    def offer(self, row: Row, t: float) -> Offer:
-        """Offer one row sampled at ``t``; the III.E.3 rule decides whether it enters."""
+    def offer(self, row: Row, t: float, key: tuple | None = None) -> Offer:
+        """Offer one row sampled at ``t``; the III.E.3 rule decides whether it enters.
+
+        ``key`` may be passed when already computed (it must equal ``self.key(row)``).
+        """
         # NOTE: fast reject. When full, a row no better than the worst can neither replace
         # the worst nor a repeat (a repeat must beat its stored row, which is <= worst).
         if self._worst_value <= row[0] and len(self.rows) >= self.capacity:
             return _REJECTED
         if not math.isfinite(row[0]):
             return _REJECTED
-        key = self.key(row)
+        if key is None:
+            key = self.key(row)
         i = self._index.get(key, -1)
         if i >= 0:
             return self._replace(i, row, t, key) if row[0] < self.rows[i][0] else Offer(False)
@@ -131,6 +143,7 @@ class _Buffer:
             self._index[key] = len(self.rows)
             self.rows.append(row)
             self.times.append(float(t))
+            self._values.append(row[0])
             self._worst_value = max(self._worst_value, row[0])
             return Offer(True)
         worst = self._worst()
@@ -139,7 +152,7 @@ class _Buffer:
         return Offer(False)
 
     def clear(self) -> None:
-        self.rows, self.times, self._index = [], [], {}
+        self.rows, self.times, self._values, self._index = [], [], [], {}
         self._worst_value = -math.inf
 
     def array(self) -> np.ndarray:
@@ -152,7 +165,8 @@ class _Buffer:
         keys = [self.key(r) for r in self.rows]
         assert len(set(keys)) == len(keys), "repeated reading"
         assert self._index == {k: i for i, k in enumerate(keys)}, "index out of date"
-        assert not self.rows or self._worst_value == max(r[0] for r in self.rows)
+        assert self._values == [r[0] for r in self.rows], "values out of date"
+        assert not self.rows or self._worst_value == max(self._values)
 
 
 class Mylightdata(_Buffer):

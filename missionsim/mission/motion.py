@@ -52,8 +52,26 @@ class Leg:
         tau = np.asarray(t, float) - self.t0
         if self.times is None:
             return tau[..., None] * self.velocity
+        if tau.ndim == 0:  # NOTE: one time (channel ranges, monitor): no per-axis interp
+            return self._displacement_at(float(tau))
         cols = [np.interp(tau, self.times, self.disp[:, i]) for i in range(self.disp.shape[1])]
         return np.stack(cols, axis=-1)
+
+    def _displacement_at(self, tau: float) -> np.ndarray:
+        times = self.times
+        if tau <= times[0]:
+            return self.disp[0]
+        if tau >= times[-1]:
+            return self.disp[-1]
+        j = int(np.searchsorted(times, tau)) - 1
+        w = (tau - times[j]) / (times[j + 1] - times[j])
+        return self.disp[j] + w * (self.disp[j + 1] - self.disp[j])
+
+    def both(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """(believed, true) positions at ``t``, sharing one displacement computation."""
+        tau = np.asarray(t, float) - self.t0
+        d = self.displacement(t)
+        return self.p_bel0 + d, self.p_true0 + d @ self.rot.T + tau[..., None] * self.current
 
     def believed(self, t) -> np.ndarray:
         return self.p_bel0 + self.displacement(t)

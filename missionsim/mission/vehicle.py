@@ -229,16 +229,16 @@ class Vehicle:
         ctx = self.ctx
         cyc = ctx.mission.cycle
         times = t_fix + np.arange(1, cyc.n_samples + 1) / cyc.sample_hz
-        p_true = self.leg.true(times)
-        p_bel = self.leg.believed(times)
+        p_bel, p_true = self.leg.both(times)
         g, detected = reading(ctx.source, p_true, times)
         g = g * ctx.sensor_noise(self.rng_sensor, len(times))
         with np.errstate(divide="ignore", invalid="ignore"):
             values = objective(ctx.source.objective, g)
-        bel3 = _pad3(p_bel).tolist()
-        tru3 = _pad3(p_true).tolist()
-        self._queue = list(zip(times.tolist(), bel3, tru3, g.tolist(), detected.tolist(),
-                               values.tolist(), strict=True))
+        bel3 = _pad3(p_bel)
+        keys = self.optdata.keys(bel3)  # NOTE: repeat keys for all samples at once
+        self._queue = list(zip(times.tolist(), bel3.tolist(), _pad3(p_true).tolist(),
+                               g.tolist(), detected.tolist(), values.tolist(), keys,
+                               strict=True))
         self._qi = 0
         if ctx.wants_notifications:
             for k in np.flatnonzero(detected):
@@ -259,7 +259,7 @@ class Vehicle:
         checks: list[tuple] = []  # (position in out, time, Optdata points) after insertions
         log = ctx.mission.log_samples
         while i < len(q) and (q[i][0] < t or (not strict and q[i][0] == t)):
-            t_k, bel, tru, g, det, val = q[i]
+            t_k, bel, tru, g, det, val, key = q[i]
             i += 1
             if log:
                 out.append((t_k, "sample", dict(
@@ -267,7 +267,7 @@ class Vehicle:
                     true_z=tru[2], reading=g, detected=det, value=val)))
             if det:
                 ctx.monitor.on_detection(self, t_k)
-                self._offer_own((val, bel[0], bel[1], bel[2]), t_k, out, checks)
+                self._offer_own((val, bel[0], bel[1], bel[2]), t_k, key, out, checks)
         self._qi = i
         self._resolve_phase(checks, out)
         emit = ctx.recorder.emit
@@ -275,15 +275,16 @@ class Vehicle:
             emit(t_k, self.id, event, **fields)
 
     # -- buffers ------------------------------------------------------------------------
-    def _offer_own(self, row, t: float, out, checks) -> None:
-        got = self.mylightdata.offer(row, t)
+    def _offer_own(self, row, t: float, key, out, checks) -> None:
+        got = self.mylightdata.offer(row, t, key)
         self._log_offer(self.mylightdata, got, row, t, self.id, out)
         if got.inserted and self.ctx.wants_notifications:
             self.ctx.protocol.notify_new_data(self.id, t)
-        self._offer_optdata(row, t, t, self.id, out, checks)
+        self._offer_optdata(row, t, t, self.id, out, checks, key)
 
-    def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks) -> None:
-        got = self.optdata.offer(row, t_row)
+    def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks,
+                       key=None) -> None:
+        got = self.optdata.offer(row, t_row, key)
         self._log_offer(self.optdata, got, row, t, origin, out)
         if (got.inserted and self.phase == EXHAUSTIVE
                 and len(self.optdata) >= n_coefficients(self.dims)):
