@@ -1,0 +1,107 @@
+"""Median solve times on the thesis's Tables XXVIII-XXX manoeuvres, same run, same problem.
+
+DPIP beside CasADi + IPOPT and CasADi + FATROP (nlpsol built once per (N, tf), SX,
+multiple shooting on DPIP's discretisation, same first guess), and the shooting and
+genetic planners if ``get_planner`` can load them. Usage: ``python benchmarks/bench_dpip.py
+[--repeats 5] [--skip-slow-planners]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from missionsim.planning import get_planner
+from missionsim.planning.discretise import Discretisation
+from missionsim.planning.dpip import DPIPPlanner, thesis_first_guess
+
+TABLES = Path("/work/shared/reference/thesis_tables.yaml")
+
+
+def rows():
+    data = yaml.safe_load(TABLES.read_text())["dpip"]
+    return [r for table in data.values() for r in table]
+
+
+def timed(fn, repeats):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--skip-slow-planners", action="store_true",
+                    help="do not time shooting and genetic")
+    args = ap.parse_args(argv)
+    try:
+        from missionsim.planning.reference import CasadiReference
+        CasadiReference(3, 1.0, "ipopt")
+        refs_ok = True
+    except ImportError as exc:
+        print(f"# casadi not available ({exc}); reference solvers skipped")
+        refs_ok = False
+    others = {}
+    if not args.skip_slow_planners:
+        for name in ("shooting", "genetic"):
+            try:
+                others[name] = get_planner(name)
+            except (ImportError, KeyError, TypeError) as exc:
+                print(f"# {name} planner skipped: {exc}")
+    refs: dict = {}
+    header = (f"{'final [x,y,z]':22s} {'N':>3s} {'tf':>3s} | {'dpip ms':>8s} {'it':>3s} "
+              f"{'conv':>4s} | {'ipopt ms':>8s} {'fatrop ms':>9s} | {'ipopt/dpip':>10s} "
+              f"{'fatrop/dpip':>11s} | {'cost rel diff':>13s}")
+    extra = "".join(f" | {n + ' ms':>12s}" for n in others)
+    print(header + extra)
+    summary = {"dpip": [], "ipopt": [], "fatrop": []} | {n: [] for n in others}
+    for row in rows():
+        target, nodes, tf = np.array(row["final"], float), row["nodes"], float(row["tf"])
+        planner = DPIPPlanner(nodes=nodes)
+        t_d, m = timed(lambda: planner.plan(np.zeros(5), target, tf), args.repeats)  # noqa: B023
+        summary["dpip"].append(t_d)
+        line = (f"{str(row['final'][2:]):22s} {nodes:3d} {tf:3g} | {t_d * 1e3:8.1f} "
+                f"{m.iterations:3d} {str(m.converged)[0]:>4s} |")
+        if refs_ok:
+            U = thesis_first_guess(np.zeros(5), target, nodes - 1)
+            X = Discretisation(nodes, tf).rollout(np.zeros(5), U)
+            res = {}
+            for solver in ("ipopt", "fatrop"):
+                key = (solver, nodes, tf)
+                if key not in refs:
+                    refs[key] = CasadiReference(nodes, tf, solver)
+                ref = refs[key]
+                t_r, out = timed(lambda: ref.solve(np.zeros(5), target, U, X),  # noqa: B023
+                                 args.repeats)
+                res[solver] = (t_r, out)
+                summary[solver].append(t_r)
+            rel = abs(m.cost - res["ipopt"][1]["cost"]) / res["ipopt"][1]["cost"]
+            line += (f" {res['ipopt'][0] * 1e3:8.1f} {res['fatrop'][0] * 1e3:9.1f} |"
+                     f" {res['ipopt'][0] / t_d:10.2f} {res['fatrop'][0] / t_d:11.2f} |"
+                     f" {rel:13.1e}")
+        for name, other in others.items():
+            t_o, _ = timed(lambda: other.plan(np.zeros(5), target, tf), 1)  # noqa: B023
+            summary[name].append(t_o)
+            line += f" | {t_o * 1e3:12.1f}"
+        print(line, flush=True)
+    print()
+    print("median over rows (ms): " + ", ".join(
+        f"{k} {statistics.median(v) * 1e3:.1f}" for k, v in summary.items() if v))
+    if refs_ok:
+        d = statistics.median(summary["dpip"])
+        print(f"ratio of medians: ipopt/dpip {statistics.median(summary['ipopt']) / d:.2f}, "
+              f"fatrop/dpip {statistics.median(summary['fatrop']) / d:.2f} (>1: DPIP faster)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
