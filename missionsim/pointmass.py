@@ -140,8 +140,9 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResu
         steps = np.zeros((idx.size, n, dims))
         conds = np.zeros((idx.size, n))
         if search.update_order == "simultaneous":
-            fit = coop.fit_quadratic(points[idx], values[idx], filled[idx], search.max_condition)
-            step, _ = coop.steps_for_centers(fit, believed[idx], search)
+            fit = coop.fit_quadratic(points[idx], values[idx], filled[idx], search.max_condition,
+                                     coop.row_weights(values[idx], search), search.model)
+            step = _steps(fit, believed[idx], believed[idx], search)
             step = _fallback(step, fit, points[idx], values[idx], filled[idx], search)
             steps[:] = step
             conds[:] = fit.cond[:, None]
@@ -154,9 +155,10 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResu
         else:
             for i in range(n):
                 fit = coop.fit_quadratic(points[idx], values[idx], filled[idx],
-                                         search.max_condition)
-                step, _ = coop.step_from_fit(fit, believed[idx, i], search)
-                step = _fallback(step[:, None], fit, points[idx], values[idx], filled[idx],
+                                         search.max_condition,
+                                         coop.row_weights(values[idx], search), search.model)
+                step = _steps(fit, believed[idx, i][:, None], believed[idx], search)
+                step = _fallback(step, fit, points[idx], values[idx], filled[idx],
                                  search)[:, 0]
                 steps[:, i], conds[:, i] = step, fit.cond
                 true[idx, i] += _rotate(step, heading[idx] * uh[:, i])
@@ -176,6 +178,12 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResu
     bound = lower_bound(starts, src, stop.radius_m, search.max_step_m)
     frame = pd.DataFrame(rows) if trace else None
     return BatchResult(converged, updates, bound, frame)
+
+
+def _steps(fit, centers, team, search):
+    if search.formation_radius_m is not None:
+        return coop.formation_steps(fit, centers, team, search)[0]
+    return coop.steps_for_centers(fit, centers, search)[0]
 
 
 def _latest(values, k, n, cap):

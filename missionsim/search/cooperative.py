@@ -33,8 +33,10 @@ STATUS_NAMES = {OK: "ok", TOO_FEW: "too_few", ILL_CONDITIONED: "ill_conditioned"
                 FALLBACK_GRADIENT: "fallback_gradient", FALLBACK_MIN_NORM: "fallback_min_norm"}
 
 
-def n_coefficients(dims: int) -> int:
-    """6 in 2D (eq. 2.1), 10 in 3D (eq. 2.7)."""
+def n_coefficients(dims: int, model: str = "full") -> int:
+    """6 in 2D (eq. 2.1), 10 in 3D (eq. 2.7); D + 2 for the isotropic model."""
+    if model == "isotropic":
+        return dims + 2
     return 1 + dims + dims * (dims + 1) // 2
 
 
@@ -42,7 +44,7 @@ def _pairs(dims: int) -> list[tuple[int, int]]:
     return [(i, j) for i in range(dims) for j in range(i, dims)]
 
 
-def design_matrix(rel: np.ndarray) -> np.ndarray:
+def design_matrix(rel: np.ndarray, model: str = "full") -> np.ndarray:
     """Rows of [D] in eq. 2.2 / 2.7 for relative positions ``rel`` (..., M, D).
 
     Columns: 1, the D linear terms, then for i <= j the quadratic terms, 1/2 d_i^2 on
@@ -50,15 +52,21 @@ def design_matrix(rel: np.ndarray) -> np.ndarray:
     """
     dims = rel.shape[-1]
     cols = [np.ones(rel.shape[:-1])] + [rel[..., i] for i in range(dims)]
+    if model == "isotropic":
+        return np.stack(cols + [0.5 * np.einsum("...i,...i->...", rel, rel)], axis=-1)
     for i, j in _pairs(dims):
         cols.append(0.5 * rel[..., i] ** 2 if i == j else rel[..., i] * rel[..., j])
     return np.stack(cols, axis=-1)
 
 
-def coefficients_to_model(coef: np.ndarray, dims: int) -> tuple[np.ndarray, np.ndarray]:
+def coefficients_to_model(coef: np.ndarray, dims: int,
+                          model: str = "full") -> tuple[np.ndarray, np.ndarray]:
     """(gradient, Hessian) at the expansion point from the coefficients (eqs. 2.6, 2.7)."""
     grad = coef[..., 1: 1 + dims]
     hess = np.zeros(coef.shape[:-1] + (dims, dims))
+    if model == "isotropic":
+        hess[..., range(dims), range(dims)] = coef[..., -1:]
+        return grad, hess
     for k, (i, j) in enumerate(_pairs(dims)):
         hess[..., i, j] = hess[..., j, i] = coef[..., 1 + dims + k]
     return grad, hess
@@ -111,12 +119,14 @@ def _solve_normal(design, values, w, max_condition):
 
 
 def fit_quadratic(points: np.ndarray, values: np.ndarray, mask: np.ndarray | None = None,
-                  max_condition: float = 1e10) -> Fit:
+                  max_condition: float = 1e10, weights: np.ndarray | None = None,
+                  model: str = "full") -> Fit:
     """Least-squares quadratic of eq. 2.5 over the valid readings of each batch member.
 
     ``points`` (B, M, D), ``values`` (B, M), ``mask`` (B, M) bool. A member is well posed
     when it has at least ``n_coefficients(D)`` readings and the condition estimate of its
-    scaled normal matrix is at most ``max_condition``.
+    scaled normal matrix is at most ``max_condition``. ``weights`` (B, M) scale each
+    row's residual (weighted least squares); None is eq. 2.5's unweighted fit.
     """
     points = np.asarray(points, float)
     values = np.asarray(values, float)
@@ -125,11 +135,14 @@ def fit_quadratic(points: np.ndarray, values: np.ndarray, mask: np.ndarray | Non
     mask = mask & np.isfinite(values) & np.isfinite(points).all(axis=-1)
     values = np.where(mask, values, 0.0)
     rel, origin, scale, w, count = _scaled_relative(np.where(mask[..., None], points, 0.0), mask)
-    coef, cond = _solve_normal(design_matrix(rel), values, w, max_condition)
-    grad, hess = coefficients_to_model(coef, dims)
+    if weights is not None:
+        w = w * np.where(mask, weights, 0.0)
+    coef, cond = _solve_normal(design_matrix(rel, model), values, w, max_condition)
+    grad, hess = coefficients_to_model(coef, dims, model)
     grad = grad / scale[:, None]
     hess = hess / (scale**2)[:, None, None]
-    ok = (count >= n_coefficients(dims)) & (cond <= max_condition) & np.isfinite(coef).all(-1)
+    ok = (count >= n_coefficients(dims, model)) & (cond <= max_condition) \
+        & np.isfinite(coef).all(-1)
     return Fit(origin, coef[:, 0], grad, hess, cond, count.astype(int), ok)
 
 
@@ -148,7 +161,7 @@ def fit_linear(points: np.ndarray, values: np.ndarray, mask: np.ndarray,
 def well_posed(points: np.ndarray, mask: np.ndarray, spec: SearchSpec) -> np.ndarray:
     """Whether the readings at ``points`` determine the quadratic (count and conditioning)."""
     dummy = np.zeros(np.asarray(mask).shape)
-    return fit_quadratic(points, dummy, mask, spec.max_condition).well_posed
+    return fit_quadratic(points, dummy, mask, spec.max_condition, model=spec.model).well_posed
 
 
 def repair_hessian(hess: np.ndarray, kind: str, tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -213,6 +226,28 @@ def steps_for_centers(fit: Fit, centers: np.ndarray, spec: SearchSpec
     return cap_step(step, spec.max_step_m), repaired
 
 
+def formation_steps(fit: Fit, centers: np.ndarray, team: np.ndarray, spec: SearchSpec
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Steps towards the model's minimiser that keep the team's formation (B, K, D).
+
+    The minimiser is ``x* = c + s`` for the Newton (or trust-region) step ``s`` at the
+    team centroid ``c``; robot k aims at ``x* + o_k min(1, rho / R)`` where ``o_k`` is its
+    offset from the centroid, ``R`` the formation's radius and ``rho`` =
+    ``spec.formation_radius_m``: far from the source the readings keep their spread (the
+    fit stays well posed), and the formation closes to radius ``rho`` around ``x*``.
+    ``team`` (B, N, D) holds every robot's believed position.
+    """
+    centroid = team.mean(axis=1)
+    step_c, repaired = steps_for_centers(
+        fit, centroid[:, None, :], spec.model_copy(update={"max_step_m": 1e12}))
+    target = centroid + step_c[:, 0]
+    offset = centers - centroid[:, None, :]
+    radius = np.linalg.norm(team - centroid[:, None, :], axis=-1).max(axis=1)
+    shrink = np.minimum(1.0, spec.formation_radius_m / np.maximum(radius, 1e-12))
+    aim = target[:, None, :] + offset * shrink[:, None, None]
+    return cap_step(aim - centers, spec.max_step_m), repaired
+
+
 def step_from_fit(fit: Fit, center: np.ndarray, spec: SearchSpec) -> tuple[np.ndarray, np.ndarray]:
     """Capped Newton step (eq. 2.6) at one ``center`` (B, D) per member; (step, repaired)."""
     step, repaired = steps_for_centers(fit, center[:, None, :], spec)
@@ -257,6 +292,14 @@ def _trust_region(hess, grad, radius, tol):
     return -np.einsum("bij,bkj->bki", vec, gt / (lam + mu[..., None]))
 
 
+def row_weights(values: np.ndarray, spec: SearchSpec) -> np.ndarray | None:
+    """The least-squares weights ``spec.weighting`` asks for (None: unweighted)."""
+    if spec.weighting == "relative":
+        mag = np.abs(values)
+        return 1.0 / np.maximum(mag, 1e-12 * np.maximum(mag.max(axis=-1, keepdims=True), 1e-300))
+    return None
+
+
 def newton_step(points: np.ndarray, values: np.ndarray, center: np.ndarray,
                 spec: SearchSpec, mask: np.ndarray | None = None) -> StepResult:
     """The capped cooperative step for each batch member (eqs. 2.5-2.6, II.A repair).
@@ -273,10 +316,11 @@ def newton_step(points: np.ndarray, values: np.ndarray, center: np.ndarray,
     values = np.asarray(values, float)
     center = np.asarray(center, float)
     mask = np.ones(values.shape, bool) if mask is None else np.asarray(mask, bool)
-    fit = fit_quadratic(points, values, mask, spec.max_condition)
+    fit = fit_quadratic(points, values, mask, spec.max_condition, row_weights(values, spec),
+                        spec.model)
     step, repaired = step_from_fit(fit, center, spec)
     ok = fit.well_posed & np.isfinite(step).all(-1)
-    status = np.where(ok, OK, np.where(fit.count < n_coefficients(points.shape[-1]),
+    status = np.where(ok, OK, np.where(fit.count < n_coefficients(points.shape[-1], spec.model),
                                        TOO_FEW, ILL_CONDITIONED))
     raw = np.where(np.isfinite(step), step, 0.0)
     step = np.where(ok[:, None], step, 0.0)

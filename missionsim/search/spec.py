@@ -23,6 +23,10 @@ class SearchSpec(Spec):
     """
 
     method: Method = Field("thesis", description="thesis | history | trust_region")
+    model: Literal["full", "isotropic"] = Field(
+        "full", description="full: the general quadratic of eqs. 2.1/2.7 (6 / 10 "
+        "coefficients); isotropic: a + g.(p-c) + c2/2 |p-c|^2 (D + 2 coefficients), the "
+        "exact form of 1/G = r^2 for a point source in a homogeneous medium")
     max_step_m: float = Field(1.0, gt=0, description="cap on the length of one update (m)")
     hessian_repair: Repair = Field(
         "flip", description="flip: |eigenvalues| when min eig < repair_tol (II.A); clip: "
@@ -38,8 +42,16 @@ class SearchSpec(Spec):
         "max_condition): 'min_norm' steps on the minimum-norm least-squares fit (what "
         "Matlab's pinv gives; the step is still capped), 'gradient' moves max_step_m down "
         "the gradient of a least-squares plane (if that is well posed), 'hold' stays put")
+    weighting: Literal["none", "relative"] = Field(
+        "none", description="least-squares row weights: none (eq. 2.5) or relative, 1/|F|, "
+        "the right weights when the noise is a percentage of the reading")
     history_updates: int = Field(
         8, ge=1, description="history/trust_region: how many past updates' readings to fit")
+    formation_radius_m: float | None = Field(
+        None, gt=0, description="formation keeping (off when null): each robot aims at the "
+        "model's minimiser plus its offset from the team's centroid, the offsets shrunk so "
+        "the formation is at most this radius; keeps the readings spread so the fit stays "
+        "well posed instead of the team collapsing onto one point")
     update_period_s: float = Field(
         1.0, gt=0, description="point-mass model: simulated time one update stands for (s)")
     update_order: Literal["sequential", "simultaneous"] = Field(
