@@ -18,6 +18,7 @@ from missionsim.errors import ScenarioError
 #: Modules that add top-level subcommands (``register(subparsers)``).
 COMMAND_MODULES = (
     "missionsim.commands",
+    "missionsim.experiments.sweep",
     "missionsim.planning.commands",
     "missionsim.mission.commands",
 )

@@ -20,6 +20,7 @@ from pydantic import Field, ValidationError, model_validator
 from missionsim.errors import Problem, ScenarioError
 from missionsim.field import SourceSpec
 from missionsim.field.light import LightSpec
+from missionsim.mission.spec import MissionSpec
 from missionsim.search.spec import SearchSpec
 from missionsim.spec import Spec
 from missionsim.team import ExplicitStart, TeamSpec
@@ -70,6 +71,8 @@ class Scenario(Spec):
     errors: ErrorSpec = Field(default_factory=ErrorSpec)
     stop: StopSpec = Field(default_factory=StopSpec)
     pool: PoolSpec = Field(default_factory=PoolSpec)
+    mission: MissionSpec = Field(
+        default_factory=MissionSpec, description="the SimPy mission of Ch. III (model: mission)")
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:

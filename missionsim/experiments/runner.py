@@ -57,4 +57,5 @@ def _mission(scenario, run, events):
 def summary(scenario, row: dict) -> dict:
     """The ``summary.json`` of one run."""
     return {**row, "scenario": scenario.name, "scenario_hash": scenario.digest(),
-            "model": scenario.model, "version": __version__}
+            "model": scenario.model, "version": __version__,
+            "source_m": list(scenario.source.position_m[: scenario.dims])}

@@ -1,0 +1,108 @@
+"""Core subcommands: ``run``, ``validate``, ``schema``, ``plot``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from missionsim import io
+from missionsim.errors import ScenarioError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run one scenario; write events.parquet and summary.json")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--run", type=int, default=0, help="run index (seeds stream (seed, run))")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's root seed")
+    p.add_argument("--csv", action="store_true", help="also write events.csv")
+    p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override one scenario value (repeatable)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("validate", help="check scenario files; report every problem")
+    p.add_argument("scenarios", nargs="+")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the scenario format")
+    p.add_argument("--out", default=None, help="write to this file instead of stdout")
+    p.set_defaults(func=cmd_schema)
+
+    p = sub.add_parser("plot", help="draw a run's trajectories (top and side views, PNG)")
+    p.add_argument("run_dir", help="a folder written by 'missionsim run'")
+    p.add_argument("--out", default=None, help="PNG path (default RUN_DIR/trajectories.png)")
+    p.set_defaults(func=cmd_plot)
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``["a.b=3", ...]`` -> ``{"a.b": 3}`` with YAML scalar parsing of the values."""
+    from missionsim.errors import Problem
+    from missionsim.scenario import parse_value
+
+    out = {}
+    for item in items:
+        path, sep, value = item.partition("=")
+        if not sep or not path:
+            raise ScenarioError([Problem("--set", None, item, "expected PATH=VALUE")])
+        out[path.strip()] = parse_value(value)
+    return out
+
+
+def cmd_run(args) -> int:
+    from missionsim import scenario as sc
+    from missionsim.experiments.runner import run_one, summary
+
+    overrides = parse_sets(args.set)
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    scenario = sc.load(args.scenario, overrides)
+    row, events = run_one(scenario, args.run, events=True)
+    out = Path(args.out)
+    io.write_parquet(out / "events.parquet", events)
+    if args.csv:
+        io.write_csv(out / "events.csv", events)
+    summ = summary(scenario, row)
+    io.write_json(out / "summary.json", summ)
+    state = "converged" if row.get("converged") else "NOT converged"
+    detail = f"after {row.get('updates')} updates" if "updates" in row else ""
+    print(f"{scenario.name}: {state} {detail}; wrote {out / 'events.parquet'} "
+          f"({len(events)} rows) and {out / 'summary.json'}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from missionsim import scenario as sc
+
+    failed = 0
+    for path in args.scenarios:
+        try:
+            s = sc.load(path)
+        except ScenarioError as exc:
+            print(exc, file=sys.stderr)
+            failed += 1
+        else:
+            print(f"{path}: ok ({s.model}, {s.dims}D, {s.team.size} vehicles, "
+                  f"hash {s.digest()})")
+    return 2 if failed else 0
+
+
+def cmd_schema(args) -> int:
+    from missionsim.scenario import schema
+
+    text = json.dumps(schema(), indent=2)
+    if args.out:
+        io.write_text(args.out, text + "\n")
+    else:
+        print(text)
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from analysis.plots import plot_trajectories
+
+    run_dir = Path(args.run_dir)
+    out = Path(args.out) if args.out else run_dir / "trajectories.png"
+    plot_trajectories(run_dir, out)
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,31 @@
+# Chapter II.C.1: the corner start. Ten robots within 1 m of a pool corner, the light at
+# (0, 0, -6), 1 m step cap, converged when all ten are within 5 m of the light.
+# The corner is the printed (25, 25, 6) at the source's depth (see docs/interpretation.md).
+name: thesis-corner
+description: Savage (2003) II.C.1, corner configuration, no errors
+seed: 2003
+model: pointmass
+dims: 3
+team:
+  size: 10
+  start:
+    kind: corner
+    center_m: [25.0, 25.0, -6.0]
+    radius_m: 1.0
+source:
+  kind: light
+  position_m: [0.0, 0.0, -6.0]
+  objective: inverse
+search:
+  method: thesis
+  max_step_m: 1.0
+  hessian_repair: flip
+  repair_tol: 0.01
+  update_order: sequential
+errors:
+  sensor_noise_pct: 1.0
+  position_m: 0.0
+  heading_deg: 0.0
+stop:
+  radius_m: 5.0
+  max_updates: 500

@@ -1,0 +1,26 @@
+# Chapter II.C.2: the surround start. Ten robots on a ring of 15 m radius around the light.
+name: thesis-surround
+description: Savage (2003) II.C.2, surround configuration
+seed: 2003
+model: pointmass
+dims: 3
+team:
+  size: 10
+  start:
+    kind: surround
+    radius_m: 15.0
+    depth_jitter_m: 1.0
+source:
+  kind: light
+  position_m: [0.0, 0.0, -6.0]
+search:
+  method: thesis
+  max_step_m: 1.0
+  hessian_repair: flip
+errors:
+  sensor_noise_pct: 1.0
+  position_m: 0.0
+  heading_deg: 0.0
+stop:
+  radius_m: 5.0
+  max_updates: 500
