@@ -1,0 +1,415 @@
+"""Parameter sweeps: a grid of dotted scenario paths times N runs, on any executor.
+
+``missionsim sweep SCENARIO --set a.b=v1,v2 --set c=w1,w2 --runs N --out DIR`` runs every
+point of the Cartesian product of the ``--set`` values (the first ``--set`` varies
+slowest) ``N`` times and writes one row per run to ``DIR/results.parquet`` and
+``DIR/results.csv``. See ``docs/sweeps.md``.
+
+Determinism: run ``j`` of every grid point is run index ``j`` of ``run_one`` (common random
+numbers: every point sees the same start positions and error draws for the same ``j``, so
+differences between points are the parameters' effect, and adding a value to a ``--set``
+leaves the other points' rows unchanged). A run's numbers derive from
+``(scenario.seed, j)`` only, never from the executor, the job count, the chunk it was
+computed in, or whether the sweep was resumed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from missionsim import __version__
+from missionsim import scenario as scen
+from missionsim.errors import Problem, ScenarioError
+from missionsim.experiments.executors import EXECUTORS, make_executor
+from missionsim.experiments.runner import run_one
+from missionsim.experiments.sweep_store import Store, SweepError
+
+FORMATS = ("parquet", "csv")
+MAX_CHUNK = 25  # runs of one grid point per task at most
+
+
+# ----------------------------------------------------------------------------- the grid
+
+@dataclass(frozen=True)
+class Assignment:
+    """One ``--set PATH=V1,V2,...``: the dotted path, the value texts and parsed values."""
+
+    path: str
+    texts: tuple[str, ...]
+    values: tuple[Any, ...]
+
+
+def split_values(text: str) -> list[str]:
+    """Split ``v1,v2,...`` at the commas outside brackets, braces and quotes."""
+    parts, depth, quote, start = [], 0, None, 0
+    for i, ch in enumerate(text):
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return [p.strip() for p in parts]
+
+
+def parse_assignment(text: str, file: str = "<scenario>") -> Assignment:
+    """``PATH=V1,V2,...`` -> an :class:`Assignment` (values in YAML scalar syntax)."""
+    path, eq, rhs = text.partition("=")
+    path = path.strip()
+    if not eq or not path:
+        raise ScenarioError([Problem(file, None, path or "--set",
+                                     f"--set {text!r}: expected PATH=V1,V2,...")])
+    texts = split_values(rhs)
+    if any(t == "" for t in texts):
+        raise ScenarioError([Problem(file, None, path, f"--set {text!r}: empty value")])
+    return Assignment(path, tuple(texts), tuple(scen.parse_value(t) for t in texts))
+
+
+def grid(assignments: list[Assignment]) -> list[dict[str, Any]]:
+    """The Cartesian product of the assignments' values, first assignment slowest.
+
+    Each grid point is ``{dotted path: value}``; no assignments give one empty point.
+    """
+    paths = [a.path for a in assignments]
+    combos = itertools.product(*(a.values for a in assignments))
+    return [dict(zip(paths, combo, strict=True)) for combo in combos]
+
+
+def column_value(value: Any) -> Any:
+    """A swept value as a table cell: scalars as they are, lists/maps as JSON text."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def _column_kind(values) -> str:
+    kinds = {type(v).__name__ for v in values if v is not None}
+    return "number" if kinds <= {"int", "float"} else ("mixed" if len(kinds) > 1 else "one")
+
+
+# ----------------------------------------------------------------------------- a sweep
+
+@dataclass(frozen=True)
+class Point:
+    """One grid point: its index, assignments and validated scenario."""
+
+    index: int
+    values: dict[str, Any]
+    scenario: scen.Scenario
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: the base scenario file, the grid and the runs per point."""
+
+    scenario_path: str
+    raw: dict
+    assignments: tuple[Assignment, ...]
+    points: tuple[Point, ...]
+    runs: int
+    events: bool = False
+    cells: dict = field(default_factory=dict)  # path -> {repr(value): cell}
+
+    @property
+    def total(self) -> int:
+        return len(self.points) * self.runs
+
+    def scenario_hash(self) -> str:
+        """A hash of what the scenario file says (comments and layout do not count)."""
+        text = json.dumps(self.raw, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def cell(self, path: str, value: Any) -> Any:
+        return self.cells[path][repr(value)]
+
+    def meta(self) -> dict:
+        """The identity and parameters recorded in ``sweep.json``."""
+        return {
+            "command": "sweep", "version": __version__, "scenario": self.scenario_path,
+            "scenario_hash": self.scenario_hash(), "runs": self.runs, "events": self.events,
+            "sets": [{"path": a.path, "values": list(a.values)} for a in self.assignments],
+            "point_hashes": [p.scenario.digest() for p in self.points],
+            "grid": [{"point": p.index, "values": {k: self.cell(k, v)
+                                                   for k, v in p.values.items()}}
+                     for p in self.points],
+            "total_runs": self.total,
+        }
+
+
+def build(scenario_path: str | os.PathLike, sets: list[str] | None = None, runs: int = 20,
+          *, events: bool = False) -> Sweep:
+    """Parse the ``--set`` texts and validate EVERY grid point before anything runs.
+
+    Raises :class:`ScenarioError` listing each problem once, its message naming the
+    ``--set`` assignment(s) involved.
+    """
+    file = str(scenario_path)
+    if runs < 1:
+        raise ScenarioError([Problem(file, None, "--runs", f"must be >= 1, got {runs}")])
+    raw, lines = scen.load_raw(scenario_path)
+    assignments = [parse_assignment(s, file) for s in sets or []]
+    paths = [a.path for a in assignments]
+    dup = sorted({p for p in paths if paths.count(p) > 1})
+    if dup:
+        raise ScenarioError([Problem(file, None, dup[0], "given in more than one --set")])
+    texts = {a.path: dict(zip(map(repr, a.values), a.texts, strict=True)) for a in assignments}
+    points, problems = [], {}
+    for index, values in enumerate(grid(assignments)):
+        try:
+            data = scen.with_overrides(raw, values, file)
+            points.append(Point(index, values, scen.validate(data, file, lines)))
+        except ScenarioError as exc:
+            for p in exc.problems:
+                note = _involved(p.path, values, texts)
+                fixed = Problem(p.file, p.line, p.path, f"{p.message} (with {note})")
+                problems.setdefault(str(fixed), fixed)
+    if problems:
+        raise ScenarioError(list(problems.values()))
+    return Sweep(file, raw, tuple(assignments), tuple(points), int(runs), events,
+                 _cells(assignments))
+
+
+def _involved(problem_path: str, values: dict, texts: dict) -> str:
+    """The ``--set PATH=VALUE`` text(s) a problem at ``problem_path`` comes from."""
+    def shown(path):
+        return f"--set {path}={texts[path][repr(values[path])]}"
+    hit = [p for p in values if problem_path == p or problem_path.startswith(p + ".")
+           or problem_path.startswith(p + "[") or p.startswith(problem_path + ".")]
+    return ", ".join(shown(p) for p in (hit or values)) or "no --set"
+
+
+def _cells(assignments) -> dict:
+    out = {}
+    for a in assignments:
+        cells = [column_value(v) for v in a.values]
+        if _column_kind(cells) == "mixed":  # one column, one type: fall back to the texts
+            cells = list(a.texts)
+        out[a.path] = dict(zip(map(repr, a.values), cells, strict=True))
+    return out
+
+
+# ----------------------------------------------------------------------------- the work
+
+@dataclass(frozen=True)
+class Chunk:
+    """A task: some runs of one grid point (picklable; executed by any executor)."""
+
+    point: int
+    runs: tuple[int, ...]
+    scenario: scen.Scenario
+    events: bool
+
+
+@dataclass
+class ChunkResult:
+    point: int
+    runs: list[int]
+    rows: list[dict]
+    events: pd.DataFrame | None
+
+
+def run_chunk(chunk: Chunk) -> ChunkResult:
+    """Execute a chunk. Point-mass runs are simulated as one vectorised batch (a run's
+    result does not depend on its batch); each row's ``wall_time_s`` is then the batch's
+    wall time divided by its runs. Other models go through ``run_one`` run by run."""
+    if chunk.scenario.model == "pointmass":
+        rows, events = _pointmass_batch(chunk)
+    else:
+        rows, frames = [], []
+        for run in chunk.runs:
+            row, frame = run_one(chunk.scenario, run, events=chunk.events)
+            rows.append(row)
+            frames.append(frame)
+        events = _concat(frames) if chunk.events else None
+    if events is not None:
+        events.insert(0, "point", chunk.point)
+    return ChunkResult(chunk.point, list(chunk.runs), rows, events)
+
+
+def _pointmass_batch(chunk: Chunk) -> tuple[list[dict], pd.DataFrame | None]:
+    """The rows ``run_one`` gives for point-mass runs, from one batched ``simulate``."""
+    from missionsim import pointmass
+
+    sc, start = chunk.scenario, time.perf_counter()
+    err = sc.errors
+    specs = [pointmass.RunSpec(r, err.sensor_noise_pct, err.position_m, err.heading_deg)
+             for r in chunk.runs]
+    res = pointmass.simulate(sc, specs, trace=chunk.events)
+    wall = (time.perf_counter() - start) / len(specs)
+    rows = []
+    for i, run in enumerate(chunk.runs):
+        updates = int(res.updates[i])
+        rows.append({"run": int(run), "seed": int(sc.seed), "converged": bool(res.converged[i]),
+                     "updates": updates, "sim_time_s": updates * sc.search.update_period_s,
+                     "lower_bound": int(res.lower_bound[i]), "wall_time_s": wall})
+    return rows, res.trace
+
+
+def _concat(frames) -> pd.DataFrame:
+    frames = [f for f in frames if f is not None and len(f)]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def default_chunk_size(points: int, runs: int, jobs: int) -> int:
+    """Runs per task: at most ``MAX_CHUNK``, small enough for one task per worker.
+
+    Large chunks pay: a point-mass batch costs about as much as its slowest run, so
+    splitting a grid point finer than the workers need only adds overhead.
+    """
+    per_point = -(-jobs // max(points, 1))  # tasks wanted per grid point
+    return max(1, min(MAX_CHUNK, runs, -(-runs // per_point)))
+
+
+def chunks(sweep: Sweep, done: set[tuple[int, int]], size: int, events: bool) -> list[Chunk]:
+    """The missing runs of every grid point, in order, cut into tasks of <= ``size``."""
+    out = []
+    for point in sweep.points:
+        todo = [r for r in range(sweep.runs) if (point.index, r) not in done]
+        for k in range(0, len(todo), size):
+            out.append(Chunk(point.index, tuple(todo[k:k + size]), point.scenario, events))
+    return out
+
+
+def _result_row(sweep: Sweep, point: Point, row: dict) -> dict:
+    out = {"point": point.index}
+    out.update({k: sweep.cell(k, v) for k, v in point.values.items()})
+    for key, value in row.items():
+        if key not in point.values:  # e.g. ``--set seed=...``: the model's seed is the same
+            out[key] = value
+    return out
+
+
+def run_sweep(sweep: Sweep, out: str | os.PathLike, executor=None, *,
+              chunk_size: int | None = None, formats: tuple[str, ...] = FORMATS,
+              quiet: bool = True, on_chunk=None, extra_meta: dict | None = None
+              ) -> pd.DataFrame:
+    """Run the sweep's missing runs into ``out`` and return the whole result table.
+
+    ``executor``: an executor from :mod:`missionsim.experiments.executors` (default
+    serial). ``on_chunk(result)`` is called after each chunk is safely stored (tests use
+    it to simulate an interruption). Returns all rows sorted by (point, run).
+    """
+    from tqdm import tqdm
+
+    executor = executor or make_executor("serial", 1)
+    store = Store(out)
+    store.open({**sweep.meta(), **(extra_meta or {}), "status": "running"})
+    try:
+        done = store.finished()
+        size = chunk_size or default_chunk_size(len(sweep.points), sweep.runs, executor.jobs)
+        todo = chunks(sweep, done, size, sweep.events)
+        points = {p.index: p for p in sweep.points}
+        bar = tqdm(total=sweep.total, initial=sweep.total - sum(len(c.runs) for c in todo),
+                   unit="run", desc="sweep", file=sys.stderr, disable=quiet, smoothing=0.1)
+        with bar, executor:
+            for result in executor.imap_unordered(run_chunk, todo):
+                rows = [_result_row(sweep, points[result.point], r) for r in result.rows]
+                store.save_chunk(result.point, result.runs, rows, result.events)
+                bar.update(len(result.runs))
+                if on_chunk is not None:
+                    on_chunk(result)
+        frame = store.rows()
+        missing = sweep.total - len(frame)
+        if missing:  # pragma: no cover - every chunk either stored or raised
+            raise SweepError(f"{out}: {missing} runs missing after the sweep")
+        store.write_results(frame, formats)
+        from missionsim import io
+        io.write_json(store.root / "sweep.json", {**sweep.meta(), **(extra_meta or {}),
+                                                  "status": "complete"})
+        return frame
+    finally:
+        store.close()
+
+
+# ----------------------------------------------------------------------------- the CLI
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``missionsim sweep``."""
+    p = subparsers.add_parser(
+        "sweep", help="run a grid of scenario variants x N runs (resumable)",
+        description="Run every combination of the --set values N times; one row per run in "
+                    "DIR/results.parquet and DIR/results.csv. Rerun the same command to "
+                    "finish an interrupted sweep.")
+    p.add_argument("scenario", metavar="SCENARIO", help="the base scenario YAML file")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=V1,V2",
+                   help="a dotted scenario path and its values (YAML syntax, comma-separated);"
+                        " repeat for more axes")
+    p.add_argument("--runs", type=int, default=20, metavar="N", help="runs per grid point")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="J",
+                   help="worker processes (processes) or LocalCluster workers (dask)")
+    p.add_argument("--executor", choices=EXECUTORS, default="serial")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running Dask scheduler (tcp://host:port); needs --executor dask")
+    p.add_argument("--out", required=True, metavar="DIR", help="output (and resume) folder")
+    p.add_argument("--format", default="parquet,csv", help="result formats: parquet,csv")
+    p.add_argument("--events", action="store_true",
+                   help="also keep every run's event table under DIR/events/")
+    p.add_argument("--chunk-size", type=int, metavar="K",
+                   help=f"runs of one grid point per task (default: auto, <= {MAX_CHUNK})")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_main)
+    return p
+
+
+def _formats(text: str) -> tuple[str, ...]:
+    out = tuple(f.strip().lower() for f in text.split(",") if f.strip())
+    bad = [f for f in out if f not in FORMATS]
+    if bad or not out:
+        raise SweepError(f"--format {text!r}: choose from {', '.join(FORMATS)}")
+    return out
+
+
+def _main(args) -> int:
+    try:
+        formats = _formats(args.format)
+        if args.scheduler and args.executor != "dask":
+            raise SweepError("--scheduler needs --executor dask")
+        if args.jobs < 1 or (args.chunk_size is not None and args.chunk_size < 1):
+            raise SweepError("--jobs and --chunk-size must be >= 1")
+        sweep = build(args.scenario, args.sets, args.runs, events=args.events)
+        executor = make_executor(args.executor, args.jobs, args.scheduler)
+        start = time.perf_counter()
+        params = {"executor": args.executor, "jobs": args.jobs, "scheduler": args.scheduler,
+                  "formats": list(formats), "chunk_size": args.chunk_size}
+        frame = run_sweep(sweep, args.out, executor, chunk_size=args.chunk_size,
+                          formats=formats, quiet=args.quiet, extra_meta=params)
+    except SweepError as exc:
+        print(f"missionsim sweep: {exc}", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - start
+    print(f"{len(frame)} runs ({len(sweep.points)} grid points x {sweep.runs}) in "
+          f"{wall:.1f} s -> {Path(args.out) / 'results'}.{{{','.join(formats)}}}")
+    return 0
+
+
+def main_args(argv: list[str]) -> int:
+    """Run ``missionsim sweep ARGV...`` as the CLI would (exit code; errors on stderr)."""
+    parser = argparse.ArgumentParser(prog="missionsim")
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["sweep", *argv])
+    try:
+        return int(args.func(args))
+    except ScenarioError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted; finished results are kept, run the same command to resume",
+              file=sys.stderr)
+        return 130

@@ -1,0 +1,137 @@
+"""The durable, append-only store of a sweep's finished runs inside its output folder.
+
+Layout of ``DIR``::
+
+    sweep.json            what this sweep is (scenario hash, grid, runs, ...), written first
+    parts/*.parquet       the rows of one finished chunk each, written atomically
+    events/*.parquet      the event tables of the same chunk (``--events`` only)
+    results.parquet/.csv  every row, sorted by (point, run), written at the end
+
+A chunk's events file is written before its rows file, and each appears whole or not at
+all (``missionsim.io``), so a rows part present means its chunk is finished. On restart the
+(point, run) keys of all parts are the runs not to redo. ``sweep.lock`` (an advisory
+``flock``) keeps two sweeps from writing into one folder at once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+
+from missionsim import io
+
+#: The parts of ``sweep.json`` that must match for a sweep to resume into a folder.
+IDENTITY = ("scenario_hash", "sets", "runs", "events", "point_hashes")
+
+
+class SweepError(Exception):
+    """A sweep cannot start (wrong output folder, locked, bad options); exit code 2."""
+
+
+def _canon(obj) -> str:
+    return json.dumps(obj, sort_keys=True, default=str)
+
+
+class Store:
+    """Finished rows and events of one sweep in folder ``root``."""
+
+    def __init__(self, root: str | os.PathLike):
+        self.root = Path(root)
+        self.parts = self.root / "parts"
+        self.events = self.root / "events"
+        self._lock = None
+
+    # ------------------------------------------------------------ opening, identity
+    def open(self, meta: dict) -> None:
+        """Create or reopen the folder for the sweep described by ``meta``.
+
+        Refuses a folder holding a different sweep (any ``IDENTITY`` field differs) or
+        something that is not a sweep at all.
+        """
+        path = self.root / "sweep.json"
+        if path.exists():
+            self._check_same(json.loads(path.read_text(encoding="utf-8")), meta)
+        elif self.root.exists() and any(self.root.iterdir()):
+            raise SweepError(f"{self.root}: folder is not empty and holds no sweep.json; "
+                             "choose a new or empty --out folder")
+        self.root.mkdir(parents=True, exist_ok=True)
+        self._acquire()
+        self.parts.mkdir(exist_ok=True)
+        self._clean_temporaries()
+        io.write_json(path, meta)
+
+    def _check_same(self, old: dict, new: dict) -> None:
+        differ = [k for k in IDENTITY if _canon(old.get(k)) != _canon(json.loads(_canon(new[k])))]
+        if differ:
+            what = ", ".join(differ)
+            raise SweepError(f"{self.root}: holds a different sweep ({what} differ from this "
+                             "command's); use another --out folder, or delete this one to "
+                             "start over")
+
+    def _acquire(self) -> None:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX: no locking
+            return
+        self._lock = open(self.root / "sweep.lock", "w")  # noqa: SIM115 - held until close
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._lock.close()
+            self._lock = None
+            raise SweepError(f"{self.root}: another sweep is writing into this folder") from None
+
+    def close(self) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def _clean_temporaries(self) -> None:
+        """Remove the temporary files of writes a killed process never finished."""
+        for folder in (self.root, self.parts, self.events):
+            if folder.exists():
+                for tmp in folder.glob(".*.tmp"):
+                    tmp.unlink(missing_ok=True)
+
+    # ------------------------------------------------------------ finished runs
+    def finished(self) -> set[tuple[int, int]]:
+        """The (point, run) keys of every finished run."""
+        keys: set[tuple[int, int]] = set()
+        for part in sorted(self.parts.glob("*.parquet")):
+            table = pq.read_table(part, columns=["point", "run"])
+            keys.update(zip(table.column("point").to_pylist(), table.column("run").to_pylist(),
+                            strict=True))
+        return keys
+
+    @staticmethod
+    def chunk_name(point: int, runs: list[int]) -> str:
+        return f"p{point:06d}_r{runs[0]:06d}-{runs[-1]:06d}_n{len(runs)}.parquet"
+
+    def save_chunk(self, point: int, runs: list[int], rows: list[dict],
+                   events: pd.DataFrame | None) -> None:
+        """Persist one finished chunk: events first, then its rows (the commit mark)."""
+        name = self.chunk_name(point, runs)
+        if events is not None:
+            io.write_parquet(self.events / name, events)
+        io.write_parquet(self.parts / name, pd.DataFrame(rows))
+
+    def rows(self) -> pd.DataFrame:
+        """Every finished row, one per (point, run), sorted by (point, run)."""
+        frames = [pd.read_parquet(p) for p in sorted(self.parts.glob("*.parquet"))]
+        if not frames:
+            return pd.DataFrame()
+        frame = pd.concat(frames, ignore_index=True)
+        frame = frame.drop_duplicates(["point", "run"], keep="first")
+        return frame.sort_values(["point", "run"], kind="stable").reset_index(drop=True)
+
+    def write_results(self, frame: pd.DataFrame, formats: tuple[str, ...]) -> list[Path]:
+        out = []
+        if "parquet" in formats:
+            out.append(io.write_parquet(self.root / "results.parquet", frame))
+        if "csv" in formats:
+            out.append(io.write_csv(self.root / "results.csv", frame))
+        return out

@@ -1,0 +1,240 @@
+"""Sweeps: grid expansion, validation before running, determinism across executors and
+job counts (requirement 10), resume after an interruption, refusing a foreign folder."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from missionsim.errors import ScenarioError
+from missionsim.experiments import sweep as sw
+from missionsim.experiments.executors import DaskExecutor, ProcessExecutor, SerialExecutor
+from missionsim.experiments.runner import run_one
+from missionsim.experiments.sweep_store import SweepError
+
+# A small, fast variant (2D, 6 robots 14 m from the source): ~0.1 s a run on its own.
+SCENARIO = ("seed: 7\ndims: 2\nteam: {size: 6, start: {kind: corner, center_m: [10, 10, -6]}}\n"
+            "errors: {sensor_noise_pct: 5}\nstop: {max_updates: 100}\n")
+SETS = ["errors.position_m=0,0.5", "errors.heading_deg=0,10"]
+RUNS = 5
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scen") / "base.yaml"
+    path.write_text(SCENARIO)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(scenario_file, tmp_path_factory):
+    """The uninterrupted serial sweep, one run per task."""
+    out = tmp_path_factory.mktemp("ref") / "out"
+    frame = sw.run_sweep(sw.build(scenario_file, SETS, RUNS), out, SerialExecutor(),
+                         chunk_size=1)
+    return frame
+
+
+def _table(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.drop(columns="wall_time_s")
+
+
+# ------------------------------------------------------------------ grid and --set parsing
+
+def test_split_values_respects_brackets_and_quotes():
+    assert sw.split_values("1, 2.5,flip") == ["1", "2.5", "flip"]
+    assert sw.split_values("[1, 2],[3, 4]") == ["[1, 2]", "[3, 4]"]
+    assert sw.split_values("'a,b',c") == ["'a,b'", "c"]
+    a = sw.parse_assignment("team.start.positions_m=[[0, 0]],[[1, 1]]")
+    assert a.path == "team.start.positions_m" and a.values == ([[0, 0]], [[1, 1]])
+
+
+def test_grid_is_the_cartesian_product_first_set_slowest():
+    a = [sw.parse_assignment("x=1,2"), sw.parse_assignment("y=a,b,c")]
+    points = sw.grid(a)
+    assert len(points) == 6
+    assert points[0] == {"x": 1, "y": "a"} and points[1] == {"x": 1, "y": "b"}
+    assert points[3] == {"x": 2, "y": "a"}
+    assert sw.grid([]) == [{}]
+
+
+@pytest.mark.parametrize("text", ["noequals", "=1,2", "x=1,,2"])
+def test_malformed_set_is_a_scenario_error(text):
+    with pytest.raises(ScenarioError):
+        sw.parse_assignment(text)
+
+
+def test_every_grid_point_is_validated_and_the_message_names_the_set(scenario_file):
+    with pytest.raises(ScenarioError) as info:
+        sw.build(scenario_file, ["errors.position_m=0,-1", "team.size=6,8"], 3)
+    text = str(info.value)
+    assert "errors.position_m" in text and "--set errors.position_m=-1" in text
+    assert text.count("\n") == 0  # one problem, reported once for both team sizes
+    with pytest.raises(ScenarioError, match="unknown key"):
+        sw.build(scenario_file, ["errors.no_such_key=1"], 3)
+    with pytest.raises(ScenarioError, match="more than one --set"):
+        sw.build(scenario_file, ["seed=1", "seed=2"], 3)
+
+
+def test_cli_bad_set_fails_before_anything_runs(scenario_file, tmp_path, capsys):
+    out = tmp_path / "never"
+    code = sw.main_args([str(scenario_file), "--set", "errors.heading_deg=5,500",
+                         "--runs", "2", "--out", str(out), "--quiet"])
+    assert code == 2
+    assert not out.exists()
+    err = capsys.readouterr().err
+    assert f"{scenario_file}" in err and "errors.heading_deg" in err
+    assert "--set errors.heading_deg=500" in err
+
+
+# ------------------------------------------------------------------ rows and determinism
+
+def test_batched_chunk_rows_equal_run_one(scenario_file):
+    sweep = sw.build(scenario_file, ["errors.position_m=0.5"], 4)
+    scenario = sweep.points[0].scenario
+    chunk = sw.run_chunk(sw.Chunk(0, (0, 1, 2, 3), scenario, False))
+    for run, row in zip(chunk.runs, chunk.rows, strict=True):
+        alone, _ = run_one(scenario, run)
+        assert set(row) == set(alone)
+        assert {k: v for k, v in row.items() if k != "wall_time_s"} == \
+               {k: v for k, v in alone.items() if k != "wall_time_s"}
+
+
+def test_row_schema(reference):
+    assert list(reference.columns[:4]) == ["point", "errors.position_m", "errors.heading_deg",
+                                           "run"]
+    for col in ("seed", "converged", "updates", "sim_time_s", "wall_time_s"):
+        assert col in reference.columns
+    assert len(reference) == 4 * RUNS
+    assert reference.groupby("point").run.apply(list).tolist() == [list(range(RUNS))] * 4
+    assert (reference.seed == 7).all()
+    by_point = reference.groupby("point").updates.apply(list)
+    assert by_point[0] != by_point[3]  # the overrides really reached the runs
+
+
+def test_sweeping_the_seed_and_mixed_values(scenario_file, tmp_path):
+    sweep = sw.build(scenario_file, ["seed=1,2", "search.hessian_repair=flip"], 2)
+    frame = sw.run_sweep(sweep, tmp_path / "o")
+    assert list(frame.columns).count("seed") == 1
+    assert frame.seed.tolist() == [1, 1, 2, 2]
+    cells = sw._cells([sw.parse_assignment("x=1,abc,[1, 2]")])["x"]  # one type per column
+    assert list(cells.values()) == ["1", "abc", "[1, 2]"]
+    assert list(sw._cells([sw.parse_assignment("x=1,2.5")])["x"].values()) == [1, 2.5]
+
+
+@pytest.mark.parametrize("name", ["serial-chunks-of-4", "processes-2", "dask-local-2"])
+def test_same_table_whatever_the_executor(name, scenario_file, reference, tmp_path):
+    sweep = sw.build(scenario_file, SETS, RUNS)
+    if name.startswith("serial"):
+        executor, size = SerialExecutor(), 4
+    elif name.startswith("processes"):
+        executor, size = ProcessExecutor(2), None
+    else:
+        executor, size = DaskExecutor(2, processes=False), 2
+    frame = sw.run_sweep(sweep, tmp_path / "out", executor, chunk_size=size)
+    pd.testing.assert_frame_equal(_table(frame), _table(reference))
+    on_disk = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    pd.testing.assert_frame_equal(_table(on_disk), _table(reference))
+    assert len(pd.read_csv(tmp_path / "out" / "results.csv")) == len(reference)
+
+
+# ------------------------------------------------------------------ resume
+
+class _Stop(Exception):
+    pass
+
+
+def test_resume_after_interruption_redoes_nothing(scenario_file, reference, tmp_path):
+    sweep, out = sw.build(scenario_file, SETS, RUNS), tmp_path / "out"
+    seen = []
+
+    def interrupt_after_three(result):
+        seen.append(result)
+        if len(seen) == 3:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        sw.run_sweep(sweep, out, SerialExecutor(), chunk_size=2, on_chunk=interrupt_after_three)
+    parts = sorted((out / "parts").iterdir())
+    assert len(parts) == 3 and not (out / "results.parquet").exists()
+    before = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in parts}
+    finished = {(r.point, run) for r in seen for run in r.runs}
+
+    redone = []
+    frame = sw.run_sweep(sweep, out, SerialExecutor(), chunk_size=2,
+                         on_chunk=lambda r: redone.extend((r.point, run) for run in r.runs))
+    assert len(finished) == RUNS  # chunks [0, 1], [2, 3], [4] of point 0 were kept
+    assert sorted(finished | set(redone)) == [(p, r) for p in range(4) for r in range(RUNS)]
+    assert len(redone) == 4 * RUNS - len(finished)
+    for p in parts:
+        assert (p.stat().st_mtime_ns, p.read_bytes()) == before[p.name]
+    pd.testing.assert_frame_equal(_table(frame), _table(reference))
+    assert json.loads((out / "sweep.json").read_text())["status"] == "complete"
+
+    again = []
+    sw.run_sweep(sweep, out, SerialExecutor(), on_chunk=again.append)
+    assert again == []  # a finished sweep reruns nothing
+
+
+def test_a_killed_write_leaves_no_part_and_is_cleaned(scenario_file, tmp_path):
+    sweep, out = sw.build(scenario_file, ["errors.position_m=0"], 2), tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.json").write_text(json.dumps(sweep.meta()))
+    (out / "parts").mkdir()
+    stale = out / "parts" / ".p000000_r000000-000001_n2.parquet.123.tmp"
+    stale.write_bytes(b"half a file")
+    frame = sw.run_sweep(sweep, out, SerialExecutor())
+    assert len(frame) == 2 and not stale.exists()
+
+
+def test_refuses_a_folder_of_another_sweep(scenario_file, tmp_path):
+    out = tmp_path / "out"
+    sw.run_sweep(sw.build(scenario_file, ["errors.position_m=0"], 2), out)
+    for sets, runs in ((["errors.position_m=0"], 3), (["errors.position_m=0,1"], 2),
+                       (["errors.heading_deg=0"], 2)):
+        with pytest.raises(SweepError, match="different sweep"):
+            sw.run_sweep(sw.build(scenario_file, sets, runs), out)
+    other = tmp_path / "other.yaml"
+    other.write_text(SCENARIO.replace("seed: 7", "seed: 8"))
+    with pytest.raises(SweepError, match="scenario_hash"):
+        sw.run_sweep(sw.build(other, ["errors.position_m=0"], 2), out)
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "notes.txt").write_text("mine")
+    with pytest.raises(SweepError, match="not empty"):
+        sw.run_sweep(sw.build(scenario_file, ["errors.position_m=0"], 2), junk)
+
+
+def test_cli_refuses_mismatch_with_exit_2(scenario_file, tmp_path, capsys):
+    args = [str(scenario_file), "--set", "errors.position_m=0", "--out", str(tmp_path / "o"),
+            "--quiet"]
+    assert sw.main_args([*args, "--runs", "2"]) == 0
+    assert sw.main_args([*args, "--runs", "3"]) == 2
+    assert "different sweep" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ CLI outputs
+
+def test_cli_formats_and_events(scenario_file, tmp_path, capsys):
+    out = tmp_path / "o"
+    code = sw.main_args([str(scenario_file), "--set", "errors.position_m=0,0.5", "--runs", "3",
+                         "--chunk-size", "2", "--out", str(out), "--format", "csv", "--events",
+                         "--quiet"])
+    assert code == 0
+    assert (out / "results.csv").exists() and not (out / "results.parquet").exists()
+    events = pd.concat(pd.read_parquet(p) for p in sorted((out / "events").iterdir()))
+    keys = set(zip(events.point, events.run, strict=True))
+    assert sorted(keys) == [(p, r) for p in (0, 1) for r in range(3)]
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["runs"] == 3 and meta["total_runs"] == 6 and meta["scenario_hash"]
+    assert [g["values"] for g in meta["grid"]] == [{"errors.position_m": 0},
+                                                   {"errors.position_m": 0.5}]
+    assert "6 runs" in capsys.readouterr().out
+
+
+def test_scheduler_needs_dask(scenario_file, tmp_path):
+    code = sw.main_args([str(scenario_file), "--out", str(tmp_path / "o"), "--scheduler",
+                         "tcp://127.0.0.1:1", "--quiet"])
+    assert code == 2 and not (tmp_path / "o").exists()
