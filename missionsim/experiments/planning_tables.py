@@ -134,6 +134,13 @@ def _random_stats(start, target, trials, seed, run0) -> dict:
             "converged": len(ok), "trials": trials}
 
 
+def _random_text(rnd: dict) -> str:
+    if not rnd["converged"]:
+        return f"none of {rnd['trials']} converged"
+    return (f"{rnd['median']:g} ({rnd['min']}-{rnd['max']}, "
+            f"{rnd['converged']}/{rnd['trials']} converged)")
+
+
 def table_xxiv(cfg, seed, max_rows=None, bar=None) -> tuple[list[dict], list[dict]]:
     """Table XXIV rows (long-form lines, report rows) with the three guess rules."""
     lines, report = [], []
@@ -156,9 +163,7 @@ def table_xxiv(cfg, seed, max_rows=None, bar=None) -> tuple[list[dict], list[dic
                        "max_diff": max(abs(a - b) for a, b in zip(thesis, ours, strict=True)),
                        "error": diff.constraint_error, "diff": diff.iterations,
                        "sign": sign.iterations,
-                       "random": f"{rnd['median']} ({rnd['min']}-{rnd['max']}, "
-                                 f"{rnd['converged']}/{rnd['trials']} ok)",
-                       "min_u3": diff.info["min_u3"]})
+                       "random": _random_text(rnd), "min_u3": diff.info["min_u3"]})
         _tick(bar)
     return lines, report
 
@@ -177,8 +182,7 @@ def guess_rules(cfg, seed, max_rows=None, bar=None) -> tuple[list[dict], list[di
         report.append({"case": name, "final": _case(target), "thesis": thesis,
                        "diff": f"{diff.iterations}{'' if diff.converged else ' (failed)'}",
                        "sign": f"{sign.iterations}{'' if sign.converged else ' (failed)'}",
-                       "random": f"{rnd['median']} ({rnd['min']}-{rnd['max']}, "
-                                 f"{rnd['converged']}/{rnd['trials']} ok)",
+                       "random": _random_text(rnd),
                        "costates": _vec(diff.info["costates_initial"]),
                        "min_u3": diff.info["min_u3"]})
         _tick(bar)
