@@ -2,8 +2,13 @@
 
 What it does: a node broadcasts when it has new good data (the mission calls
 ``notify_new_data`` when Mylightdata gains a reading), after a random backoff drawn
-uniformly in ``[0, backoff_max_s]`` and no sooner than ``min_interval_s`` after its previous
-broadcast started. With ``carrier_sense`` it listens first: while it hears a reception in
+uniformly in ``[0, backoff_max_s]`` and no sooner than
+``max(min_interval_s, n_alive * T / offered_load)`` after its previous broadcast started
+(T: the channel's largest-packet airtime; ``missionsim.comms.aloha.load_interval_s``).
+The load-scaled part is what keeps the "looser" protocol from jamming the channel when
+every sample is positive: a fixed 7 s interval lets 10 nodes at 80 bps offer
+10 x 3.7 / 7 = 5.3 Erlang, and 40 nodes 21; with ``offered_load`` the team offers at most
+that load whatever its size. With ``carrier_sense`` it listens first: while it hears a reception in
 progress it defers again by a fresh random backoff (recorded as ``tx_deferred``), at most
 ``max_defers`` times, then transmits anyway. After a broadcast, if data are pending again,
 it repeats; otherwise it waits for the next notification. Carrier sensing cannot see a
@@ -13,7 +18,7 @@ Vehicle failure: a dead node stops; the others are unaffected, and since nobody 
 a turn the team loses no time.
 
 Parameters (``EventTriggeredSpec``): ``backoff_max_s`` (s), ``min_interval_s`` (s),
-``carrier_sense`` (bool), ``max_defers`` (-).
+``offered_load`` (Erlang or None), ``carrier_sense`` (bool), ``max_defers`` (-).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import numpy as np
 
 from missionsim.comms._protocol import ProtocolBase
 from missionsim.comms._timing import LATE, timeout
+from missionsim.comms.aloha import load_interval_s
 from missionsim.comms.registry import register
 
 
@@ -48,8 +54,9 @@ class EventTriggered(ProtocolBase):
     def _run(self, node):
         spec = self.spec
         while node.alive:
+            interval = max(spec.min_interval_s, load_interval_s(self, spec.offered_load))
             t = max(self.env.now + self._backoff(),
-                    self._last_start[node.id] + spec.min_interval_s,
+                    self._last_start[node.id] + interval,
                     self.channel.tx_end_s(node.id))
             yield timeout(self.env, t - self.env.now, LATE)
             defers = 0

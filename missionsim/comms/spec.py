@@ -158,7 +158,13 @@ class AlohaSpec(Spec):
     kind: Literal["aloha"] = "aloha"
     mean_delay_s: float = Field(
         7.0, gt=0, description="mean of the exponential delay (s) between data becoming "
-        "pending (or the end of the node's last transmission) and transmitting")
+        "pending (or the end of the node's last transmission) and transmitting; the "
+        "lower bound of the load-scaled mean (see offered_load)")
+    offered_load: float | None = Field(
+        0.5, gt=0, description="target offered load G of the whole team (Erlang: seconds "
+        "on air per second): the mean delay is at least alive nodes x largest-packet "
+        "airtime / G (s), so the channel is not jammed when data are always pending; "
+        "0.5 is pure ALOHA's throughput optimum; null = mean_delay_s alone")
 
 
 class EventTriggeredSpec(Spec):
@@ -168,7 +174,12 @@ class EventTriggeredSpec(Spec):
     backoff_max_s: float = Field(
         2.0, gt=0, description="a broadcast waits U(0, backoff_max_s) s after new data")
     min_interval_s: float = Field(
-        7.0, ge=0, description="at least this long (s) between one node's broadcast starts")
+        7.0, ge=0, description="at least this long (s) between one node's broadcast starts; "
+        "the lower bound of the load-scaled interval (see offered_load)")
+    offered_load: float | None = Field(
+        0.5, gt=0, description="target offered load G of the whole team (Erlang): one "
+        "node's broadcast starts are at least alive nodes x largest-packet airtime / G (s) "
+        "apart, so the interval grows with the team; null = min_interval_s alone")
     carrier_sense: bool = Field(
         True, description="defer while the node hears a reception in progress")
     max_defers: int = Field(
