@@ -38,7 +38,10 @@ def timeout(env: simpy.Environment, delay: float, priority: int = NORMAL, value=
     return _Timed(env, delay, priority, value)
 
 
-def call_at(env: simpy.Environment, delay: float, priority: int, fn: Callable, *args) -> None:
-    """Call ``fn(*args)`` ``delay`` s from now, without a process (cheap)."""
-    ev = _Timed(env, delay, priority)
-    ev.callbacks.append(lambda _ev: fn(*args))
+def call_at(env: simpy.Environment, delay: float, priority: int,
+            callback: Callable[[simpy.Event], None], value=None) -> None:
+    """Call ``callback(event)`` ``delay`` s from now, ``event.value`` being ``value``.
+
+    No process and no closure: the cheapest timed call SimPy allows.
+    """
+    _Timed(env, delay, priority, value).callbacks.append(callback)

@@ -188,13 +188,18 @@ class Channel:
         p0 = np.asarray(sender.position(tx.t_start), dtype=float)
         pos = np.array([n.position(tx.t_start) for n in receivers], dtype=float)
         ranges = np.sqrt(((pos - p0) ** 2).sum(axis=1))
-        dropped = self._draw_losses(ranges)
+        dropped = self._draw_losses(ranges).tolist()
+        c, air, env, max_r = self.spec.sound_speed_mps, tx.airtime_s, self.env, \
+            self.spec.max_range_m
         count = 0
-        for i in np.flatnonzero(ranges <= self.spec.max_range_m):
-            delay = float(ranges[i]) / self.spec.sound_speed_mps
-            rec = _Reception(tx, receivers[i].id, delay, float(ranges[i]), bool(dropped[i]))
-            call_at(self.env, delay, NORMAL, self._reception_starts, rec)
-            call_at(self.env, delay + tx.airtime_s, URGENT, self._reception_ends, rec)
+        # NOTE: plain Python floats in the per-receiver loop; numpy scalars are slower here.
+        for node, r, drop in zip(receivers, ranges.tolist(), dropped, strict=True):
+            if r > max_r:
+                continue
+            delay = r / c
+            rec = _Reception(tx, node.id, delay, r, drop)
+            call_at(env, delay, NORMAL, self._reception_starts, rec)
+            call_at(env, delay + air, URGENT, self._reception_ends, rec)
             count += 1
         return count
 
@@ -206,7 +211,8 @@ class Channel:
             return np.zeros(len(ranges), dtype=bool)
         return self.rng.random(len(ranges)) < p
 
-    def _reception_starts(self, rec: _Reception) -> None:
+    def _reception_starts(self, event: simpy.Event) -> None:
+        rec = event.value
         hearing = self._hearing[rec.receiver]
         if self.spec.half_duplex and self.transmitting(rec.receiver):
             rec.deaf = True
@@ -216,7 +222,8 @@ class Channel:
                 other.collided = True
         hearing.append(rec)
 
-    def _reception_ends(self, rec: _Reception) -> None:
+    def _reception_ends(self, event: simpy.Event) -> None:
+        rec = event.value
         self._hearing[rec.receiver].remove(rec)
         node = self._by_id[rec.receiver]
         if not node.alive:

@@ -34,7 +34,10 @@ class Ideal(ProtocolBase):
     def notify_new_data(self, node_id: int, t: float) -> None:
         if not self._queued[node_id]:
             self._queued[node_id] = True
-            call_at(self.env, 0.0, LATE, self._flush, self.nodes[self._index[node_id]])
+            call_at(self.env, 0.0, LATE, self._flush_event, self.nodes[self._index[node_id]])
+
+    def _flush_event(self, event) -> None:
+        self._flush(event.value)
 
     def _flush(self, node) -> None:
         self._queued[node.id] = False
