@@ -129,6 +129,10 @@ def test_round_robin_dead_owner_slot_stays_silent():
     run = _busy_team(CommsSpec(), 4, duration_s=7.0 * 4 * 5 + 1, deaths={2: 50.0})
     t2 = starts_of(run.recorder, 2)
     assert t2.tolist() == pytest.approx([21.0, 49.0])
+    df = run.recorder.frame()
+    silent = df[(df.event == "slot_silent") & (df.vehicle == 2)]
+    assert silent.t.tolist() == pytest.approx([77.0, 105.0, 133.0])
+    assert set(silent.reason) == {"dead"}
     for i in (0, 1, 3):
         np.testing.assert_allclose(np.diff(starts_of(run.recorder, i)), 28.0, rtol=1e-9)
 

@@ -34,19 +34,26 @@ class ProtocolBase:
     def notify_new_data(self, node_id: int, t: float) -> None:
         """Default: a protocol on a fixed schedule ignores the hint."""
 
-    def send(self, node: Node) -> simpy.Event | None:
+    def send(self, node: Node, *, slot: bool = False) -> simpy.Event | None:
         """Take ``node``'s packet and broadcast it; None if it cannot or has nothing.
 
         A dead node, or one whose previous transmission is still on air (recorded as
         ``tx_skipped``, reason ``busy``), sends nothing; ``take_packet`` is not called then.
+        With ``slot=True`` (a scheduled turn) a turn that stays silent is recorded as
+        ``slot_silent`` with reason ``dead``, ``busy`` or ``no_data``.
         """
+        reason = None
         if not node.alive:
-            return None
-        if self.channel.transmitting(node.id):
+            reason = "dead"
+        elif self.channel.transmitting(node.id):
+            reason = "busy"
             self.recorder.emit(self.env.now, node.id, "tx_skipped", reason="busy",
                                busy_until_s=self.channel.tx_end_s(node.id))
-            return None
-        packet = node.take_packet(self.env.now)
-        if packet is None:
-            return None
-        return self.channel.transmit(node.id, packet)
+        else:
+            packet = node.take_packet(self.env.now)
+            if packet is not None:
+                return self.channel.transmit(node.id, packet)
+            reason = "no_data"
+        if slot:
+            self.recorder.emit(self.env.now, node.id, "slot_silent", reason=reason)
+        return None

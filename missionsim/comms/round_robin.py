@@ -9,9 +9,9 @@ The broadcast wakes with the ``LATE`` priority, so it sees every sample taken at
 instant the cycle ends. On air, the broadcast overlaps the next cycle's positioning and
 sampling: the modem and the light sensor are separate (``docs/comms.md``).
 
-Vehicle failure: a dead owner's turn stays silent; the turns are not re-dealt, so the
-others still wait ``N * cycle_s`` between their broadcasts. An owner with nothing to send
-is silent too. An owner whose previous broadcast is still on air (possible only if the
+Vehicle failure: a dead owner's turn stays silent (recorded as ``slot_silent``, reason
+``dead``); the turns are not re-dealt, so the others still wait ``N * cycle_s`` between
+their broadcasts. An owner with nothing to send is silent too (reason ``no_data``). An owner whose previous broadcast is still on air (possible only if the
 airtime exceeds ``N * cycle_s``) skips its turn, recorded as ``tx_skipped``.
 
 Parameters: none of its own; ``cycle_s`` (s) comes from the mission. Whether one cycle
@@ -42,5 +42,5 @@ class RoundRobin(ProtocolBase):
         k = math.floor(self.env.now / self.cycle_s + 1e-9)
         while any(n.alive for n in self.nodes):
             yield timeout(self.env, (k + 1) * self.cycle_s - self.env.now, LATE)
-            self.send(self.owner(k))
+            self.send(self.owner(k), slot=True)
             k += 1

@@ -12,8 +12,9 @@ whose slot cannot is rejected at load (``feasibility``). With the slot so sized,
 of consecutive slots are separated by at least ``guard_s - 2 * clock_skew_s`` at every
 receiver, so a skew above ``guard_s / 2`` can produce collisions (which the channel models).
 
-Vehicle failure: a dead node's slots stay silent; the plan is fixed, nobody takes them over
-(Goby's decentralized mode behaves so unless the cycle is re-planned).
+Vehicle failure: a dead node's slots stay silent (its first missed slot is recorded as
+``slot_silent``, reason ``dead``); the plan is fixed and nobody takes the slots over, as in
+a decentralized TDMA whose cycle is not re-planned.
 
 Parameters (``TdmaSpec``): ``slot_s`` (s), ``slots_per_cycle`` (-), ``guard_s`` (s),
 ``clock_skew_s`` (s). The mission's ``cycle_s`` is not used: TDMA keeps its own cycle of
@@ -96,6 +97,6 @@ class Tdma(ProtocolBase):
     def _run(self, i: int, node):
         for t in self.schedule.tx_times(i, self.env.now, float(self.clock_offsets_s[i])):
             yield timeout(self.env, t - self.env.now, LATE)
+            self.send(node, slot=True)
             if not node.alive:
                 return
-            self.send(node)
