@@ -13,7 +13,10 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import multiprocessing
+import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 
 EXECUTORS = ("serial", "processes", "dask")
@@ -38,9 +41,19 @@ class SerialExecutor:
             yield fn(task)
 
 
-def _ignore_sigint() -> None:
-    """Worker initialiser: Ctrl-C is the parent's to handle (it cancels the queue)."""
+def _worker_init() -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it cancels the queue), and a
+    worker whose parent died (``kill -9``) exits instead of idling forever."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_with_parent, args=(parent.pid,), daemon=True).start()
+
+
+def _exit_with_parent(pid: int, period_s: float = 1.0) -> None:
+    while os.getppid() == pid:
+        time.sleep(period_s)
+    os._exit(1)
 
 
 class ProcessExecutor:
@@ -62,13 +75,18 @@ class ProcessExecutor:
     def __enter__(self) -> ProcessExecutor:
         ctx = multiprocessing.get_context(self.start_method)
         self._pool = cf.ProcessPoolExecutor(self.jobs, mp_context=ctx,
-                                            initializer=_ignore_sigint)
+                                            initializer=_worker_init)
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        # NOTE: on Ctrl-C do not wait for the running tasks; otherwise wait only for the
-        # <= jobs running ones (queued ones are cancelled).
-        self._pool.shutdown(wait=exc_type is not KeyboardInterrupt, cancel_futures=True)
+        # NOTE: on Ctrl-C the running tasks are abandoned (their workers terminated, as
+        # their results would be dropped anyway); otherwise wait only for the <= jobs
+        # running ones (queued ones are cancelled).
+        interrupted = exc_type is KeyboardInterrupt
+        if interrupted:
+            for proc in list((getattr(self._pool, "_processes", None) or {}).values()):
+                proc.terminate()
+        self._pool.shutdown(wait=not interrupted, cancel_futures=True)
         self._pool = None
 
     def imap_unordered(self, fn: Callable, tasks: Iterable) -> Iterator:
