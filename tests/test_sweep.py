@@ -124,15 +124,16 @@ def test_sweeping_the_seed_and_mixed_values(scenario_file, tmp_path):
     assert list(sw._cells([sw.parse_assignment("x=1,2.5")])["x"].values()) == [1, 2.5]
 
 
-@pytest.mark.parametrize("name", ["serial-chunks-of-4", "processes-2", "dask-local-2"])
+@pytest.mark.parametrize("name", ["serial-chunks-of-4", "processes-2", "dask-local-2",
+                                  pytest.param("dask-local-processes-2", marks=pytest.mark.slow)])
 def test_same_table_whatever_the_executor(name, scenario_file, reference, tmp_path):
     sweep = sw.build(scenario_file, SETS, RUNS)
     if name.startswith("serial"):
         executor, size = SerialExecutor(), 4
     elif name.startswith("processes"):
         executor, size = ProcessExecutor(2), None
-    else:
-        executor, size = DaskExecutor(2, processes=False), 2
+    else:  # threads start fast; the slow case runs the CLI's default, worker processes
+        executor, size = DaskExecutor(2, processes="processes" in name), 2
     frame = sw.run_sweep(sweep, tmp_path / "out", executor, chunk_size=size)
     pd.testing.assert_frame_equal(_table(frame), _table(reference))
     on_disk = pd.read_parquet(tmp_path / "out" / "results.parquet")
