@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from missionsim.planning import riccati
+from missionsim.planning import banded, riccati
 from missionsim.planning.base import Manoeuvre
 from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
 
@@ -41,24 +41,42 @@ def thesis_first_guess(start, target, intervals: int) -> np.ndarray:
     """The thesis's first control history (VII.D): u1 = +1 if the target lies to the
     left of the body, -1 to the right, u2 = 0, u3 = 1 throughout.
 
-    A target on the body's nose line gets u1 = 0 when it is ahead and u1 = +1 (turn
-    left; either side is as good) otherwise. Straight above, below or behind, a straight
-    first guess would make the first QP infeasible: its linearisation cannot shorten x
-    below u3_min * tf without turning.
+    Where the thesis's rule has no side to choose (the target on the body's vertical
+    plane: no lateral offset) we decide from the problem's mirror symmetry:
+
+    * ahead (or straight ahead and above/below): u1 = 0. The problem is symmetric under
+      y -> -y (u1 -> -u1, alpha -> -alpha) about the body's vertical plane, and an SQP
+      started on the plane stays on it, since the QP of a symmetric iterate is symmetric;
+      a target ahead is reached in that plane.
+    * straight above or below, with no horizontal offset (a pure z target): u1 = 0 and
+      u2 = -1 towards a target below (z down: z' = -u3 sin beta, so beta < 0 descends),
+      +1 above: the pitch rate guess points towards the target's side. The optimum is
+      the vertical S-shaped pitch manoeuvre of Fig. 36; u1 = +-1 (a horizontal turn with
+      no horizontal offset to turn to) starts the SQP far from it and, with the
+      thesis's first guess, our exact-Newton SQP fails (docs/planning.md).
+    * behind: u1 = +1 (turn left; either side is as good): a pitch loop would end
+      upside down, so the manoeuvre must turn.
     """
     alpha = float(start[0])
     dx, dy = float(target[2] - start[2]), float(target[3] - start[3])
+    dz = float(target[4] - start[4])
     ahead = np.cos(alpha) * dx + np.sin(alpha) * dy
     left = -np.sin(alpha) * dx + np.cos(alpha) * dy
-    scale = max(1e-9, 1e-9 * np.hypot(dx, dy))
+    scale = max(1e-9, 1e-9 * np.hypot(np.hypot(dx, dy), dz))
+    u2 = 0.0
     if left > scale:
         u1 = 1.0
     elif left < -scale:
         u1 = -1.0
+    elif ahead > scale:
+        u1 = 0.0
+    elif abs(dz) > scale and abs(ahead) <= scale:
+        u1, u2 = 0.0, -float(np.sign(dz))
     else:
-        u1 = 0.0 if ahead > scale else 1.0
+        u1 = 1.0
     guess = np.zeros((intervals, N_CONTROLS))
     guess[:, 0] = u1
+    guess[:, 1] = u2
     guess[:, 2] = 1.0
     return guess
 
@@ -72,14 +90,18 @@ class _QPResult:
     iterations: int
     ok: bool
     reason: str = ""
+    kkt: object = None        # the linear algebra and last factor, for a correction step
+    factor: object = None
 
 
 @dataclass
 class DPIPPlanner:
     """The thesis's DPIP path planner behind the ``Planner`` protocol.
 
-    ``tol``: KKT tolerance (stationarity per unit time, final-constraint error and
-    complementarity); ``max_iterations``: SQP iteration limit (always respected);
+    ``tol``: optimality tolerance (stationarity of the Lagrangian per unit time, in
+    control units, and complementarity per unit time); ``constraint_tol``: tolerance on
+    the final-constraint error (m, rad), also the accuracy each QP's interior point is
+    solved to; ``max_iterations``: SQP iteration limit (always respected);
     ``nodes``: N (N - 1 control intervals); ``substeps``: RK4 steps an interval;
     ``u3_min``: the forward-motion bound (m/s); ``lower``/``upper``: optional control
     bounds [u1, u2, u3] (None or +-inf entries mean unbounded); ``weight``: R (3x3,
@@ -90,7 +112,8 @@ class DPIPPlanner:
     of the control change) with a shifted Hessian, a crude trust region (off by default).
     """
 
-    tol: float = 1e-8
+    tol: float = 1e-4
+    constraint_tol: float = 1e-8
     max_iterations: int = 50
     nodes: int = 25
     substeps: int = 4
@@ -101,6 +124,8 @@ class DPIPPlanner:
     max_inner_iterations: int = 100
     multiplier_guess: str = "zeros"
     max_step: float = float("inf")
+    qp_solver: str = "banded"
+    second_order_correction: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -151,7 +176,7 @@ class DPIPPlanner:
         nu = np.zeros(N_TERMINAL)
         z_lo = z_hi = None
         rho = 1.0
-        inner_total, backtracks, regularised = 0, 0, 0
+        inner_total, backtracks, regularised, corrections = 0, 0, 0, 0
         history: list[dict] = []
         X, A, B = disc.jacobians(start, U)
         if self.multiplier_guess == "least-squares":
@@ -164,10 +189,13 @@ class DPIPPlanner:
             Hst = disc.lagrangian_hessians(X, U, lam[1:])
             Hst[:, 5:, 5:] += 2.0 * h * R
             grad = 2.0 * h * U @ R.T
-            G, Haug = riccati.augmented_system(A, B, Hst[:, :5, :5], Hst[:, :5, 5:],
-                                               Hst[:, 5:, 5:], N_TERMINAL)
-            qp, penalty, shift = self._qp(G, Haug, Psi, grad, U, lo, hi, psi, z_lo, z_hi, h,
-                                          penalty)
+            if self.qp_solver == "banded":
+                qp, shift = self._qp_banded(disc, Hst, A, B, grad, U, lo, hi, psi, z_lo, z_hi)
+            else:
+                G, Haug = riccati.augmented_system(A, B, Hst[:, :5, :5], Hst[:, :5, 5:],
+                                                   Hst[:, 5:, 5:], N_TERMINAL)
+                qp, penalty, shift = self._qp(G, Haug, Psi, grad, U, lo, hi, psi, z_lo, z_hi,
+                                              h, penalty)
             regularised += shift > 0
             inner_total += qp.iterations
             if not qp.ok:
@@ -184,6 +212,10 @@ class DPIPPlanner:
                 X_try = disc.rollout(start, U_try)
                 psi_try = X_try[-1, list(TERMINAL_INDEX)] - goal
                 merit = disc.cost(U_try, R) + rho * np.abs(psi_try).sum()
+                if step == 1.0 and self.second_order_correction:
+                    U_try, merit, soc = self._correction(disc, start, goal, R, rho, qp, U_try,
+                                                         psi_try, merit, lo, hi)
+                    corrections += soc
                 if merit <= merit0 + 1e-4 * step * min(slope, 0.0) + 1e-13 * abs(merit0):
                     U_new = U_try
                     break
@@ -200,19 +232,50 @@ class DPIPPlanner:
             kkt = _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi)
             history.append({"step": step, "inner": qp.iterations, "penalty": penalty,
                             "shift": shift, "d_max": float(np.max(np.abs(d))),
-                            "kkt": max(kkt.values()), "cost": disc.cost(U, R)})
-            if max(kkt.values()) <= self.tol:
+                            "kkt": max(kkt.values()), "cost": disc.cost(U, R),
+                            **{k: float(v) for k, v in kkt.items()}})
+            if _converged(kkt, self.tol, self.constraint_tol):
                 converged = True
-                reason = f"converged: KKT error {max(kkt.values()):.2e} <= tol {self.tol:g}"
+                reason = (f"converged: stationarity {kkt['stationarity']:.1e}, "
+                          f"complementarity {kkt['complementarity']:.1e} <= tol {self.tol:g}; "
+                          f"final-constraint error {kkt['feasibility']:.1e} <= "
+                          f"{self.constraint_tol:g}")
                 break
         else:
             reason = (f"iteration limit {self.max_iterations} reached: KKT error "
                       f"{max(kkt.values()) if kkt else float('nan'):.2e}")
         info = {"inner_iterations": inner_total, "backtracks": backtracks,
+                "second_order_corrections": corrections,
                 "regularised_iterations": int(regularised), "nu": nu.tolist(),
                 "kkt": {k: float(v) for k, v in kkt.items()}, "merit_rho": rho,
                 "terminal_penalty": penalty, "history": history}
         return self._result(disc, start, target, U, it, converged, reason, t0, info, lo, hi)
+
+    def _correction(self, disc, start, goal, R, rho, qp, U_try, psi_try, merit, lo, hi):
+        """Second-order correction of a full SQP step (Nocedal & Wright, sec. 18.3).
+
+        The correction e solves the step's QP again with the same factorised KKT matrix
+        (Hessian, barrier terms, multipliers; one extra solve, no new factorisation) and
+        the terminal residual left by the nonlinear rollout: min 1/2 e'(H + Sigma)e s.t.
+        Psi dx_N(e) + psi(U + d) = 0. It removes the O(|d|^2) constraint error of the
+        linearisation. Kept only if it stays strictly inside the control bounds and
+        lowers the merit function; part of the same SQP iteration.
+        """
+        if qp.kkt is None or qp.factor is None:
+            return U_try, merit, 0
+        try:
+            e, _ = qp.kkt.solve(qp.factor, np.zeros_like(U_try), psi_try)
+        except np.linalg.LinAlgError:
+            return U_try, merit, 0
+        U_soc = U_try + e
+        if not (np.all(np.isfinite(U_soc)) and np.all(U_soc > lo) and np.all(U_soc < hi)):
+            return U_try, merit, 0
+        X_soc = disc.rollout(start, U_soc)
+        psi_soc = X_soc[-1, list(TERMINAL_INDEX)] - goal
+        merit_soc = disc.cost(U_soc, R) + rho * np.abs(psi_soc).sum()
+        if merit_soc < merit:
+            return U_soc, merit_soc, 1
+        return U_try, merit, 0
 
     def _result(self, disc, start, target, U, iterations, converged, reason, t0, info,
                 lo, hi) -> Manoeuvre:
@@ -248,8 +311,8 @@ class DPIPPlanner:
             P_terminal = riccati.terminal_matrix(Psi, penalty * Psi.T @ Psi)
             q_terminal = penalty * Psi.T @ psi
             try:
-                qp = self._interior_point(G, Haug, P_terminal, q_terminal, grad, U, lo, hi,
-                                          psi, z_lo, z_hi, h, shift * h)
+                kkt = _RiccatiKKT(G, Haug, P_terminal, q_terminal, shift * h)
+                qp = self._interior_point(kkt, grad, U, lo, hi, psi, z_lo, z_hi, h)
                 # a crude trust region: an overlong step (far from the solution, nearly
                 # singular reduced Hessian) is recomputed with a larger shift
                 if not qp.ok or float(np.max(np.abs(qp.d))) <= self.max_step or shift >= 200:
@@ -266,8 +329,37 @@ class DPIPPlanner:
         return (_QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
                           "Hessian could not be convexified"), penalty, shift)
 
-    def _interior_point(self, G, Haug, P_terminal, q_terminal, grad, U, lo, hi, psi, z_lo,
-                        z_hi, h, shift) -> _QPResult:
+    def _qp_banded(self, disc, Hst, A, B, grad, U, lo, hi, psi, z_lo, z_hi):
+        """The QP by :mod:`banded`; a Levenberg shift of the control Hessian only when the
+        KKT matrix has the wrong inertia (not positive definite on the constraints' null
+        space), so the Newton step is kept whenever it is well defined."""
+        layout = self._layout(disc)
+        ab = layout.hessian_band(layout.stage_blocks(
+            Hst[:, list(banded.REDUCED)][:, :, list(banded.REDUCED)]))
+        J = layout.constraint_rows(A, B)
+        h = disc.h
+        reason = "Hessian could not be convexified"
+        for shift in [0.0] + [1e-3 * 4.0**i for i in range(12)]:
+            kkt = _BandedKKT(layout, ab, J, shift * h)
+            try:
+                return self._interior_point(kkt, grad, U, lo, hi, psi, z_lo, z_hi, h), shift * h
+            except banded.InertiaError as exc:
+                reason = f"Hessian could not be convexified ({exc})"
+                continue
+            except np.linalg.LinAlgError as exc:
+                return (_QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
+                                  f"terminal constraints not controllable ({exc})"), shift * h)
+        return _QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
+                         reason), shift * h
+
+    def _layout(self, disc) -> banded.Layout:
+        key = ("layout", disc.intervals, disc.h)
+        layout = self._cache.get(key)
+        if layout is None:
+            layout = self._cache[key] = banded.Layout(disc.intervals, disc.h)
+        return layout
+
+    def _interior_point(self, kkt, grad, U, lo, hi, psi, z_lo, z_hi, h) -> _QPResult:
         has_lo = np.broadcast_to(np.isfinite(lo), U.shape)
         has_hi = np.broadcast_to(np.isfinite(hi), U.shape)
         lo_f = np.where(np.isfinite(lo), lo, 0.0)
@@ -279,15 +371,13 @@ class DPIPPlanner:
         z_lo = np.where(has_lo, mu0 / s_lo if z_lo is None else np.maximum(z_lo, 1e-12 * h), 0.0)
         z_hi = np.where(has_hi, mu0 / s_hi if z_hi is None else np.maximum(z_hi, 1e-12 * h), 0.0)
         n_ineq = max(1, int(has_lo.sum() + has_hi.sum()))
-        mu_target = 0.1 * self.tol * h
+        mu_target = 0.1 * self.constraint_tol * h
         residual = 1.0
         nu = np.zeros(N_TERMINAL)
         for it in range(1, self.max_inner_iterations + 1):
             sig = z_lo / s_lo + z_hi / s_hi
-            fac = riccati.factor_augmented(G, Haug, P_terminal, N_STATES, N_TERMINAL,
-                                           huu_shift=sig + shift)
-
-            it_state = (fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi, q_terminal)
+            fac = kkt.factor(sig)
+            it_state = (kkt, fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi)
             mu = float((s_lo * z_lo * has_lo).sum() + (s_hi * z_hi * has_hi).sum()) / n_ineq
             zero = np.zeros_like(U)
             dd, dz_lo, dz_hi, _ = _newton(it_state, zero, zero)
@@ -315,7 +405,7 @@ class DPIPPlanner:
             residual *= 1.0 - alpha
             mu = float((s_lo * z_lo * has_lo).sum() + (s_hi * z_hi * has_hi).sum()) / n_ineq
             if residual <= 1e-12 and mu <= 2.0 * mu_target:
-                return _QPResult(d, nu, z_lo, z_hi, it, True)
+                return _QPResult(d, nu, z_lo, z_hi, it, True, "", kkt, fac)
             if not np.all(np.isfinite(d)) or float(np.max(np.abs(nu))) > 1e12:
                 return _QPResult(d, nu, z_lo, z_hi, it, False,
                                  "interior-point iterates diverged (infeasible QP: target "
@@ -374,15 +464,61 @@ def _newton(state, t_lo, t_hi):
     linear term of the LQ problem folds in the barrier gradient and the dual update
     z_new = t/s - (z/s) ds, so the LQ solution is the new QP iterate itself.
     """
-    fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi, q_terminal = state
+    kkt, fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi = state
     sig_lo, sig_hi = z_lo / s_lo, z_hi / s_hi
     b = grad - t_lo / s_lo + t_hi / s_hi - (sig_lo + sig_hi) * d
-    zeros_x = np.zeros((len(d), N_STATES))
-    _, d_new, nu_new = riccati.solve(fac, zeros_x, b, psi, q_terminal)
+    d_new, nu_new = kkt.solve(fac, b, psi)
     dd = d_new - d
     dz_lo = np.where(has_lo, t_lo / s_lo - sig_lo * dd - z_lo, 0.0)
     dz_hi = np.where(has_hi, t_hi / s_hi + sig_hi * dd - z_hi, 0.0)
     return dd, dz_lo, dz_hi, nu_new
+
+
+class _RiccatiKKT:
+    """The QP's linear algebra by the explicit Riccati sweep (:mod:`riccati`)."""
+
+    def __init__(self, G, Haug, P_terminal, q_terminal, shift):
+        self.G, self.Haug, self.P, self.q, self.shift = G, Haug, P_terminal, q_terminal, shift
+
+    def factor(self, sig):
+        return riccati.factor_augmented(self.G, self.Haug, self.P, N_STATES, N_TERMINAL,
+                                        huu_shift=sig + self.shift)
+
+    def solve(self, fac, b, psi):
+        _, d, nu = riccati.solve(fac, np.zeros((len(b), N_STATES)), b, psi, self.q)
+        return d, nu
+
+
+class _BandedKKT:
+    """The same linear algebra in node-angle coordinates (:mod:`banded`)."""
+
+    def __init__(self, layout, ab, J, shift):
+        self.layout, self.ab, self.J, self.shift = layout, ab, J, shift
+        self._convex = None     # KKT inertia right without the barrier term?
+
+    def factor(self, sig):
+        """Factor with the barrier diagonal ``sig`` (M, 3). If H + sig is not positive
+        definite, the KKT inertia is checked once at sig = 0: if it is right there it is
+        right for every sig >= 0 (a positive semidefinite term cannot spoil it), so the
+        check is not repeated; otherwise it is checked at every such factorisation."""
+        ab = self.layout.add_control_diagonal(self.ab, sig + self.shift)
+        M = self.layout.M
+        try:
+            return banded.factor(ab, self.J, M, check_inertia=not self._convex)
+        except banded.InertiaError:
+            if self._convex is not None:
+                raise
+        base = self.layout.add_control_diagonal(self.ab, np.zeros_like(sig) + self.shift)
+        try:
+            banded.factor(base, self.J, M, check_inertia=True)
+            self._convex = True
+        except banded.InertiaError:
+            self._convex = False
+        return banded.factor(ab, self.J, M, check_inertia=not self._convex)
+
+    def solve(self, fac, b, psi):
+        v, nu = banded.solve(fac, self.layout.gradient(b), psi)
+        return self.layout.controls(v), nu
 
 
 def _max_step(pairs, frac: float) -> float:
@@ -420,6 +556,11 @@ def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
     jac_t = np.array(cols).T                       # (M*3, c)
     nu, *_ = np.linalg.lstsq(jac_t, -grad.ravel(), rcond=None)
     return nu
+
+
+def _converged(kkt: dict, tol: float, constraint_tol: float) -> bool:
+    return (kkt["stationarity"] <= tol and kkt["complementarity"] <= tol
+            and kkt["feasibility"] <= constraint_tol)
 
 
 def _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi) -> dict:

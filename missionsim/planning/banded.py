@@ -1,0 +1,279 @@
+"""DPIP's QP subproblem as a stage-wise (banded) dynamic-programming solve, in node angles.
+
+The QP of one SQP / interior-point step (see :mod:`missionsim.planning.riccati`) is
+
+    min  sum_k 1/2 [dx_k; du_k]' H_k [dx_k; du_k] + b_k' du_k
+    s.t. dx_{k+1} = A_k dx_k + B_k du_k,  dx_0 = 0,  Psi dx_M + psi = 0.
+
+For eq. 5.23's interval maps the angle rows are exact integrators,
+dalpha_{k+1} = dalpha_k + h du1_k (same for beta), and the positions enter nothing but the
+terminal constraint (their costates are constant, their Hessian blocks zero). So we
+change variables to the node angles and the speeds, v_j = (dalpha_{j+1}, dbeta_{j+1},
+du3_j), j = 0 .. M-1: du1_k = (dalpha_{k+1} - dalpha_k)/h. Stage k then touches v_{k-1}
+and v_k only, and the problem becomes
+
+    min 1/2 v'Hv + g'v   s.t.  J v + psi = 0
+
+with H block tridiagonal (3x3 blocks, bandwidth 5) and J four dense rows (final beta,
+x, y, z). Eliminating the stages one at a time, last to first, is the dynamic-programming
+recursion on the two-angle state with the next node as the control (V_k(v_{k-1}) =
+min_{v_k} stage_k + V_{k+1}(v_k)); its arithmetic is exactly LAPACK's banded Cholesky
+(dpbtrf, O(M)), which we call instead of a Python loop over stages. The four terminal
+multipliers are carried as right-hand sides (the Bryson-Ho parameter sweep) and found
+from the 4x4 Schur complement S = J H^-1 J'. Same QP, same solution as the explicit
+Riccati sweep (tested against it and against a dense KKT solve).
+
+If H is not positive definite, the KKT matrix can still have the right inertia (H
+positive definite on J's null space): by Haynsworth, inertia(KKT) = inertia(H) +
+inertia(-S), so we count H's negative eigenvalues (banded eigensolver) and S's
+positive ones and, when the inertia is right, solve with a banded LU instead. Only
+when it is wrong does the caller need to regularise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+BAND = 5            # upper bandwidth of H in the ordering v_0, v_1, ...
+REDUCED = (0, 1, 5, 6, 7)   # (alpha, beta, u1, u2, u3) in a stage's (x, u) Hessian
+
+
+class InertiaError(ArithmeticError):
+    """The QP's KKT matrix does not have the inertia of a strictly convex QP."""
+
+
+@dataclass
+class Layout:
+    """Index maps of one problem size (M stages, interval h); cached by the caller."""
+
+    M: int
+    h: float
+
+    def __post_init__(self):
+        M, h = self.M, self.h
+        T = np.zeros((5, 6))       # y_k = (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k]
+        T[0, 0] = T[1, 1] = 1.0
+        T[2, 0], T[2, 3] = -1.0 / h, 1.0 / h
+        T[3, 1], T[3, 4] = -1.0 / h, 1.0 / h
+        T[4, 5] = 1.0
+        self.T = T
+        n = 3 * M
+        self.n = n
+        # upper band storage ab[BAND + i - j, j] = H[i, j], i <= j, from stage blocks:
+        # diagonal block D_j (3x3, upper part) and the block O_j coupling v_{j-1}, v_j.
+        rows, cols, src = [], [], []
+        for j in range(M):
+            for p in range(3):
+                for q in range(p, 3):
+                    rows.append(BAND + p - q)
+                    cols.append(3 * j + q)
+                    src.append(("D", j, p, q))
+            if j > 0:
+                for p in range(3):
+                    for q in range(3):
+                        i, c = 3 * (j - 1) + p, 3 * j + q
+                        if c - i <= BAND:
+                            rows.append(BAND + i - c)
+                            cols.append(c)
+                            src.append(("O", j, p, q))
+        self.d_rows = np.array([r for r, s in zip(rows, src, strict=True) if s[0] == "D"])
+        self.d_cols = np.array([c for c, s in zip(cols, src, strict=True) if s[0] == "D"])
+        self.d_src = np.array([(s[1], s[2], s[3]) for s in src if s[0] == "D"])
+        self.o_rows = np.array([r for r, s in zip(rows, src, strict=True) if s[0] == "O"])
+        self.o_cols = np.array([c for c, s in zip(cols, src, strict=True) if s[0] == "O"])
+        self.o_src = np.array([(s[1], s[2], s[3]) for s in src if s[0] == "O"])
+
+    # ---- maps between control-space and node-angle QPs ---------------------------------
+    def stage_blocks(self, h5: np.ndarray) -> np.ndarray:
+        """E_k = T' h5_k T (M, 6, 6): stage k's Hessian over (v_{k-1}, v_k)."""
+        return self.T.T @ h5 @ self.T
+
+    def hessian_band(self, E: np.ndarray) -> np.ndarray:
+        """Upper band storage (BAND+1, 3M) of H = sum of the stage blocks E_k."""
+        D = E[:, 3:, 3:].copy()
+        D[:-1] += E[1:, :3, :3]
+        ab = np.zeros((BAND + 1, self.n))
+        j, p, q = self.d_src.T
+        ab[self.d_rows, self.d_cols] = D[j, p, q]
+        j, p, q = self.o_src.T
+        ab[self.o_rows, self.o_cols] = E[j, p, q + 3]
+        return ab
+
+    def add_control_diagonal(self, ab: np.ndarray, sig: np.ndarray) -> np.ndarray:
+        """A copy of ``ab`` plus the control-space diagonal ``sig`` (M, 3) mapped to v
+        (the interior-point and Levenberg terms: sum_k du_k' diag(sig_k) du_k)."""
+        ab = ab.copy()
+        M, h2 = self.M, self.h * self.h
+        ab[BAND, 2::3] += sig[:, 2]
+        for c in (0, 1):                 # du_c,k = (v_k[c] - v_{k-1}[c]) / h
+            s = sig[:, c] / h2
+            if not np.any(s):
+                continue
+            ab[BAND, c::3] += s
+            ab[BAND, c:3 * (M - 1):3] += s[1:]
+            ab[BAND - 3, 3 + c::3] -= s[1:]
+        return ab
+
+    def constraint_rows(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """J (4, 3M): final (beta, x, y, z) as linear functions of v."""
+        M = self.M
+        C = np.concatenate([A[:, 2:5, 0:2], B[:, 2:5, :]], axis=2)     # (M, 3, 5)
+        JB = C @ self.T                                                 # (M, 3, 6)
+        Jp = JB[:, :, 3:].copy()
+        Jp[:-1] += JB[1:, :, :3]
+        J = np.zeros((4, 3 * M))
+        J[1:] = np.transpose(Jp, (1, 0, 2)).reshape(3, 3 * M)
+        J[0, 3 * (M - 1) + 1] = 1.0
+        return J
+
+    def gradient(self, b: np.ndarray) -> np.ndarray:
+        """g (3M,) of the linear term sum_k b_k' du_k."""
+        g = np.empty((self.M, 3))
+        g[:, 0:2] = b[:, 0:2] / self.h
+        g[:, 2] = b[:, 2]
+        g[:-1, 0:2] -= b[1:, 0:2] / self.h
+        return g.ravel()
+
+    def controls(self, v: np.ndarray) -> np.ndarray:
+        """du (M, 3) from v."""
+        V = v.reshape(self.M, 3)
+        du = np.empty_like(V)
+        du[:, 0:2] = np.diff(np.vstack([np.zeros(2), V[:, 0:2]]), axis=0) / self.h
+        du[:, 2] = V[:, 2]
+        return du
+
+
+@dataclass
+class Factor:
+    """A factorised QP: H's Cholesky (or LU) factor, H^-1 J' and the Schur complement."""
+
+    kind: str            # "cholesky" or "lu"
+    data: np.ndarray     # Cholesky band factor, or H's general band storage for LU
+    J: np.ndarray
+    YJ: np.ndarray       # H^-1 J' (3M, 4)
+    S: np.ndarray        # J H^-1 J' (4, 4)
+    S_inv: np.ndarray | None = None
+
+
+def _general_band(ab: np.ndarray) -> np.ndarray:
+    """Symmetric upper band storage -> scipy.linalg.solve_banded's (l, u) storage."""
+    n = ab.shape[1]
+    g = np.zeros((2 * BAND + 1, n))
+    g[: BAND + 1] = ab
+    for off in range(1, BAND + 1):      # H[i + off, i] = H[i, i + off]
+        g[BAND + off, : n - off] = ab[BAND - off, off:]
+    return g
+
+
+def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
+    if fac.kind == "cholesky":
+        x, info = lapack.dpbtrs(fac.data, rhs, lower=0)
+    else:
+        lu, piv = fac.data
+        x, info = lapack.dgbtrs(lu, BAND, BAND, rhs, piv)
+    if info != 0:  # pragma: no cover - LAPACK argument error
+        raise np.linalg.LinAlgError(f"banded solve: LAPACK info {info}")
+    return x
+
+
+def negative_eigenvalues(ab: np.ndarray, M: int) -> int:
+    """How many eigenvalues of the block-tridiagonal H (upper band storage) are <= 0.
+
+    Sylvester's law of inertia on the block LDL' factorisation without pivoting,
+    D_j = H_jj - O_j' D_{j-1}^-1 O_j (the same stage-by-stage elimination as the DP
+    recursion); each 3x3 D_j's inertia from the signs of its leading-minor ratios. O(M).
+    A (numerically) zero pivot makes the count fail safe: every later block counts.
+
+    # NOTE: shaped for speed: scalar closed forms for the 3x3 algebra (numpy's per-call
+    # overhead on 3x3 matrices is ~10x the arithmetic).
+    """
+    cols = ab.T.tolist()                    # cols[c][BAND + r - c] = H[r, c]
+    count = 0
+    W = None                                # D_{j-1}^-1 as 3x3 nested lists
+    for j in range(M):
+        c0, c1, c2 = cols[3 * j], cols[3 * j + 1], cols[3 * j + 2]
+        d00, d01, d11 = c0[BAND], c1[BAND - 1], c1[BAND]
+        d02, d12, d22 = c2[BAND - 2], c2[BAND - 1], c2[BAND]
+        if W is not None:
+            # O[p][q] = H[3(j-1)+p, 3j+q] = cols[3j+q][BAND - (3 + q - p)]
+            O = [[c0[BAND - 3 + p], c1[BAND - 4 + p], c2[BAND - 5 + p]] for p in range(3)]
+            X = [[W[p][0] * O[0][q] + W[p][1] * O[1][q] + W[p][2] * O[2][q] for q in range(3)]
+                 for p in range(3)]          # D_prev^-1 O
+            def ox(q, r, O=O, X=X):
+                return O[0][q] * X[0][r] + O[1][q] * X[1][r] + O[2][q] * X[2][r]
+            d00 -= ox(0, 0)
+            d01 -= ox(0, 1)
+            d11 -= ox(1, 1)
+            d02 -= ox(0, 2)
+            d12 -= ox(1, 2)
+            d22 -= ox(2, 2)
+        m2 = d00 * d11 - d01 * d01
+        a00, a01, a02 = d11 * d22 - d12 * d12, d02 * d12 - d01 * d22, d01 * d12 - d02 * d11
+        det = d00 * a00 + d01 * a01 + d02 * a02
+        # Hadamard's bound |det| <= product of the row norms: a scale-free singularity test
+        hadamard = ((d00 * d00 + d01 * d01 + d02 * d02) * (d01 * d01 + d11 * d11 + d12 * d12)
+                    * (d02 * d02 + d12 * d12 + d22 * d22)) ** 0.5
+        if not abs(det) > 1e-13 * hadamard:
+            return count + 3 * (M - j)
+        # negative eigenvalues of a real symmetric 3x3 = sign changes of (1, tr, c2, det)
+        # (Descartes' rule is exact for a real-rooted characteristic polynomial)
+        signs = [x for x in (1.0, d00 + d11 + d22, m2 + a00 + d00 * d22 - d02 * d02, det)
+                 if x != 0.0]
+        count += sum((a > 0.0) != (b > 0.0) for a, b in zip(signs, signs[1:], strict=False))
+        r = 1.0 / det
+        a11, a12, a22 = d00 * d22 - d02 * d02, d01 * d02 - d00 * d12, m2
+        W = [[a00 * r, a01 * r, a02 * r], [a01 * r, a11 * r, a12 * r],
+             [a02 * r, a12 * r, a22 * r]]
+    return int(count)
+
+
+def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) -> Factor:
+    """Factorise the QP with Hessian band ``ab`` (M stages) and constraint rows ``J``.
+
+    Cholesky if H is positive definite; otherwise (``check_inertia``) the KKT inertia is
+    checked and a banded LU is used. Raises :class:`InertiaError` if the KKT matrix does
+    not have the inertia of a strictly convex QP (H not positive definite on J's null
+    space), or if ``check_inertia`` is false and H is not positive definite.
+    """
+    chol, info = lapack.dpbtrf(ab, lower=0)
+    if info == 0:
+        fac = Factor("cholesky", chol, J, np.empty(0), np.empty(0))
+        fac.YJ = _h_solve(fac, J.T.copy())
+        fac.S = J @ fac.YJ
+        return fac
+    g = np.zeros((3 * BAND + 1, ab.shape[1]))
+    g[BAND:] = _general_band(ab)
+    lu, piv, info = lapack.dgbtrf(g, BAND, BAND)
+    if info != 0:
+        raise InertiaError("H singular")
+    fac = Factor("lu", (lu, piv), J, np.empty(0), np.empty(0))
+    fac.YJ = _h_solve(fac, J.T.copy())
+    fac.S = J @ fac.YJ
+    if check_inertia:
+        neg = negative_eigenvalues(ab, M)
+        pos = int(np.sum(np.linalg.eigvalsh(0.5 * (fac.S + fac.S.T)) > 0.0))
+        if neg + pos != J.shape[0] or not np.all(np.isfinite(fac.YJ)):
+            raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H, "
+                               f"{pos} positive of the Schur complement")
+    return fac
+
+
+def _schur_inverse(fac: Factor) -> np.ndarray:
+    if fac.S_inv is None:
+        fac.S_inv = np.linalg.inv(fac.S)
+    return fac.S_inv
+
+
+def solve(fac: Factor, g: np.ndarray, psi: np.ndarray):
+    """v and the terminal multipliers nu of min 1/2 v'Hv + g'v s.t. J v + psi = 0.
+
+    Stationarity H v + g + J' nu = 0. Raises ``numpy.linalg.LinAlgError`` if the terminal
+    constraints are not controllable (singular Schur complement).
+    """
+    yg = _h_solve(fac, g)
+    nu = _schur_inverse(fac) @ (psi - fac.J @ yg)
+    v = -yg - fac.YJ @ nu
+    return v, nu
