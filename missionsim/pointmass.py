@@ -66,18 +66,21 @@ class _Draws:
                 self.heading.uniform(-1, 1, (_BLOCK, n)))
 
 
-def lower_bound(starts: np.ndarray, source: np.ndarray, radius_m: float, step_m: float) -> np.ndarray:
+def lower_bound(starts: np.ndarray, source: np.ndarray, radius_m: float,
+                step_m: float) -> np.ndarray:
     """Updates needed with perfect information: the farthest robot flies straight in."""
     dist = np.linalg.norm(starts - source, axis=-1).max(axis=-1)
     return np.maximum(0, np.ceil((dist - radius_m) / step_m - 1e-9)).astype(int)
 
 
-def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResult:
+def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
+             progress=None) -> BatchResult:
     """Advance every run of ``runs`` to convergence or the update limit.
 
     ``scenario`` gives everything shared (team, source, search, stop, seed); each
     ``RunSpec`` gives its own run index and error levels (they override
-    ``scenario.errors`` so that one batch can hold a whole table).
+    ``scenario.errors`` so that one batch can hold a whole table). ``progress``, if
+    given, is called with the number of runs that finished in each update.
     """
     dims, n = scenario.dims, scenario.team.size
     search, stop, source = scenario.search, scenario.stop, scenario.source
@@ -92,44 +95,70 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResu
     pos_err = np.array([r.position_m for r in runs])
     heading = np.deg2rad([r.heading_deg for r in runs])
     draws = [_Draws(scenario.seed, r.run, n, dims) for r in runs]
-    blocks = [None] * nruns
+    blk_s = np.zeros((nruns, _BLOCK, n))
+    blk_p = np.zeros((nruns, _BLOCK, n, dims))
+    blk_h = np.zeros((nruns, _BLOCK, n))
+    # NOTE: the condition estimate costs more than the fit; the min_norm fallback steps
+    # on the same solution whatever it is, so it is only computed where it matters.
+    need_cond = trace or search.fallback != "min_norm"
 
     def draws_at(k: int, idx: np.ndarray):
         """(sensor (R, n), position (R, n, d), heading (R, n)) for update k."""
         j = k % _BLOCK
         if j == 0:
             for r in idx:
-                blocks[r] = draws[r].block()
-        return (np.stack([blocks[r][0][j] for r in idx]),
-                np.stack([blocks[r][1][j] for r in idx]),
-                np.stack([blocks[r][2][j] for r in idx]))
+                blk_s[r], blk_p[r], blk_h[r] = draws[r].block()
+        return blk_s[idx, j], blk_p[idx, j], blk_h[idx, j]
 
-    persistent = scenario.errors.position_model == "persistent"
-    offsets = np.stack([d.position.uniform(-1, 1, (n, dims)) for d in draws]) if persistent \
-        else None
+    model = scenario.errors.position_model
+    offsets = np.stack([d.position.uniform(-1, 1, (n, dims)) for d in draws]) \
+        if model == "persistent" else None
 
-    def read(true, u_sensor, u_pos, idx, robots=slice(None)):
+    def read(true, u_sensor, idx):
+        """Objective values of noisy readings at the true positions."""
         value = light_reading(source, true) * (1 + noise[idx, None] * u_sensor)
-        err = pos_err[idx, None, None] * (offsets[idx][:, robots] if persistent else u_pos)
+        return objective(source.objective, value)
+
+    def position_error(u_pos, idx, robots):
+        err = pos_err[idx, None, None] * (offsets[idx][:, robots] if model == "persistent"
+                                          else u_pos)
         if xy_only and dims == 3:
             err[..., 2] = 0.0
-        return objective(source.objective, value), true + err
+        return err
+
+    def move(true, believed, step, u_head, u_pos, idx, robots):
+        """Execute ``step``; returns the new (true, believed) positions of ``robots``."""
+        moved = true + _rotate(step, heading[idx, None] * u_head)
+        err = position_error(u_pos, idx, robots)
+        if model == "drift":  # dead reckoning: the error is in the motion, never fixed
+            return moved + err, believed + step
+        return moved, moved + err
 
     true = starts.copy()
     values = np.zeros((nruns, cap))
     points = np.zeros((nruns, cap, dims))
     filled = np.zeros((nruns, cap), bool)
-    believed = np.zeros_like(true)
     all_idx = np.arange(nruns)
     us, up, uh = draws_at(0, all_idx)
-    val0, bel0 = read(true, us, up, all_idx)
-    values[:, :n], points[:, :n], filled[:, :n], believed[:] = val0, bel0, True, bel0
+    val0 = read(true, us, all_idx)
+    believed = true + (0.0 if model == "drift" else position_error(up, all_idx, slice(None)))
+    values[:, :n], points[:, :n], filled[:, :n] = val0, believed, True
     converged = np.zeros(nruns, bool)
     updates = np.full(nruns, stop.max_updates)
     rows = [] if trace else None
     if trace:
         _trace_rows(rows, runs, all_idx, 0, true, believed, val0, np.zeros_like(true),
                     src, np.full((nruns, n), np.nan))
+
+    def fit_of(idx):
+        return coop.fit_quadratic(points[idx], values[idx], filled[idx], search.max_condition,
+                                  coop.row_weights(values[idx], search), search.model,
+                                  need_cond)
+
+    def store(idx, slots, true_i, bel_i, us_i):
+        values[idx[:, None], slots] = read(true_i, us_i, idx)
+        points[idx[:, None], slots] = bel_i
+        filled[idx[:, None], slots] = True
 
     for k in range(1, stop.max_updates + 1):
         idx = all_idx[~converged]
@@ -140,41 +169,33 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False) -> BatchResu
         steps = np.zeros((idx.size, n, dims))
         conds = np.zeros((idx.size, n))
         if search.update_order == "simultaneous":
-            fit = coop.fit_quadratic(points[idx], values[idx], filled[idx], search.max_condition,
-                                     coop.row_weights(values[idx], search), search.model)
-            step = _steps(fit, believed[idx], believed[idx], search)
-            step = _fallback(step, fit, points[idx], values[idx], filled[idx], search)
-            steps[:] = step
-            conds[:] = fit.cond[:, None]
-            true[idx] += _rotate(step, heading[idx, None] * uh)
-            val, bel = read(true[idx], us, up, idx)
-            slots = (slot0 + np.arange(n)) % cap
-            values[idx[:, None], slots], points[idx[:, None], slots] = val, bel
-            filled[idx[:, None], slots] = True
-            believed[idx] = bel
+            fit = fit_of(idx)
+            step = _fallback(_steps(fit, believed[idx], believed[idx], search), fit,
+                             points[idx], values[idx], filled[idx], search)
+            steps[:], conds[:] = step, fit.cond[:, None]
+            true[idx], believed[idx] = move(true[idx], believed[idx], step, uh, up, idx,
+                                            slice(None))
+            store(idx, (slot0 + np.arange(n)) % cap, true[idx], believed[idx], us)
         else:
             for i in range(n):
-                fit = coop.fit_quadratic(points[idx], values[idx], filled[idx],
-                                         search.max_condition,
-                                         coop.row_weights(values[idx], search), search.model)
-                step = _steps(fit, believed[idx, i][:, None], believed[idx], search)
-                step = _fallback(step, fit, points[idx], values[idx], filled[idx],
-                                 search)[:, 0]
-                steps[:, i], conds[:, i] = step, fit.cond
-                true[idx, i] += _rotate(step, heading[idx] * uh[:, i])
-                val, bel = read(true[idx, i][:, None], us[:, i:i + 1], up[:, i:i + 1], idx,
-                                slice(i, i + 1))
-                slot = (slot0 + i) % cap
-                values[idx, slot], points[idx, slot] = val[:, 0], bel[:, 0]
-                filled[idx, slot] = True
-                believed[idx, i] = bel[:, 0]
+                one = slice(i, i + 1)
+                fit = fit_of(idx)
+                step = _fallback(_steps(fit, believed[idx, one], believed[idx], search), fit,
+                                 points[idx], values[idx], filled[idx], search)
+                steps[:, one], conds[:, i] = step, fit.cond
+                true[idx, one], believed[idx, one] = move(
+                    true[idx, one], believed[idx, one], step, uh[:, one], up[:, one], idx, one)
+                store(idx, np.array([(slot0 + i) % cap]), true[idx, one], believed[idx, one],
+                      us[:, one])
         dist = np.linalg.norm(true[idx] - src, axis=-1)
         done = (dist <= stop.radius_m).all(axis=-1)
         converged[idx[done]] = True
         updates[idx[done]] = k
+        if progress is not None:
+            progress(int(done.sum()) + (int((~done).sum()) if k == stop.max_updates else 0))
         if trace:
-            _trace_rows(rows, runs, idx, k, true[idx], believed[idx], values[idx][:, :0] if False
-                        else _latest(values[idx], k, n, cap), steps, src, conds)
+            _trace_rows(rows, runs, idx, k, true[idx], believed[idx],
+                        _latest(values[idx], k, n, cap), steps, src, conds)
     bound = lower_bound(starts, src, stop.radius_m, search.max_step_m)
     frame = pd.DataFrame(rows) if trace else None
     return BatchResult(converged, updates, bound, frame)

@@ -34,9 +34,11 @@ class ErrorSpec(Spec):
     position_m: float = Field(0.0, ge=0, description="believed = true + U(-e, e) per axis (m)")
     position_axes: Literal["xyz", "xy"] = Field(
         "xyz", description="axes the position error applies to (VIII.C used xy)")
-    position_model: Literal["fresh", "persistent"] = Field(
-        "fresh", description="fresh: a new error with every fix; persistent: one offset per "
-        "robot for the whole run (a biased positioning system)")
+    position_model: Literal["fresh", "persistent", "drift"] = Field(
+        "fresh", description="fresh: every reading's reported position is off by a new "
+        "error; persistent: one offset per robot for the whole run (a biased positioning "
+        "system); drift: the error is in each executed update and the robot never learns "
+        "it (dead reckoning without fixes), so its belief drifts as a random walk")
     heading_deg: float = Field(0.0, ge=0, le=180,
                                description="each step rotated about the vertical by U(-h, h) deg")
 
@@ -180,7 +182,8 @@ def load_raw(path: str | Path) -> tuple[dict, _LineMap]:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioError([Problem(str(path), None, "", f"cannot read: {exc.strerror}")]) from None
+        problem = Problem(str(path), None, "", f"cannot read: {exc.strerror}")
+        raise ScenarioError([problem]) from None
     return _parse(text, str(path))
 
 

@@ -99,18 +99,22 @@ def _scaled_relative(points, mask):
     return rel / scale[:, None, None], origin, scale, w, count
 
 
-def _solve_normal(design, values, w, max_condition):
+def _solve_normal(design, values, w, condition=True):
     """Weighted normal equations, regularised so no batch member can raise.
 
-    NOTE: batched Cholesky-free solve for speed; the condition number is estimated from
-    the extreme eigenvalues of the Jacobi-scaled normal matrix.
+    NOTE: a batched solve of the Jacobi-scaled normal equations, for speed. The condition
+    number (extreme eigenvalues of the scaled normal matrix) costs more than the solve;
+    with ``condition=False`` it is skipped and reported as NaN.
     """
     dw = design * w[..., None]
     gram = np.matmul(dw.transpose(0, 2, 1), dw)
     diag = np.sqrt(np.maximum(np.einsum("bii->bi", gram), 1e-300))
     gram_s = gram / diag[:, :, None] / diag[:, None, :]
-    eig = np.linalg.eigvalsh(gram_s)
-    cond = eig[:, -1] / np.maximum(eig[:, 0], 1e-300)
+    if condition:
+        eig = np.linalg.eigvalsh(gram_s)
+        cond = eig[:, -1] / np.maximum(eig[:, 0], 1e-300)
+    else:
+        cond = np.full(gram.shape[0], np.nan)
     p = gram.shape[-1]
     ridge = 1e-12 * np.eye(p)
     rhs = np.einsum("bmp,bm->bp", dw, values * w)[..., None]
@@ -120,13 +124,15 @@ def _solve_normal(design, values, w, max_condition):
 
 def fit_quadratic(points: np.ndarray, values: np.ndarray, mask: np.ndarray | None = None,
                   max_condition: float = 1e10, weights: np.ndarray | None = None,
-                  model: str = "full") -> Fit:
+                  model: str = "full", condition: bool = True) -> Fit:
     """Least-squares quadratic of eq. 2.5 over the valid readings of each batch member.
 
     ``points`` (B, M, D), ``values`` (B, M), ``mask`` (B, M) bool. A member is well posed
     when it has at least ``n_coefficients(D)`` readings and the condition estimate of its
     scaled normal matrix is at most ``max_condition``. ``weights`` (B, M) scale each
     row's residual (weighted least squares); None is eq. 2.5's unweighted fit.
+    ``condition=False`` skips the condition estimate (NaN; well-posedness is then judged
+    by the count alone) where the caller's fallback does not depend on it.
     """
     points = np.asarray(points, float)
     values = np.asarray(values, float)
@@ -137,12 +143,13 @@ def fit_quadratic(points: np.ndarray, values: np.ndarray, mask: np.ndarray | Non
     rel, origin, scale, w, count = _scaled_relative(np.where(mask[..., None], points, 0.0), mask)
     if weights is not None:
         w = w * np.where(mask, weights, 0.0)
-    coef, cond = _solve_normal(design_matrix(rel, model), values, w, max_condition)
+    coef, cond = _solve_normal(design_matrix(rel, model), values, w, condition)
     grad, hess = coefficients_to_model(coef, dims, model)
     grad = grad / scale[:, None]
     hess = hess / (scale**2)[:, None, None]
-    ok = (count >= n_coefficients(dims, model)) & (cond <= max_condition) \
-        & np.isfinite(coef).all(-1)
+    ok = (count >= n_coefficients(dims, model)) & np.isfinite(coef).all(-1)
+    if condition:
+        ok &= cond <= max_condition
     return Fit(origin, coef[:, 0], grad, hess, cond, count.astype(int), ok)
 
 
@@ -153,7 +160,7 @@ def fit_linear(points: np.ndarray, values: np.ndarray, mask: np.ndarray,
     mask = mask & np.isfinite(values)
     rel, _, scale, w, count = _scaled_relative(np.where(mask[..., None], points, 0.0), mask)
     design = np.concatenate([np.ones(rel.shape[:-1] + (1,)), rel], axis=-1)
-    coef, cond = _solve_normal(design, np.where(mask, values, 0.0), w, max_condition)
+    coef, cond = _solve_normal(design, np.where(mask, values, 0.0), w)
     ok = (count >= dims + 1) & (cond <= max_condition)
     return coef[:, 1:] / scale[:, None], ok
 

@@ -1,0 +1,188 @@
+"""``missionsim reproduce robustness``: Tables I-XX of the thesis, ours beside theirs.
+
+Every one of the 244 cells is run ``--runs`` times (20 in the thesis) with the point-mass
+model of II.C; each cell's runs share their seeds across methods and readings (common
+random numbers), so differences between methods are not sampling noise of the starts.
+The mean and standard deviation are over the *converged* runs; runs that hit the update
+limit are counted in ``unconverged`` and never as converged.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from missionsim import io
+from missionsim.experiments.thesis_data import robustness_cells, tables
+from missionsim.pointmass import RunSpec, simulate
+from missionsim.scenario import Scenario
+
+#: How the thesis's inconsistent pool geometry is read (docs/interpretation.md).
+READINGS = {
+    "consistent": {
+        "corner": {"kind": "corner", "center_m": [25.0, 25.0, -6.0], "radius_m": 1.0},
+        "surround": {"kind": "surround", "radius_m": 15.0},
+    },
+    "printed": {
+        "corner": {"kind": "corner", "center_m": [25.0, 25.0, 6.0], "radius_m": 1.0},
+        "surround": {"kind": "surround", "radius_m": 15.0, "center_m": [0.0, 0.0, 6.0]},
+    },
+}
+
+#: Named cooperative methods (the ``search`` section each stands for).
+METHODS = {
+    "thesis": {},
+    "history": {"method": "history", "history_updates": 8},
+    "trust_region": {"method": "trust_region", "history_updates": 8},
+    "formation": {"method": "history", "history_updates": 8, "model": "isotropic",
+                  "weighting": "relative", "formation_radius_m": 2.0},
+}
+
+BAND = (0.6, 1.6)
+COLUMNS = ["table", "config", "noise_pct", "position_m", "heading_deg", "thesis_mean",
+           "thesis_std", "mean", "std", "runs", "unconverged", "lower_bound",
+           "ratio_to_bound"]
+
+
+def scenario_for(config: str, reading: str, method: str, seed: int,
+                 max_updates: int = 500) -> Scenario:
+    return Scenario.model_validate({
+        "name": f"robustness-{config}-{reading}-{method}", "seed": seed,
+        "team": {"size": 10, "start": READINGS[reading][config]},
+        "search": METHODS[method], "stop": {"radius_m": 5.0, "max_updates": max_updates},
+    })
+
+
+def run_cells(cells: list[dict], runs: int, *, reading: str = "consistent",
+              method: str = "thesis", seed: int = 2003, max_updates: int = 500,
+              progress=None) -> pd.DataFrame:
+    """Run every cell ``runs`` times; one row per cell with our statistics."""
+    out = []
+    for config in ("corner", "surround"):
+        chosen = [(i, c) for i, c in enumerate(cells) if c["config"] == config]
+        if not chosen:
+            continue
+        scenario = scenario_for(config, reading, method, seed, max_updates)
+        specs = [RunSpec(c["index"] * runs + j, c["noise_pct"], c["position_m"],
+                         c["heading_deg"]) for _, c in chosen for j in range(runs)]
+        res = simulate(scenario, specs, progress=progress)
+        upd = res.updates.reshape(len(chosen), runs)
+        conv = res.converged.reshape(len(chosen), runs)
+        bound = res.lower_bound.reshape(len(chosen), runs)
+        for k, (_, cell) in enumerate(chosen):
+            ok = upd[k][conv[k]]
+            mean = float(ok.mean()) if ok.size else float("nan")
+            lb = float(bound[k].mean())
+            out.append({**{c: cell[c] for c in COLUMNS[:7]},
+                        "mean": mean,
+                        "std": float(ok.std(ddof=1)) if ok.size > 1 else float("nan"),
+                        "runs": runs, "unconverged": int((~conv[k]).sum()),
+                        "lower_bound": lb, "ratio_to_bound": mean / lb if lb else float("nan")})
+    frame = pd.DataFrame(out, columns=COLUMNS)
+    order = {(c["table"], c["noise_pct"], c["position_m"], c["heading_deg"]): c["index"]
+             for c in cells}
+    frame["_o"] = [order[(r.table, r.noise_pct, r.position_m, r.heading_deg)]
+                   for r in frame.itertuples()]
+    return frame.sort_values("_o").drop(columns="_o").reset_index(drop=True)
+
+
+def all_cells() -> list[dict]:
+    return [{**c, "index": i} for i, c in enumerate(robustness_cells())]
+
+
+def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consistent",
+              seed: int = 2003, max_updates: int = 500, alternate: bool = True,
+              quiet: bool = False) -> dict[str, pd.DataFrame]:
+    """All of Tables I-XX: the chosen method, the thesis's method beside it, and the
+    cells outside the band re-run under the other geometry reading."""
+    cells = all_cells()
+    bar = _bar(len(cells) * runs * (1 if method == "thesis" else 2), quiet)
+    main = run_cells(cells, runs, reading=reading, method=method, seed=seed,
+                     max_updates=max_updates, progress=bar.update)
+    result = {"main": main}
+    base = main
+    if method != "thesis":
+        base = run_cells(cells, runs, reading=reading, method="thesis", seed=seed,
+                         max_updates=max_updates, progress=bar.update)
+        result["thesis_method"] = base
+    bar.close()
+    if alternate:
+        ratio = base["mean"] / base["thesis_mean"]
+        outside = base[~ratio.between(*BAND)]
+        other = next(r for r in READINGS if r != reading)
+        if len(outside):
+            keys = set(zip(outside.table, outside.noise_pct, outside.position_m,
+                           outside.heading_deg, strict=True))
+            picked = [c for c in cells if (c["table"], c["noise_pct"], c["position_m"],
+                                           c["heading_deg"]) in keys]
+            alt = run_cells(picked, runs, reading=other, method="thesis", seed=seed,
+                            max_updates=max_updates)
+            result["alternate"] = alt.assign(reading=other)
+    return result
+
+
+def _bar(total, quiet):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="robustness runs", unit="run", disable=quiet, leave=False)
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def register_reproduce(targets) -> None:
+    p = targets.add_parser("robustness", help="Tables I-XX (Ch. II), ours beside the thesis's")
+    p.add_argument("--runs", type=int, default=20, help="runs per cell (thesis: 20)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--method", default="thesis", choices=sorted(METHODS),
+                   help="cooperative method (default: the thesis's)")
+    p.add_argument("--reading", default="consistent", choices=sorted(READINGS),
+                   help="geometry reading (docs/interpretation.md)")
+    p.add_argument("--seed", type=int, default=2003, help="root seed")
+    p.add_argument("--max-updates", type=int, default=500, help="update limit per run")
+    p.add_argument("--no-alternate", action="store_true",
+                   help="skip re-running out-of-band cells under the other reading")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_robustness)
+
+
+def cmd_robustness(args) -> int:
+    from missionsim.experiments.robustness_report import report
+
+    if args.runs < 2:
+        raise SystemExit("--runs must be at least 2 (a standard deviation needs two runs)")
+    res = reproduce(args.runs, method=args.method, reading=args.reading, seed=args.seed,
+                    max_updates=args.max_updates, alternate=not args.no_alternate,
+                    quiet=args.quiet)
+    out = Path(args.out)
+    csv = res["main"].copy()
+    if "thesis_method" in res:
+        tm = res["thesis_method"]
+        csv["thesis_method_mean"] = tm["mean"].to_numpy()
+        csv["thesis_method_ratio_to_bound"] = tm["ratio_to_bound"].to_numpy()
+    io.write_csv(out / "robustness.csv", csv)
+    if "alternate" in res:
+        io.write_csv(out / "robustness_alternate.csv", res["alternate"])
+    io.write_text(out / "report.md", report(res, args))
+    main = res["main"]
+    ratio = main["mean"] / main["thesis_mean"]
+    print(f"wrote {out / 'robustness.csv'} ({len(main)} cells) and {out / 'report.md'}; "
+          f"{int(ratio.between(*BAND).sum())}/{len(main)} cells within "
+          f"{BAND[0]}-{BAND[1]}x of the thesis; unconverged runs: "
+          f"{int(main['unconverged'].sum())}")
+    if args.method != "thesis":
+        small = main[main.position_m <= 1.0]
+        print(f"method {args.method}: max ratio_to_bound (position error <= 1 m) "
+              f"{small['ratio_to_bound'].max():.3f}; cells <= 1.15: "
+              f"{int((small['ratio_to_bound'] <= 1.15).sum())}/{len(small)}")
+    return 0
+
+
+def thesis_layout() -> dict:
+    """The robustness section of the thesis data (for the report's layout)."""
+    return tables()["robustness"]
+
+
+def finite(x) -> bool:
+    return x is not None and not (isinstance(x, float) and np.isnan(x))

@@ -1,0 +1,183 @@
+"""The Markdown report of ``reproduce robustness``: each table laid out as the thesis's."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from missionsim.experiments.robustness import BAND, METHODS, thesis_layout
+
+THESIS_METHOD = "the thesis: eqs. 2.1-2.7, flip repair"
+AXIS_LABEL = {"noise_pct": "sensor noise (+-%)", "position_m": "position error (+-m)",
+              "heading_deg": "heading error (+-deg)"}
+TITLES = {
+    "I_noise": "I. Sensor noise, corner", "II_heading": "II. Heading error, corner",
+    "III_position": "III. Position error, corner",
+    "IV_noise_heading": "IV. Sensor noise and heading error, corner",
+    "V_heading_position": "V. Heading and position error, corner",
+    "VI_noise_position": "VI. Sensor noise and position error, corner",
+    "VII_all_noise1": "VII. All errors, 1% noise, corner",
+    "VIII_all_noise3": "VIII. All errors, 3% noise, corner",
+    "IX_all_noise5": "IX. All errors, 5% noise, corner",
+    "X_all_noise10": "X. All errors, 10% noise, corner",
+    "XI_noise": "XI. Sensor noise, surround", "XII_position": "XII. Position error, surround",
+    "XIII_heading": "XIII. Heading error, surround",
+    "XIV_heading_position": "XIV. Heading and position error, surround",
+    "XV_noise_heading": "XV. Sensor noise and heading error, surround",
+    "XVI_noise_position": "XVI. Sensor noise and position error, surround",
+    "XVII_all_noise1": "XVII. All errors, 1% noise, surround",
+    "XVIII_all_noise3": "XVIII. All errors, 3% noise, surround",
+    "XIX_all_noise5": "XIX. All errors, 5% noise, surround",
+    "XX_all_noise10": "XX. All errors, 10% noise, surround",
+}
+
+
+def _fmt(x, digits=1):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    return f"{x:.{digits}f}"
+
+
+def _cell_text(row, other=None):
+    text = f"**{_fmt(row['mean'])}** ({_fmt(row['thesis_mean'], 0)})"
+    if other is not None:
+        text += f" / {_fmt(other['mean'])}"
+    if row["unconverged"]:
+        text += f" [{int(row['unconverged'])} nc]"
+    return text
+
+
+def _lookup(frame: pd.DataFrame, table: str) -> dict:
+    part = frame[frame.table == table]
+    return {(r.noise_pct, r.position_m, r.heading_deg): r._asdict() for r in part.itertuples()}
+
+
+def _levels(fixed, axis_a, a, axis_b=None, b=None):
+    lv = {"noise_pct": 0.0, "position_m": 0.0, "heading_deg": 0.0}
+    lv.update({k: float(v) for k, v in fixed.items()})
+    lv[axis_a] = float(a)
+    if axis_b:
+        lv[axis_b] = float(b)
+    return (lv["noise_pct"], lv["position_m"], lv["heading_deg"])
+
+
+def table_markdown(table: str, spec: dict, ours: dict, other: dict | None) -> str:
+    lines = [f"### {TITLES.get(table, table)}", ""]
+    if "values" in spec:
+        axis = spec["axis"]
+        head = f"| {AXIS_LABEL[axis]} | ours (thesis)" + (" / thesis method |" if other else " |")
+        lines += [head, "|---|---|"]
+        for level in spec["values"]:
+            key = _levels({}, axis, level)
+            lines.append(f"| {level:g} | {_cell_text(ours[key], other and other[key])} |")
+    else:
+        rows, cols, fixed = spec["rows"], spec["cols"], spec.get("fixed", {})
+        lines.append(f"| {AXIS_LABEL[rows['axis']]} \\ {AXIS_LABEL[cols['axis']]} | "
+                     + " | ".join(f"{c:g}" for c in cols["values"]) + " |")
+        lines.append("|---" * (len(cols["values"]) + 1) + "|")
+        for rv in rows["values"]:
+            cells = []
+            for cv in cols["values"]:
+                key = _levels(fixed, rows["axis"], rv, cols["axis"], cv)
+                cells.append(_cell_text(ours[key], other and other[key]))
+            lines.append(f"| {rv:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def report(res: dict, args) -> str:
+    main = res["main"]
+    other = res.get("thesis_method")
+    ratio = main["mean"] / main["thesis_mean"]
+    inband = int(ratio.between(*BAND).sum())
+    lines = [
+        "# Tables I-XX reproduced", "",
+        f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
+        f"--reading {args.reading} --seed {args.seed}`.", "",
+        f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
+        f"geometry reading `{args.reading}` (docs/interpretation.md), {args.runs} runs a cell, "
+        f"update limit {args.max_updates}.",
+        "Each cell: **our mean updates** (thesis's mean)"
+        + (" / the thesis's method on the same seeds" if other is not None else "")
+        + "; `[k nc]`: k runs did not converge (excluded from the mean).", "",
+        f"- cells within {BAND[0]}-{BAND[1]}x of the thesis: **{inband} / {len(main)}**",
+        f"- ratio to the thesis: median {ratio.median():.2f}, "
+        f"range {ratio.min():.2f}-{ratio.max():.2f}",
+        f"- ratio to the perfect-information bound: median {main['ratio_to_bound'].median():.2f}, "
+        f"max {main['ratio_to_bound'].max():.2f}",
+        f"- unconverged runs: {int(main['unconverged'].sum())}", "",
+    ]
+    if other is not None:
+        small = main.position_m <= 1.0
+        lines += [
+            f"Method `{args.method}` against the thesis's method, cells with position error "
+            "<= 1 m: "
+            f"max ratio_to_bound {main.loc[small, 'ratio_to_bound'].max():.3f} "
+            f"(thesis's method {other.loc[small, 'ratio_to_bound'].max():.3f}); "
+            f"cells <= 1.15: {int((main.loc[small, 'ratio_to_bound'] <= 1.15).sum())} / "
+            f"{int(small.sum())}.", ""]
+    lines += findings(other if other is not None else main)
+    layout = thesis_layout()
+    for config in ("corner", "surround"):
+        lines += [f"## {config.capitalize()} configuration", ""]
+        for table, spec in layout[config].items():
+            lines.append(table_markdown(table, spec, _lookup(main, table),
+                                        _lookup(other, table) if other is not None else None))
+    if "alternate" in res:
+        lines += alternate_section(other if other is not None else main, res["alternate"])
+    return "\n".join(lines) + "\n"
+
+
+def findings(frame: pd.DataFrame) -> list[str]:
+    """The thesis's qualitative findings, checked on our numbers (the thesis's method)."""
+    f = frame.set_index(["config", "noise_pct", "position_m", "heading_deg"])["mean"]
+    f = f.groupby(level=[0, 1, 2, 3]).mean()
+    corner, surround = f.loc["corner"], f.loc["surround"]
+    common = corner.index.intersection(surround.index)
+    faster = int((surround.loc[common] < corner.loc[common]).sum())
+
+    def single(cfg, axis):
+        s = f.loc[cfg]
+        lv = s.index.to_frame(index=False)
+        others = [a for a in ("noise_pct", "position_m", "heading_deg") if a != axis]
+        mask = (lv[others[0]] == 0) & (lv[others[1]] == 0)
+        return s[mask.to_numpy()].droplevel([a for a in others]).sort_index()
+
+    out = ["## The thesis's findings, on our numbers (thesis's method)", "",
+           f"- surround converges in fewer updates than corner: {faster} of {len(common)} "
+           "matching cells."]
+    for cfg in ("corner", "surround"):
+        pos = single(cfg, "position_m")
+        noise = single(cfg, "noise_pct")
+        head = single(cfg, "heading_deg")
+        out.append(f"- {cfg}: position error 0.2 -> 1.0 -> 2.0 m: "
+                   f"{_fmt(pos.get(0.2))} -> {_fmt(pos.get(1.0))} -> {_fmt(pos.get(2.0))} updates; "
+                   f"noise 1 -> 10 %: {_fmt(noise.get(1.0))} -> {_fmt(noise.get(10.0))}; "
+                   f"heading 5 -> 30 deg: {_fmt(head.get(5.0))} -> {_fmt(head.get(30.0))}.")
+    spread = frame.groupby("noise_pct")["std"].mean()
+    out.append("- spread (mean std over cells) by sensor noise: "
+               + ", ".join(f"{k:g}%: {v:.1f}" for k, v in spread.items()))
+    return out + [""]
+
+
+def alternate_section(base: pd.DataFrame, alt: pd.DataFrame) -> list[str]:
+    ratio = base["mean"] / base["thesis_mean"]
+    outside = base[~ratio.between(*BAND)]
+    reading = alt["reading"].iloc[0]
+    merged = outside.merge(alt, on=["table", "config", "noise_pct", "position_m",
+                                    "heading_deg"], suffixes=("", "_alt"))
+    fixed = int(((merged["mean_alt"] / merged["thesis_mean"]).between(*BAND)).sum())
+    lines = [f"## Cells outside {BAND[0]}-{BAND[1]}x, and the same cells under the "
+             f"`{reading}` reading", "",
+             f"{len(outside)} cells fall outside the band; under the `{reading}` geometry "
+             f"{fixed} of them come inside. Why the others stay out is discussed in "
+             "docs/interpretation.md (position error combined with heading error, and the "
+             "thesis's slower error-free baseline).", "",
+             "| table | noise % | position m | heading deg | thesis | ours | ratio | "
+             f"ours ({reading}) | ratio |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in merged.itertuples():
+        lines.append(f"| {r.table} | {r.noise_pct:g} | {r.position_m:g} | {r.heading_deg:g} | "
+                     f"{_fmt(r.thesis_mean, 0)} | {_fmt(r.mean)} | "
+                     f"{_fmt(r.mean / r.thesis_mean, 2)} | {_fmt(r.mean_alt)} | "
+                     f"{_fmt(r.mean_alt / r.thesis_mean, 2)} |")
+    return lines + [""]
