@@ -233,10 +233,11 @@ def negative_eigenvalues(ab: np.ndarray, M: int) -> int:
 def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) -> Factor:
     """Factorise the QP with Hessian band ``ab`` (M stages) and constraint rows ``J``.
 
-    Cholesky if H is positive definite; otherwise (``check_inertia``) the KKT inertia is
-    checked and a banded LU is used. Raises :class:`InertiaError` if the KKT matrix does
-    not have the inertia of a strictly convex QP (H not positive definite on J's null
-    space), or if ``check_inertia`` is false and H is not positive definite.
+    Cholesky if H is positive definite; otherwise a banded LU, after (``check_inertia``)
+    checking the KKT inertia. Raises :class:`InertiaError` if H is singular or (when
+    checked) the KKT matrix does not have the inertia of a strictly convex QP (H not
+    positive definite on J's null space). With ``check_inertia`` false the caller must
+    know the inertia is right (see ``dpip._BandedKKT``).
     """
     chol, info = lapack.dpbtrf(ab, lower=0)
     if info == 0:

@@ -494,27 +494,36 @@ class _BandedKKT:
 
     def __init__(self, layout, ab, J, shift):
         self.layout, self.ab, self.J, self.shift = layout, ab, J, shift
-        self._convex = None     # KKT inertia right without the barrier term?
+        self._certified = None  # a barrier diagonal at which the KKT inertia was right
 
     def factor(self, sig):
-        """Factor with the barrier diagonal ``sig`` (M, 3). If H + sig is not positive
-        definite, the KKT inertia is checked once at sig = 0: if it is right there it is
-        right for every sig >= 0 (a positive semidefinite term cannot spoil it), so the
-        check is not repeated; otherwise it is checked at every such factorisation."""
-        ab = self.layout.add_control_diagonal(self.ab, sig + self.shift)
+        """Factor with the barrier diagonal ``sig`` (M, 3).
+
+        If H + sig is not positive definite the KKT inertia must be checked, but adding
+        a positive semidefinite term cannot spoil a right inertia: once it holds at some
+        sig_c, it holds for every sig >= sig_c. So we certify a sig_c below the current
+        sig (1 on its strongly active entries, sig > 1, zero elsewhere; else half of
+        sig; else sig itself) and skip the check while sig stays above it. Rigorous, and in an
+        interior point, where active sigma grow and inactive ones fall, rarely repeated.
+        """
+        total = sig + self.shift
+        ab = self.layout.add_control_diagonal(self.ab, total)
         M = self.layout.M
-        try:
-            return banded.factor(ab, self.J, M, check_inertia=not self._convex)
-        except banded.InertiaError:
-            if self._convex is not None:
-                raise
-        base = self.layout.add_control_diagonal(self.ab, np.zeros_like(sig) + self.shift)
-        try:
-            banded.factor(base, self.J, M, check_inertia=True)
-            self._convex = True
-        except banded.InertiaError:
-            self._convex = False
-        return banded.factor(ab, self.J, M, check_inertia=not self._convex)
+        certified = self._certified is not None and bool(np.all(sig >= self._certified))
+        fac = banded.factor(ab, self.J, M, check_inertia=False)
+        if fac.kind == "cholesky" or certified:
+            return fac
+        for cand in (np.where(sig > 1.0, 1.0, 0.0), 0.5 * sig, sig):
+            try:
+                banded.factor(self.layout.add_control_diagonal(self.ab, cand + self.shift),
+                              self.J, M, check_inertia=True)
+            except banded.InertiaError:
+                if cand is sig:
+                    raise
+                continue
+            self._certified = cand
+            return fac
+        raise banded.InertiaError("unreachable")  # pragma: no cover
 
     def solve(self, fac, b, psi):
         v, nu = banded.solve(fac, self.layout.gradient(b), psi)
@@ -525,9 +534,10 @@ def _max_step(pairs, frac: float) -> float:
     """Largest alpha in (0, 1] keeping every v + alpha dv >= (1 - frac) v (masked)."""
     alpha = 1.0
     for v, dv, mask in pairs:
-        neg = mask & (dv < 0)
-        if np.any(neg):
-            alpha = min(alpha, float(np.min(-frac * v[neg] / dv[neg])))
+        # v > 0 wherever mask holds; -dv/v is the rate at which v heads for zero
+        rate = float(np.max(np.divide(-dv, v, out=np.zeros_like(dv), where=mask)))
+        if rate * alpha > frac:
+            alpha = frac / rate
     return alpha
 
 
