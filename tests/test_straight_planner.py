@@ -44,3 +44,25 @@ def test_bad_parameters_and_inputs():
         StraightPlanner(speed_m_s=0.0)
     with pytest.raises(ValueError):
         StraightPlanner().plan(np.array([0, 0, np.nan, 0, 0]), np.zeros(5))
+
+
+@pytest.mark.parametrize("nodes", [2, 3, 7])
+def test_nodes_split_each_phase_evenly_and_cost_is_the_control_energy(nodes):
+    start = np.array([0.3, 0.1, 1.0, 2.0, -1.0])
+    m = StraightPlanner(nodes_per_phase=nodes).plan(start, start + [0, -0.1, 2.0, -1.0, 0.5])
+    assert len(m.times) == 1 + 3 * (nodes - 1)  # turn, swim, pitch back to level
+    phases = [m.info["turn_s"], m.info["swim_s"], m.info["pitch_s"]]
+    for k, duration in enumerate(phases):
+        seg = m.times[k * (nodes - 1): (k + 1) * (nodes - 1) + 1]
+        np.testing.assert_allclose(np.diff(seg), duration / (nodes - 1), rtol=1e-12)
+    dt = np.diff(m.times)
+    assert m.cost == pytest.approx(float(np.sum(dt * np.sum(m.controls**2, axis=1))), rel=1e-12)
+    assert m.states[-1, 1] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_already_at_the_target_is_a_zero_length_manoeuvre():
+    start = np.array([0.3, 0.0, 1.0, 2.0, -1.0])
+    m = StraightPlanner().plan(start, start.copy())
+    assert m.duration_s == 0.0 and m.cost == 0.0
+    np.testing.assert_array_equal(m.states, [start, start])
+    np.testing.assert_array_equal(m.controls, np.zeros((1, 3)))
