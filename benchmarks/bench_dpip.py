@@ -1,5 +1,9 @@
 """Median solve times on the thesis's Tables XXVIII-XXX manoeuvres, same run, same problem.
 
+Columns: DPIP's median time, its SQP iterations (``it``) beside the thesis's (``th.it``),
+its interior-point steps (``ip``), converged, final-constraint error; then IPOPT and
+FATROP times and the ratios (>1: DPIP faster) and DPIP's cost against IPOPT's.
+
 DPIP beside CasADi + IPOPT and CasADi + FATROP (nlpsol built once per (N, tf), SX,
 multiple shooting on DPIP's discretisation, same first guess), and the shooting and
 genetic planners if ``get_planner`` can load them. Usage: ``python benchmarks/bench_dpip.py
@@ -59,8 +63,9 @@ def main(argv=None) -> int:
                 print(f"# {name} planner skipped: {exc}")
     refs: dict = {}
     header = (f"{'final [x,y,z]':22s} {'N':>3s} {'tf':>3s} | {'dpip ms':>8s} {'it':>3s} "
-              f"{'conv':>4s} | {'ipopt ms':>8s} {'fatrop ms':>9s} | {'ipopt/dpip':>10s} "
-              f"{'fatrop/dpip':>11s} | {'cost rel diff':>13s}")
+              f"{'th.it':>5s} {'ip':>4s} {'conv':>4s} {'error':>7s} | {'ipopt ms':>8s} "
+              f"{'fatrop ms':>9s} | {'ipopt/dpip':>10s} {'fatrop/dpip':>11s} | "
+              f"{'cost rel diff':>13s}")
     extra = "".join(f" | {n + ' ms':>12s}" for n in others)
     print(header + extra)
     summary = {"dpip": [], "ipopt": [], "fatrop": []} | {n: [] for n in others}
@@ -70,7 +75,9 @@ def main(argv=None) -> int:
         t_d, m = timed(lambda: planner.plan(np.zeros(5), target, tf), args.repeats)  # noqa: B023
         summary["dpip"].append(t_d)
         line = (f"{str(row['final'][2:]):22s} {nodes:3d} {tf:3g} | {t_d * 1e3:8.1f} "
-                f"{m.iterations:3d} {str(m.converged)[0]:>4s} |")
+                f"{m.iterations:3d} {row['iterations']:5d} "
+                f"{m.info.get('inner_iterations', 0):4d} "
+                f"{str(m.converged)[0]:>4s} {m.constraint_error:7.1e} |")
         if refs_ok:
             U = thesis_first_guess(np.zeros(5), target, nodes - 1)
             X = Discretisation(nodes, tf).rollout(np.zeros(5), U)
