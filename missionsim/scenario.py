@@ -129,7 +129,9 @@ class _LineMap:
             elif isinstance(node, list) and isinstance(part, int) and part < len(node):
                 node, path = node[part], path + (part,)
                 shown.append(f"[{part}]")
-            elif last or not isinstance(part, str) or not isinstance(node, dict):
+            elif isinstance(part, int):
+                shown.append(f"[{part}]")
+            elif last or not isinstance(node, dict):
                 shown.append(str(part))
             # else: a union tag or model name pydantic inserts into the location: skip it
         text = ".".join(shown).replace(".[", "[")
@@ -159,6 +161,8 @@ def _message(err: dict) -> str:
     if kind == "extra_forbidden":
         return "unknown key"
     if kind == "missing":
+        if err.get("loc") and isinstance(err["loc"][-1], int):
+            return "too few items"
         return "required key is missing"
     msg = err.get("msg", "invalid")
     return msg.removeprefix("Value error, ")

@@ -3,13 +3,21 @@
 from typing import Annotated
 
 import numpy as np
-from pydantic import Field
+from pydantic import Discriminator, Tag
 
 from missionsim.field.light import LightSpec, light_reading, objective
 from missionsim.field.pinger import PingerSpec, detection_range_m, pinger_reading
 
-#: The scenario's ``source`` section, discriminated on ``kind``.
-SourceSpec = Annotated[LightSpec | PingerSpec, Field(discriminator="kind")]
+def _source_kind(value) -> str:
+    """The ``kind`` tag of a source section; a section without one is the pool light."""
+    if isinstance(value, dict):
+        return value.get("kind", "light")
+    return getattr(value, "kind", "light")
+
+
+#: The scenario's ``source`` section, discriminated on ``kind`` (default ``light``).
+SourceSpec = Annotated[Annotated[LightSpec, Tag("light")] | Annotated[PingerSpec, Tag("pinger")],
+                       Discriminator(_source_kind)]
 
 
 def reading(spec: LightSpec | PingerSpec, positions: np.ndarray,

@@ -1,0 +1,167 @@
+"""The cooperative step (eqs. 2.1-2.7) against hand-worked cases."""
+
+import numpy as np
+import pytest
+
+from missionsim.search import cooperative as coop
+from missionsim.search.spec import SearchSpec
+
+
+def quadratic(points, a, g, h):
+    return a + points @ g + 0.5 * np.einsum("...i,ij,...j->...", points, h, points)
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_exact_recovery_of_a_known_quadratic(dims):
+    rng = np.random.default_rng(4)
+    h = np.array([[3.0, 0.5], [0.5, 1.0]]) if dims == 2 else \
+        np.array([[3.0, 0.5, -0.2], [0.5, 1.0, 0.3], [-0.2, 0.3, 2.0]])
+    g = np.arange(1.0, dims + 1)
+    pts = rng.uniform(-2, 2, size=(1, 15, dims))
+    fit = coop.fit_quadratic(pts, quadratic(pts, 0.7, g, h))
+    assert fit.well_posed.all()
+    np.testing.assert_allclose(fit.hess[0], h, atol=1e-8)
+    np.testing.assert_allclose(fit.gradient_at(np.zeros((1, dims)))[0], g, atol=1e-8)
+
+
+def test_coefficient_counts_and_design_columns():
+    assert coop.n_coefficients(2) == 6 and coop.n_coefficients(3) == 10
+    assert coop.n_coefficients(3, "isotropic") == 5
+    row = coop.design_matrix(np.array([[2.0, 3.0]]))[0]
+    # eq. 2.2: 1, dx, dy, dx^2/2, dx dy, dy^2/2
+    np.testing.assert_allclose(row, [1, 2, 3, 2, 6, 4.5])
+
+
+def test_newton_step_reaches_the_minimum_of_an_exact_quadratic_in_one_step():
+    rng = np.random.default_rng(0)
+    src = np.array([1.0, -2.0, 0.5])
+    pts = rng.uniform(-3, 3, size=(4, 12, 3))
+    vals = ((pts - src) ** 2).sum(-1)
+    res = coop.newton_step(pts, vals, pts[:, 0], SearchSpec(max_step_m=100.0))
+    np.testing.assert_allclose(pts[:, 0] + res.step, np.broadcast_to(src, (4, 3)), atol=1e-8)
+    assert (res.status == coop.OK).all()
+
+
+def test_step_is_capped_at_max_step():
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-3, 3, size=(3, 12, 3)) + 30.0
+    vals = (pts**2).sum(-1)
+    res = coop.newton_step(pts, vals, pts[:, 0], SearchSpec(max_step_m=1.0))
+    np.testing.assert_allclose(np.linalg.norm(res.step, axis=-1), 1.0)
+    # and a short step is not lengthened
+    np.testing.assert_allclose(coop.cap_step(np.array([[0.3, 0.4]]), 1.0), [[0.3, 0.4]])
+
+
+def test_flip_repair_reverses_negative_eigenvalues():
+    h = np.diag([2.0, -3.0])[None]
+    fixed, repaired = coop.repair_hessian(h, "flip", 0.01)
+    np.testing.assert_allclose(fixed[0], np.diag([2.0, 3.0]))
+    assert repaired[0]
+
+
+def test_flip_repair_leaves_a_positive_definite_hessian_alone():
+    h = np.array([[[2.0, 0.5], [0.5, 1.0]]])
+    fixed, repaired = coop.repair_hessian(h, "flip", 0.01)
+    np.testing.assert_allclose(fixed, h)
+    assert not repaired[0]
+
+
+def test_flip_repair_raises_a_zero_eigenvalue_to_tol():
+    fixed, _ = coop.repair_hessian(np.diag([0.0, 1.0])[None], "flip", 0.01)
+    np.testing.assert_allclose(np.linalg.eigvalsh(fixed[0]), [0.01, 1.0])
+
+
+def test_clip_and_shift_repairs():
+    h = np.diag([-1.0, 4.0])[None]
+    clip, _ = coop.repair_hessian(h, "clip", 0.5)
+    np.testing.assert_allclose(clip[0], np.diag([0.5, 4.0]))
+    shift, _ = coop.repair_hessian(h, "shift", 0.5)
+    np.testing.assert_allclose(shift[0], np.diag([0.5, 5.5]))
+
+
+def test_gradient_repair_takes_a_capped_descent_step_on_an_indefinite_model():
+    pts = np.array([[[x, y] for x in (-1, 0, 1) for y in (-1, 0, 1)]], float)
+    vals = pts[..., 0] ** 2 - pts[..., 1] ** 2 + 2 * pts[..., 0]  # saddle
+    res = coop.newton_step(pts, vals, np.zeros((1, 2)),
+                           SearchSpec(hessian_repair="gradient", max_step_m=0.5))
+    np.testing.assert_allclose(res.step[0], [-0.5, 0.0], atol=1e-9)
+    assert res.repaired[0]
+
+
+def test_collinear_readings_never_give_nan_or_a_wild_step():
+    pts = np.zeros((1, 12, 3))
+    pts[0, :, 0] = np.linspace(0, 5, 12)  # all on one line: the quadratic is not determined
+    vals = (pts**2).sum(-1)
+    for fallback in ("min_norm", "gradient", "hold"):
+        res = coop.newton_step(pts, vals, pts[:, 0], SearchSpec(fallback=fallback))
+        assert np.isfinite(res.step).all()
+        assert np.linalg.norm(res.step) <= 1.0 + 1e-12
+        assert res.status[0] != coop.OK
+        assert res.cond[0] > 1e10
+
+
+def test_too_few_readings_hold_still():
+    pts = np.random.default_rng(2).uniform(size=(1, 3, 3))
+    res = coop.newton_step(pts, pts.sum(-1), pts[:, 0], SearchSpec(fallback="hold"))
+    assert res.status[0] == coop.TOO_FEW
+    np.testing.assert_array_equal(res.step, 0.0)
+
+
+def test_well_posed_checks_conditioning_not_only_the_count():
+    line = np.zeros((1, 20, 3))
+    line[0, :, 0] = np.arange(20.0)
+    assert not coop.well_posed(line, np.ones((1, 20), bool), SearchSpec())[0]
+    cloud = np.random.default_rng(3).uniform(-1, 1, (1, 20, 3))
+    assert coop.well_posed(cloud, np.ones((1, 20), bool), SearchSpec())[0]
+
+
+def test_batched_steps_equal_one_at_a_time():
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-5, 5, size=(6, 14, 3))
+    vals = ((pts - 1.0) ** 2).sum(-1) * (1 + 0.1 * rng.uniform(-1, 1, (6, 14)))
+    spec = SearchSpec()
+    batch = coop.newton_step(pts, vals, pts[:, 0], spec).step
+    single = np.concatenate([coop.newton_step(pts[i:i + 1], vals[i:i + 1], pts[i:i + 1, 0],
+                                              spec).step for i in range(6)])
+    np.testing.assert_allclose(batch, single, atol=1e-12)
+
+
+def test_mask_ignores_rows():
+    rng = np.random.default_rng(6)
+    pts = rng.uniform(-2, 2, size=(1, 14, 2))
+    vals = ((pts - 0.5) ** 2).sum(-1)
+    vals[0, -3:] = 1e6  # garbage rows, masked out
+    mask = np.ones((1, 14), bool)
+    mask[0, -3:] = False
+    res = coop.newton_step(pts, vals, pts[:, 0], SearchSpec(max_step_m=100), mask)
+    np.testing.assert_allclose(pts[0, 0] + res.step[0], [0.5, 0.5], atol=1e-8)
+
+
+def test_trust_region_step_stays_inside_the_radius_and_descends():
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-1, 1, size=(5, 12, 3))
+    vals = pts[..., 0] ** 2 - 0.5 * pts[..., 1] ** 2 + pts[..., 2]
+    spec = SearchSpec(method="trust_region", max_step_m=0.8)
+    res = coop.newton_step(pts, vals, np.zeros((5, 3)), spec)
+    assert (np.linalg.norm(res.step, axis=-1) <= 0.8 + 1e-9).all()
+    model = res.step[:, 0] ** 2 - 0.5 * res.step[:, 1] ** 2 + res.step[:, 2]
+    assert (model < 0).all()
+
+
+def test_isotropic_model_recovers_the_source_of_r_squared():
+    rng = np.random.default_rng(8)
+    src = np.array([3.0, -1.0, 2.0])
+    pts = rng.uniform(-1, 1, size=(1, 6, 3))
+    vals = ((pts - src) ** 2).sum(-1)
+    spec = SearchSpec(model="isotropic", max_step_m=100)
+    res = coop.newton_step(pts, vals, pts[:, 0], spec)
+    np.testing.assert_allclose(pts[0, 0] + res.step[0], src, atol=1e-8)
+
+
+def test_formation_steps_keep_offsets_far_from_the_source():
+    team = np.array([[[30.0, 0, 0], [31.0, 0, 0], [30.0, 1, 0]]])
+    pts = np.random.default_rng(9).uniform(-1, 1, (1, 12, 3)) + 30
+    fit = coop.fit_quadratic(pts, (pts**2).sum(-1))
+    steps, _ = coop.formation_steps(fit, team, team, SearchSpec(formation_radius_m=2.0))
+    np.testing.assert_allclose(steps[0], np.broadcast_to(steps[0, 0], (3, 3)), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(steps[0], axis=-1), 1.0)

@@ -1,0 +1,74 @@
+"""Atomic outputs, seeding streams, the recorder, and `missionsim run` / `plot`."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from missionsim import cli, io, rng
+from missionsim.log import Recorder
+
+
+def test_atomic_write_leaves_no_partial_file(tmp_path):
+    target = tmp_path / "out.csv"
+    with pytest.raises(RuntimeError):
+        with io.atomic_path(target) as tmp:
+            tmp.write_text("half a fi")
+            raise RuntimeError("interrupted")
+    assert not target.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_write_replaces_whole(tmp_path):
+    target = tmp_path / "t.parquet"
+    io.write_parquet(target, pd.DataFrame({"a": [1, 2]}))
+    io.write_parquet(target, pd.DataFrame({"a": [3]}))
+    assert pd.read_parquet(target)["a"].tolist() == [3]
+
+
+def test_streams_are_independent_and_reproducible():
+    a = rng.stream(7, 3, "sensor").uniform(size=5)
+    assert np.array_equal(a, rng.stream(7, 3, "sensor").uniform(size=5))
+    assert not np.array_equal(a, rng.stream(7, 3, "heading").uniform(size=5))
+    assert not np.array_equal(a, rng.stream(7, 4, "sensor").uniform(size=5))
+    with pytest.raises(KeyError):
+        rng.stream(7, 3, "nonsense")
+    assert rng.RunStreams(7, 3).sensor.uniform() == rng.stream(7, 3, "sensor").uniform()
+
+
+def test_recorder_builds_a_long_table():
+    rec = Recorder(run=2, skip={"sample"})
+    rec.emit(0.0, 1, "fix", x_m=1.0)
+    rec.emit(0.2, 1, "sample", value=3.0)
+    rec.emit(0.5, -1, "convergence")
+    frame = rec.frame()
+    assert list(frame.columns[:4]) == ["run", "t", "vehicle", "event"]
+    assert frame["event"].tolist() == ["fix", "convergence"]
+    assert (frame["run"] == 2).all() and np.isnan(frame["x_m"].iloc[1])
+
+
+def test_run_writes_events_and_summary_and_plot(tmp_path):
+    out = tmp_path / "run"
+    assert cli.main(["run", "scenarios/thesis/surround.yaml", "--out", str(out),
+                     "--csv"]) == 0
+    events = pd.read_parquet(out / "events.parquet")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["converged"] is True and summary["updates"] == events["update"].max()
+    assert len(events) == 10 * (summary["updates"] + 1)
+    assert {"run", "update", "vehicle", "x_m", "believed_x_m", "objective", "step_x_m",
+            "distance_m", "fit_condition"} <= set(events.columns)
+    assert {"seed", "scenario_hash", "version"} <= set(summary)
+    assert (out / "events.csv").exists()
+    assert cli.main(["plot", str(out)]) == 0
+    png = (out / "trajectories.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_run_is_deterministic_for_a_seed(tmp_path):
+    for name in ("a", "b"):
+        assert cli.main(["run", "scenarios/thesis/corner.yaml", "--out", str(tmp_path / name),
+                         "--set", "errors.position_m=0.6"]) == 0
+    a = pd.read_parquet(tmp_path / "a" / "events.parquet")
+    b = pd.read_parquet(tmp_path / "b" / "events.parquet")
+    pd.testing.assert_frame_equal(a, b)

@@ -1,0 +1,92 @@
+"""The point-mass model of II.C: convergence rule, bounds, determinism, batching."""
+
+import numpy as np
+import pytest
+
+from missionsim.pointmass import RunSpec, _rotate, lower_bound, simulate
+from missionsim.scenario import loads
+
+CORNER = "team: {start: {kind: corner}}\n"
+SURROUND = "team: {start: {kind: surround}}\n"
+
+
+def test_perfect_information_meets_the_lower_bound_exactly():
+    # F = 1/G = r^2 is an exact quadratic: every robot flies straight in at the cap.
+    for text in (CORNER, SURROUND):
+        res = simulate(loads(text), [RunSpec(i, 0, 0, 0) for i in range(5)])
+        assert res.converged.all()
+        np.testing.assert_array_equal(res.updates, res.lower_bound)
+
+
+def test_lower_bound_hand_worked():
+    starts = np.array([[[12.0, 0, 0], [5.5, 0, 0]]])
+    assert lower_bound(starts, np.zeros(3), 5.0, 1.0)[0] == 7
+    assert lower_bound(np.array([[[3.0, 0, 0]]]), np.zeros(3), 5.0, 1.0)[0] == 0
+
+
+def test_convergence_is_the_first_update_with_every_robot_inside_the_radius():
+    s = loads(CORNER + "errors: {sensor_noise_pct: 3}")
+    res = simulate(s, [RunSpec(0, 3, 0, 0)], trace=True)
+    dist = res.trace.groupby("update").distance_m.max()
+    first = int(dist[dist <= 5.0].index.min())
+    assert res.converged[0] and res.updates[0] == first
+    assert (dist.loc[: first - 1] > 5.0).all()
+
+
+def test_a_run_at_its_update_limit_is_not_converged():
+    s = loads(CORNER + "stop: {max_updates: 10}")
+    res = simulate(s, [RunSpec(0, 0, 0, 0)])
+    assert not res.converged[0] and res.updates[0] == 10
+
+
+def test_same_seed_same_result_and_batch_independence():
+    s = loads(CORNER)
+    specs = [RunSpec(i, n, p, h) for i, (n, p, h) in
+             enumerate([(1, 0, 0), (5, 0.6, 10), (10, 1.0, 30), (0, 2.0, 0)])]
+    batch = simulate(s, specs)
+    again = simulate(s, specs)
+    np.testing.assert_array_equal(batch.updates, again.updates)
+    alone = [simulate(s, [spec]).updates[0] for spec in specs]
+    np.testing.assert_array_equal(batch.updates, alone)
+
+
+def test_different_seeds_differ():
+    a = simulate(loads(CORNER + "seed: 1"), [RunSpec(0, 10, 1.0, 0)])
+    b = simulate(loads(CORNER + "seed: 2"), [RunSpec(0, 10, 1.0, 0)])
+    assert a.updates[0] != b.updates[0]
+
+
+def test_heading_error_rotates_without_changing_length():
+    step = np.array([[1.0, 0.0, 0.5]])
+    out = _rotate(step, np.array([np.pi / 2]))
+    np.testing.assert_allclose(out, [[0.0, 1.0, 0.5]], atol=1e-12)
+
+
+def test_every_step_respects_the_cap():
+    res = simulate(loads(CORNER), [RunSpec(0, 10, 2.0, 30)], trace=True)
+    steps = res.trace[["step_x_m", "step_y_m", "step_z_m"]].to_numpy()
+    assert np.linalg.norm(steps, axis=1).max() <= 1.0 + 1e-9
+
+
+def test_trace_has_one_row_per_robot_per_update():
+    res = simulate(loads(CORNER), [RunSpec(0, 1, 0.2, 5)], trace=True)
+    counts = res.trace.groupby("update").vehicle.nunique()
+    assert (counts == 10).all() and counts.index.max() == res.updates[0]
+    assert {"x_m", "believed_x_m", "objective", "distance_m", "fit_condition"} <= set(res.trace)
+
+
+def test_position_error_only_changes_beliefs_not_truth_in_the_fresh_model():
+    res = simulate(loads(CORNER), [RunSpec(0, 0, 0.5, 0)], trace=True)
+    t = res.trace
+    gap = np.abs(t[["x_m", "y_m", "z_m"]].to_numpy()
+                 - t[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy())
+    assert gap.max() <= 0.5 + 1e-12 and gap.max() > 0.3
+
+
+@pytest.mark.parametrize("order", ["sequential", "simultaneous"])
+def test_two_dimensional_search_converges(order):
+    text = ("dims: 2\nteam: {start: {kind: corner, center_m: [25, 25, 0]}}\n"
+            f"search: {{update_order: {order}}}\nsource: {{position_m: [0, 0, 0]}}")
+    res = simulate(loads(text), [RunSpec(i, 1, 0.2, 5) for i in range(5)])
+    assert res.converged.all()
+    assert (res.updates < 3 * res.lower_bound).all()

@@ -1,0 +1,128 @@
+"""Scenario loading: every malformed file names file, line and field, exit code 2."""
+
+import json
+import textwrap
+
+import pytest
+
+from missionsim import cli
+from missionsim.errors import ScenarioError
+from missionsim.scenario import Scenario, load, loads, with_overrides
+
+GOOD = """\
+name: ok
+team:
+  size: 10
+  start: {kind: corner}
+"""
+
+# (YAML text, expected line, expected field path, expected message fragment)
+MALFORMED = [
+    ("team:\n  size: -3\n", 2, "team.size", "greater than or equal to 1"),
+    ("team:\n  size: 10\n  bogus: 1\n", 3, "team.bogus", "unknown key"),
+    ("search:\n  max_step_m: 0\n", 2, "search.max_step_m", "greater than 0"),
+    ("search:\n  hessian_repair: magic\n", 2, "search.hessian_repair", "'flip'"),
+    ("errors:\n  heading_deg: 500\n", 2, "errors.heading_deg", "less than or equal to 180"),
+    ("dims: 4\n", 1, "dims", "2 or 3"),
+    ("team:\n  start:\n    kind: corner\n    radius_m: abc\n", 4, "team.start.radius_m",
+     "valid number"),
+    ("team:\n  start:\n    kind: spiral\n", 2, "team.start", "corner"),
+    ("source:\n  kind: light\n  position_m: [0, 0]\n", 3, "source.position_m[2]",
+     "too few items"),
+    ("team:\n  size: 2\n  start:\n    kind: explicit\n    positions_m: [[0, 0, 0]]\n", None,
+     "<root>", "1 positions but team.size is 2"),
+    ("model: submarine\n", 1, "model", "'pointmass'"),
+    ("stop:\n  radius_m: -5\n", 2, "stop.radius_m", "greater than 0"),
+    ("name: [unclosed\n", 2, "<root>", "YAML syntax error"),
+    ("- a list\n- not a mapping\n", 1, "<root>", "mapping"),
+]
+
+
+@pytest.mark.parametrize("text,line,path,fragment", MALFORMED)
+def test_malformed_scenarios_report_file_line_field(tmp_path, text, line, path, fragment):
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError) as info:
+        load(f)
+    message = str(info.value)
+    where = f"{f}:{line}: " if line is not None else f"{f}"
+    assert message.startswith(where), message
+    assert f" {path}: " in message, message
+    assert fragment in message, message
+
+
+def test_every_problem_is_reported_at_once(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("team:\n  size: 0\nsearch:\n  max_step_m: -1\nerrors:\n  nope: 1\n")
+    with pytest.raises(ScenarioError) as info:
+        load(f)
+    lines = str(info.value).splitlines()
+    assert len(lines) == 3
+    assert [int(x.split(":")[1]) for x in lines] == [2, 4, 6]
+
+
+def test_validate_command_exits_2_and_names_the_file(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("team:\n  size: -1\n")
+    good = tmp_path / "good.yaml"
+    good.write_text(GOOD)
+    assert cli.main(["validate", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:2: team.size:" in err
+
+
+def test_run_with_a_bad_scenario_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("search:\n  max_step_m: 0\n")
+    out = tmp_path / "out"
+    assert cli.main(["run", str(bad), "--out", str(out)]) == 2
+    assert not out.exists()
+    assert "search.max_step_m" in capsys.readouterr().err
+
+
+def test_defaults_are_the_thesis_set_up():
+    s = Scenario()
+    assert s.team.size == 10 and s.dims == 3
+    assert s.search.max_step_m == 1.0 and s.search.repair_tol == 0.01
+    assert s.search.hessian_repair == "flip"
+    assert s.stop.radius_m == 5.0
+    assert s.source.position_m == (0.0, 0.0, -6.0)
+    assert s.mission.cycle.cycle_s == 7.0 and s.mission.cycle.n_samples == 25
+
+
+def test_scenarios_are_frozen_and_hash_by_value():
+    a, b = loads(GOOD), loads(GOOD)
+    assert a.digest() == b.digest()
+    assert loads(GOOD.replace("size: 10", "size: 11")).digest() != a.digest()
+    with pytest.raises(Exception):
+        a.seed = 3
+
+
+def test_overrides_apply_dotted_paths_and_fail_clearly():
+    data = with_overrides({"team": {"size": 10}}, {"team.size": 12, "search.max_step_m": 0.5})
+    assert data == {"team": {"size": 12}, "search": {"max_step_m": 0.5}}
+    with pytest.raises(ScenarioError, match="not a section"):
+        with_overrides({"team": {"size": 10}}, {"team.size.x": 1})
+
+
+def test_schema_command_prints_a_json_schema(capsys):
+    assert cli.main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert schema["title"] == "Scenario"
+    assert "team" in schema["properties"] and "mission" in schema["properties"]
+
+
+def test_bundled_thesis_scenarios_validate():
+    for name in ("corner", "surround"):
+        s = load(f"scenarios/thesis/{name}.yaml")
+        assert s.team.start.kind == name
+
+
+def test_error_line_of_a_nested_flow_mapping(tmp_path):
+    f = tmp_path / "flow.yaml"
+    f.write_text(textwrap.dedent("""\
+        name: x
+        errors: {sensor_noise_pct: 1, heading_deg: -2}
+        """))
+    with pytest.raises(ScenarioError, match=r"flow.yaml:2: errors.heading_deg:"):
+        load(f)
