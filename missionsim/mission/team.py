@@ -160,6 +160,9 @@ class MissionContext:
         self.stop = scenario.stop
         self.channel_spec = self.mission.comms.channel
         self.current = np.asarray(self.mission.current_mps[: self.dims], float)
+        cyc = self.mission.cycle
+        #: sample k of a window is taken ``sample_offsets_s[k]`` after the fix (III.E)
+        self.sample_offsets_s = np.arange(1, cyc.n_samples + 1) / cyc.sample_hz
         self.env = simpy.Environment()
         self.done = self.env.event()
         self.monitor = Monitor(self)

@@ -38,6 +38,7 @@ the cooperative updates of all vehicles at one fix are one batched ``newton_step
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 
 import numpy as np
 import simpy
@@ -76,8 +77,7 @@ class Vehicle:
         self.seq = 0
         self._alive = True
         self._heading = 0.0
-        self._queue: list[tuple] = []
-        self._qi = 0
+        self._clear_queue()
         self.t_switch_s = math.nan
         self.t_fail_s = math.inf
         self.process = self.env.process(self._run())
@@ -144,7 +144,7 @@ class Vehicle:
         if not self._alive:
             return
         self.advance(t, strict=True)
-        self._queue, self._qi = [], 0
+        self._clear_queue()
         here = self.leg.true(t)
         self.leg = Leg(t, here, self.leg.believed(t), np.eye(self.dims), 0.0 * self.ctx.current)
         self._alive = False
@@ -225,25 +225,35 @@ class Vehicle:
 
     # -- sampling -----------------------------------------------------------------------
     def _queue_samples(self, t_fix: float) -> None:
-        """Compute this window's samples (vectorised) and queue them with their times."""
+        """Compute this window's samples (vectorised) and queue them with their times.
+
+        The queue is held as parallel plain lists (times, rows ``(value, x, y, z)`` of the
+        believed position, true positions, readings, detections, repeat keys), so that
+        applying a sample costs no numpy call and no per-sample object but the row tuple.
+        """
         ctx = self.ctx
-        cyc = ctx.mission.cycle
-        times = t_fix + np.arange(1, cyc.n_samples + 1) / cyc.sample_hz
+        times = t_fix + ctx.sample_offsets_s
         p_bel, p_true = self.leg.both(times)
         g, detected = reading(ctx.source, p_true, times)
         g = g * ctx.sensor_noise(self.rng_sensor, len(times))
         with np.errstate(divide="ignore", invalid="ignore"):
             values = objective(ctx.source.objective, g)
         bel3 = _pad3(p_bel)
-        keys = self.optdata.keys(bel3)  # NOTE: repeat keys for all samples at once
-        self._queue = list(zip(times.tolist(), bel3.tolist(), _pad3(p_true).tolist(),
-                               g.tolist(), detected.tolist(), values.tolist(), keys,
-                               strict=True))
-        self._qi = 0
+        t_list, det = times.tolist(), detected.tolist()
+        self._q_t, self._q_det, self._qi = t_list, det, 0
+        self._q_rows = list(zip(values.tolist(), *bel3.T.tolist(), strict=True))
+        self._q_keys = self.optdata.keys(bel3)  # NOTE: repeat keys for all samples at once
+        self._q_log = (_pad3(p_true).tolist(), g.tolist()) if ctx.mission.log_samples \
+            else None
         if ctx.wants_notifications:
-            for k in np.flatnonzero(detected):
-                wake = self.env.timeout(float(times[k]) - self.env.now)
+            now = self.env.now
+            for k in np.flatnonzero(detected).tolist():
+                wake = self.env.timeout(t_list[k] - now)
                 wake.callbacks.append(self._wake)
+
+    def _clear_queue(self) -> None:
+        self._q_t, self._q_det, self._q_rows, self._q_keys, self._q_log = [], [], [], [], None
+        self._qi = 0
 
     def _wake(self, event) -> None:
         if self._alive:
@@ -251,24 +261,89 @@ class Vehicle:
 
     def advance(self, t: float, strict: bool = False) -> None:
         """Apply the queued samples with time <= t (< t if ``strict``), in time order."""
-        q, i = self._queue, self._qi
-        if i >= len(q) or not self._alive:
+        i = self._qi
+        times = self._q_t
+        if i >= len(times) or not self._alive:
             return
+        j = bisect_left(times, t, i) if strict else bisect_right(times, t, i)
+        if j == i:
+            return
+        self._qi = j
+        if self.phase == EXHAUSTIVE:
+            self._apply_checking(i, j)
+        else:
+            self._apply(i, j)
+
+    def _apply(self, i: int, j: int) -> None:
+        """Samples ``i:j`` when no phase switch can happen (cooperative phase): every row
+        is recorded the moment it is made, in the order of the per-sample rules."""
+        ctx, vid = self.ctx, self.id
+        emit = ctx.recorder.emit
+        times, det, rows, keys, log = self._q_t, self._q_det, self._q_rows, self._q_keys, \
+            self._q_log
+        ml, opt = self.mylightdata, self.optdata
+        ml_cap, opt_cap = ml.capacity, opt.capacity
+        undetected = math.isnan(ctx.monitor.t_first_detection_s)
+        for k in range(i, j):
+            t_k, row = times[k], rows[k]
+            if log is not None:
+                tru = log[0][k]
+                emit(t_k, vid, "sample", x=row[1], y=row[2], z=row[3], true_x=tru[0],
+                     true_y=tru[1], true_z=tru[2], reading=log[1][k], detected=det[k],
+                     value=row[0])
+            if not det[k]:
+                continue
+            if undetected:
+                ctx.monitor.on_detection(self, t_k)
+                undetected = False
+            val = row[0]
+            # NOTE: both buffers' fast reject (memory._Buffer.offer) inlined: most rows
+            # are no better than either buffer's worst.
+            if (ml._worst_value <= val and len(ml.rows) >= ml_cap
+                    and opt._worst_value <= val and len(opt.rows) >= opt_cap):
+                continue
+            self._offer_direct(row, t_k, keys[k])
+
+    def _offer_direct(self, row, t: float, key) -> None:
+        """``_offer_own`` for the cooperative phase: the rows go straight to the recorder."""
+        ctx = self.ctx
+        got = self.mylightdata.offer(row, t, key)
+        if got.inserted:
+            if ctx.mission.log_buffers:
+                self._emit_offer(self.mylightdata, got, row, t, self.id)
+            if ctx.wants_notifications:
+                ctx.protocol.notify_new_data(self.id, t)
+        got = self.optdata.offer(row, t, key)
+        if got.inserted and ctx.mission.log_buffers:
+            self._emit_offer(self.optdata, got, row, t, self.id)
+
+    def _emit_offer(self, buf, got, row, t: float, origin: int) -> None:
+        emit, vid = self.ctx.recorder.emit, self.id
+        emit(t, vid, "buffer_insert", buffer=buf.name, origin=origin, value=row[0],
+             x=row[1], y=row[2], z=row[3], rows=len(buf.rows))
+        ev = got.evicted
+        if ev is not None:
+            emit(t, vid, "buffer_evict", buffer=buf.name, value=ev[0], x=ev[1], y=ev[2],
+                 z=ev[3], rows=len(buf.rows))
+
+    def _apply_checking(self, i: int, j: int) -> None:
+        """Samples ``i:j`` in the exhaustive phase: the rows are collected first, since a
+        phase switch found by the batched check is recorded among them."""
         ctx = self.ctx
         out: list[tuple] = []  # rows to record, in time order
         checks: list[tuple] = []  # (position in out, time, Optdata points) after insertions
-        log = ctx.mission.log_samples
-        while i < len(q) and (q[i][0] < t or (not strict and q[i][0] == t)):
-            t_k, bel, tru, g, det, val, key = q[i]
-            i += 1
-            if log:
+        times, det, rows, keys, log = self._q_t, self._q_det, self._q_rows, self._q_keys, \
+            self._q_log
+        for k in range(i, j):
+            t_k, row = times[k], rows[k]
+            if log is not None:
+                tru = log[0][k]
                 out.append((t_k, "sample", dict(
-                    x=bel[0], y=bel[1], z=bel[2], true_x=tru[0], true_y=tru[1],
-                    true_z=tru[2], reading=g, detected=det, value=val)))
-            if det:
+                    x=row[1], y=row[2], z=row[3], true_x=tru[0], true_y=tru[1],
+                    true_z=tru[2], reading=log[1][k], detected=det[k], value=row[0])))
+            if det[k]:
                 ctx.monitor.on_detection(self, t_k)
-                self._offer_own((val, bel[0], bel[1], bel[2]), t_k, key, out, checks)
-        self._qi = i
+                self._offer_own(row, t_k, keys[k], out, checks)
         self._resolve_phase(checks, out)
         emit = ctx.recorder.emit
         for t_k, event, fields in out:
