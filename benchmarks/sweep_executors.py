@@ -1,6 +1,6 @@
 """Wall time of one sweep under each executor, against the serial executor in the same run.
 
-    python benchmarks/sweep_executors.py [--runs 20] [--jobs 2]
+    python benchmarks/sweep_executors.py [--runs 20] [--jobs 2] [--skip-unbatched]
 
 The sweep: the thesis's corner start (10 robots, 3D) with 10 % sensor noise and 10 deg
 heading error, grid ``errors.position_m=0.5,1`` x ``team.start.kind=corner,surround``,
@@ -35,6 +35,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=20)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--skip-unbatched", action="store_true",
+                    help="leave out the slow one-run-per-task case")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -46,6 +48,8 @@ def main() -> None:
                  (f"processes J={j}", ProcessExecutor(j), None),
                  (f"dask LocalCluster processes J={j}", DaskExecutor(j), None),
                  (f"dask LocalCluster threads J={j}", DaskExecutor(j, processes=False), None)]
+        if args.skip_unbatched:
+            del cases[1]
         results = []
         for i, (name, executor, chunk) in enumerate(cases):
             wall, table = _time(sweep, executor, chunk, root, f"case{i}")
