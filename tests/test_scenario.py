@@ -4,6 +4,7 @@ import json
 import textwrap
 
 import pytest
+from pydantic import ValidationError
 
 from missionsim import cli
 from missionsim.errors import ScenarioError
@@ -94,7 +95,7 @@ def test_scenarios_are_frozen_and_hash_by_value():
     a, b = loads(GOOD), loads(GOOD)
     assert a.digest() == b.digest()
     assert loads(GOOD.replace("size: 10", "size: 11")).digest() != a.digest()
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         a.seed = 3
 
 

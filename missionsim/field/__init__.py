@@ -8,6 +8,7 @@ from pydantic import Discriminator, Tag
 from missionsim.field.light import LightSpec, light_reading, objective
 from missionsim.field.pinger import PingerSpec, detection_range_m, pinger_reading
 
+
 def _source_kind(value) -> str:
     """The ``kind`` tag of a source section; a section without one is the pool light."""
     if isinstance(value, dict):
