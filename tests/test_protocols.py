@@ -257,6 +257,7 @@ def test_protocols_build_from_the_registry_with_their_kind():
                               nodes=nodes, channel=None, rng=np.random.default_rng(0),
                               recorder=Recorder(), cycle_s=7.0)
         assert proto.kind == kind
+        assert proto.listens_to_data == (kind in {"aloha", "event_triggered", "ideal"})
     with pytest.raises(KeyError, match="unknown protocol kind"):
         make_protocol(type("S", (), {"kind": "smoke_signals"})(), env=env, nodes=nodes,
                       channel=None, rng=None, recorder=None)

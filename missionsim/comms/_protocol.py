@@ -14,6 +14,8 @@ class ProtocolBase:
     """Holds a protocol's inputs; ``send(node)`` is the only path to the channel."""
 
     kind = ""
+    #: Does ``notify_new_data`` matter to this protocol? A mission may skip the calls if not.
+    listens_to_data = False
 
     def __init__(self, spec, *, env: simpy.Environment, nodes: Sequence[Node], channel,
                  rng: np.random.Generator, recorder, cycle_s: float = 7.0):

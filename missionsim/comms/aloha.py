@@ -45,6 +45,8 @@ def load_interval_s(protocol, offered_load: float | None) -> float:
 class Aloha(ProtocolBase):
     """Transmit after a random exponential delay whenever data are pending."""
 
+    listens_to_data = True
+
     def __init__(self, spec, **kw):
         super().__init__(spec, **kw)
         self._armed = dict.fromkeys(self._index, False)

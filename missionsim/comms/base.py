@@ -21,6 +21,9 @@ Conventions both sides rely on (documented additions; the classes are unchanged)
 - The mission calls ``notify_new_data(node_id, t)`` each time a node's Mylightdata gains a
   reading. A protocol never calls back into the node from inside that call: it takes the
   packet later (at the earliest at the end of the same instant).
+- Optional: a protocol may carry a class attribute ``listens_to_data`` (bool); when it is
+  False (the round robin, TDMA) the mission may skip its ``notify_new_data`` calls. A
+  protocol without the attribute must be assumed to listen.
 - ``take_packet`` is called only on alive nodes, and only when the packet will be sent at
   once; ``deliver`` is called only on alive nodes, never with the node's own packet.
 """

@@ -35,6 +35,8 @@ from missionsim.comms.registry import register
 class EventTriggered(ProtocolBase):
     """Broadcast on new data, with random backoff, carrier sensing and a minimum interval."""
 
+    listens_to_data = True
+
     def __init__(self, spec, **kw):
         super().__init__(spec, **kw)
         self._armed = dict.fromkeys(self._index, False)

@@ -24,6 +24,8 @@ from missionsim.comms.registry import register
 class Ideal(ProtocolBase):
     """Share every packet instantly with everyone."""
 
+    listens_to_data = True
+
     def __init__(self, spec, **kw):
         super().__init__(spec, **kw)
         self._queued = dict.fromkeys(self._index, False)

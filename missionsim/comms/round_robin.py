@@ -11,8 +11,9 @@ sampling: the modem and the light sensor are separate (``docs/comms.md``).
 
 Vehicle failure: a dead owner's turn stays silent (recorded as ``slot_silent``, reason
 ``dead``); the turns are not re-dealt, so the others still wait ``N * cycle_s`` between
-their broadcasts. An owner with nothing to send is silent too (reason ``no_data``). An owner whose previous broadcast is still on air (possible only if the
-airtime exceeds ``N * cycle_s``) skips its turn, recorded as ``tx_skipped``.
+their broadcasts. An owner with nothing to send is silent too (reason ``no_data``). An
+owner whose previous broadcast is still on air (possible only if the airtime exceeds
+``N * cycle_s``) skips its turn, recorded as ``tx_skipped``.
 
 Parameters: none of its own; ``cycle_s`` (s) comes from the mission. Whether one cycle
 holds one broadcast is ``feasibility.cycle_slot_problem``.
