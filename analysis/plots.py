@@ -17,10 +17,17 @@ def _pyplot():
 
 
 def positions(events):
-    """Per-vehicle position rows (x_m, y_m[, z_m]) of an event table, in time order."""
-    rows = events.dropna(subset=["x_m", "y_m"])
-    order = "update" if "update" in rows else "t"
-    return rows.sort_values(["vehicle", order])
+    """Per-vehicle true positions (columns x_m, y_m[, z_m]) of an event table, in time order.
+
+    Point-mass tables carry ``x_m`` per update; mission tables carry the true position of
+    every sample and fix (``true_x`` ...), of which the fixes are used (one per cycle).
+    """
+    if "x_m" in events:
+        rows = events.dropna(subset=["x_m", "y_m"])
+        return rows.sort_values(["vehicle", "update" if "update" in rows else "t"])
+    rows = events[events["event"] == "fix"].dropna(subset=["true_x", "true_y"])
+    rows = rows.rename(columns={"true_x": "x_m", "true_y": "y_m", "true_z": "z_m"})
+    return rows.sort_values(["vehicle", "t"])
 
 
 def plot_trajectories(run_dir: str | Path, out: str | Path) -> Path:
@@ -48,7 +55,9 @@ def plot_trajectories(run_dir: str | Path, out: str | Path) -> Path:
     if side is not None:
         side.set(xlabel="x (m)", ylabel="z (m)", title="side view")
     state = "converged" if summary.get("converged") else "not converged"
-    fig.suptitle(f"{summary.get('scenario', '')}: {state}, {summary.get('updates', '?')} updates")
+    when = (f"{summary['t_converged_s']:.0f} s" if summary.get("t_converged_s") is not None
+            else f"{summary.get('updates', '?')} updates")
+    fig.suptitle(f"{summary.get('scenario', '')}: {state}, {when}")
     if rows["vehicle"].nunique() <= 12:
         top.legend(fontsize=7, loc="best")
     fig.tight_layout()
