@@ -49,9 +49,11 @@ def _mission(scenario, run, events):
     from missionsim.log import Recorder
     from missionsim.mission.run import simulate_mission
 
-    recorder = Recorder(run)
-    row = simulate_mission(scenario, run, recorder)
-    return dict(row), (recorder.frame() if events else None)
+    skip = frozenset() if events else frozenset({"sample", "buffer_insert", "buffer_evict"})
+    recorder = Recorder(run, skip=skip)
+    row = dict(simulate_mission(scenario, run, recorder))
+    row.setdefault("sim_time_s", row.get("t_end_s"))
+    return row, (recorder.frame() if events else None)
 
 
 def summary(scenario, row: dict) -> dict:
