@@ -1,0 +1,147 @@
+"""The latency study (issue 3, requirement 7): protocol x team size x bit rate x loss.
+
+``missionsim study latency --out DIR [--runs N] [--quick | --full] [--jobs J]
+[--executor serial|processes|dask] [--scheduler ADDR]`` runs the sweep engine
+(``missionsim.experiments.sweep``) over ``scenarios/protocols/latency_base.yaml`` (two
+sweeps, ``DIR/ideal`` over the team size alone, since the ideal channel ignores bit rate and
+loss, and ``DIR/protocols`` over everything) and writes
+``DIR/results.{parquet,csv}`` (one row per run: the swept values and the mission's
+``t_first_detection_s``, ``t_all_cooperative_s``, ``t_converged_s``, ``bytes_on_air``,
+``info_age_mean_s``, ...), then ``DIR/summary.csv`` (median and IQR by protocol x team size
+x bit rate x loss, fraction converged), ``DIR/ratios.csv`` (each protocol's median
+convergence time over the ideal channel's) and one PNG per (bit rate, loss) setting
+(``analysis.latency``). It resumes like any sweep: rerun the same command.
+
+The protocols are swept as whole sections so each is set up comparably: TDMA gets one 7 s
+slot per vehicle (the round robin's turn length), ALOHA and event-triggered their
+defaults (load-scaled spacing, ``docs/comms.md``). The bit-rate axis changes only
+``bitrate_bps`` (the rate-0 frame of 32 bytes and the 0.5 s preamble are kept).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+BASE = Path(__file__).resolve().parents[2] / "scenarios" / "protocols" / "latency_base.yaml"
+
+PROTOCOLS = {
+    "ideal": "{kind: ideal}",
+    "round_robin": "{kind: round_robin}",
+    "tdma": "{kind: tdma, slot_s: 7.0, guard_s: 0.5}",
+    "event_triggered": "{kind: event_triggered}",
+    "aloha": "{kind: aloha}",
+}
+
+#: grid name -> (protocols, team sizes, bit rates (bps), loss probabilities, default runs)
+GRIDS = {
+    "quick": (("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
+    "default": (tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
+    "full": (tuple(PROTOCOLS), (4, 6, 10, 15, 20, 30, 40), (80, 500, 5400),
+             (0.0, 0.1, 0.3), 20),
+}
+
+
+def grid_sets(name: str, protocols=None) -> tuple[list[str], int]:
+    """The sweep's ``--set`` texts of grid ``name`` (optionally only ``protocols``) and
+    its default runs per point."""
+    all_protocols, sizes, rates, losses, runs = GRIDS[name]
+    sets = [
+        "mission.comms.protocol=" + ",".join(PROTOCOLS[p] for p in protocols or all_protocols),
+        "team.size=" + ",".join(str(n) for n in sizes),
+        "mission.comms.channel.bitrate_bps=" + ",".join(f"{r:g}" for r in rates),
+        "mission.comms.channel.loss.probability=" + ",".join(f"{p:g}" for p in losses),
+    ]
+    return sets, runs
+
+
+def _sweeps(grid: str) -> dict[str, list[str]]:
+    """Sub-sweeps of a grid: the ideal channel is instant and lossless, so its runs do not
+    depend on the bit rate or the loss: it is swept over the team size alone (``ideal/``)
+    and its rows stand for every (bit rate, loss) setting; the others over everything."""
+    protocols = GRIDS[grid][0]
+    others = [p for p in protocols if p != "ideal"]
+    out = {}
+    if "ideal" in protocols:
+        out["ideal"] = grid_sets(grid, ["ideal"])[0][:2]
+    if others:
+        out["protocols"] = grid_sets(grid, others)[0]
+    return out
+
+
+def _replicate_ideal(frame, grid: str):
+    """The ideal rows once per (bit rate, loss) setting of the grid (same runs)."""
+    import pandas as pd
+
+    _, _, rates, losses, _ = GRIDS[grid]
+    ideal = frame[frame["protocol"] == "ideal"]
+    rest = frame[frame["protocol"] != "ideal"]
+    copies = [ideal.assign(bitrate_bps=float(r), loss=float(p)) for r in rates for p in losses]
+    return pd.concat([*copies, rest], ignore_index=True)
+
+
+def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *,
+              executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
+              scenario: str | Path = BASE, quiet: bool = True):
+    """Run (or resume) the study into ``out``; returns (tidy result frame, written paths).
+
+    Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
+    ``out/results.{parquet,csv}`` (both, tidy columns, the ideal rows repeated for each
+    bit rate and loss) and the tables and plots of ``analysis.latency``.
+    """
+    import pandas as pd
+
+    from analysis.latency import tidy, write_report_tables
+    from missionsim import io
+    from missionsim.experiments import sweep as sw
+    from missionsim.experiments.executors import make_executor
+
+    out = Path(out)
+    n_runs = runs or GRIDS[grid][4]
+    frames = []
+    for sub, sets in _sweeps(grid).items():
+        sweep = sw.build(scenario, sets, n_runs)
+        frame = sw.run_sweep(sweep, out / sub, make_executor(executor, jobs, scheduler),
+                             quiet=quiet, extra_meta={"study": "latency", "grid": grid,
+                                                      "executor": executor, "jobs": jobs})
+        frames.append(tidy(frame).drop(columns="point"))
+    table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
+    io.write_parquet(out / "results.parquet", table)
+    io.write_csv(out / "results.csv", table)
+    return table, write_report_tables(table, out)
+
+
+def register(subparsers) -> None:
+    """Add ``missionsim study latency``."""
+    study = subparsers.add_parser("study", help="bundled studies (sweep + tables + plots)")
+    kinds = study.add_subparsers(dest="study", metavar="STUDY")
+    p = kinds.add_parser(
+        "latency", help="protocol x team size x bit rate x loss: detection, cooperation, "
+        "convergence times, bytes on air, information age")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a 6-run smoke grid")
+    size.add_argument("--full", action="store_true",
+                      help="the big grid (259 grid points x 20 runs): a big machine or Dask")
+    p.add_argument("--out", required=True, metavar="DIR", help="output (and resume) folder")
+    p.add_argument("--runs", type=int, default=None, metavar="N",
+                   help="runs per grid point (default: the grid's)")
+    p.add_argument("--jobs", type=int, default=2, metavar="J")
+    p.add_argument("--executor", choices=("serial", "processes", "dask"), default="processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (with --executor dask)")
+    p.add_argument("--scenario", default=str(BASE), help="the base scenario")
+    p.add_argument("--progress", action="store_true", help="show a progress bar")
+    p.set_defaults(func=_main)
+    study.set_defaults(func=lambda args: (study.print_help(sys.stderr), 2)[1])
+
+
+def _main(args) -> int:
+    grid = "quick" if args.quick else "full" if args.full else "default"
+    start = time.perf_counter()
+    table, paths = run_study(args.out, grid, args.runs, executor=args.executor,
+                             jobs=args.jobs, scheduler=args.scheduler,
+                             scenario=args.scenario, quiet=not args.progress)
+    print(f"latency study ({grid}): {len(table)} runs in {time.perf_counter() - start:.0f} s;"
+          f" wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
