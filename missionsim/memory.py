@@ -217,8 +217,8 @@ class Scratch:
 
     def positives(self) -> list[tuple[Row, float]]:
         """The rows holding a usable (finite) value, with their sample times."""
-        return [(tuple(float(v) for v in r), float(t))
-                for r, t in zip(self.rows, self.times, strict=True) if np.isfinite(r[0])]
+        return [(tuple(r), t) for r, t in zip(self.rows.tolist(), self.times.tolist(),
+                                              strict=True) if math.isfinite(r[0])]
 
     def clear(self) -> None:
         self.rows, self.times = np.empty((0, 4)), np.empty(0)

@@ -14,6 +14,8 @@ positions, held at the last node after it ends).
 
 from __future__ import annotations
 
+from bisect import bisect_left
+
 import numpy as np
 
 
@@ -28,7 +30,8 @@ def heading_rotation(angle_rad: float, dims: int) -> np.ndarray:
 class Leg:
     """A leg starting at ``t0``: believed and true positions at any later time."""
 
-    __slots__ = ("t0", "p_true0", "p_bel0", "rot", "current", "velocity", "times", "disp")
+    __slots__ = ("t0", "p_true0", "p_bel0", "rot", "current", "velocity", "times", "disp",
+                 "_rot_t", "_times_list")
 
     def __init__(self, t0: float, p_true0, p_bel0, rot: np.ndarray, current: np.ndarray,
                  velocity=None, times=None, disp=None):
@@ -36,10 +39,12 @@ class Leg:
         self.p_true0 = np.asarray(p_true0, float)
         self.p_bel0 = np.asarray(p_bel0, float)
         self.rot = rot
+        self._rot_t = rot.T
         self.current = current
         dims = self.p_bel0.shape[0]
         self.velocity = np.zeros(dims) if velocity is None else np.asarray(velocity, float)
         self.times = None if times is None else np.asarray(times, float)
+        self._times_list = None if times is None else self.times.tolist()
         self.disp = None if disp is None else np.asarray(disp, float)
 
     @property
@@ -49,6 +54,8 @@ class Leg:
 
     def displacement(self, t) -> np.ndarray:
         """Believed displacement since ``t0`` at ``t`` (scalar -> (D,), array -> (n, D))."""
+        if isinstance(t, float | int):  # NOTE: one time, plain floats (the same arithmetic)
+            return self._displacement_scalar(float(t) - self.t0)
         tau = np.asarray(t, float) - self.t0
         if self.times is None:
             return tau[..., None] * self.velocity
@@ -57,13 +64,18 @@ class Leg:
         cols = [np.interp(tau, self.times, self.disp[:, i]) for i in range(self.disp.shape[1])]
         return np.stack(cols, axis=-1)
 
+    def _displacement_scalar(self, tau: float) -> np.ndarray:
+        if self.times is None:
+            return tau * self.velocity
+        return self._displacement_at(tau)
+
     def _displacement_at(self, tau: float) -> np.ndarray:
-        times = self.times
+        times = self._times_list
         if tau <= times[0]:
             return self.disp[0]
         if tau >= times[-1]:
             return self.disp[-1]
-        j = int(np.searchsorted(times, tau)) - 1
+        j = bisect_left(times, tau) - 1  # = np.searchsorted(times, tau) - 1
         w = (tau - times[j]) / (times[j + 1] - times[j])
         return self.disp[j] + w * (self.disp[j + 1] - self.disp[j])
 
@@ -71,14 +83,18 @@ class Leg:
         """(believed, true) positions at ``t``, sharing one displacement computation."""
         tau = np.asarray(t, float) - self.t0
         d = self.displacement(t)
-        return self.p_bel0 + d, self.p_true0 + d @ self.rot.T + tau[..., None] * self.current
+        return self.p_bel0 + d, self.p_true0 + d @ self._rot_t + tau[..., None] * self.current
 
     def believed(self, t) -> np.ndarray:
         return self.p_bel0 + self.displacement(t)
 
     def true(self, t) -> np.ndarray:
+        if isinstance(t, float | int):
+            tau = float(t) - self.t0
+            return self.p_true0 + self._displacement_scalar(tau) @ self._rot_t \
+                + tau * self.current
         tau = np.asarray(t, float) - self.t0
-        return self.p_true0 + self.displacement(t) @ self.rot.T + tau[..., None] * self.current
+        return self.p_true0 + self.displacement(t) @ self._rot_t + tau[..., None] * self.current
 
     def remainder(self, t: float, p_true: np.ndarray, p_bel: np.ndarray, rot) -> Leg:
         """The rest of this leg's plan from ``t``, re-anchored at a new belief ``p_bel``."""

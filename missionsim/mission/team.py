@@ -51,7 +51,7 @@ class Monitor:
             self._round_cycle = cycle
             self.rounds += 1
         if len(ages):
-            self.ages.append(float(ages.mean()))
+            self.ages.append(float(ages.sum()) / len(ages))  # = ages.mean()
             m = float(ages.max())
             self.max_age_s = m if math.isnan(self.max_age_s) else max(self.max_age_s, m)
 

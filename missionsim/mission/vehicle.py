@@ -107,9 +107,17 @@ class Vehicle:
         if not self._alive:
             return
         self.advance(t)
+        self.scratch.load(packet.readings, packet.reading_times)
+        if self.phase != EXHAUSTIVE:  # no phase switch possible: record as it happens
+            opt, log = self.optdata, self.ctx.mission.log_buffers
+            for row, t_row in self.scratch.positives():
+                got = opt.offer(row, t_row)
+                if got.inserted and log:
+                    self._emit_offer(opt, got, row, t, packet.sender)
+            self.scratch.clear()
+            return
         out: list[tuple] = []
         checks: list[tuple] = []
-        self.scratch.load(packet.readings, packet.reading_times)
         for row, t_row in self.scratch.positives():
             self._offer_optdata(row, t_row, t, packet.sender, out, checks)
         self.scratch.clear()
@@ -184,15 +192,17 @@ class Vehicle:
     def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times) -> None:
         ctx = self.ctx
         ages = t - times
+        n = len(ages)
         self.updates += 1
+        # NOTE: sum / n is what ndarray.mean computes, without its bookkeeping
         ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
-                          cond=float(cond), n_readings=len(times),
+                          cond=float(cond), n_readings=n,
                           step_x=step[0], step_y=step[1], step_z=_z(step),
                           x=p_bel[0], y=p_bel[1], z=_z(p_bel),
-                          age_mean_s=float(ages.mean()) if len(ages) else math.nan,
-                          age_max_s=float(ages.max()) if len(ages) else math.nan)
+                          age_mean_s=float(ages.sum()) / n if n else math.nan,
+                          age_max_s=float(ages.max()) if n else math.nan)
         ctx.monitor.on_update(self, t, ages)
-        length = float(np.linalg.norm(step))
+        length = math.sqrt(float(step.dot(step)))  # = np.linalg.norm(step), as computed
         if length <= 1e-12:
             self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
             return
@@ -228,7 +238,8 @@ class Vehicle:
         """Compute this window's samples (vectorised) and queue them with their times.
 
         The queue is held as parallel plain lists (times, rows ``(value, x, y, z)`` of the
-        believed position, true positions, readings, detections, repeat keys), so that
+        believed position, detections, and for sample rows true positions and readings),
+        so that
         applying a sample costs no numpy call and no per-sample object but the row tuple.
         """
         ctx = self.ctx
@@ -242,7 +253,6 @@ class Vehicle:
         t_list, det = times.tolist(), detected.tolist()
         self._q_t, self._q_det, self._qi = t_list, det, 0
         self._q_rows = list(zip(values.tolist(), *bel3.T.tolist(), strict=True))
-        self._q_keys = self.optdata.keys(bel3)  # NOTE: repeat keys for all samples at once
         self._q_log = (_pad3(p_true).tolist(), g.tolist()) if ctx.mission.log_samples \
             else None
         if ctx.wants_notifications:
@@ -252,7 +262,7 @@ class Vehicle:
                 wake.callbacks.append(self._wake)
 
     def _clear_queue(self) -> None:
-        self._q_t, self._q_det, self._q_rows, self._q_keys, self._q_log = [], [], [], [], None
+        self._q_t, self._q_det, self._q_rows, self._q_log = [], [], [], None
         self._qi = 0
 
     def _wake(self, event) -> None:
@@ -279,8 +289,7 @@ class Vehicle:
         is recorded the moment it is made, in the order of the per-sample rules."""
         ctx, vid = self.ctx, self.id
         emit = ctx.recorder.emit
-        times, det, rows, keys, log = self._q_t, self._q_det, self._q_rows, self._q_keys, \
-            self._q_log
+        times, det, rows, log = self._q_t, self._q_det, self._q_rows, self._q_log
         ml, opt = self.mylightdata, self.optdata
         ml_cap, opt_cap = ml.capacity, opt.capacity
         undetected = math.isnan(ctx.monitor.t_first_detection_s)
@@ -302,11 +311,12 @@ class Vehicle:
             if (ml._worst_value <= val and len(ml.rows) >= ml_cap
                     and opt._worst_value <= val and len(opt.rows) >= opt_cap):
                 continue
-            self._offer_direct(row, t_k, keys[k])
+            self._offer_direct(row, t_k)
 
-    def _offer_direct(self, row, t: float, key) -> None:
+    def _offer_direct(self, row, t: float) -> None:
         """``_offer_own`` for the cooperative phase: the rows go straight to the recorder."""
         ctx = self.ctx
+        key = self.optdata.key(row)  # both buffers share the repeat cell
         got = self.mylightdata.offer(row, t, key)
         if got.inserted:
             if ctx.mission.log_buffers:
@@ -332,8 +342,7 @@ class Vehicle:
         ctx = self.ctx
         out: list[tuple] = []  # rows to record, in time order
         checks: list[tuple] = []  # (position in out, time, Optdata points) after insertions
-        times, det, rows, keys, log = self._q_t, self._q_det, self._q_rows, self._q_keys, \
-            self._q_log
+        times, det, rows, log = self._q_t, self._q_det, self._q_rows, self._q_log
         for k in range(i, j):
             t_k, row = times[k], rows[k]
             if log is not None:
@@ -343,7 +352,7 @@ class Vehicle:
                     true_z=tru[2], reading=log[1][k], detected=det[k], value=row[0])))
             if det[k]:
                 ctx.monitor.on_detection(self, t_k)
-                self._offer_own(row, t_k, keys[k], out, checks)
+                self._offer_own(row, t_k, None, out, checks)
         self._resolve_phase(checks, out)
         emit = ctx.recorder.emit
         for t_k, event, fields in out:
