@@ -4,13 +4,29 @@ import pickle
 
 import numpy as np
 import pytest
-from mission_doubles import planner, scenario
 
+from missionsim import scenario as scenarios
 from missionsim.log import Recorder
 from missionsim.mission import simulate_mission
+from missionsim.planning import get_planner
 from missionsim.search.cooperative import well_posed
 
 POOL = dict(team={"size": 6, "start": {"kind": "surround"}})
+
+
+def planner():
+    return get_planner("straight")
+
+
+def scenario(mission: dict | None = None, **kw):
+    """The real Scenario with ``model: mission`` and the given mission section."""
+    return scenarios.validate({"model": "mission", **kw, "mission": mission or {}})
+
+
+def test_the_scenario_text_carries_the_mission_section():
+    sc = scenarios.loads("model: mission\nteam: {size: 3}\n"
+                         "mission: {log_samples: false, cycle: {sample_hz: 4}}\n")
+    assert sc.mission.cycle.n_samples == 20 and not sc.mission.log_samples
 
 
 def run(mission=None, seed=1, run_index=0, **kw):
