@@ -180,53 +180,21 @@ def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
 
 
 def negative_eigenvalues(ab: np.ndarray, M: int) -> int:
-    """How many eigenvalues of the block-tridiagonal H (upper band storage) are <= 0.
+    """How many eigenvalues of the symmetric band matrix H (upper band storage) are <= 0.
 
-    Sylvester's law of inertia on the block LDL' factorisation without pivoting,
-    D_j = H_jj - O_j' D_{j-1}^-1 O_j (the same stage-by-stage elimination as the DP
-    recursion); each 3x3 D_j's inertia from the signs of its leading-minor ratios. O(M).
-    A (numerically) zero pivot makes the count fail safe: every later block counts.
-
-    # NOTE: shaped for speed: scalar closed forms for the 3x3 algebra (numpy's per-call
-    # overhead on 3x3 matrices is ~10x the arithmetic).
+    LAPACK's dsbevx without eigenvectors: an orthogonal reduction of the band to
+    tridiagonal form (dsbtrd, O(n b^2): O(M) for our fixed bandwidth) and a Sturm count
+    on the tridiagonal at the interval ends (dstebz). Only the count is wanted, so the
+    bisection tolerance is set huge and no eigenvalue is refined. The interval is
+    (-inf, eps |H|], so a numerically zero eigenvalue counts (fail safe: the KKT check
+    then rejects). ``M`` (stages) is kept for the caller's convenience.
     """
-    cols = ab.T.tolist()                    # cols[c][BAND + r - c] = H[r, c]
-    count = 0
-    W = None                                # D_{j-1}^-1 as 3x3 nested lists
-    for j in range(M):
-        c0, c1, c2 = cols[3 * j], cols[3 * j + 1], cols[3 * j + 2]
-        d00, d01, d11 = c0[BAND], c1[BAND - 1], c1[BAND]
-        d02, d12, d22 = c2[BAND - 2], c2[BAND - 1], c2[BAND]
-        if W is not None:
-            # O[p][q] = H[3(j-1)+p, 3j+q] = cols[3j+q][BAND - (3 + q - p)]
-            O = [[c0[BAND - 3 + p], c1[BAND - 4 + p], c2[BAND - 5 + p]] for p in range(3)]
-            X = [[W[p][0] * O[0][q] + W[p][1] * O[1][q] + W[p][2] * O[2][q] for q in range(3)]
-                 for p in range(3)]          # D_prev^-1 O
-            def ox(q, r, O=O, X=X):
-                return O[0][q] * X[0][r] + O[1][q] * X[1][r] + O[2][q] * X[2][r]
-            d00 -= ox(0, 0)
-            d01 -= ox(0, 1)
-            d11 -= ox(1, 1)
-            d02 -= ox(0, 2)
-            d12 -= ox(1, 2)
-            d22 -= ox(2, 2)
-        m2 = d00 * d11 - d01 * d01
-        a00, a01, a02 = d11 * d22 - d12 * d12, d02 * d12 - d01 * d22, d01 * d12 - d02 * d11
-        det = d00 * a00 + d01 * a01 + d02 * a02
-        # Hadamard's bound |det| <= product of the row norms: a scale-free singularity test
-        hadamard = ((d00 * d00 + d01 * d01 + d02 * d02) * (d01 * d01 + d11 * d11 + d12 * d12)
-                    * (d02 * d02 + d12 * d12 + d22 * d22)) ** 0.5
-        if not abs(det) > 1e-13 * hadamard:
-            return count + 3 * (M - j)
-        # negative eigenvalues of a real symmetric 3x3 = sign changes of (1, tr, c2, det)
-        # (Descartes' rule is exact for a real-rooted characteristic polynomial)
-        signs = [x for x in (1.0, d00 + d11 + d22, m2 + a00 + d00 * d22 - d02 * d02, det)
-                 if x != 0.0]
-        count += sum((a > 0.0) != (b > 0.0) for a, b in zip(signs, signs[1:], strict=False))
-        r = 1.0 / det
-        a11, a12, a22 = d00 * d22 - d02 * d02, d01 * d02 - d00 * d12, m2
-        W = [[a00 * r, a01 * r, a02 * r], [a01 * r, a11 * r, a12 * r],
-             [a02 * r, a12 * r, a22 * r]]
+    del M
+    scale = float(np.max(np.abs(ab))) if ab.size else 0.0
+    _, _, count, _, info = lapack.dsbevx(ab, -np.finfo(float).max, 1e-13 * scale, 1, 1,
+                                         compute_v=0, range=1, abstol=1e300, overwrite_ab=0)
+    if info != 0:  # pragma: no cover - LAPACK failure: count everything (fail safe)
+        return ab.shape[1]
     return int(count)
 
 

@@ -85,13 +85,47 @@ def thesis_first_guess(start, target, intervals: int) -> np.ndarray:
 class _QPResult:
     d: np.ndarray
     nu: np.ndarray
-    z_lo: np.ndarray
-    z_hi: np.ndarray
+    z: np.ndarray | None      # bound multipliers, flat over ``_Bounds`` entries
     iterations: int
     ok: bool
     reason: str = ""
     kkt: object = None        # the linear algebra and last factor, for a correction step
     factor: object = None
+
+
+def _failed(U, z, reason: str) -> _QPResult:
+    return _QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z, 0, False, reason)
+
+
+@dataclass(frozen=True)
+class _Bounds:
+    """The finite control bounds as flat vectors: entry i is s_i = sgn_i (U.flat[idx_i]
+    - c_i) >= 0 (sgn +1 for a lower bound c, -1 for an upper one)."""
+
+    idx: np.ndarray
+    sgn: np.ndarray
+    c: np.ndarray
+    n: int
+
+    @classmethod
+    def of(cls, lo, hi, intervals: int) -> _Bounds:
+        lo_f = np.broadcast_to(lo, (intervals, 3)).ravel()
+        hi_f = np.broadcast_to(hi, (intervals, 3)).ravel()
+        i_lo, i_hi = np.flatnonzero(np.isfinite(lo_f)), np.flatnonzero(np.isfinite(hi_f))
+        return cls(np.concatenate([i_lo, i_hi]),
+                   np.concatenate([np.ones(len(i_lo)), -np.ones(len(i_hi))]),
+                   np.concatenate([lo_f[i_lo], hi_f[i_hi]]), 3 * intervals)
+
+    @property
+    def size(self) -> int:
+        return len(self.idx)
+
+    def slack(self, U) -> np.ndarray:
+        return self.sgn * (U.ravel()[self.idx] - self.c)
+
+    def scatter(self, w) -> np.ndarray:
+        """The flat (M*3,) control-space vector sum_i w_i e_{idx_i}."""
+        return np.bincount(self.idx, weights=w, minlength=self.n)
 
 
 @dataclass
@@ -174,7 +208,8 @@ class DPIPPlanner:
         penalty = 0.0
         goal = target[list(TERMINAL_INDEX)]
         nu = np.zeros(N_TERMINAL)
-        z_lo = z_hi = None
+        bounds = _Bounds.of(lo, hi, disc.intervals)
+        z = None
         rho = 1.0
         inner_total, backtracks, regularised, corrections = 0, 0, 0, 0
         history: list[dict] = []
@@ -190,12 +225,12 @@ class DPIPPlanner:
             Hst[:, 5:, 5:] += 2.0 * h * R
             grad = 2.0 * h * U @ R.T
             if self.qp_solver == "banded":
-                qp, shift = self._qp_banded(disc, Hst, A, B, grad, U, lo, hi, psi, z_lo, z_hi)
+                qp, shift = self._qp_banded(disc, Hst, A, B, grad, U, bounds, psi, z)
             else:
                 G, Haug = riccati.augmented_system(A, B, Hst[:, :5, :5], Hst[:, :5, 5:],
                                                    Hst[:, 5:, 5:], N_TERMINAL)
-                qp, penalty, shift = self._qp(G, Haug, Psi, grad, U, lo, hi, psi, z_lo, z_hi,
-                                              h, penalty)
+                qp, penalty, shift = self._qp(G, Haug, Psi, grad, U, bounds, psi, z, h,
+                                              penalty)
             regularised += shift > 0
             inner_total += qp.iterations
             if not qp.ok:
@@ -226,10 +261,9 @@ class DPIPPlanner:
                 break
             U = U_new
             nu = nu + step * (qp.nu - nu)
-            z_lo = qp.z_lo if z_lo is None else z_lo + step * (qp.z_lo - z_lo)
-            z_hi = qp.z_hi if z_hi is None else z_hi + step * (qp.z_hi - z_hi)
+            z = qp.z if z is None else z + step * (qp.z - z)
             X, A, B = disc.jacobians(start, U)
-            kkt = _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi)
+            kkt = _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, bounds, z)
             history.append({"step": step, "inner": qp.iterations, "penalty": penalty,
                             "shift": shift, "d_max": float(np.max(np.abs(d))),
                             "kkt": max(kkt.values()), "cost": disc.cost(U, R),
@@ -290,7 +324,7 @@ class DPIPPlanner:
             seconds=time.perf_counter() - t0, info=info)
 
     # ---- the QP subproblem: primal-dual interior point, Riccati steps ---------------
-    def _qp(self, G, Haug, Psi, grad, U, lo, hi, psi, z_lo, z_hi, h, penalty):
+    def _qp(self, G, Haug, Psi, grad, U, bounds, psi, z, h, penalty):
         """Solve the SQP step's QP, convexifying when a stage's Q_uu is not positive definite.
 
         First remedy: a terminal penalty 1/2 c |Psi dx_N + psi|^2 in the QP. It vanishes at
@@ -312,7 +346,7 @@ class DPIPPlanner:
             q_terminal = penalty * Psi.T @ psi
             try:
                 kkt = _RiccatiKKT(G, Haug, P_terminal, q_terminal, shift * h)
-                qp = self._interior_point(kkt, grad, U, lo, hi, psi, z_lo, z_hi, h)
+                qp = self._interior_point(kkt, grad, U, bounds, psi, z, h)
                 # a crude trust region: an overlong step (far from the solution, nearly
                 # singular reduced Hessian) is recomputed with a larger shift
                 if not qp.ok or float(np.max(np.abs(qp.d))) <= self.max_step or shift >= 200:
@@ -322,14 +356,13 @@ class DPIPPlanner:
             except riccati.NotPositiveDefinite:
                 continue
             except np.linalg.LinAlgError as exc:
-                return _QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
-                                 f"terminal constraints not controllable ({exc})"), penalty, shift
+                return _failed(U, z, f"terminal constraints not controllable ({exc})"), \
+                    penalty, shift
         if best is not None:
             return best
-        return (_QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
-                          "Hessian could not be convexified"), penalty, shift)
+        return _failed(U, z, "Hessian could not be convexified"), penalty, shift
 
-    def _qp_banded(self, disc, Hst, A, B, grad, U, lo, hi, psi, z_lo, z_hi):
+    def _qp_banded(self, disc, Hst, A, B, grad, U, bounds, psi, z):
         """The QP by :mod:`banded`; a Levenberg shift of the control Hessian only when the
         KKT matrix has the wrong inertia (not positive definite on the constraints' null
         space), so the Newton step is kept whenever it is well defined."""
@@ -342,15 +375,13 @@ class DPIPPlanner:
         for shift in [0.0] + [1e-3 * 4.0**i for i in range(12)]:
             kkt = _BandedKKT(layout, ab, J, shift * h)
             try:
-                return self._interior_point(kkt, grad, U, lo, hi, psi, z_lo, z_hi, h), shift * h
+                return self._interior_point(kkt, grad, U, bounds, psi, z, h), shift * h
             except banded.InertiaError as exc:
                 reason = f"Hessian could not be convexified ({exc})"
                 continue
             except np.linalg.LinAlgError as exc:
-                return (_QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
-                                  f"terminal constraints not controllable ({exc})"), shift * h)
-        return _QPResult(np.zeros_like(U), np.zeros(N_TERMINAL), z_lo, z_hi, 0, False,
-                         reason), shift * h
+                return _failed(U, z, f"terminal constraints not controllable ({exc})"), shift * h
+        return _failed(U, z, reason), shift * h
 
     def _layout(self, disc) -> banded.Layout:
         key = ("layout", disc.intervals, disc.h)
@@ -359,58 +390,55 @@ class DPIPPlanner:
             layout = self._cache[key] = banded.Layout(disc.intervals, disc.h)
         return layout
 
-    def _interior_point(self, kkt, grad, U, lo, hi, psi, z_lo, z_hi, h) -> _QPResult:
-        has_lo = np.broadcast_to(np.isfinite(lo), U.shape)
-        has_hi = np.broadcast_to(np.isfinite(hi), U.shape)
-        lo_f = np.where(np.isfinite(lo), lo, 0.0)
-        hi_f = np.where(np.isfinite(hi), hi, 0.0)
-        d = np.zeros_like(U)
-        s_lo = np.where(has_lo, U - lo_f, 1.0)
-        s_hi = np.where(has_hi, hi_f - U, 1.0)
+    def _interior_point(self, kkt, grad, U, bounds, psi, z, h) -> _QPResult:
+        """Mehrotra predictor-corrector on the QP min q(d) s.t. linearised terminal
+        equalities, s(d) = sgn (U + d)[idx] - c >= 0 (``_Bounds``): one KKT factorisation
+        an iteration, two solves (predictor, corrector).
+
+        # NOTE: shaped for speed: the inequalities are flat vectors over the bounded
+        # entries only (u3 alone by default), and the barrier terms are scattered into the
+        # (M, 3) control diagonal once an iteration.
+        """
+        n_in = max(1, bounds.size)
+        g = grad.ravel()
+        d = np.zeros(g.size)
+        s = bounds.slack(U)
         mu0 = 1e-3 * h
-        z_lo = np.where(has_lo, mu0 / s_lo if z_lo is None else np.maximum(z_lo, 1e-12 * h), 0.0)
-        z_hi = np.where(has_hi, mu0 / s_hi if z_hi is None else np.maximum(z_hi, 1e-12 * h), 0.0)
-        n_ineq = max(1, int(has_lo.sum() + has_hi.sum()))
+        z = mu0 / s if z is None else np.maximum(z, 1e-12 * h)
         mu_target = 0.1 * self.constraint_tol * h
         residual = 1.0
         nu = np.zeros(N_TERMINAL)
+        idx, sgn = bounds.idx, bounds.sgn
+        mu = float(s @ z) / n_in
         for it in range(1, self.max_inner_iterations + 1):
-            sig = z_lo / s_lo + z_hi / s_hi
-            fac = kkt.factor(sig)
-            it_state = (kkt, fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi)
-            mu = float((s_lo * z_lo * has_lo).sum() + (s_hi * z_hi * has_hi).sum()) / n_ineq
-            zero = np.zeros_like(U)
-            dd, dz_lo, dz_hi, _ = _newton(it_state, zero, zero)
-            a_aff = _max_step([(s_lo, dd, has_lo), (s_hi, -dd, has_hi),
-                               (z_lo, dz_lo, has_lo), (z_hi, dz_hi, has_hi)], 1.0)
-            mu_aff = float(((s_lo + a_aff * dd) * (z_lo + a_aff * dz_lo) * has_lo).sum()
-                           + ((s_hi - a_aff * dd) * (z_hi + a_aff * dz_hi) * has_hi).sum())
-            mu_aff /= n_ineq
+            sig = z / s
+            sig_full = bounds.scatter(sig)
+            fac = kkt.factor(sig_full.reshape(U.shape))
+            sig_d = sig_full * d
+            # predictor (affine scaling): complementarity target 0
+            dd, ds, dz, _ = _newton(kkt, fac, g, sig_d, d, s, z, sig, idx, sgn, 0.0, psi, bounds)
+            a_aff = _max_step(s, ds, z, dz, 1.0)
+            mu_aff = float((s + a_aff * ds) @ (z + a_aff * dz)) / n_in
             sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
-            target_mu = max(sigma * mu, mu_target)
-            t_lo = np.where(has_lo, target_mu - dd * dz_lo, 0.0)
-            t_hi = np.where(has_hi, target_mu + dd * dz_hi, 0.0)
-            dd, dz_lo, dz_hi, nu_new = _newton(it_state, t_lo, t_hi)
-            frac = max(0.99, 1.0 - mu)
-            alpha = _max_step([(s_lo, dd, has_lo), (s_hi, -dd, has_hi),
-                               (z_lo, dz_lo, has_lo), (z_hi, dz_hi, has_hi)], frac)
-            d = d + alpha * dd
-            z_lo = z_lo + alpha * dz_lo
-            z_hi = z_hi + alpha * dz_hi
+            target = max(sigma * mu, mu_target) - ds * dz
+            dd, ds, dz, nu_new = _newton(kkt, fac, g, sig_d, d, s, z, sig, idx, sgn, target,
+                                         psi, bounds)
+            alpha = _max_step(s, ds, z, dz, max(0.99, 1.0 - mu))
+            d += alpha * dd
+            z = z + alpha * dz
             nu = nu + alpha * (nu_new - nu)
             # NOTE: the slacks are iterated, not recomputed from U + d, so that they keep
             # their relative precision when a bound is active (s ~ 1e-10 against u3 ~ 0.01).
-            s_lo = np.where(has_lo, s_lo + alpha * dd, 1.0)
-            s_hi = np.where(has_hi, s_hi - alpha * dd, 1.0)
+            s = s + alpha * ds
             residual *= 1.0 - alpha
-            mu = float((s_lo * z_lo * has_lo).sum() + (s_hi * z_hi * has_hi).sum()) / n_ineq
+            mu = float(s @ z) / n_in
             if residual <= 1e-12 and mu <= 2.0 * mu_target:
-                return _QPResult(d, nu, z_lo, z_hi, it, True, "", kkt, fac)
+                return _QPResult(d.reshape(U.shape), nu, z, it, True, "", kkt, fac)
             if not np.all(np.isfinite(d)) or float(np.max(np.abs(nu))) > 1e12:
-                return _QPResult(d, nu, z_lo, z_hi, it, False,
+                return _QPResult(d.reshape(U.shape), nu, z, it, False,
                                  "interior-point iterates diverged (infeasible QP: target "
                                  "unreachable within the control bounds?)")
-        return _QPResult(d, nu, z_lo, z_hi, self.max_inner_iterations, False,
+        return _QPResult(d.reshape(U.shape), nu, z, self.max_inner_iterations, False,
                          f"interior point did not converge in {self.max_inner_iterations} steps "
                          f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
                          "unreachable within the control bounds?)")
@@ -457,21 +485,21 @@ def _interior(U, lo, hi) -> np.ndarray:
     return np.clip(U, lo + margin, hi - margin)
 
 
-def _newton(state, t_lo, t_hi):
-    """One primal-dual Newton step of the QP's barrier problem (one Riccati solve).
+def _newton(kkt, fac, g, sig_d, d, s, z, sig, idx, sgn, target, psi, bounds):
+    """One primal-dual Newton step of the QP's barrier problem (one KKT solve).
 
-    Complementarity targets ``t_lo``/``t_hi`` (mu, or Mehrotra's corrected values); the
-    linear term of the LQ problem folds in the barrier gradient and the dual update
-    z_new = t/s - (z/s) ds, so the LQ solution is the new QP iterate itself.
+    Complementarity target ``target`` (0 for the predictor, mu or Mehrotra's corrected
+    values); the linear term of the LQ problem, grad - t/s - Sigma d (``sig_d``), folds in
+    the barrier gradient and the dual update z_new = t/s - (z/s) ds, so the LQ solution is the
+    new QP iterate itself. Returns the primal, slack and dual steps and the new nu.
     """
-    kkt, fac, grad, d, s_lo, s_hi, z_lo, z_hi, has_lo, has_hi, psi = state
-    sig_lo, sig_hi = z_lo / s_lo, z_hi / s_hi
-    b = grad - t_lo / s_lo + t_hi / s_hi - (sig_lo + sig_hi) * d
-    d_new, nu_new = kkt.solve(fac, b, psi)
-    dd = d_new - d
-    dz_lo = np.where(has_lo, t_lo / s_lo - sig_lo * dd - z_lo, 0.0)
-    dz_hi = np.where(has_hi, t_hi / s_hi + sig_hi * dd - z_hi, 0.0)
-    return dd, dz_lo, dz_hi, nu_new
+    t_over_s = target / s
+    b = (g - bounds.scatter(sgn * t_over_s) if np.any(t_over_s) else g) - sig_d
+    d_new, nu_new = kkt.solve(fac, b.reshape(-1, 3), psi)
+    dd = d_new.ravel() - d
+    ds = sgn * dd[idx]
+    dz = t_over_s - sig * ds - z
+    return dd, ds, dz, nu_new
 
 
 class _RiccatiKKT:
@@ -530,15 +558,12 @@ class _BandedKKT:
         return self.layout.controls(v), nu
 
 
-def _max_step(pairs, frac: float) -> float:
-    """Largest alpha in (0, 1] keeping every v + alpha dv >= (1 - frac) v (masked)."""
-    alpha = 1.0
-    for v, dv, mask in pairs:
-        # v > 0 wherever mask holds; -dv/v is the rate at which v heads for zero
-        rate = float(np.max(np.divide(-dv, v, out=np.zeros_like(dv), where=mask)))
-        if rate * alpha > frac:
-            alpha = frac / rate
-    return alpha
+def _max_step(s, ds, z, dz, frac: float) -> float:
+    """Largest alpha in (0, 1] keeping s + alpha ds >= (1 - frac) s and the same for z."""
+    if s.size == 0:
+        return 1.0
+    rate = max(float(np.max(-ds / s)), float(np.max(-dz / z)))
+    return frac / rate if rate > frac else 1.0
 
 
 def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
@@ -573,16 +598,15 @@ def _converged(kkt: dict, tol: float, constraint_tol: float) -> bool:
             and kkt["feasibility"] <= constraint_tol)
 
 
-def _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, lo, hi, z_lo, z_hi) -> dict:
+def _kkt_errors(disc, X, U, A, B, R, Psi, nu, goal, bounds, z) -> dict:
     """Stationarity (per unit time), final-constraint and complementarity errors."""
     h = disc.h
     lam = _costates(A, Psi.T @ nu)
     stat = 2.0 * h * U @ R.T + np.einsum("kia,ki->ka", B, lam[1:])
-    has_lo, has_hi = np.isfinite(lo), np.isfinite(hi)
-    stat = stat - np.where(has_lo, z_lo, 0.0) + np.where(has_hi, z_hi, 0.0)
-    s_lo = np.where(has_lo, U - np.where(has_lo, lo, 0.0), 0.0)
-    s_hi = np.where(has_hi, np.where(has_hi, hi, 0.0) - U, 0.0)
-    comp = max(float(np.max(np.abs(s_lo * z_lo))), float(np.max(np.abs(s_hi * z_hi))))
+    comp = 0.0
+    if bounds.size:
+        stat = stat - bounds.scatter(bounds.sgn * z).reshape(U.shape)
+        comp = float(np.max(np.abs(bounds.slack(U) * z)))
     feas = float(np.max(np.abs(X[-1, list(TERMINAL_INDEX)] - goal)))
     return {"stationarity": float(np.max(np.abs(stat))) / h, "feasibility": feas,
             "complementarity": comp / h}
