@@ -110,7 +110,7 @@ class Layout:
         ab[BAND, 2::3] += sig[:, 2]
         for c in (0, 1):                 # du_c,k = (v_k[c] - v_{k-1}[c]) / h
             s = sig[:, c] / h2
-            if not np.any(s):
+            if not s.any():
                 continue
             ab[BAND, c::3] += s
             ab[BAND, c:3 * (M - 1):3] += s[1:]
@@ -131,18 +131,17 @@ class Layout:
 
     def gradient(self, b: np.ndarray) -> np.ndarray:
         """g (3M,) of the linear term sum_k b_k' du_k."""
-        g = np.empty((self.M, 3))
-        g[:, 0:2] = b[:, 0:2] / self.h
-        g[:, 2] = b[:, 2]
-        g[:-1, 0:2] -= b[1:, 0:2] / self.h
+        g = b.copy()
+        g[:-1, 0:2] -= b[1:, 0:2]
+        g[:, 0:2] *= 1.0 / self.h
         return g.ravel()
 
     def controls(self, v: np.ndarray) -> np.ndarray:
         """du (M, 3) from v."""
         V = v.reshape(self.M, 3)
-        du = np.empty_like(V)
-        du[:, 0:2] = np.diff(np.vstack([np.zeros(2), V[:, 0:2]]), axis=0) / self.h
-        du[:, 2] = V[:, 2]
+        du = V.copy()
+        du[1:, 0:2] -= V[:-1, 0:2]
+        du[:, 0:2] *= 1.0 / self.h
         return du
 
 
@@ -210,7 +209,7 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
     chol, info = lapack.dpbtrf(ab, lower=0)
     if info == 0:
         fac = Factor("cholesky", chol, J, np.empty(0), np.empty(0))
-        fac.YJ = _h_solve(fac, J.T.copy())
+        fac.YJ = _h_solve(fac, J.T)
         fac.S = J @ fac.YJ
         return fac
     g = np.zeros((3 * BAND + 1, ab.shape[1]))
@@ -219,7 +218,7 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
     if info != 0:
         raise InertiaError("H singular")
     fac = Factor("lu", (lu, piv), J, np.empty(0), np.empty(0))
-    fac.YJ = _h_solve(fac, J.T.copy())
+    fac.YJ = _h_solve(fac, J.T)
     fac.S = J @ fac.YJ
     if check_inertia:
         neg = negative_eigenvalues(ab, M)

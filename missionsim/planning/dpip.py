@@ -434,7 +434,7 @@ class DPIPPlanner:
             mu = float(s @ z) / n_in
             if residual <= 1e-12 and mu <= 2.0 * mu_target:
                 return _QPResult(d.reshape(U.shape), nu, z, it, True, "", kkt, fac)
-            if not np.all(np.isfinite(d)) or float(np.max(np.abs(nu))) > 1e12:
+            if not np.isfinite(d).all() or float(np.abs(nu).max()) > 1e12:
                 return _QPResult(d.reshape(U.shape), nu, z, it, False,
                                  "interior-point iterates diverged (infeasible QP: target "
                                  "unreachable within the control bounds?)")
@@ -494,7 +494,7 @@ def _newton(kkt, fac, g, sig_d, d, s, z, sig, idx, sgn, target, psi, bounds):
     new QP iterate itself. Returns the primal, slack and dual steps and the new nu.
     """
     t_over_s = target / s
-    b = (g - bounds.scatter(sgn * t_over_s) if np.any(t_over_s) else g) - sig_d
+    b = (g - bounds.scatter(sgn * t_over_s) if t_over_s.any() else g) - sig_d
     d_new, nu_new = kkt.solve(fac, b.reshape(-1, 3), psi)
     dd = d_new.ravel() - d
     ds = sgn * dd[idx]
@@ -537,7 +537,7 @@ class _BandedKKT:
         total = sig + self.shift
         ab = self.layout.add_control_diagonal(self.ab, total)
         M = self.layout.M
-        certified = self._certified is not None and bool(np.all(sig >= self._certified))
+        certified = self._certified is not None and bool((sig >= self._certified).all())
         fac = banded.factor(ab, self.J, M, check_inertia=False)
         if fac.kind == "cholesky" or certified:
             return fac
