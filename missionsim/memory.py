@@ -64,6 +64,7 @@ class Offer(NamedTuple):
 
 
 _REJECTED = Offer(False)
+_INSERTED = Offer(True)
 
 
 def make_row(value: float, position) -> Row:
@@ -87,6 +88,7 @@ class _Buffer:
         self.rows: list[Row] = []
         self.times: list[float] = []
         self._index: dict[tuple, int] = {}
+        self._keys: list[tuple] = []
         self._values: list[float] = []
         self._worst_value = -math.inf
 
@@ -116,8 +118,9 @@ class _Buffer:
 
     def _replace(self, i: int, row: Row, t: float, key: tuple) -> Offer:
         old, old_t = self.rows[i], self.times[i]
-        del self._index[self.key(old)]
+        del self._index[self._keys[i]]
         self._index[key] = i
+        self._keys[i] = key
         self.rows[i], self.times[i] = row, float(t)
         self._values[i] = row[0]
         self._worst_value = max(self._values)
@@ -138,21 +141,22 @@ class _Buffer:
             key = self.key(row)
         i = self._index.get(key, -1)
         if i >= 0:
-            return self._replace(i, row, t, key) if row[0] < self.rows[i][0] else Offer(False)
-        if not self.full:
+            return self._replace(i, row, t, key) if row[0] < self.rows[i][0] else _REJECTED
+        if len(self.rows) < self.capacity:
             self._index[key] = len(self.rows)
+            self._keys.append(key)
             self.rows.append(row)
             self.times.append(float(t))
             self._values.append(row[0])
             self._worst_value = max(self._worst_value, row[0])
-            return Offer(True)
+            return _INSERTED
         worst = self._worst()
         if row[0] < self.rows[worst][0]:
             return self._replace(worst, row, t, key)
-        return Offer(False)
+        return _REJECTED
 
     def clear(self) -> None:
-        self.rows, self.times, self._values, self._index = [], [], [], {}
+        self.rows, self.times, self._values, self._index, self._keys = [], [], [], {}, []
         self._worst_value = -math.inf
 
     def array(self) -> np.ndarray:
@@ -165,6 +169,7 @@ class _Buffer:
         keys = [self.key(r) for r in self.rows]
         assert len(set(keys)) == len(keys), "repeated reading"
         assert self._index == {k: i for i, k in enumerate(keys)}, "index out of date"
+        assert self._keys == keys, "keys out of date"
         assert self._values == [r[0] for r in self.rows], "values out of date"
         assert not self.rows or self._worst_value == max(self._values)
 
