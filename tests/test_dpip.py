@@ -130,8 +130,8 @@ def test_thesis_rows_fast_subset(row):
 
 
 #: Rows we do not yet meet, with the reason (docs/planning.md); strict, so a fix shows.
-KNOWN_SHORT = {(0, 0, -1, 0, 0): "converges (error 3e-13, cost = IPOPT's to 1e-8) in 6 SQP "
-                                 "iterations, the thesis's row says 5"}
+#: Empty since the "auto" multiplier rule ([-1,0,0] tf 3: 5 SQP iterations, thesis 5).
+KNOWN_SHORT: dict = {}
 
 
 def _marked(row):
@@ -144,6 +144,22 @@ def _marked(row):
 @pytest.mark.parametrize("row", [_marked(r) for r in ROWS])
 def test_thesis_rows_all(row):
     _check_row(row)
+
+
+def test_multiplier_rule_is_geometric_not_by_row():
+    from missionsim.planning.dpip import _use_least_squares
+
+    behind = [np.array([0, 0, -1, 0, 0.0]), np.array([0, 0, -0.7, 0.7, 0.0]),
+              np.array([0, 0, -0.57, -0.57, 0.57])]
+    not_behind = [np.array([0, 0, 0, 1, 0.0]), np.array([0, 0, 0, 0, 1.0]),
+                  np.array([0, 0, 0.7, 0.7, 0.0]), np.array([0, 0, -0.5, 1.0, 0.0])]
+    assert all(_use_least_squares("auto", np.zeros(5), t) for t in behind)
+    assert not any(_use_least_squares("auto", np.zeros(5), t) for t in not_behind)
+    # in the start's body frame: heading pi makes the +x target lie behind
+    assert _use_least_squares("auto", np.array([np.pi, 0, 0, 0, 0]), np.array([0, 0, 1, 0, 0.]))
+    assert not _use_least_squares("zeros", np.zeros(5), behind[0])
+    with pytest.raises(ValueError):
+        _use_least_squares("guess", np.zeros(5), behind[0])
 
 
 def test_result_is_a_valid_manoeuvre():

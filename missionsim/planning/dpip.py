@@ -33,6 +33,7 @@ import numpy as np
 from missionsim.planning import banded, riccati
 from missionsim.planning.base import Manoeuvre
 from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
+from missionsim.planning.timing import body_offset
 
 N_STATES, N_CONTROLS, N_TERMINAL = 5, 3, len(TERMINAL_INDEX)
 
@@ -140,10 +141,13 @@ class DPIPPlanner:
     ``u3_min``: the forward-motion bound (m/s); ``lower``/``upper``: optional control
     bounds [u1, u2, u3] (None or +-inf entries mean unbounded); ``weight``: R (3x3,
     identity by default); ``multiplier_guess``: "zeros" (the thesis's first guess
-    for the Lagrange multipliers, the default) or "least-squares" (the terminal multipliers that
+    for the Lagrange multipliers), "least-squares" (the terminal multipliers that
     best satisfy stationarity at the first guess, so the very first step is already
-    a full Newton step); ``max_step``: recompute a QP step longer than this (inf-norm
-    of the control change) with a shifted Hessian, a crude trust region (off by default).
+    a full Newton step) or "auto" (the default: least-squares for a target behind the
+    start, in the 2-3 s region of the integration-time rule, eq. 8.2: ahead < -left^2;
+    zeros elsewhere; see ``_use_least_squares``); ``max_step``: recompute a QP step
+    longer than this (inf-norm of the control change) with a shifted Hessian, a crude
+    trust region (off by default).
     """
 
     tol: float = 1e-4
@@ -156,7 +160,7 @@ class DPIPPlanner:
     upper: tuple | None = None
     weight: np.ndarray | None = None
     max_inner_iterations: int = 100
-    multiplier_guess: str = "zeros"
+    multiplier_guess: str = "auto"
     max_step: float = float("inf")
     qp_solver: str = "banded"
     second_order_correction: bool = True
@@ -214,7 +218,7 @@ class DPIPPlanner:
         inner_total, backtracks, regularised, corrections = 0, 0, 0, 0
         history: list[dict] = []
         X, A, B = disc.jacobians(start, U)
-        if self.multiplier_guess == "least-squares":
+        if _use_least_squares(self.multiplier_guess, start, target):
             nu = _least_squares_multipliers(A, B, Psi, 2.0 * h * U @ R.T)
         reason, converged, it = "", False, 0
         kkt = {}
@@ -580,6 +584,28 @@ def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
     lam[:m_st, 0:2] = lam_final[0:2] + tail
     lam[m_st, 0:2] = lam_final[0:2]
     return lam
+
+
+def _use_least_squares(rule: str, start, target) -> bool:
+    """Whether the first SQP iteration starts from least-squares terminal multipliers.
+
+    "auto": for a target behind the start's eq. 8.2 parabola (body frame ahead <
+    -left^2, where the thesis's rule gives tf >= 2 s and the manoeuvre must turn round).
+    There the thesis's first guess (a full-speed turn) ends >= 1 m from the target and
+    the optimum turns on the spot at u3 = u3_min, so the first QP's Hessian needs the
+    terminal constraints' curvature, which zero multipliers leave out. Measured on the
+    thesis's rows (docs/planning.md): behind, least squares is never worse than zeros
+    ([-1,0,0] 6 -> 5 SQP iterations, [-0.7,0,0.7] 7 -> 6); ahead or abeam it is worse on
+    [0,+-1,0] (4 -> 5) and the z rows (7 -> 8), so zeros (the thesis's) stay there.
+    """
+    if rule == "least-squares":
+        return True
+    if rule == "zeros":
+        return False
+    if rule != "auto":
+        raise ValueError(f"multiplier_guess must be auto, zeros or least-squares: {rule!r}")
+    ahead, left = body_offset(start, target)
+    return ahead < -left * left
 
 
 def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
