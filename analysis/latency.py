@@ -14,7 +14,7 @@ mission's row (``t_first_detection_s``, ``t_all_cooperative_s``, ``t_converged_s
 - :func:`ratio_table`: each protocol's median convergence time divided by the ideal
   channel's at the same (team size, bit rate, loss): the delay a protocol costs.
 - :func:`plot_latency`: convergence time against team size per protocol (median line,
-  IQR band), bytes on air and information age; one PNG written atomically.
+  IQR band), bytes on air and information age (bytes on a log axis); one PNG written atomically.
 """
 
 from __future__ import annotations
@@ -150,6 +150,8 @@ def plot_latency(frame: pd.DataFrame, out: str | Path, *, bitrate_bps=None, loss
                         ax.annotate(f"{f:.0%}", (xi, yi), fontsize=7,
                                     textcoords="offset points", xytext=(3, 3))
         ax.set(xlabel="team size", ylabel=label)
+        if metric == "bytes_on_air":  # the ideal channel sends every reading: decades above
+            ax.set_yscale("log")
         ax.grid(alpha=0.3)
     axes.flat[0].legend(fontsize=8)
     b, p = _setting(sel)
