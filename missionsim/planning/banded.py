@@ -212,6 +212,10 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
         fac.YJ = _h_solve(fac, J.T)
         fac.S = J @ fac.YJ
         return fac
+    c = J.shape[0]
+    neg = negative_eigenvalues(ab, M) if check_inertia else 0
+    if neg > c:  # S has only c eigenvalues: the inertia cannot be right (cheap reject)
+        raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H > {c}")
     g = np.zeros((3 * BAND + 1, ab.shape[1]))
     g[BAND:] = _general_band(ab)
     lu, piv, info = lapack.dgbtrf(g, BAND, BAND)
@@ -221,9 +225,8 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
     fac.YJ = _h_solve(fac, J.T)
     fac.S = J @ fac.YJ
     if check_inertia:
-        neg = negative_eigenvalues(ab, M)
         pos = int(np.sum(np.linalg.eigvalsh(0.5 * (fac.S + fac.S.T)) > 0.0))
-        if neg + pos != J.shape[0] or not np.all(np.isfinite(fac.YJ)):
+        if neg + pos != c or not np.isfinite(fac.YJ).all():
             raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H, "
                                f"{pos} positive of the Schur complement")
     return fac

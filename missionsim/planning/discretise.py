@@ -137,7 +137,8 @@ class Discretisation:
         return states, A, B
 
     def lagrangian_hessians(self, states, controls, lam_next) -> np.ndarray:
-        """Hessians (N-1, 8, 8) of lam_{k+1}' F(x_k, u_k) in (x_k, u_k) = (a, b, x, y, z, u1, u2, u3).
+        """Hessians (N-1, 8, 8) of lam_{k+1}' F(x_k, u_k) in the stage variables
+        (x_k, u_k) = (a, b, x, y, z, u1, u2, u3).
 
         ``lam_next`` (N-1, 5) holds the multiplier of each interval's end state.
         """

@@ -222,6 +222,7 @@ class DPIPPlanner:
             nu = _least_squares_multipliers(A, B, Psi, 2.0 * h * U @ R.T)
         reason, converged, it = "", False, 0
         kkt = {}
+        inertia_memory: dict = {}
         for it in range(1, self.max_iterations + 1):
             psi = X[-1, list(TERMINAL_INDEX)] - goal
             lam = _costates(A, Psi.T @ nu)
@@ -229,7 +230,8 @@ class DPIPPlanner:
             Hst[:, 5:, 5:] += 2.0 * h * R
             grad = 2.0 * h * U @ R.T
             if self.qp_solver == "banded":
-                qp, shift = self._qp_banded(disc, Hst, A, B, grad, U, bounds, psi, z)
+                qp, shift = self._qp_banded(disc, Hst, A, B, grad, U, bounds, psi, z,
+                                            inertia_memory)
             else:
                 G, Haug = riccati.augmented_system(A, B, Hst[:, :5, :5], Hst[:, :5, 5:],
                                                    Hst[:, 5:, 5:], N_TERMINAL)
@@ -366,26 +368,39 @@ class DPIPPlanner:
             return best
         return _failed(U, z, "Hessian could not be convexified"), penalty, shift
 
-    def _qp_banded(self, disc, Hst, A, B, grad, U, bounds, psi, z):
+    def _qp_banded(self, disc, Hst, A, B, grad, U, bounds, psi, z, memory):
         """The QP by :mod:`banded`; a Levenberg shift of the control Hessian only when the
         KKT matrix has the wrong inertia (not positive definite on the constraints' null
-        space), so the Newton step is kept whenever it is well defined."""
+        space), so the Newton step is kept whenever it is well defined.
+
+        When the interior point meets a wrong inertia (at barrier diagonal sig) the shift
+        is raised along 1e-3 h 4^i, but only by inertia checks at that sig (one
+        factorisation each), not by rerunning the interior point at every shift that is
+        bound to fail there; the interior point is then rerun once at the first shift
+        that passes (and raised again if it meets another wrong inertia).
+        """
         layout = self._layout(disc)
         ab = layout.hessian_band(layout.stage_blocks(
             Hst[:, list(banded.REDUCED)][:, :, list(banded.REDUCED)]))
         J = layout.constraint_rows(A, B)
         h = disc.h
+        shifts = [0.0] + [1e-3 * 4.0**i for i in range(12)]
         reason = "Hessian could not be convexified"
-        for shift in [0.0] + [1e-3 * 4.0**i for i in range(12)]:
-            kkt = _BandedKKT(layout, ab, J, shift * h)
+        i = 0
+        while i < len(shifts):
+            kkt = _BandedKKT(layout, ab, J, shifts[i] * h, memory)
             try:
-                return self._interior_point(kkt, grad, U, bounds, psi, z, h), shift * h
-            except banded.InertiaError as exc:
+                return self._interior_point(kkt, grad, U, bounds, psi, z, h), shifts[i] * h
+            except _WrongInertia as exc:
                 reason = f"Hessian could not be convexified ({exc})"
-                continue
+                i += 1
+                while i < len(shifts) and not _inertia_right(layout, ab, J, exc.sig,
+                                                             shifts[i] * h):
+                    i += 1
             except np.linalg.LinAlgError as exc:
-                return _failed(U, z, f"terminal constraints not controllable ({exc})"), shift * h
-        return _failed(U, z, reason), shift * h
+                return _failed(U, z, f"terminal constraints not controllable ({exc})"), \
+                    shifts[i] * h
+        return _failed(U, z, reason), shifts[-1] * h
 
     def _layout(self, disc) -> banded.Layout:
         key = ("layout", disc.intervals, disc.h)
@@ -521,12 +536,34 @@ class _RiccatiKKT:
         return d, nu
 
 
+class _WrongInertia(banded.InertiaError):
+    """The KKT inertia is wrong at the barrier diagonal ``sig``."""
+
+    def __init__(self, message: str, sig: np.ndarray):
+        super().__init__(message)
+        self.sig = sig
+
+
+def _inertia_right(layout, ab, J, sig, shift) -> bool:
+    """Whether the QP's KKT matrix with barrier diagonal ``sig`` + ``shift`` has the
+    inertia of a strictly convex QP."""
+    try:
+        banded.factor(layout.add_control_diagonal(ab, sig + shift), J, layout.M,
+                      check_inertia=True)
+    except banded.InertiaError:
+        return False
+    return True
+
+
 class _BandedKKT:
     """The same linear algebra in node-angle coordinates (:mod:`banded`)."""
 
-    def __init__(self, layout, ab, J, shift):
+    def __init__(self, layout, ab, J, shift, memory=None):
         self.layout, self.ab, self.J, self.shift = layout, ab, J, shift
         self._certified = None  # a barrier diagonal at which the KKT inertia was right
+        # memory (dict shared by the tries of one SQP run): which candidate certified
+        # last time, tried first next time (an ordering only; every use is checked)
+        self._memory = {} if memory is None else memory
 
     def factor(self, sig):
         """Factor with the barrier diagonal ``sig`` (M, 3).
@@ -534,9 +571,11 @@ class _BandedKKT:
         If H + sig is not positive definite the KKT inertia must be checked, but adding
         a positive semidefinite term cannot spoil a right inertia: once it holds at some
         sig_c, it holds for every sig >= sig_c. So we certify a sig_c below the current
-        sig (1 on its strongly active entries, sig > 1, zero elsewhere; else half of
-        sig; else sig itself) and skip the check while sig stays above it. Rigorous, and in an
-        interior point, where active sigma grow and inactive ones fall, rarely repeated.
+        sig and skip the check while sig stays above it. Candidates, lowest first: zero
+        (then the whole QP is certified at once), 1 on the strongly active entries
+        (sig > 1) and zero elsewhere, half of sig, sig itself. The candidate that worked
+        last (in this SQP run) is tried first. Rigorous, and in an interior point, where
+        active sigma grow and inactive ones fall, rarely repeated.
         """
         total = sig + self.shift
         ab = self.layout.add_control_diagonal(self.ab, total)
@@ -545,15 +584,23 @@ class _BandedKKT:
         fac = banded.factor(ab, self.J, M, check_inertia=False)
         if fac.kind == "cholesky" or certified:
             return fac
-        for cand in (np.where(sig > 1.0, 1.0, 0.0), 0.5 * sig, sig):
+        kinds = ["zero", "active", "half", "sig"]
+        last = self._memory.get("kind")
+        if last in kinds:
+            kinds = kinds[kinds.index(last):]
+        for kind in kinds:
+            cand = {"zero": lambda: np.zeros_like(sig),
+                    "active": lambda: np.where(sig > 1.0, 1.0, 0.0),
+                    "half": lambda: 0.5 * sig, "sig": lambda: sig}[kind]()
             try:
                 banded.factor(self.layout.add_control_diagonal(self.ab, cand + self.shift),
                               self.J, M, check_inertia=True)
-            except banded.InertiaError:
-                if cand is sig:
-                    raise
+            except banded.InertiaError as exc:
+                if kind == "sig":
+                    raise _WrongInertia(str(exc), sig) from None
                 continue
             self._certified = cand
+            self._memory["kind"] = kind
             return fac
         raise banded.InertiaError("unreachable")  # pragma: no cover
 
