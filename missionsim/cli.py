@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "missionsim.experiments.sweep",
     "missionsim.planning.commands",
     "missionsim.mission.commands",
+    "missionsim.experiments.latency",
 )
 
 #: Modules that add ``reproduce`` targets (``register_reproduce(subparsers)``).
