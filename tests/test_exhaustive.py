@@ -84,3 +84,24 @@ def test_following_the_track_swims_every_lane():
         assert on.sum() >= 5  # several fixes on the lane
         assert np.ptp(path[on, 0]) >= 50.0 - 2 * 7.0  # the lane less the cut turns
     assert np.all(np.abs(path[:, :2]) <= 25.0 + 1.0)  # cut turns stay near the area
+
+
+def test_single_lane_track_has_no_zero_length_legs_and_is_followed_to_its_end():
+    # Regression: with one lane per vehicle the lane end used to repeat, the follower's
+    # two-segment window stalled on the zero-length segment and the vehicle got stuck.
+    import numpy as np
+
+    from missionsim.search.exhaustive import ExhaustiveSpec, TrackFollower, lawnmower_waypoints
+
+    spec = ExhaustiveSpec(spacing_m=25.0)
+    start = np.array([-24.0, -10.0, -5.0])
+    wps = lawnmower_waypoints(start, 0, 10, spec, (-25.0, -25.0), (25.0, 25.0), 400.0)
+    pts = np.vstack([start, wps])
+    assert (np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9).all()
+    follower = TrackFollower(start, wps)
+    pos = start.copy()
+    rng = np.random.default_rng(0)
+    for _ in range(80):  # 7 m legs with a little position noise
+        d = follower.direction(pos + rng.uniform(-0.3, 0.3, 3), 7.0)
+        pos = pos + 7.0 * d
+    assert follower.progress_m > 0.9 * follower.length_m

@@ -77,7 +77,10 @@ def lawnmower_waypoints(start: np.ndarray, index: int, team_size: int, spec: Exh
                 p[along], p[cross] = ends[end], lanes[lane]
                 if dims == 3:
                     p[2] = depth
-                length += float(np.linalg.norm(p - prev))
+                step = float(np.linalg.norm(p - prev))
+                if step < 1e-9:
+                    continue  # already there (a single lane, swum back and forth)
+                length += step
                 points.append(p)
                 prev = p
             side = 1 - side
@@ -126,7 +129,7 @@ class TrackFollower:
             den = float(ab @ ab)
             u = 0.0 if den <= 0 else min(max(float((p - a) @ ab) / den, 0.0), 1.0)
             d = float(np.linalg.norm(a + u * ab - p))
-            if d < best_d:
+            if d <= best_d + 1e-9:  # ties (a lane swum back on itself): the later segment
                 best, best_d = self.cum[j] + u * np.sqrt(den), d
         return max(best, self.progress_m)
 
