@@ -23,16 +23,20 @@ Scratch into Optdata. The phase switches the moment an Optdata insertion first m
 fit well posed (``search.cooperative.well_posed``: count *and* conditioning).
 
 NOTE (speed): the 25 samples' positions, readings and noise are computed in one vectorised
-call at the fix (the leg is fixed until the next fix) and queued with their exact times.
-They enter the buffers *lazily but in time order*: the queue is applied up to ``t``
-whenever anything can observe or change the buffers at ``t`` (a delivery, a
-``take_packet`` or ``pending`` call, the next fix, a failure, the end of the run), so
-every buffer operation happens in the same order, with the same timestamps, as it would
-sample by sample. A protocol that listens to ``notify_new_data`` (ideal,
-event-triggered) instead gets a wake-up at every positive sample, so it is notified at
-the sample's own time. Phase checks of one batch are one batched ``well_posed`` call, and
-the cooperative updates of all vehicles at one fix are one batched ``newton_step`` call
-(``missionsim.mission.team.UpdateBatch``).
+call at the fix (the leg is fixed until the next fix) and queued, as plain lists, with
+their exact times. They enter the buffers *lazily but in time order*: the queue is
+applied up to ``t`` whenever anything can observe or change the buffers at ``t`` (a
+delivery, a ``take_packet`` or ``pending`` call, the next fix, a failure, the end of the
+run), so every buffer operation happens in the same order, with the same timestamps, as
+it would sample by sample. In the cooperative phase each row is recorded the moment it is
+made, and a sample no better than both buffers' worst rows (when full) is rejected
+without a call; in the exhaustive phase the rows are collected first, since a phase
+switch found by the batched ``well_posed`` check is recorded among them. A protocol that
+listens to ``notify_new_data`` (ideal, event-triggered) instead gets a wake-up at every
+positive sample, so it is notified at the sample's own time. The cooperative updates of
+all vehicles at one fix are one batched ``newton_step`` call
+(``missionsim.mission.team.UpdateBatch``). One SimPy timeout per vehicle per cycle (the
+fix), plus one per manoeuvre end.
 """
 
 from __future__ import annotations
