@@ -1,8 +1,10 @@
 """Median solve times on the thesis's Tables XXVIII-XXX manoeuvres, same run, same problem.
 
-Columns: DPIP's median time, its SQP iterations (``it``) beside the thesis's (``th.it``),
-its interior-point steps (``ip``), converged, final-constraint error; then IPOPT and
-FATROP times and the ratios (>1: DPIP faster) and DPIP's cost against IPOPT's.
+Columns: DPIP's median time (default banded QP solve), its SQP iterations (``it``) beside
+the thesis's (``th.it``), its interior-point steps (``ip``), converged, final-constraint
+error; DPIP with the explicit Riccati sweep (``qp_solver="riccati"``: time, SQP
+iterations); then IPOPT and FATROP times and the ratios (>1: DPIP faster) and DPIP's cost
+against IPOPT's. The load average (``os.getloadavg``) is printed before and after.
 
 DPIP beside CasADi + IPOPT and CasADi + FATROP (nlpsol built once per (N, tf), SX,
 multiple shooting on DPIP's discretisation, same first guess), and the shooting and
@@ -13,6 +15,7 @@ genetic planners if ``get_planner`` can load them. Usage: ``python benchmarks/be
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -62,13 +65,17 @@ def main(argv=None) -> int:
             except (ImportError, KeyError, TypeError) as exc:
                 print(f"# {name} planner skipped: {exc}")
     refs: dict = {}
+    print("# load average (1, 5, 15 min) before: " + ", ".join(f"{x:.2f}"
+                                                             for x in os.getloadavg()))
     header = (f"{'final [x,y,z]':22s} {'N':>3s} {'tf':>3s} | {'dpip ms':>8s} {'it':>3s} "
-              f"{'th.it':>5s} {'ip':>4s} {'conv':>4s} {'error':>7s} | {'ipopt ms':>8s} "
+              f"{'th.it':>5s} {'ip':>4s} {'conv':>4s} {'error':>7s} | {'ricc ms':>8s} "
+              f"{'it':>3s} | {'ipopt ms':>8s} "
               f"{'fatrop ms':>9s} | {'ipopt/dpip':>10s} {'fatrop/dpip':>11s} | "
               f"{'cost rel diff':>13s}")
     extra = "".join(f" | {n + ' ms':>12s}" for n in others)
     print(header + extra)
-    summary = {"dpip": [], "ipopt": [], "fatrop": []} | {n: [] for n in others}
+    summary = {"dpip": [], "dpip-riccati": [], "ipopt": [], "fatrop": []} | {
+        n: [] for n in others}
     for row in rows():
         target, nodes, tf = np.array(row["final"], float), row["nodes"], float(row["tf"])
         planner = DPIPPlanner(nodes=nodes)
@@ -78,6 +85,10 @@ def main(argv=None) -> int:
                 f"{m.iterations:3d} {row['iterations']:5d} "
                 f"{m.info.get('inner_iterations', 0):4d} "
                 f"{str(m.converged)[0]:>4s} {m.constraint_error:7.1e} |")
+        ricc = DPIPPlanner(nodes=nodes, qp_solver="riccati")
+        t_r, m_r = timed(lambda: ricc.plan(np.zeros(5), target, tf), args.repeats)  # noqa: B023
+        summary["dpip-riccati"].append(t_r)
+        line += f" {t_r * 1e3:8.1f} {m_r.iterations:3d} |"
         if refs_ok:
             U = thesis_first_guess(np.zeros(5), target, nodes - 1)
             X = Discretisation(nodes, tf).rollout(np.zeros(5), U)
@@ -101,12 +112,15 @@ def main(argv=None) -> int:
             line += f" | {t_o * 1e3:12.1f}"
         print(line, flush=True)
     print()
+    print("# load average (1, 5, 15 min) after: " + ", ".join(f"{x:.2f}"
+                                                            for x in os.getloadavg()))
     print("median over rows (ms): " + ", ".join(
         f"{k} {statistics.median(v) * 1e3:.1f}" for k, v in summary.items() if v))
     if refs_ok:
         d = statistics.median(summary["dpip"])
         print(f"ratio of medians: ipopt/dpip {statistics.median(summary['ipopt']) / d:.2f}, "
-              f"fatrop/dpip {statistics.median(summary['fatrop']) / d:.2f} (>1: DPIP faster)")
+              f"fatrop/dpip {statistics.median(summary['fatrop']) / d:.2f} (>1: DPIP faster); "
+              f"riccati/banded {statistics.median(summary['dpip-riccati']) / d:.2f}")
     return 0
 
 

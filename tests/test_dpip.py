@@ -162,6 +162,18 @@ def test_multiplier_rule_is_geometric_not_by_row():
         _use_least_squares("guess", np.zeros(5), behind[0])
 
 
+def test_riccati_qp_solver_gives_the_banded_manoeuvre():
+    """The explicit Riccati sweep (qp_solver="riccati") and the default banded DP solve
+    are the same QP's linear algebra: same SQP iterations, same optimum."""
+    target = np.array([0, 0, 0.7, 0.7, 0.0])
+    a = DPIPPlanner().plan(np.zeros(5), target, 1.0)
+    b = DPIPPlanner(qp_solver="riccati").plan(np.zeros(5), target, 1.0)
+    assert a.converged and b.converged
+    assert a.iterations == b.iterations
+    np.testing.assert_allclose(b.controls, a.controls, atol=1e-6)
+    assert b.cost == pytest.approx(a.cost, rel=1e-9)
+
+
 def test_result_is_a_valid_manoeuvre():
     m = get_planner("dpip").plan(np.zeros(5), np.array([0, 0, 0.7, 0.7, 0.0]), 1.0)
     assert m.times.shape == (25,) and m.states.shape == (25, 5) and m.controls.shape == (24, 3)
