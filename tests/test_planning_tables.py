@@ -10,26 +10,30 @@ import yaml
 from missionsim.cli import main
 from missionsim.experiments import planning_tables as pt
 
-REFERENCE = Path("/work/shared/reference/thesis_tables.yaml")
+# The shared reference sits beside the repository (as CI lays it out: ../shared).
+REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "thesis_tables.yaml"
 
 
 @pytest.mark.skipif(not REFERENCE.exists(), reason="shared thesis reference not present")
-def test_transcribed_numbers_match_the_shared_reference():
-    ref = yaml.safe_load(REFERENCE.read_text())
-    xxiv = ref["shooting"]["XXIV_combined_turn"]
-    assert [tuple(r["final_xyz"]) for r in xxiv] == [r[0] for r in pt.TABLE_XXIV]
-    assert [tuple(r["costates"]) for r in xxiv] == [r[1] for r in pt.TABLE_XXIV]
-    for row in ref["genetic"]["XXVI_population"]:
-        cells = pt.TABLE_XXVI[row["population"]]
-        for traj in ("straight", "left", "right"):
-            assert cells[traj] == (row[traj]["error"], row[traj]["time"])
-    for row in ref["genetic"]["XXVII_crossover_points"]:
-        assert pt.TABLE_XXVII[row["points"]] == (row["time_mean"], row["time_std"],
-                                                 row["error_mean"], row["error_std"])
-    dpip = [r for t in ("XXVIII_one_axis", "XXIX_two_axes", "XXX_three_axes")
-            for r in ref["dpip"][t]]
-    assert [(tuple(r["final"]), r["nodes"], r["tf"], r["iterations"], r["error"]) for r in dpip] \
-        == [row[1:] for row in pt.TABLE_DPIP]
+def test_package_copy_of_the_thesis_numbers_matches_the_shared_reference():
+    from missionsim.experiments.thesis_data import tables
+
+    ref, ours = yaml.safe_load(REFERENCE.read_text()), tables()
+    assert ours["robustness"] == ref["robustness"]
+    assert ours["dpip"] == ref["dpip"]
+    assert ours["shooting"] == ref["shooting"]
+    assert ours["genetic"]["XXVI_population"] == ref["genetic"]["XXVI_population"]
+    n = len(ref["genetic"]["XXVII_crossover_points"])
+    assert ours["genetic"]["XXVII_crossover_points"][:n] == ref["genetic"]["XXVII_crossover_points"]
+
+
+def test_tables_are_read_from_the_package_data():
+    assert len(pt.TABLE_XXIV) == 19 and pt.TABLE_XXIV[0] == ((0.3, 0.3, -0.3),
+                                                             (2.0, 1.2, -0.1, 2.1, 0.4))
+    assert pt.TABLE_XXVI[10]["straight"] == (0.8860, 25.6)
+    assert sorted(pt.TABLE_XXVII) == [1, 3, 5, 7, 10, 15]
+    assert len(pt.TABLE_DPIP) == 18 and pt.TABLE_DPIP[4][0] == "XXVIII"
+    assert pt.TABLE_DPIP[4][1:] == ((0, 0, 0, 0, 1), 25, 1, 13, 0.02)
 
 
 def test_cli_smoke_run_writes_csv_and_report(tmp_path):

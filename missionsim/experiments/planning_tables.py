@@ -24,33 +24,15 @@ import pandas as pd
 from tqdm import tqdm
 
 from missionsim import io
+from missionsim.experiments.thesis_data import tables
 
 PI2 = float(np.pi / 2)
 ORIGIN = np.zeros(5)
 
 # ----------------------------------------------------------------- the thesis's numbers
 #: Table XXIV: final [pi/2, pi/2, x, y, z] -> fsolve's multipliers [la, lb, lx, ly, lz].
-TABLE_XXIV = [
-    ((0.3, 0.3, -0.3), (2.0, 1.2, -0.1, 2.1, 0.4)),
-    ((0.4, 0.3, -0.3), (2.0, 1.2, 0.3, 1.7, 0.4)),
-    ((0.5, 0.3, -0.3), (1.9, 1.2, 0.8, 1.3, 0.3)),
-    ((0.6, 0.3, -0.3), (1.8, 1.15, 1.2, 0.9, 0.3)),
-    ((0.7, 0.3, -0.3), (1.5, 1.1, 1.6, 0.5, 0.3)),
-    ((0.8, 0.3, -0.3), (1.3, 1.0, 1.9, 0.2, 0.3)),
-    ((0.9, 0.3, -0.3), (1.1, 0.9, 2.2, -0.1, 0.3)),
-    ((0.3, 0.4, -0.3), (2.2, 1.0, -0.5, 2.9, 0.8)),
-    ((0.3, 0.5, -0.3), (2.3, 0.9, -0.8, 3.2, 1.0)),
-    ((0.3, 0.6, -0.3), (2.4, 0.8, -1.0, 3.4, 1.2)),
-    ((0.3, 0.7, -0.3), (2.5, 0.7, -1.2, 3.5, 1.3)),
-    ((0.3, 0.8, -0.3), (2.6, 0.6, -1.3, 3.5, 1.4)),
-    ((0.3, 0.9, -0.3), (2.7, 0.5, -1.4, 3.6, 1.4)),
-    ((0.3, 0.3, -0.4), (1.90, 1.37, 0.06, 1.70, -0.03)),
-    ((0.3, 0.3, -0.5), (1.81, 1.51, -0.04, 1.29, -0.44)),
-    ((0.3, 0.3, -0.6), (1.75, 1.62, -0.06, 0.95, -0.80)),
-    ((0.3, 0.3, -0.7), (1.67, 1.76, -0.07, 0.57, -1.14)),
-    ((0.3, 0.3, -0.8), (1.63, 1.88, -0.12, 0.24, -1.42)),
-    ((0.3, 0.3, -0.9), (1.59, 1.97, -0.18, -0.01, -1.66)),
-]
+TABLE_XXIV = [(tuple(r["final_xyz"]), tuple(r["costates"]))
+              for r in tables()["shooting"]["XXIV_combined_turn"]]
 
 #: Guess-rule cases of V.D.1-2 (Tables XXI-XXIII and the simple turn): name, start, final, thesis.
 GUESS_CASES = [
@@ -65,37 +47,19 @@ GUESS_CASES = [
 ]
 
 #: Table XXVI: population -> {trajectory: (error, Matlab seconds)}.
-TABLE_XXVI = {
-    10: {"straight": (0.8860, 25.6), "left": (1.7799, 33), "right": (1.6904, 29)},
-    20: {"straight": (0.3690, 87), "left": (1.3479, 70), "right": (1.1353, 96)},
-    30: {"straight": (0.1973, 117), "left": (1.1784, 146), "right": (1.0925, 148)},
-    40: {"straight": (0.1697, 231), "left": (1.000, 194), "right": (1.1740, 239)},
-}
+TABLE_XXVI = {r["population"]: {k: (r[k]["error"], r[k]["time"]) for k in ("straight", "left",
+                                                                         "right")}
+              for r in tables()["genetic"]["XXVI_population"]}
 GA_TARGETS = {"straight": (0, 0, 1, 0, 0), "left": (PI2, 0, 0.3, 0.3, 0),
               "right": (-PI2, 0, 0.3, -0.3, 0)}
 
 #: Table XXVII (population 20): points -> (time mean, time std, error mean, error std).
-TABLE_XXVII = {1: (58.9, 10.2, 0.4786, 0.2248), 3: (76.9, 20.2, 0.3529, 0.1412),
-               5: (102.8, 25, 0.2628, 0.0659), 7: (97.1, 16.4, 0.2759, 0.1293),
-               10: (85, 19.3, 0.2923, 0.1300), 15: (82.2, 20.6, 0.3817, 0.2015)}
+TABLE_XXVII = {r["points"]: (r["time_mean"], r["time_std"], r["error_mean"], r["error_std"])
+               for r in tables()["genetic"]["XXVII_crossover_points"]}
 
 #: Tables XXVIII-XXX: (table, final [a, b, x, y, z], nodes, tf, iterations, error).
-TABLE_DPIP = [
-    ("XXVIII", (0, 0, 1, 0, 0), 25, 1, 3, 0), ("XXVIII", (0, 0, -1, 0, 0), 25, 3, 5, 0.01),
-    ("XXVIII", (0, 0, 0, 1, 0), 25, 1, 4, 0), ("XXVIII", (0, 0, 0, -1, 0), 25, 1, 4, 0.04),
-    ("XXVIII", (0, 0, 0, 0, 1), 25, 1, 13, 0.02), ("XXVIII", (0, 0, 0, 0, -1), 25, 1, 13, 0.02),
-    ("XXIX", (0, 0, 0.7, 0.7, 0), 25, 1, 5, 0.03), ("XXIX", (0, 0, 0.7, 0, 0.7), 25, 1, 5, 0.02),
-    ("XXIX", (0, 0, 0, 0.7, -0.7), 25, 1, 30, 0.05),
-    ("XXIX", (0, 0, -0.7, 0, 0.7), 10, 4, 17, 0.04),
-    ("XXIX", (0, 0, -0.7, 0.7, 0), 25, 3, 9, 0.04),
-    ("XXX", (0, 0, 0.57, 0.57, 0.57), 25, 1, 7, 0.04),
-    ("XXX", (0, 0, 0.57, -0.57, 0.57), 25, 1, 6, 0.03),
-    ("XXX", (0, 0, 0.57, 0.57, -0.57), 25, 1, 7, 0.04),
-    ("XXX", (0, 0, 0.57, -0.57, -0.57), 25, 1, 10, 0.01),
-    ("XXX", (0, 0, -0.57, 0.57, 0.57), 10, 4, 21, 0.01),
-    ("XXX", (0, 0, -0.57, -0.57, 0.57), 10, 4, 21, 0.01),
-    ("XXX", (0, 0, -0.57, -0.57, -0.57), 10, 4, 21, 0.01),
-]
+TABLE_DPIP = [(name.split("_")[0], tuple(r["final"]), r["nodes"], r["tf"], r["iterations"],
+               r["error"]) for name, rows in tables()["dpip"].items() for r in rows]
 COSTATE_NAMES = ("l_alpha", "l_beta", "l_x", "l_y", "l_z")
 TABLES = ("XXIV", "GUESS", "XXVI", "XXVII", "DPIP")
 
