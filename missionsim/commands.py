@@ -66,6 +66,10 @@ def cmd_run(args) -> int:
     io.write_json(out / "summary.json", summ)
     state = "converged" if row.get("converged") else "NOT converged"
     detail = f"after {row.get('updates')} updates" if "updates" in row else ""
+    if row.get("t_converged_s") is not None:
+        detail = f"at t = {row['t_converged_s']:.0f} s ({row.get('updates')} team updates)"
+    elif row.get("reason"):
+        detail = f"({row['reason']})"
     print(f"{scenario.name}: {state} {detail}; wrote {out / 'events.parquet'} "
           f"({len(events)} rows) and {out / 'summary.json'}")
     return 0
