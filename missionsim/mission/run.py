@@ -24,8 +24,10 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> 
     (update rounds: cycles in which at least one vehicle updated), ``vehicle_updates``,
     ``bytes_on_air``, ``broadcasts``, ``receptions``, ``losses``, ``collisions``,
     ``info_age_mean_s`` (mean over updates of the mean age of the Optdata readings each
-    used), ``info_age_max_s``, ``failed_vehicles``, ``cooperative_vehicles``,
-    ``t_end_s``, ``team_size``.
+    used), ``info_age_max_s``, ``manoeuvres`` (steps planned), ``planner_failures``
+    (plans that did not converge), ``fallbacks`` (plans replaced under
+    ``mission.planner_fallback``), ``clipped_steps`` (step targets clipped into the
+    water), ``failed_vehicles``, ``cooperative_vehicles``, ``t_end_s``, ``team_size``.
     """
     if recorder is None:
         from missionsim.log import Recorder
@@ -60,6 +62,10 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> 
         "collisions": int(stats["collisions"]),
         "info_age_mean_s": sum(mon.ages) / len(mon.ages) if mon.ages else math.nan,
         "info_age_max_s": mon.max_age_s,
+        "manoeuvres": mon.manoeuvres,
+        "planner_failures": mon.planner_failures,
+        "fallbacks": mon.fallbacks,
+        "clipped_steps": mon.clipped_steps,
         "failed_vehicles": [v.id for v in ctx.vehicles if not v.alive],
         "cooperative_vehicles": sum(v.phase == COOPERATIVE for v in ctx.vehicles),
         "team_size": len(ctx.vehicles),

@@ -103,9 +103,35 @@ class MissionSpec(Spec):
     planner_options: dict[str, Any] = Field(
         default_factory=dict, description="keyword options of the planner")
     manoeuvre_speed_mps: float = Field(
-        1.0, gt=0, description="a step of length L is planned with tf = L / this speed (s)")
+        1.0, gt=0, description="a step of length L is planned with tf = L / this speed (s) "
+        "when manoeuvre_time is 'speed'")
+    manoeuvre_time: Literal["auto", "integration_time", "speed"] = Field(
+        "auto", description="how tf of a cooperative manoeuvre is chosen: 'integration_time' "
+        "= the thesis's rule (VII.E, eqs. 8.1-8.3: 1/2/3 s by where the target lies in the "
+        "start's body frame, missionsim.planning.timing); 'speed' = length / "
+        "manoeuvre_speed_mps; 'auto' = the rule for the dpip planner, speed otherwise")
+    integration_times_s: tuple[float, float, float] = Field(
+        (1.0, 2.0, 3.0), description="tf (s) of the rule's ahead / behind (eq. 8.2) / deep "
+        "behind (eq. 8.3) regions")
+    planner_fallback: Literal["straight", "hold", "fly"] = Field(
+        "straight", description="when the planner does not converge: 'straight' flies the "
+        "straight planner's manoeuvre to the same target, 'hold' keeps station until the "
+        "next fix, 'fly' flies the unconverged plan as it is (it may miss the target)")
+    keep_in_water: bool = Field(
+        True, description="clip a cooperative step's target into the pool box (scenario "
+        "pool, shrunk by water_margin_m): never above the surface or outside the walls")
+    water_margin_m: float = Field(
+        0.0, ge=0, description="distance (m) the clipped target keeps from the pool's faces")
     log_samples: bool = Field(True, description="record one 'sample' row per sample")
     log_buffers: bool = Field(True, description="record buffer_insert / buffer_evict rows")
+
+    @model_validator(mode="after")
+    def _increasing_times(self) -> MissionSpec:
+        a, b, c = self.integration_times_s
+        if not 0 < a <= b <= c:
+            raise ValueError(f"integration_times_s {self.integration_times_s} must be "
+                             "positive and non-decreasing")
+        return self
 
     @model_validator(mode="after")
     def _cycle_holds_a_broadcast(self) -> MissionSpec:

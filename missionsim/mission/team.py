@@ -15,6 +15,7 @@ import simpy
 
 from missionsim.comms.channel import Channel
 from missionsim.comms.registry import make_protocol
+from missionsim.mission.manoeuvre import uses_integration_time, water_box
 from missionsim.mission.vehicle import COOPERATIVE, Vehicle
 from missionsim.rng import RunStreams
 from missionsim.search.exhaustive import lawnmower_waypoints
@@ -38,7 +39,19 @@ class Monitor:
     ages: list[float] = field(default_factory=list)
     max_age_s: float = math.nan
     reason: str = ""
+    manoeuvres: int = 0
+    planner_failures: int = 0
+    fallbacks: int = 0
+    clipped_steps: int = 0
     _round_cycle: int = -1
+
+    def on_plan(self, plan) -> None:
+        """A step was planned (``missionsim.mission.manoeuvre.StepPlan``)."""
+        self.manoeuvres += 1
+        if not plan.primary.converged:
+            self.planner_failures += 1
+        if plan.fallback:
+            self.fallbacks += 1
 
     def on_detection(self, vehicle, t: float) -> None:
         if math.isnan(self.t_first_detection_s):
@@ -172,6 +185,11 @@ class MissionContext:
         self.channel = None
         self.protocol = None
         self._outages = self.mission.faults.outages
+        #: the water box a step's target is clipped into (None: no clipping)
+        self.water = (water_box(scenario, self.mission.water_margin_m, self.dims)
+                      if self.mission.keep_in_water else None)
+        self.integration_time_rule = uses_integration_time(self.mission, planner)
+        self.fallback_planner = _straight_planner()
 
     # -- error models (II.C), one draw per call from the vehicle's own generator ---------
     def position_error(self, rng: np.random.Generator) -> np.ndarray:
@@ -208,6 +226,12 @@ def _area(scenario) -> tuple[tuple[float, float], tuple[float, float]]:
     if low is None or high is None:
         raise ValueError("mission.exhaustive.low_m/high_m are needed when there is no pool")
     return tuple(low), tuple(high)
+
+
+def _straight_planner():
+    from missionsim.planning import get_planner
+
+    return get_planner("straight")
 
 
 def _default_planner(mission):

@@ -50,6 +50,7 @@ import simpy
 from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
 from missionsim.memory import Mylightdata, Optdata, Scratch
+from missionsim.mission.manoeuvre import clip_target, plan_step
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.search.cooperative import n_coefficients, well_posed
 from missionsim.search.exhaustive import TrackFollower
@@ -206,36 +207,49 @@ class Vehicle:
                           age_mean_s=float(ages.sum()) / n if n else math.nan,
                           age_max_s=float(ages.max()) if n else math.nan)
         ctx.monitor.on_update(self, t, ages)
+        if ctx.water is not None:
+            step, clipped = clip_target(p_bel, step, ctx.water)
+            if clipped:
+                ctx.monitor.clipped_steps += 1
+                ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
+                                  step_x=step[0], step_y=step[1], step_z=_z(step))
         length = math.sqrt(float(step.dot(step)))  # = np.linalg.norm(step), as computed
         if length <= 1e-12:
             self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
             return
-        man = self._plan(p_bel, step, length)
-        times = man.times - man.times[0]
-        disp = man.states[:, 2:2 + self.dims] - man.states[0, 2:2 + self.dims]
-        self.leg = Leg(t, p_true, p_bel, rot, ctx.current, times=times, disp=disp)
-        ctx.recorder.emit(t, self.id, "manoeuvre_start", duration_s=man.duration_s,
+        plan = self._plan(p_bel, step, length)
+        ctx.monitor.on_plan(plan)
+        man = plan.flown
+        if man is None:  # fallback "hold": station keeping until the next fix
+            self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
+            duration, method = 0.0, ""
+        else:
+            times = man.times - man.times[0]
+            disp = man.states[:, 2:2 + self.dims] - man.states[0, 2:2 + self.dims]
+            self.leg = Leg(t, p_true, p_bel, rot, ctx.current, times=times, disp=disp)
+            self._heading = float(man.states[-1, 0])
+            duration, method = man.duration_s, man.method
+        ctx.recorder.emit(t, self.id, "manoeuvre_start", duration_s=duration,
                           target_x=p_bel[0] + step[0], target_y=p_bel[1] + step[1],
-                          target_z=_z(p_bel + step), converged=bool(man.converged),
-                          method=man.method)
-        end = self.env.timeout(man.duration_s)
-        end.callbacks.append(lambda _ev: self._manoeuvre_end())
+                          target_z=_z(p_bel + step), method=method, update=self.updates,
+                          **plan.fields())
+        end = self.env.timeout(duration)
+        update = self.updates
+        end.callbacks.append(lambda _ev: self._manoeuvre_end(update))
 
     def _plan(self, p_bel, step, length):
         heading = math.atan2(step[1], step[0]) if abs(step[0]) + abs(step[1]) > 0 \
             else self._heading
         start = np.array([self._heading, 0.0, *_xyz(p_bel)])
         target = np.array([heading, 0.0, *_xyz(p_bel + step)])
-        tf = length / self.ctx.mission.manoeuvre_speed_mps
-        man = self.ctx.planner.plan(start, target, tf)
-        self._heading = float(man.states[-1, 0])
-        return man
+        return plan_step(self.ctx, start, target, length)
 
-    def _manoeuvre_end(self) -> None:
+    def _manoeuvre_end(self, update: int) -> None:
         if not self._alive:
             return
-        p = self.leg.believed(self.env.now)
-        self.ctx.recorder.emit(self.env.now, self.id, "manoeuvre_end", x=p[0], y=p[1], z=_z(p))
+        p, q = self.leg.both(self.env.now)
+        self.ctx.recorder.emit(self.env.now, self.id, "manoeuvre_end", x=p[0], y=p[1], z=_z(p),
+                               true_x=q[0], true_y=q[1], true_z=_z(q), update=update)
 
     # -- sampling -----------------------------------------------------------------------
     def _queue_samples(self, t_fix: float) -> None:

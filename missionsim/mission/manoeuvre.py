@@ -1,0 +1,101 @@
+"""One cooperative step as a manoeuvre: the water box, tf (VII.E, VIII.A), the planner's outcome.
+
+The vehicle hands a step (its believed position and the capped Newton step) to
+:func:`plan_step`, which
+
+1. clips the target into the water (``mission.keep_in_water``): the scenario's pool box,
+   shrunk by ``water_margin_m``, so no step leads above the surface (z > 0) or through a
+   wall. The clip is of the *believed* target (the vehicle knows only its belief), per
+   axis, so the direction of a clipped step changes but never points out of the water;
+2. chooses tf: the thesis's integration-time rule (eqs. 8.1-8.3,
+   :func:`missionsim.planning.timing.integration_time`) for ``manoeuvre_time:
+   integration_time`` (the default for the dpip planner via ``auto``), else the step's
+   length over ``manoeuvre_speed_mps``;
+3. plans with the mission's planner and, when the plan does not converge, applies
+   ``mission.planner_fallback``: ``straight`` (the default) flies the straight planner's
+   manoeuvre to the same target, ``hold`` keeps station until the next fix, ``fly``
+   flies the unconverged plan as it is.
+
+:class:`StepPlan` carries what is flown and the primary plan's outcome for the
+``manoeuvre_start`` row.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from missionsim.planning.base import Manoeuvre
+from missionsim.planning.timing import integration_time
+
+FALLBACK_NONE = ""
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """The outcome of planning one step.
+
+    ``flown`` is the manoeuvre the vehicle flies (None: it holds station), ``primary`` the
+    mission planner's plan, ``tf_s`` the integration time asked of it, ``fallback`` the
+    fallback applied ("" when the primary plan converged and is flown).
+    """
+
+    flown: Manoeuvre | None
+    primary: Manoeuvre
+    tf_s: float
+    fallback: str
+
+    def fields(self) -> dict:
+        """The primary plan's outcome as ``manoeuvre_start`` fields."""
+        p = self.primary
+        u3 = np.asarray(p.controls)[:, 2]
+        return {"planner": p.method, "converged": bool(p.converged),
+                "iterations": int(p.iterations),
+                "constraint_error": float(p.constraint_error), "tf_s": float(self.tf_s),
+                "planned_duration_s": p.duration_s, "min_u3_mps": float(u3.min()),
+                "fallback": self.fallback,
+                "plan_reason": "" if p.converged else p.reason}
+
+
+def water_box(scenario, margin_m: float, dims: int) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of the water a target is clipped into: the pool, shrunk by the margin."""
+    low = np.asarray(scenario.pool.low_m[:dims], float) + margin_m
+    high = np.asarray(scenario.pool.high_m[:dims], float) - margin_m
+    if np.any(low > high):
+        raise ValueError(f"mission.water_margin_m {margin_m} leaves no water in the pool")
+    return low, high
+
+
+def clip_target(p_bel: np.ndarray, step: np.ndarray, box) -> tuple[np.ndarray, bool]:
+    """The step whose target ``p_bel + step`` is clipped into ``box``; was it clipped?"""
+    target = p_bel + step
+    inside = np.minimum(np.maximum(target, box[0]), box[1])
+    if np.array_equal(inside, target):
+        return step, False
+    return inside - p_bel, True
+
+
+def uses_integration_time(mission, planner) -> bool:
+    """Is tf chosen by the thesis's rule? (``auto``: for the dpip planner only.)"""
+    mode = mission.manoeuvre_time
+    return mode == "integration_time" or (mode == "auto"
+                                          and getattr(planner, "name", "") == "dpip")
+
+
+def plan_step(ctx, start: np.ndarray, target: np.ndarray, length_m: float) -> StepPlan:
+    """Plan ``start -> target`` (states [alpha, beta, x, y, z]) with the mission's planner."""
+    mission = ctx.mission
+    if ctx.integration_time_rule:
+        tf = integration_time(start, target, times=mission.integration_times_s)
+    else:
+        tf = length_m / mission.manoeuvre_speed_mps
+    primary = ctx.planner.plan(start, target, tf)
+    if primary.converged:
+        return StepPlan(primary, primary, tf, FALLBACK_NONE)
+    rule = mission.planner_fallback
+    if rule == "straight":
+        return StepPlan(ctx.fallback_planner.plan(start, target, tf), primary, tf, rule)
+    if rule == "hold":
+        return StepPlan(None, primary, tf, rule)
+    return StepPlan(primary, primary, tf, rule)
