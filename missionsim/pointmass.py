@@ -150,10 +150,16 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
         _trace_rows(rows, runs, all_idx, 0, true, believed, val0, np.zeros_like(true),
                     src, np.full((nruns, n), np.nan))
 
+    # NOTE (speed): without a condition estimate, the sequential update keeps each run's
+    # fit up to date row by row (coop.RunningFit) instead of refitting every row per robot.
+    incremental = not need_cond and search.update_order == "sequential"
+
     def fit_of(idx):
-        return coop.fit_quadratic(points[idx], values[idx], filled[idx], search.max_condition,
-                                  coop.row_weights(values[idx], search), search.model,
-                                  need_cond)
+        return fit_rows(points[idx], values[idx], filled[idx])
+
+    def fit_rows(pts, val, fil):
+        return coop.fit_quadratic(pts, val, fil, search.max_condition,
+                                  coop.row_weights(val, search), search.model, need_cond)
 
     def store(idx, slots, true_i, bel_i, us_i):
         values[idx[:, None], slots] = read(true_i, us_i, idx)
@@ -177,16 +183,29 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
                                             slice(None))
             store(idx, (slot0 + np.arange(n)) % cap, true[idx], believed[idx], us)
         else:
+            tr, bl = true[idx], believed[idx]
+            pts, val, fil = points[idx], values[idx], filled[idx]
+            running = coop.RunningFit(pts, val, fil, coop.row_weights(val, search),
+                                      search.model) if incremental else None
             for i in range(n):
                 one = slice(i, i + 1)
-                fit = fit_of(idx)
-                step = _fallback(_steps(fit, believed[idx, one], believed[idx], search), fit,
-                                 points[idx], values[idx], filled[idx], search)
+                fit = running.fit() if running is not None else fit_rows(pts, val, fil)
+                step = _fallback(_steps(fit, bl[:, one], bl, search), fit, pts, val, fil,
+                                 search)
                 steps[:, one], conds[:, i] = step, fit.cond
-                true[idx, one], believed[idx, one] = move(
-                    true[idx, one], believed[idx, one], step, uh[:, one], up[:, one], idx, one)
-                store(idx, np.array([(slot0 + i) % cap]), true[idx, one], believed[idx, one],
-                      us[:, one])
+                tr[:, one], bl[:, one] = move(tr[:, one], bl[:, one], step, uh[:, one],
+                                              up[:, one], idx, one)
+                slot = (slot0 + i) % cap
+                val[:, slot] = read(tr[:, one], us[:, one], idx)[:, 0]
+                pts[:, slot], fil[:, slot] = bl[:, i], True
+                if running is not None and i < n - 1:  # the next update rebuilds anyway
+                    stale = running.replace(slot, pts[:, slot], val[:, slot],
+                                            _new_weight(val, slot, search))
+                    if stale.any():
+                        running.refresh(stale, pts[stale], val[stale], fil[stale],
+                                        coop.row_weights(val[stale], search))
+            true[idx], believed[idx] = tr, bl
+            points[idx], values[idx], filled[idx] = pts, val, fil
         dist = np.linalg.norm(true[idx] - src, axis=-1)
         done = (dist <= stop.radius_m).all(axis=-1)
         converged[idx[done]] = True
@@ -205,6 +224,11 @@ def _steps(fit, centers, team, search):
     if search.formation_radius_m is not None:
         return coop.formation_steps(fit, centers, team, search)[0]
     return coop.steps_for_centers(fit, centers, search)[0]
+
+
+def _new_weight(values, slot, search):
+    w = coop.row_weights(values, search, of=values[:, slot: slot + 1])
+    return None if w is None else w[:, 0]
 
 
 def _latest(values, k, n, cap):

@@ -223,14 +223,32 @@ def steps_for_centers(fit: Fit, centers: np.ndarray, spec: SearchSpec
     """
     grad = fit.grad[:, None, :] + np.einsum("bij,bkj->bki", fit.hess,
                                             centers - fit.origin[:, None, :])
-    hess, repaired = repair_hessian(fit.hess, spec.hessian_repair, spec.repair_tol)
     if spec.method == "trust_region":
+        _, repaired = repair_hessian(fit.hess, spec.hessian_repair, spec.repair_tol)
         step = _trust_region(fit.hess, grad, spec.max_step_m, spec.repair_tol)
     else:
-        step = _safe_solve(hess, grad)
+        step, repaired = repaired_newton(fit.hess, grad, spec.hessian_repair, spec.repair_tol)
         if spec.hessian_repair == "gradient":
             step = np.where(repaired[:, None, None], -_unit(grad) * spec.max_step_m, step)
     return cap_step(step, spec.max_step_m), repaired
+
+
+def repaired_newton(hess: np.ndarray, grad: np.ndarray, kind: str, tol: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``-H_r^-1 g`` (B, K, D) with ``H_r`` the repair of H (``repair_hessian``); (step, repaired).
+
+    NOTE (speed): for D = 2, 3 and the eigenvalue repairs (flip, clip, shift) the step
+    comes from closed-form eigenvalues (``_repaired_closed_form``) instead of a batched
+    ``eigh``, a reconstruction and a solve; a member whose eigenvalues all reach ``tol``
+    gets the plain Newton step either way. Same result as ``repair_hessian`` + solve, to
+    rounding. ``gradient`` (and D > 3) keep the general path.
+    """
+    if hess.shape[-1] in (2, 3) and kind in ("flip", "clip", "shift"):
+        step, repaired = _repaired_closed_form(hess, grad, kind, tol)
+    else:
+        fixed, repaired = repair_hessian(hess, kind, tol)
+        step = _safe_solve(fixed, grad)
+    return np.where(np.isfinite(step), step, 0.0), repaired
 
 
 def formation_steps(fit: Fit, centers: np.ndarray, team: np.ndarray, spec: SearchSpec
@@ -299,11 +317,16 @@ def _trust_region(hess, grad, radius, tol):
     return -np.einsum("bij,bkj->bki", vec, gt / (lam + mu[..., None]))
 
 
-def row_weights(values: np.ndarray, spec: SearchSpec) -> np.ndarray | None:
-    """The least-squares weights ``spec.weighting`` asks for (None: unweighted)."""
+def row_weights(values: np.ndarray, spec: SearchSpec, of: np.ndarray | None = None
+                ) -> np.ndarray | None:
+    """The least-squares weights ``spec.weighting`` asks for (None: unweighted).
+
+    ``of`` (B, K): weights of these values only, relative to the rows ``values`` (B, M).
+    """
     if spec.weighting == "relative":
         mag = np.abs(values)
-        return 1.0 / np.maximum(mag, 1e-12 * np.maximum(mag.max(axis=-1, keepdims=True), 1e-300))
+        floor = 1e-12 * np.maximum(mag.max(axis=-1, keepdims=True), 1e-300)
+        return 1.0 / np.maximum(mag if of is None else np.abs(of), floor)
     return None
 
 
@@ -341,3 +364,203 @@ def newton_step(points: np.ndarray, values: np.ndarray, center: np.ndarray,
         step = np.where(use[:, None], -_unit(grad) * spec.max_step_m, step)
         status = np.where(use, FALLBACK_GRADIENT, status)
     return StepResult(step, status.astype(int), fit.cond, fit.count, repaired & ok)
+
+
+class RunningFit:
+    """The least-squares quadratic of eq. 2.5, kept up to date one replaced reading at a time.
+
+    In the sequential update (II.A) each robot's move replaces one row of the fit's
+    readings, so rebuilding the normal equations from every row for each robot is wasted
+    work. This keeps, per batch member, the inverse of the Jacobi-scaled, ridge-regularised
+    normal matrix of ``fit_quadratic`` and its right-hand side, and replaces a row by two
+    Sherman-Morrison updates (add the new row, then remove the old one): O(P^2) instead of
+    O(M P^2) plus a P x P solve.
+
+    Decisions (numerics):
+    - The frame (centroid and spread of the readings; the Jacobi column scales; the
+      ``1e-12`` ridge) is fixed when the fit is (re)built, not moved with every reading.
+      The least-squares quadratic does not depend on the frame; only the rounding and
+      the ridge's tiny pull do. Callers rebuild once per update (the team moves at most
+      ``max_step_m`` meanwhile, so the fixed frame stays well scaled).
+    - Updating an ill-conditioned inverse loses accuracy (the rounding is amplified by the
+      condition number, and with ``cond > ~1e10`` the ridge decides the answer). A member
+      is reported *stale* when the downdate's denominator ``1 - v' G^-1 v`` is below
+      ``stale_tol`` or the largest diagonal element of the scaled inverse (within a
+      factor P^2 of its condition number, as the scaled matrix has a unit diagonal)
+      exceeds ``max_inverse_diag``; the caller then rebuilds it from its readings
+      (``refresh``), which is exactly ``fit_quadratic``'s fit in the readings' own frame.
+      So ill-conditioned fits are always refitted from scratch, well-conditioned ones are
+      updated to within ~1e-10 relative.
+    - No condition estimate (``Fit.cond`` is NaN): well-posedness is judged by the count,
+      as in ``fit_quadratic(..., condition=False)``; use it with the ``min_norm`` fallback.
+    """
+
+    stale_tol = 1e-6
+    max_inverse_diag = 1e5
+
+    def __init__(self, points, values, mask, weights=None, model: str = "full"):
+        self.model = model
+        self.dims = np.asarray(points).shape[-1]
+        for name, value in self._build(points, values, mask, weights).items():
+            setattr(self, name, value)
+
+    def _build(self, points, values, mask, weights):
+        points = np.asarray(points, float)
+        values = np.asarray(values, float)
+        mask = np.asarray(mask, bool) & np.isfinite(values) & np.isfinite(points).all(-1)
+        values = np.where(mask, values, 0.0)
+        rel, origin, scale, w, count = _scaled_relative(np.where(mask[..., None], points, 0.0),
+                                                        mask)
+        if weights is not None:
+            w = w * np.where(mask, weights, 0.0)
+        dw = design_matrix(rel, self.model) * w[..., None]
+        gram = np.matmul(dw.transpose(0, 2, 1), dw)
+        diag = np.sqrt(np.maximum(np.einsum("bii->bi", gram), 1e-300))
+        p = gram.shape[-1]
+        gram_s = gram / diag[:, :, None] / diag[:, None, :] + 1e-12 * np.eye(p)
+        rows = dw / diag[:, None, :]
+        wv = values * w
+        return {"origin": origin, "scale": scale, "diag": diag, "rows": rows, "wv": wv,
+                "used": mask.copy(), "inv": np.linalg.inv(gram_s),
+                "rhs": np.einsum("bmp,bm->bp", rows, wv)}
+
+    def refresh(self, members, points, values, mask, weights=None) -> None:
+        """Rebuild ``members`` (bool (B,) or indices) from their current readings."""
+        for name, value in self._build(points, values, mask, weights).items():
+            getattr(self, name)[members] = value
+
+    def replace(self, slot: int, point, value, weight=None) -> np.ndarray:
+        """Put the reading (``point`` (B, D), ``value`` (B,)) in row ``slot``; (B,) stale."""
+        ok = np.isfinite(value) & np.isfinite(point).all(-1)
+        w = ok.astype(float) if weight is None else np.where(ok, weight, 0.0)
+        rel = (np.where(ok[:, None], point, 0.0) - self.origin) / self.scale[:, None]
+        u = design_matrix(rel[:, None, :], self.model)[:, 0] * w[:, None] / self.diag
+        uv = np.where(ok, value, 0.0) * w
+        v, vv = self.rows[:, slot], self.wv[:, slot]
+        inv = self.inv
+        gu = np.einsum("bpq,bq->bp", inv, u)  # add u: G1^-1 = G^-1 - gu gu' / (1 + u' gu)
+        gu_s = gu / (1.0 + np.einsum("bp,bp->b", u, gu))[:, None]
+        gv = np.einsum("bpq,bq->bp", inv, v)
+        gv -= gu * np.einsum("bp,bp->b", gu_s, v)[:, None]  # G1^-1 v
+        den = 1.0 - np.einsum("bp,bp->b", v, gv)  # remove v: + gv gv' / (1 - v' gv)
+        gv_s = gv / np.where(den > 0, den, 1.0)[:, None]
+        inv -= np.matmul(np.stack([gu, -gv], axis=-1), np.stack([gu_s, gv_s], axis=1))
+        self.rhs += u * uv[:, None] - v * vv[:, None]
+        self.rows[:, slot], self.wv[:, slot], self.used[:, slot] = u, uv, ok
+        worst = np.einsum("bii->bi", inv).max(axis=-1)
+        return ~((den >= self.stale_tol) & (worst <= self.max_inverse_diag))
+
+    def fit(self) -> Fit:
+        """The current fit, as ``fit_quadratic(..., condition=False)`` would give it."""
+        coef = np.einsum("bpq,bq->bp", self.inv, self.rhs) / self.diag
+        grad, hess = coefficients_to_model(coef, self.dims, self.model)
+        count = self.used.sum(-1)
+        ok = (count >= n_coefficients(self.dims, self.model)) & np.isfinite(coef).all(-1)
+        return Fit(self.origin, coef[:, 0], grad / self.scale[:, None],
+                   hess / (self.scale**2)[:, None, None], np.full(len(coef), np.nan),
+                   count, ok)
+
+
+def _repair_function(kind, lam_min, tol):
+    """The map of an eigenvalue under each repair of ``repair_hessian``."""
+    if kind == "flip":
+        return lambda lam: np.maximum(np.abs(lam), tol)
+    if kind == "clip":
+        return lambda lam: np.maximum(lam, tol)
+    if kind == "shift":
+        return lambda lam: lam + np.maximum(tol - lam_min, 0.0)
+    raise ValueError(f"unknown Hessian repair {kind!r}")
+
+
+def sym_eigvals_closed_form(hess: np.ndarray) -> np.ndarray:
+    """Eigenvalues (B, D), ascending, of symmetric 2x2 or 3x3 matrices (B, D, D).
+
+    2x2: the quadratic formula; 3x3: the trigonometric solution of the characteristic
+    cubic (Smith, 1961), accurate to rounding for separated eigenvalues and to ~1e-8 of
+    the spread for a nearly repeated pair (the arccos near +-1).
+    """
+    if hess.shape[-1] == 2:
+        a, b, d = hess[:, 0, 0], hess[:, 0, 1], hess[:, 1, 1]
+        mid, rad = 0.5 * (a + d), np.hypot(0.5 * (a - d), b)
+        return np.stack([mid - rad, mid + rad], axis=-1)
+    a, b, c = hess[:, 0, 0], hess[:, 0, 1], hess[:, 0, 2]
+    d, e, f = hess[:, 1, 1], hess[:, 1, 2], hess[:, 2, 2]
+    q = (a + d + f) / 3.0
+    aq, dq, fq = a - q, d - q, f - q
+    p = np.sqrt((aq * aq + dq * dq + fq * fq + 2.0 * (b * b + c * c + e * e)) / 6.0)
+    ps = np.where(p > 0, p, 1.0)
+    det = (aq * (dq * fq - e * e) - b * (b * fq - e * c) + c * (b * e - dq * c)) / ps**3
+    phi = np.arccos(np.clip(0.5 * det, -1.0, 1.0)) / 3.0
+    hi = q + 2.0 * p * np.cos(phi)
+    lo = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return np.stack([lo, 3.0 * q - hi - lo, hi], axis=-1)
+
+
+def _cross(a, b):
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=-1)
+
+
+def _isolated_eigvec(hess, lam):
+    """Unit eigenvector (B, 3) for the eigenvalue ``lam`` (B,): the longest cross product
+    of two rows of ``H - lam I`` (accurate when ``lam`` is separated from the others)."""
+    m = hess - lam[:, None, None] * np.eye(3)
+    best = _cross(m[:, 0], m[:, 1])
+    size = np.einsum("bj,bj->b", best, best)
+    for i, j in ((0, 2), (1, 2)):
+        cand = _cross(m[:, i], m[:, j])
+        csize = np.einsum("bj,bj->b", cand, cand)
+        longer = csize > size
+        best = np.where(longer[:, None], cand, best)
+        size = np.where(longer, csize, size)
+    unit = np.zeros_like(best)
+    unit[:, 0] = 1.0  # H = lam I: any unit vector is an eigenvector
+    good = size > 0
+    return np.where(good[:, None], best / np.sqrt(np.where(good, size, 1.0))[:, None], unit)
+
+
+def _repaired_closed_form(hess, grad, kind, tol):
+    """``-f(H)^-1 g`` (B, K, D) for the repair ``f`` of each eigenvalue, without ``eigh``;
+    returns (step, repaired) with repaired = (min eigenvalue < tol), as ``repair_hessian``.
+
+    NOTE (speed): most of the thesis's fits need the repair (in Tables I-XX ~85 % of the
+    corner's Hessians are indefinite), and a batched 3x3 ``eigh`` costs more than the
+    whole rest of the step. With h = 1/f on H's eigenvalues (f = identity when no
+    eigenvalue is below tol, i.e. the plain Newton step): for 2x2,
+    ``h(H) = h(l1) I + h[l1, l2] (H - l1 I)`` (Newton's interpolation form, h[., .] the
+    divided difference) needs no eigenvectors. For 3x3 the eigenvector v of the most
+    separated eigenvalue comes from cross products, and the other two are handled in
+    v's orthogonal complement Q the same way:
+    ``h(H) = h(l_iso) v v' + Q (h(l_lo) I + h[l_lo, l_hi] (H - l_lo I)) Q``.
+    Every repair maps eigenvalues continuously (Lipschitz), so the divided difference
+    stays bounded as a pair merges, and the pair's own eigenvectors are never needed.
+    Same step as ``repair_hessian`` then a solve, to rounding (tested).
+    """
+    lam = sym_eigvals_closed_form(hess)
+    repaired = lam[:, 0] < tol
+    f = _repair_function(kind, lam[:, :1], tol)(lam)
+    f = np.where(repaired[:, None], f, lam)
+    with np.errstate(divide="ignore"):
+        h = 1.0 / f
+
+    def newton2(lo, hi, h_lo, h_hi, vec):
+        gap = hi - lo
+        dd = np.where(gap > 0, (h_hi - h_lo) / np.where(gap > 0, gap, 1.0), 0.0)
+        hv = np.einsum("bij,bkj->bki", hess, vec) - lo[:, None, None] * vec
+        return h_lo[:, None, None] * vec + dd[:, None, None] * hv
+
+    if hess.shape[-1] == 2:
+        return -newton2(lam[:, 0], lam[:, 1], h[:, 0], h[:, 1], grad), repaired
+    top = (lam[:, 2] - lam[:, 1]) >= (lam[:, 1] - lam[:, 0])  # l3 is the most separated
+    iso = np.where(top, lam[:, 2], lam[:, 0])
+    lo, hi = np.where(top, lam[:, 0], lam[:, 1]), np.where(top, lam[:, 1], lam[:, 2])
+    h_iso = np.where(top, h[:, 2], h[:, 0])
+    h_lo, h_hi = np.where(top, h[:, 0], h[:, 1]), np.where(top, h[:, 1], h[:, 2])
+    v = _isolated_eigvec(hess, iso)[:, None, :]  # (B, 1, 3)
+
+    def perp(x):
+        return x - v * np.einsum("bj,bkj->bk", v[:, 0], x)[..., None]
+
+    along = grad - perp(grad)
+    step = -(h_iso[:, None, None] * along + perp(newton2(lo, hi, h_lo, h_hi, perp(grad))))
+    return step, repaired
