@@ -163,15 +163,20 @@ def test_multiplier_rule_is_geometric_not_by_row():
 
 
 def test_riccati_qp_solver_gives_the_banded_manoeuvre():
-    """The explicit Riccati sweep (qp_solver="riccati") and the default banded DP solve
-    are the same QP's linear algebra: same SQP iterations, same optimum."""
+    """The explicit Riccati sweep (qp_solver="riccati") and the banded DP solve are the
+    same interior point's linear algebra: same SQP iterations, same optimum. The default
+    (active-set QPs where they verify) reaches the same optimum."""
     target = np.array([0, 0, 0.7, 0.7, 0.0])
-    a = DPIPPlanner().plan(np.zeros(5), target, 1.0)
+    a = DPIPPlanner(active_set_tries=0).plan(np.zeros(5), target, 1.0)
     b = DPIPPlanner(qp_solver="riccati").plan(np.zeros(5), target, 1.0)
-    assert a.converged and b.converged
+    c = DPIPPlanner().plan(np.zeros(5), target, 1.0)
+    assert a.converged and b.converged and c.converged
     assert a.iterations == b.iterations
+    assert c.iterations <= a.iterations
     np.testing.assert_allclose(b.controls, a.controls, atol=1e-6)
     assert b.cost == pytest.approx(a.cost, rel=1e-9)
+    np.testing.assert_allclose(c.controls, a.controls, atol=1e-4)
+    assert c.cost == pytest.approx(a.cost, rel=1e-8)
 
 
 def test_result_is_a_valid_manoeuvre():
@@ -295,3 +300,52 @@ def test_block_inertia_count_matches_dense_eigenvalues(seed):
     for off in range(banded.BAND + 1):
         ab[banded.BAND - off, off:] = np.diag(H, off)
     assert banded.negative_eigenvalues(ab, M) == int(np.sum(np.linalg.eigvalsh(H) <= 0))
+
+
+def _bounded_qp(seed=3):
+    """A convex SQP-like QP whose solution has some u3 bounds active and some not."""
+    from missionsim.planning import banded
+    from missionsim.planning.dpip import _Bounds
+
+    disc, A, B, H, b, psi = _sqp_qp(seed, shift=1.0)
+    rng = np.random.default_rng(seed)
+    U = thesis_first_guess(np.zeros(5), np.array([0, 0, .7, .7, 0.]), 24)
+    U[:, 2] = 0.011 + 0.5 * rng.random(24)
+    b[:, 2] = 0.5 * rng.normal(size=24) + 0.3       # pushes about half the u3 down
+    layout = banded.Layout(24, disc.h)
+    red = list(banded.REDUCED)
+    ab = layout.hessian_band(layout.stage_blocks(H[:, red][:, :, red]))
+    J = layout.constraint_rows(A, B)
+    lo, hi = np.array([-np.inf, -np.inf, 0.01]), np.full(3, np.inf)
+    return disc, layout, ab, J, b, U, _Bounds.of(lo, hi, 24), 0.1 * psi
+
+
+def test_active_set_qp_equals_the_interior_point_solution():
+    from missionsim.planning.dpip import _active_set_qp, _BandedKKT
+
+    disc, layout, ab, J, g, U, bounds, psi = _bounded_qp()
+    mu_t = 0.1 * 1e-8 * disc.h
+    ip = DPIPPlanner()._interior_point(_BandedKKT(layout, ab, J, 0.0), g, U, bounds, psi,
+                                       None, disc.h)
+    assert ip.ok and 0 < ip.active.sum() < bounds.size
+    for guess in (None, ip.active, ~ip.active):          # cold, right and wrong guesses
+        qp = _active_set_qp(layout, ab, J, g, U, bounds, psi, None, guess, mu_t, 20)
+        assert qp is not None and qp.ok
+        np.testing.assert_array_equal(qp.active, ip.active)
+        np.testing.assert_allclose(qp.d, ip.d, atol=1e-7)
+        np.testing.assert_allclose(qp.nu, ip.nu, atol=1e-7)
+        np.testing.assert_allclose(qp.z[qp.active], ip.z[ip.active], rtol=1e-5)
+        assert (bounds.slack(U + qp.d) > 0).all()
+
+
+def test_active_set_qp_gives_up_rather_than_return_an_unverified_guess():
+    from missionsim.planning.dpip import _active_set_qp
+
+    disc, layout, ab, J, g, U, bounds, psi = _bounded_qp()
+    # one try from the empty working set: the equality QP violates bounds -> no answer
+    assert _active_set_qp(layout, ab, J, g, U, bounds, psi, None, None, 1e-11, 1) is None
+    # a Hessian that is not convex on J's null space: never accepted, whatever the guess
+    bad = ab.copy()
+    bad[-1] -= 50.0
+    full = np.ones(bounds.size, bool)
+    assert _active_set_qp(layout, bad, J, g, U, bounds, psi, None, full, 1e-11, 5) is None

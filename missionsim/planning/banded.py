@@ -35,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 BAND = 5            # upper bandwidth of H in the ordering v_0, v_1, ...
 REDUCED = (0, 1, 5, 6, 7)   # (alpha, beta, u1, u2, u3) in a stage's (x, u) Hessian
@@ -248,3 +248,22 @@ def solve(fac: Factor, g: np.ndarray, psi: np.ndarray):
     nu = _schur_inverse(fac) @ (psi - fac.J @ yg)
     v = -yg - fac.YJ @ nu
     return v, nu
+
+
+def fix_variables(ab: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """H's band with the rows and columns ``cols`` replaced by the identity's: the
+    Hessian of the QP in which the variables ``cols`` are held at given values (they are
+    then moved to the right-hand side, see ``dpip._FixedKKT``)."""
+    out = ab.copy()
+    n = ab.shape[1]
+    for off in range(1, BAND + 1):
+        out[BAND - off, cols] = 0.0                 # H[j - off, j]
+        right = cols + off
+        out[BAND - off, right[right < n]] = 0.0     # H[j, j + off]
+    out[BAND, cols] = 1.0
+    return out
+
+
+def matvec(ab: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """H x for H in upper band storage (BLAS dsbmv)."""
+    return blas.dsbmv(BAND, 1.0, ab, x, lower=0)

@@ -92,6 +92,7 @@ class _QPResult:
     reason: str = ""
     kkt: object = None        # the linear algebra and last factor, for a correction step
     factor: object = None
+    active: np.ndarray | None = None   # bound entries held active at the solution
 
 
 def _failed(U, z, reason: str) -> _QPResult:
@@ -120,6 +121,10 @@ class _Bounds:
     @property
     def size(self) -> int:
         return len(self.idx)
+
+    @property
+    def u3_only(self) -> bool:
+        return bool((self.idx % 3 == 2).all())
 
     def slack(self, U) -> np.ndarray:
         return self.sgn * (U.ravel()[self.idx] - self.c)
@@ -164,6 +169,7 @@ class DPIPPlanner:
     max_step: float = float("inf")
     qp_solver: str = "banded"
     second_order_correction: bool = True
+    active_set_tries: int = 4
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -215,7 +221,7 @@ class DPIPPlanner:
         bounds = _Bounds.of(lo, hi, disc.intervals)
         z = None
         rho = 1.0
-        inner_total, backtracks, regularised, corrections = 0, 0, 0, 0
+        inner_total, backtracks, regularised, corrections, shortcuts = 0, 0, 0, 0, 0
         history: list[dict] = []
         X, A, B = disc.jacobians(start, U)
         if _use_least_squares(self.multiplier_guess, start, target):
@@ -223,6 +229,7 @@ class DPIPPlanner:
         reason, converged, it = "", False, 0
         kkt = {}
         inertia_memory: dict = {}
+        active = None
         for it in range(1, self.max_iterations + 1):
             psi = X[-1, list(TERMINAL_INDEX)] - goal
             lam = _costates(A, Psi.T @ nu)
@@ -231,7 +238,7 @@ class DPIPPlanner:
             grad = 2.0 * h * U @ R.T
             if self.qp_solver == "banded":
                 qp, shift = self._qp_banded(disc, Hst, A, B, grad, U, bounds, psi, z,
-                                            inertia_memory)
+                                            inertia_memory, active)
             else:
                 G, Haug = riccati.augmented_system(A, B, Hst[:, :5, :5], Hst[:, :5, 5:],
                                                    Hst[:, 5:, 5:], N_TERMINAL)
@@ -239,6 +246,7 @@ class DPIPPlanner:
                                               penalty)
             regularised += shift > 0
             inner_total += qp.iterations
+            shortcuts += qp.reason == "active set"
             if not qp.ok:
                 reason = f"QP subproblem failed at SQP iteration {it}: {qp.reason}"
                 break
@@ -266,6 +274,7 @@ class DPIPPlanner:
                 reason = f"line search failed at SQP iteration {it}"
                 break
             U = U_new
+            active = qp.active
             nu = nu + step * (qp.nu - nu)
             z = qp.z if z is None else z + step * (qp.z - z)
             X, A, B = disc.jacobians(start, U)
@@ -285,7 +294,7 @@ class DPIPPlanner:
             reason = (f"iteration limit {self.max_iterations} reached: KKT error "
                       f"{max(kkt.values()) if kkt else float('nan'):.2e}")
         info = {"inner_iterations": inner_total, "backtracks": backtracks,
-                "second_order_corrections": corrections,
+                "second_order_corrections": corrections, "active_set_qps": shortcuts,
                 "regularised_iterations": int(regularised), "nu": nu.tolist(),
                 "kkt": {k: float(v) for k, v in kkt.items()}, "merit_rho": rho,
                 "terminal_penalty": penalty, "history": history}
@@ -368,7 +377,7 @@ class DPIPPlanner:
             return best
         return _failed(U, z, "Hessian could not be convexified"), penalty, shift
 
-    def _qp_banded(self, disc, Hst, A, B, grad, U, bounds, psi, z, memory):
+    def _qp_banded(self, disc, Hst, A, B, grad, U, bounds, psi, z, memory, guess=None):
         """The QP by :mod:`banded`; a Levenberg shift of the control Hessian only when the
         KKT matrix has the wrong inertia (not positive definite on the constraints' null
         space), so the Newton step is kept whenever it is well defined.
@@ -384,6 +393,11 @@ class DPIPPlanner:
             Hst[:, list(banded.REDUCED)][:, :, list(banded.REDUCED)]))
         J = layout.constraint_rows(A, B)
         h = disc.h
+        if self.active_set_tries > 0:
+            qp = _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess,
+                                0.1 * self.constraint_tol * disc.h, self.active_set_tries)
+            if qp is not None:
+                return qp, 0.0
         shifts = [0.0] + [1e-3 * 4.0**i for i in range(12)]
         reason = "Hessian could not be convexified"
         i = 0
@@ -452,7 +466,7 @@ class DPIPPlanner:
             residual *= 1.0 - alpha
             mu = float(s @ z) / n_in
             if residual <= 1e-12 and mu <= 2.0 * mu_target:
-                return _QPResult(d.reshape(U.shape), nu, z, it, True, "", kkt, fac)
+                return _QPResult(d.reshape(U.shape), nu, z, it, True, "", kkt, fac, z > s)
             if not np.isfinite(d).all() or float(np.abs(nu).max()) > 1e12:
                 return _QPResult(d.reshape(U.shape), nu, z, it, False,
                                  "interior-point iterates diverged (infeasible QP: target "
@@ -502,6 +516,109 @@ def _interior(U, lo, hi) -> np.ndarray:
     margin = np.where(np.isfinite(width), np.minimum(0.01 * np.where(np.isfinite(width),
                                                                     width, 0.0), 1e-3), 1e-3)
     return np.clip(U, lo + margin, hi - margin)
+
+
+def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
+                   tries) -> _QPResult | None:
+    """The QP's solution by guessing which bounds are active and verifying the guess.
+
+    Hold the bound entries of the working set W at their bounds (plus a central-path
+    slack mu_target / z_i ~ 1e-9, the slack the interior point itself stops at, so the
+    iterate stays strictly interior), drop the others, and solve the equality-
+    constrained QP (one factorisation, no barrier). The result is the QP's solution
+    (a KKT point with strict complementarity and the second-order sufficient
+    condition) when (i) the KKT matrix of the equality QP has the inertia of a strictly
+    convex QP (checked, ``banded.factor``), (ii) every bound outside W is strictly
+    satisfied and (iii) every multiplier of W is positive. If (ii) or (iii) fails, W
+    is updated (violated bounds in, negative multipliers out: block principal
+    pivoting) and the solve repeated, at most ``tries`` factorisations; then None and
+    the caller runs the interior point. W starts from the previous QP's active set
+    (empty at the first SQP iteration: then try 1 is the plain equality QP). Exact up to
+    the 1e-9 slack, not a heuristic: a guess that fails a check is never used.
+    Only for bounds on u3 (whose node-angle variable is the control itself).
+    """
+    if bounds.size and not bounds.u3_only:
+        return None
+    try:  # (0) the whole QP convex on J's null space: a KKT point is its minimiser
+        banded.factor(ab, J, layout.M, check_inertia=True)
+    except (banded.InertiaError, np.linalg.LinAlgError):
+        return None
+    slack0 = bounds.slack(U)
+    work = np.zeros(bounds.size, bool) if guess is None else guess.copy()
+    z_prev = np.zeros(bounds.size) if z is None else z
+    for _ in range(tries):
+        cols = bounds.idx[work]
+        if np.unique(cols).size < cols.size:
+            return None
+        z_w = z_prev[work]
+        delta = np.clip(mu_target / np.where(z_w > 0, z_w, mu_target), 1e-13, 1e-6)
+        kkt = _FixedKKT(layout, ab, J, cols)
+        try:
+            fac = banded.factor(kkt.ab_fixed, kkt.J_fixed, layout.M, check_inertia=True)
+        except banded.InertiaError:
+            return None
+        try:
+            for _refine in range(2):   # the second solve: slack from the new multipliers
+                values = bounds.sgn[work] * (delta - slack0[work])
+                d, nu, r = kkt.solve_with_residual(fac, grad, psi, values)
+                z_w = bounds.sgn[work] * r
+                if not (z_w > 0).all():
+                    break
+                delta = np.clip(mu_target / z_w, 1e-13, 1e-6)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.isfinite(d).all():
+            return None
+        s_new = bounds.slack(U + d)
+        violated = ~work & (s_new <= 0.0)
+        dropped = np.zeros(bounds.size, bool)
+        dropped[np.flatnonzero(work)] = z_w <= 0.0
+        if not violated.any() and not dropped.any():
+            # inactive bounds: the interior point's central-path duals mu / s (a warm
+            # start for a later interior point, ~1e-10; zero would change its path)
+            z_full = mu_target / np.maximum(s_new, 1e-300)
+            z_full[work] = z_w
+            return _QPResult(d, nu, z_full, 1, True, "active set", kkt, fac, work)
+        work = (work & ~dropped) | violated
+    return None
+
+
+class _FixedKKT:
+    """The QP's linear algebra with the node-angle variables ``cols`` held at given
+    values (:func:`banded.fix_variables`): their rows of the KKT system become
+    v_j = value, and their columns move to the right-hand side."""
+
+    def __init__(self, layout, ab, J, cols):
+        self.layout, self.ab, self.J, self.cols = layout, ab, J, cols
+        self.ab_fixed = banded.fix_variables(ab, cols)
+        self.J_fixed = J.copy()
+        self.J_fixed[:, cols] = 0.0
+
+    def _rhs(self, b, psi, values):
+        g = self.layout.gradient(b)
+        if values is not None and self.cols.size:
+            c = np.zeros(g.size)
+            c[self.cols] = values
+            g = g + banded.matvec(self.ab, c)
+            psi = psi + self.J @ c
+            g[self.cols] = -values
+        else:
+            g[self.cols] = 0.0
+        return g, psi
+
+    def solve(self, fac, b, psi, values=None):
+        """du and nu; the fixed variables at ``values`` (zero by default: a correction)."""
+        g, psi = self._rhs(b, psi, values)
+        v, nu = banded.solve(fac, g, psi)
+        return self.layout.controls(v), nu
+
+    def solve_with_residual(self, fac, b, psi, values):
+        """du, nu and, at the fixed variables, the stationarity residual of the full
+        QP, (H v + g + J' nu)_j: the bounds' multipliers (times their sign)."""
+        g, psi_fixed = self._rhs(b, psi, values)
+        v, nu = banded.solve(fac, g, psi_fixed)
+        full = banded.matvec(self.ab, v) + self.layout.gradient(b) + self.J.T @ nu
+        return self.layout.controls(v), nu, full[self.cols]
 
 
 def _newton(kkt, fac, g, sig_d, d, s, z, sig, idx, sgn, target, psi, bounds):
