@@ -329,7 +329,7 @@ def test_active_set_qp_equals_the_interior_point_solution():
                                        None, disc.h)
     assert ip.ok and 0 < ip.active.sum() < bounds.size
     for guess in (None, ip.active, ~ip.active):          # cold, right and wrong guesses
-        qp = _active_set_qp(layout, ab, J, g, U, bounds, psi, None, guess, mu_t, 20)
+        qp, _ = _active_set_qp(layout, ab, J, g, U, bounds, psi, None, guess, mu_t, 20)
         assert qp is not None and qp.ok
         np.testing.assert_array_equal(qp.active, ip.active)
         np.testing.assert_allclose(qp.d, ip.d, atol=1e-7)
@@ -343,9 +343,9 @@ def test_active_set_qp_gives_up_rather_than_return_an_unverified_guess():
 
     disc, layout, ab, J, g, U, bounds, psi = _bounded_qp()
     # one try from the empty working set: the equality QP violates bounds -> no answer
-    assert _active_set_qp(layout, ab, J, g, U, bounds, psi, None, None, 1e-11, 1) is None
+    assert _active_set_qp(layout, ab, J, g, U, bounds, psi, None, None, 1e-11, 1)[0] is None
     # a Hessian that is not convex on J's null space: never accepted, whatever the guess
     bad = ab.copy()
     bad[-1] -= 50.0
     full = np.ones(bounds.size, bool)
-    assert _active_set_qp(layout, bad, J, g, U, bounds, psi, None, full, 1e-11, 5) is None
+    assert _active_set_qp(layout, bad, J, g, U, bounds, psi, None, full, 1e-11, 5) == (None, False)

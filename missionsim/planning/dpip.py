@@ -393,16 +393,19 @@ class DPIPPlanner:
             Hst[:, list(banded.REDUCED)][:, :, list(banded.REDUCED)]))
         J = layout.constraint_rows(A, B)
         h = disc.h
+        convex = None   # whether the QP is convex on J's null space (None: not known)
         if self.active_set_tries > 0:
-            qp = _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess,
-                                0.1 * self.constraint_tol * disc.h, self.active_set_tries)
+            qp, convex = _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess,
+                                        0.1 * self.constraint_tol * disc.h,
+                                        self.active_set_tries)
             if qp is not None:
                 return qp, 0.0
         shifts = [0.0] + [1e-3 * 4.0**i for i in range(12)]
         reason = "Hessian could not be convexified"
         i = 0
         while i < len(shifts):
-            kkt = _BandedKKT(layout, ab, J, shifts[i] * h, memory)
+            kkt = _BandedKKT(layout, ab, J, shifts[i] * h, memory,
+                             convex if shifts[i] == 0.0 else None)
             try:
                 return self._interior_point(kkt, grad, U, bounds, psi, z, h), shifts[i] * h
             except _WrongInertia as exc:
@@ -538,49 +541,51 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
     Only for bounds on u3 (whose node-angle variable is the control itself).
     """
     if bounds.size and not bounds.u3_only:
-        return None
+        return None, None
     try:  # (0) the whole QP convex on J's null space: a KKT point is its minimiser
         banded.factor(ab, J, layout.M, check_inertia=True)
     except (banded.InertiaError, np.linalg.LinAlgError):
-        return None
+        return None, False
     slack0 = bounds.slack(U)
     work = np.zeros(bounds.size, bool) if guess is None else guess.copy()
     z_prev = np.zeros(bounds.size) if z is None else z
     for _ in range(tries):
         cols = bounds.idx[work]
         if np.unique(cols).size < cols.size:
-            return None
+            return None, True
         z_w = z_prev[work]
         delta = np.clip(mu_target / np.where(z_w > 0, z_w, mu_target), 1e-13, 1e-6)
         kkt = _FixedKKT(layout, ab, J, cols)
-        try:
-            fac = banded.factor(kkt.ab_fixed, kkt.J_fixed, layout.M, check_inertia=True)
+        try:  # no inertia check: the fixed QP's null space lies in J's, where H > 0 (0)
+            fac = banded.factor(kkt.ab_fixed, kkt.J_fixed, layout.M, check_inertia=False)
         except banded.InertiaError:
-            return None
-        try:
-            for _refine in range(2):   # the second solve: slack from the new multipliers
-                values = bounds.sgn[work] * (delta - slack0[work])
-                d, nu, r = kkt.solve_with_residual(fac, grad, psi, values)
-                z_w = bounds.sgn[work] * r
-                if not (z_w > 0).all():
-                    break
-                delta = np.clip(mu_target / z_w, 1e-13, 1e-6)
-        except np.linalg.LinAlgError:
-            return None
-        if not np.isfinite(d).all():
-            return None
-        s_new = bounds.slack(U + d)
-        violated = ~work & (s_new <= 0.0)
-        dropped = np.zeros(bounds.size, bool)
-        dropped[np.flatnonzero(work)] = z_w <= 0.0
-        if not violated.any() and not dropped.any():
-            # inactive bounds: the interior point's central-path duals mu / s (a warm
-            # start for a later interior point, ~1e-10; zero would change its path)
-            z_full = mu_target / np.maximum(s_new, 1e-300)
-            z_full[work] = z_w
-            return _QPResult(d, nu, z_full, 1, True, "active set", kkt, fac, work)
+            return None, True
+        sgn_w, slack_w = bounds.sgn[work], slack0[work]
+        for refined in (False, True):
+            try:
+                d, nu, r = kkt.solve_with_residual(fac, grad, psi, sgn_w * (delta - slack_w))
+            except np.linalg.LinAlgError:
+                return None, True
+            if not np.isfinite(d).all():
+                return None, True
+            z_w = sgn_w * r
+            s_new = bounds.slack(U + d)
+            violated = ~work & (s_new <= 0.0)
+            dropped = np.zeros(bounds.size, bool)
+            dropped[np.flatnonzero(work)] = z_w <= 0.0
+            if violated.any() or dropped.any():
+                break
+            if refined:
+                # inactive bounds: the interior point's central-path duals mu / s (a warm
+                # start for a later interior point, ~1e-10; zero would change its path)
+                z_full = mu_target / np.maximum(s_new, 1e-300)
+                z_full[work] = z_w
+                return _QPResult(d, nu, z_full, 1, True, "active set", kkt, fac, work), True
+            # the guess verified: solve once more (right-hand side only) with the
+            # central-path slacks mu / z of the multipliers just found
+            delta = np.clip(mu_target / z_w, 1e-13, 1e-6)
         work = (work & ~dropped) | violated
-    return None
+    return None, True
 
 
 class _FixedKKT:
@@ -594,8 +599,8 @@ class _FixedKKT:
         self.J_fixed = J.copy()
         self.J_fixed[:, cols] = 0.0
 
-    def _rhs(self, b, psi, values):
-        g = self.layout.gradient(b)
+    def _rhs(self, b, psi, values, g=None):
+        g = self.layout.gradient(b) if g is None else g.copy()
         if values is not None and self.cols.size:
             c = np.zeros(g.size)
             c[self.cols] = values
@@ -615,9 +620,10 @@ class _FixedKKT:
     def solve_with_residual(self, fac, b, psi, values):
         """du, nu and, at the fixed variables, the stationarity residual of the full
         QP, (H v + g + J' nu)_j: the bounds' multipliers (times their sign)."""
-        g, psi_fixed = self._rhs(b, psi, values)
+        g0 = self.layout.gradient(b)
+        g, psi_fixed = self._rhs(b, psi, values, g0)
         v, nu = banded.solve(fac, g, psi_fixed)
-        full = banded.matvec(self.ab, v) + self.layout.gradient(b) + self.J.T @ nu
+        full = banded.matvec(self.ab, v) + g0 + self.J.T @ nu
         return self.layout.controls(v), nu, full[self.cols]
 
 
@@ -675,9 +681,14 @@ def _inertia_right(layout, ab, J, sig, shift) -> bool:
 class _BandedKKT:
     """The same linear algebra in node-angle coordinates (:mod:`banded`)."""
 
-    def __init__(self, layout, ab, J, shift, memory=None):
+    def __init__(self, layout, ab, J, shift, memory=None, convex=None):
         self.layout, self.ab, self.J, self.shift = layout, ab, J, shift
         self._certified = None  # a barrier diagonal at which the KKT inertia was right
+        # convex: the caller's verdict on the inertia at a zero barrier diagonal (True:
+        # certified there, so everywhere; False: known wrong, the "zero" try is skipped)
+        self._zero_wrong = convex is False
+        if convex:
+            self._certified = np.zeros((layout.M, 3))
         # memory (dict shared by the tries of one SQP run): which candidate certified
         # last time, tried first next time (an ordering only; every use is checked)
         self._memory = {} if memory is None else memory
@@ -705,6 +716,8 @@ class _BandedKKT:
         last = self._memory.get("kind")
         if last in kinds:
             kinds = kinds[kinds.index(last):]
+        if self._zero_wrong and kinds[0] == "zero":
+            kinds = kinds[1:]
         for kind in kinds:
             cand = {"zero": lambda: np.zeros_like(sig),
                     "active": lambda: np.where(sig > 1.0, 1.0, 0.0),
