@@ -1,10 +1,12 @@
 """Median solve times on the thesis's Tables XXVIII-XXX manoeuvres, same run, same problem.
 
 Columns: DPIP's median time (default banded QP solve), its SQP iterations (``it``) beside
-the thesis's (``th.it``), its interior-point steps (``ip``), converged, final-constraint
-error; DPIP with the explicit Riccati sweep (``qp_solver="riccati"``: time, SQP
-iterations); then IPOPT and FATROP times and the ratios (>1: DPIP faster) and DPIP's cost
-against IPOPT's. The load average (``os.getloadavg``) is printed before and after.
+the thesis's (``th.it``), its QP steps (``ip``: interior-point steps, plus one for each QP
+solved by the verified active-set solve), how many of its QPs the active-set solve
+settled (``as``; the others ran the interior point), converged, final-constraint error;
+DPIP with the explicit Riccati sweep (``qp_solver="riccati"``: time, SQP iterations);
+then IPOPT and FATROP times and the ratios (>1: DPIP faster) and DPIP's cost against
+IPOPT's. The load average (``os.getloadavg``) is printed before and after.
 
 DPIP beside CasADi + IPOPT and CasADi + FATROP (nlpsol built once per (N, tf), SX,
 multiple shooting on DPIP's discretisation, same first guess), and the shooting and
@@ -68,7 +70,7 @@ def main(argv=None) -> int:
     print("# load average (1, 5, 15 min) before: " + ", ".join(f"{x:.2f}"
                                                              for x in os.getloadavg()))
     header = (f"{'final [x,y,z]':22s} {'N':>3s} {'tf':>3s} | {'dpip ms':>8s} {'it':>3s} "
-              f"{'th.it':>5s} {'ip':>4s} {'conv':>4s} {'error':>7s} | {'ricc ms':>8s} "
+              f"{'th.it':>5s} {'ip':>4s} {'as':>3s} {'conv':>4s} {'error':>7s} | {'ricc ms':>8s} "
               f"{'it':>3s} | {'ipopt ms':>8s} "
               f"{'fatrop ms':>9s} | {'ipopt/dpip':>10s} {'fatrop/dpip':>11s} | "
               f"{'cost rel diff':>13s}")
@@ -84,6 +86,7 @@ def main(argv=None) -> int:
         line = (f"{str(row['final'][2:]):22s} {nodes:3d} {tf:3g} | {t_d * 1e3:8.1f} "
                 f"{m.iterations:3d} {row['iterations']:5d} "
                 f"{m.info.get('inner_iterations', 0):4d} "
+                f"{m.info.get('active_set_qps', 0):3d} "
                 f"{str(m.converged)[0]:>4s} {m.constraint_error:7.1e} |")
         ricc = DPIPPlanner(nodes=nodes, qp_solver="riccati")
         t_r, m_r = timed(lambda: ricc.plan(np.zeros(5), target, tf), args.repeats)  # noqa: B023
