@@ -107,12 +107,25 @@ class Discretisation:
         return alpha, beta, a, b
 
     def rollout(self, start, controls) -> np.ndarray:
-        """Node states (N, 5) from the start state and controls (N-1, 3)."""
+        """Node states (N, 5) from the start state and controls (N-1, 3).
+
+        # NOTE: shaped for speed (called several times an SQP iteration): only the nose
+        # direction d = (ca cb, sa cb, -sb) is formed, Simpson-weighted by a matrix-vector
+        # product per component, into a preallocated state array.
+        """
         alpha, beta, a, b = self._angles(start, controls)
-        d = _directions(a, b)[0]
-        steps = controls[:, 2:3] * np.einsum("j,kjc->kc", self._w, d)
-        pos = start[2:5] + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
-        return np.column_stack([alpha, beta, pos])
+        cb, w = np.cos(b), self._w
+        out = np.empty((len(controls) + 1, 5))
+        out[:, 0], out[:, 1] = alpha, beta
+        steps = np.empty((len(controls), 3))
+        steps[:, 0] = (np.cos(a) * cb) @ w
+        steps[:, 1] = (np.sin(a) * cb) @ w
+        steps[:, 2] = -(np.sin(b) @ w)
+        steps *= controls[:, 2:3]
+        out[0, 2:5] = start[2:5]
+        np.cumsum(steps, axis=0, out=out[1:, 2:5])
+        out[1:, 2:5] += start[2:5]
+        return out
 
     def jacobians(self, start, controls):
         """States (N, 5) and the interval maps' Jacobians A (N-1, 5, 5), B (N-1, 5, 3)."""
