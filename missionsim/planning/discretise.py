@@ -80,6 +80,8 @@ class Discretisation:
         simpson[2:-1:2] = 2.0
         object.__setattr__(self, "_tau", np.linspace(0.0, self.h, points))
         object.__setattr__(self, "_w", simpson * dt / 6.0)
+        # (points, 2): the Simpson weights w and w tau, for the Jacobians' sums
+        object.__setattr__(self, "_weights2", np.stack([self._w, self._w * self._tau], axis=1))
 
     @property
     def intervals(self) -> int:
@@ -128,24 +130,37 @@ class Discretisation:
         return out
 
     def jacobians(self, start, controls):
-        """States (N, 5) and the interval maps' Jacobians A (N-1, 5, 5), B (N-1, 5, 3)."""
+        """States (N, 5) and the interval maps' Jacobians A (N-1, 5, 5), B (N-1, 5, 3).
+
+        # NOTE: shaped for speed. With d = (ca cb, sa cb, -sb), d_a = (-sa cb, ca cb, 0)
+        # and d_b = (-ca sb, -sa sb, -cb), every Simpson sum needed is one of
+        # ca cb, sa cb, ca sb, sa sb, sb, cb weighted by w or w tau: one matrix product.
+        """
         alpha, beta, a, b = self._angles(start, controls)
-        d, d_a, d_b, _ = _directions(a, b)
-        w, wt = self._w, self._w * self._tau
-        u3 = controls[:, 2:3]
-        g = np.einsum("j,kjc->kc", w, d)
-        steps = u3 * g
-        pos = start[2:5] + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
-        states = np.column_stack([alpha, beta, pos])
+        ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
         m = len(controls)
+        prods = np.empty((6, m, len(self._w)))
+        np.multiply(ca, cb, out=prods[0])
+        np.multiply(sa, cb, out=prods[1])
+        np.multiply(ca, sb, out=prods[2])
+        np.multiply(sa, sb, out=prods[3])
+        prods[4], prods[5] = sb, cb
+        (cacb, sacb, casb, sasb, sb_, cb_) = prods @ self._weights2   # each (m, 2)
+        u3 = controls[:, 2]
+        g = np.stack([cacb[:, 0], sacb[:, 0], -sb_[:, 0]], axis=1)
+        states = np.empty((m + 1, 5))
+        states[:, 0], states[:, 1] = alpha, beta
+        states[0, 2:5] = start[2:5]
+        np.cumsum(u3[:, None] * g, axis=0, out=states[1:, 2:5])
+        states[1:, 2:5] += start[2:5]
         A = np.broadcast_to(np.eye(5), (m, 5, 5)).copy()
-        A[:, 2:5, 0] = u3 * np.einsum("j,kjc->kc", w, d_a)
-        A[:, 2:5, 1] = u3 * np.einsum("j,kjc->kc", w, d_b)
         B = np.zeros((m, 5, 3))
+        A[:, 2, 0], A[:, 3, 0] = -u3 * sacb[:, 0], u3 * cacb[:, 0]        # u3 w.d_a
+        A[:, 2, 1], A[:, 3, 1], A[:, 4, 1] = -u3 * casb[:, 0], -u3 * sasb[:, 0], -u3 * cb_[:, 0]
         B[:, 0, 0] = self.h
         B[:, 1, 1] = self.h
-        B[:, 2:5, 0] = u3 * np.einsum("j,kjc->kc", wt, d_a)
-        B[:, 2:5, 1] = u3 * np.einsum("j,kjc->kc", wt, d_b)
+        B[:, 2, 0], B[:, 3, 0] = -u3 * sacb[:, 1], u3 * cacb[:, 1]        # u3 (w tau).d_a
+        B[:, 2, 1], B[:, 3, 1], B[:, 4, 1] = -u3 * casb[:, 1], -u3 * sasb[:, 1], -u3 * cb_[:, 1]
         B[:, 2:5, 2] = g
         return states, A, B
 
