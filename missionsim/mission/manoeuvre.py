@@ -38,13 +38,15 @@ class StepPlan:
 
     ``flown`` is the manoeuvre the vehicle flies (None: it holds station), ``primary`` the
     mission planner's plan, ``tf_s`` the integration time asked of it, ``fallback`` the
-    fallback applied ("" when the primary plan converged and is flown).
+    fallback applied ("" when the primary plan converged and is flown), and
+    ``start_heading_rad`` the heading the step was planned from (eq. 8.1's alpha).
     """
 
     flown: Manoeuvre | None
     primary: Manoeuvre
     tf_s: float
     fallback: str
+    start_heading_rad: float
 
     def fields(self) -> dict:
         """The primary plan's outcome as ``manoeuvre_start`` fields."""
@@ -83,19 +85,22 @@ def uses_integration_time(mission, planner) -> bool:
                                           and getattr(planner, "name", "") == "dpip")
 
 
-def plan_step(ctx, start: np.ndarray, target: np.ndarray, length_m: float) -> StepPlan:
-    """Plan ``start -> target`` (states [alpha, beta, x, y, z]) with the mission's planner."""
+def plan_step(ctx, planner, start: np.ndarray, target: np.ndarray,
+              length_m: float) -> StepPlan:
+    """Plan ``start -> target`` (states [alpha, beta, x, y, z]) with ``planner``."""
     mission = ctx.mission
-    if ctx.integration_time_rule:
+    if uses_integration_time(mission, planner):
         tf = integration_time(start, target, times=mission.integration_times_s)
     else:
         tf = length_m / mission.manoeuvre_speed_mps
-    primary = ctx.planner.plan(start, target, tf)
+    primary = planner.plan(start, target, tf)
+    heading = float(start[0])
     if primary.converged:
-        return StepPlan(primary, primary, tf, FALLBACK_NONE)
+        return StepPlan(primary, primary, tf, FALLBACK_NONE, heading)
     rule = mission.planner_fallback
     if rule == "straight":
-        return StepPlan(ctx.fallback_planner.plan(start, target, tf), primary, tf, rule)
+        return StepPlan(ctx.fallback_planner.plan(start, target, tf), primary, tf, rule,
+                        heading)
     if rule == "hold":
-        return StepPlan(None, primary, tf, rule)
-    return StepPlan(primary, primary, tf, rule)
+        return StepPlan(None, primary, tf, rule, heading)
+    return StepPlan(primary, primary, tf, rule, heading)

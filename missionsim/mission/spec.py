@@ -113,6 +113,9 @@ class MissionSpec(Spec):
     integration_times_s: tuple[float, float, float] = Field(
         (1.0, 2.0, 3.0), description="tf (s) of the rule's ahead / behind (eq. 8.2) / deep "
         "behind (eq. 8.3) regions")
+    planner_vehicles: list[int] | None = Field(
+        None, description="vehicles that fly mission.planner; the others fly the straight "
+        "planner (VIII.B: one robot among the particles). None = every vehicle")
     planner_fallback: Literal["straight", "hold", "fly"] = Field(
         "straight", description="when the planner does not converge: 'straight' flies the "
         "straight planner's manoeuvre to the same target, 'hold' keeps station until the "

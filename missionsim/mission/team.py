@@ -15,7 +15,7 @@ import simpy
 
 from missionsim.comms.channel import Channel
 from missionsim.comms.registry import make_protocol
-from missionsim.mission.manoeuvre import uses_integration_time, water_box
+from missionsim.mission.manoeuvre import water_box
 from missionsim.mission.vehicle import COOPERATIVE, Vehicle
 from missionsim.rng import RunStreams
 from missionsim.search.exhaustive import lawnmower_waypoints
@@ -188,8 +188,15 @@ class MissionContext:
         #: the water box a step's target is clipped into (None: no clipping)
         self.water = (water_box(scenario, self.mission.water_margin_m, self.dims)
                       if self.mission.keep_in_water else None)
-        self.integration_time_rule = uses_integration_time(self.mission, planner)
         self.fallback_planner = _straight_planner()
+        chosen = self.mission.planner_vehicles
+        self._planner_vehicles = None if chosen is None else frozenset(chosen)
+
+    def planner_of(self, vid: int):
+        """The planner vehicle ``vid`` flies (``mission.planner_vehicles``)."""
+        if self._planner_vehicles is None or vid in self._planner_vehicles:
+            return self.planner
+        return self.fallback_planner
 
     # -- error models (II.C), one draw per call from the vehicle's own generator ---------
     def position_error(self, rng: np.random.Generator) -> np.ndarray:
@@ -254,6 +261,9 @@ def build_mission(scenario, run: int, recorder, planner=None) -> MissionContext:
         wp = lawnmower_waypoints(start, i, n, mission.exhaustive, low, high, max_len)
         rngs = {p: children[p][i] for p in children}
         ctx.vehicles.append(Vehicle(i, ctx, start, wp, rngs))
+    bad = [v for v in mission.planner_vehicles or () if not 0 <= v < n]
+    if bad:
+        raise ValueError(f"mission.planner_vehicles: no vehicle {bad[0]} in a team of {n}")
     ctx.channel = Channel(ctx.env, mission.comms.channel, ctx.vehicles, streams.channel,
                           recorder)
     ctx.protocol = make_protocol(mission.comms.protocol, env=ctx.env, nodes=ctx.vehicles,

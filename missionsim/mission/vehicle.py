@@ -232,6 +232,7 @@ class Vehicle:
         ctx.recorder.emit(t, self.id, "manoeuvre_start", duration_s=duration,
                           target_x=p_bel[0] + step[0], target_y=p_bel[1] + step[1],
                           target_z=_z(p_bel + step), method=method, update=self.updates,
+                          start_heading_rad=plan.start_heading_rad,
                           **plan.fields())
         end = self.env.timeout(duration)
         update = self.updates
@@ -242,7 +243,7 @@ class Vehicle:
             else self._heading
         start = np.array([self._heading, 0.0, *_xyz(p_bel)])
         target = np.array([heading, 0.0, *_xyz(p_bel + step)])
-        return plan_step(self.ctx, start, target, length)
+        return plan_step(self.ctx, self.ctx.planner_of(self.id), start, target, length)
 
     def _manoeuvre_end(self, update: int) -> None:
         if not self._alive:
