@@ -28,6 +28,7 @@ COMMAND_MODULES = (
 REPRODUCE_MODULES = (
     "missionsim.experiments.robustness",
     "missionsim.experiments.planning_tables",
+    "missionsim.experiments.chapter8",
 )
 
 

@@ -59,10 +59,14 @@ def test_bundled_mission_smoke_runs(path):
     cap = 15 * cycle_s
     row, events = run_one(sc.load(path, {"stop.max_time_s": cap}), 0, events=True)
     assert SUMMARY_KEYS <= set(row) and row["team_size"] == scenario.team.size
-    assert row["t_end_s"] == pytest.approx(cap) and not row["converged"]
-    assert "time limit" in row["reason"]
+    if row["converged"]:                          # a short mission may finish inside the cap
+        assert row["t_converged_s"] <= cap and row["t_end_s"] == row["t_converged_s"]
+    else:
+        assert row["t_end_s"] == pytest.approx(cap)
+        assert "time limit" in row["reason"]
+    cycles = int(round(row["t_end_s"] / cycle_s))
     fixes = events[events.event == "fix"]
-    assert len(fixes) == scenario.team.size * 15   # one fix per vehicle per cycle
+    assert len(fixes) == scenario.team.size * cycles   # one fix per vehicle per cycle
     np.testing.assert_allclose(np.diff(np.sort(fixes[fixes.vehicle == 0].t)), cycle_s)
     if scenario.source.kind == "pinger":          # dropped kilometres away: out of range
         assert np.isnan(row["t_first_detection_s"])
