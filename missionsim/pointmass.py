@@ -152,12 +152,26 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
 
     # NOTE (speed): without a condition estimate, the sequential update keeps each run's
     # fit up to date row by row (coop.RunningFit) instead of refitting every row per robot.
-    incremental = not need_cond and search.update_order == "sequential"
+    incremental = (not need_cond and search.update_order == "sequential"
+                   and search.model != "range")
+    # model "range": each run's source estimate (s, k), warm start of the next fit; the
+    # robots know their instruments' error levels (radial variance of a uniform +-a
+    # position error per axis: a^2 / 3, 2/3 of it when only x and y are off).
+    estimate = np.full((nruns, dims + 1), np.nan)
+    radial_var = pos_err**2 / 3 * (2 / 3 if xy_only and dims == 3 else 1.0)
+    pool = ((scenario.pool.low_m, scenario.pool.high_m) if search.source_in_pool else None)
 
     def fit_of(idx):
-        return fit_rows(points[idx], values[idx], filled[idx])
+        return fit_rows(points[idx], values[idx], filled[idx], idx)
 
-    def fit_rows(pts, val, fil):
+    def fit_rows(pts, val, fil, idx):
+        if search.model == "range":
+            known = (np.full(idx.size, np.sqrt(source.power))
+                     if search.source_power_known else None)
+            fit, estimate[idx] = coop.range_fit(pts, val, fil, radial_var[idx], noise[idx],
+                                                estimate[idx], known_scale=known,
+                                                bounds=pool)
+            return fit
         return coop.fit_quadratic(pts, val, fil, search.max_condition,
                                   coop.row_weights(val, search), search.model, need_cond)
 
@@ -189,7 +203,7 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
                                       search.model) if incremental else None
             for i in range(n):
                 one = slice(i, i + 1)
-                fit = running.fit() if running is not None else fit_rows(pts, val, fil)
+                fit = running.fit() if running is not None else fit_rows(pts, val, fil, idx)
                 step = _fallback(_steps(fit, bl[:, one], bl, search), fit, pts, val, fil,
                                  search)
                 steps[:, one], conds[:, i] = step, fit.cond

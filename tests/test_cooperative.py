@@ -165,3 +165,107 @@ def test_formation_steps_keep_offsets_far_from_the_source():
     steps, _ = coop.formation_steps(fit, team, team, SearchSpec(formation_radius_m=2.0))
     np.testing.assert_allclose(steps[0], np.broadcast_to(steps[0, 0], (3, 3)), atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(steps[0], axis=-1), 1.0)
+
+
+def _sym(rng, n, dims):
+    h = rng.normal(size=(n, dims, dims))
+    h = h + h.transpose(0, 2, 1)
+    q, _ = np.linalg.qr(rng.normal(size=(n, dims, dims)))
+    lam = rng.normal(size=(n, 1)) + np.zeros((n, dims))
+    lam[:, 0] += 1e-9 * rng.normal(size=n)  # nearly repeated eigenvalues
+    h[: n // 4] = np.einsum("bij,bj,bkj->bik", q, lam, q)[: n // 4]
+    h[n // 4] = 0.0
+    return h
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+@pytest.mark.parametrize("kind", ["flip", "clip", "shift"])
+def test_closed_form_repaired_step_equals_eigh_repair_then_solve(dims, kind):
+    rng = np.random.default_rng(10 + dims)
+    h = _sym(rng, 400, dims)
+    g = rng.normal(size=(400, 1, dims))
+    fixed, rep_ref = coop.repair_hessian(h, kind, 0.01)
+    ref = -np.linalg.solve(fixed[:, None], g[..., None])[..., 0]
+    step, rep = coop.repaired_newton(h, g, kind, 0.01)
+    scale = np.abs(ref).max(axis=(1, 2))
+    np.testing.assert_array_less(np.abs(step - ref).max(axis=(1, 2)), 1e-6 * scale + 1e-12)
+    np.testing.assert_array_equal(rep, rep_ref)
+
+
+def test_closed_form_eigenvalues():
+    h = _sym(np.random.default_rng(12), 300, 3)
+    np.testing.assert_allclose(coop.sym_eigvals_closed_form(h), np.linalg.eigvalsh(h),
+                               atol=1e-7)
+
+
+def test_running_fit_follows_replaced_rows_like_a_fresh_fit():
+    rng = np.random.default_rng(13)
+    pts = rng.uniform(-1, 1, (6, 12, 3)) + 20.0
+    vals = ((pts - 1.0) ** 2).sum(-1) * (1 + 0.05 * rng.uniform(-1, 1, (6, 12)))
+    mask = np.ones((6, 12), bool)
+    running = coop.RunningFit(pts, vals, mask)
+    for slot in (0, 5, 11, 3):
+        pts[:, slot] += rng.uniform(-0.5, 0.5, (6, 3))
+        vals[:, slot] = ((pts[:, slot] - 1.0) ** 2).sum(-1)
+        stale = running.replace(slot, pts[:, slot], vals[:, slot])
+        if stale.any():
+            running.refresh(stale, pts[stale], vals[stale], mask[stale])
+        fresh = coop.fit_quadratic(pts, vals, mask, condition=False)
+        got = running.fit()
+        np.testing.assert_allclose(got.hess, fresh.hess, rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(got.gradient_at(pts[:, 0]), fresh.gradient_at(pts[:, 0]),
+                                   rtol=1e-6, atol=1e-8)
+
+
+def test_running_fit_reports_an_ill_conditioned_member_stale():
+    rng = np.random.default_rng(14)
+    pts = rng.uniform(-1, 1, (2, 12, 3))
+    angle = rng.uniform(0, 2 * np.pi, 12)  # member 1: a horizontal circle, x^2 + y^2 = 1
+    pts[1] = np.stack([np.cos(angle), np.sin(angle), 1e-6 * rng.uniform(-1, 1, 12)], -1)
+    vals = (pts**2).sum(-1)
+    running = coop.RunningFit(pts, vals, np.ones((2, 12), bool))
+    new = pts[:, 1].copy()
+    new[0] += 0.1
+    stale = running.replace(0, new, (new**2).sum(-1))
+    assert not stale[0] and stale[1]
+
+
+def _range_case(rng, n, spread, src, err):
+    true = src + rng.normal(size=(n, 60, 3)) * spread
+    true[..., 2] = src[2] + rng.uniform(-2, 2, (n, 60))
+    vals = ((true - src) ** 2).sum(-1)
+    believed = true + err * rng.uniform(-1, 1, true.shape)
+    return believed, vals
+
+
+def test_range_fit_finds_the_source_from_believed_positions_without_bias():
+    rng = np.random.default_rng(15)
+    src = np.array([3.0, -2.0, -6.0])
+    pts, vals = _range_case(rng, 300, 8.0, src, 1.0)
+    mask = np.ones(vals.shape, bool)
+    _, est = coop.range_fit(pts, vals, mask, np.full(300, 1 / 3), np.zeros(300))
+    np.testing.assert_allclose(est[:, :3].mean(0), src, atol=0.15)  # ~20 s.e. of 0.01 m
+    np.testing.assert_allclose(est[:, 3].mean(), 1.0, atol=0.02)
+
+
+def test_range_fit_known_scale_and_bounds():
+    rng = np.random.default_rng(16)
+    src = np.array([0.0, 0.0, -6.0])
+    pts, vals = _range_case(rng, 50, 10.0, src, 0.5)
+    fit, est = coop.range_fit(pts, vals, np.ones(vals.shape, bool), np.full(50, 1 / 12),
+                              np.zeros(50), known_scale=np.ones(50),
+                              bounds=((-25, -25, -8), (25, 25, 0)))
+    np.testing.assert_array_equal(est[:, 3], 1.0)
+    assert np.abs(est[:, :3] - src).max() < 1.0
+    assert (est[:, 2] >= -8).all() and (est[:, 2] <= 0).all()
+    # the fit's Newton step lands on the estimate from anywhere
+    step, _ = coop.steps_for_centers(fit, pts[:, :1], SearchSpec(max_step_m=1e9,
+                                                                 model="range"))
+    np.testing.assert_allclose(pts[:, 0] + step[:, 0], est[:, :3], atol=1e-9)
+
+
+def test_significant_part_keeps_determined_and_drops_undetermined_components():
+    cov = np.diag([0.01, 0.01, 1e6])[None]
+    out = coop.significant_part(np.array([[5.0, -3.0, 4.0]]), cov)
+    np.testing.assert_allclose(out[0, :2], [5.0, -3.0], rtol=2e-3)
+    assert abs(out[0, 2]) < 1e-3

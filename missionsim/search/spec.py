@@ -23,10 +23,21 @@ class SearchSpec(Spec):
     """
 
     method: Method = Field("thesis", description="thesis | history | trust_region")
-    model: Literal["full", "isotropic"] = Field(
+    model: Literal["full", "isotropic", "range"] = Field(
         "full", description="full: the general quadratic of eqs. 2.1/2.7 (6 / 10 "
         "coefficients); isotropic: a + g.(p-c) + c2/2 |p-c|^2 (D + 2 coefficients), the "
-        "exact form of 1/G = r^2 for a point source in a homogeneous medium")
+        "exact form of 1/G = r^2 for a point source in a homogeneous medium; range: "
+        "|p - s|^2 / k^2 fitted by geometric least squares on the ranges k sqrt(F), with "
+        "the residuals weighted by the known error levels (needs F(source) = 0: the "
+        "objective 1/G; see cooperative.range_fit)")
+    source_power_known: bool = Field(
+        False, description="model range: the source's power (its reading at 1 m, e.g. a "
+        "beacon's specified source level) is known, so each reading is an absolute range "
+        "and the fit a trilateration; false: the scale is fitted too (a flat formation "
+        "then confounds it with the source's offset from the formation's plane)")
+    source_in_pool: bool = Field(
+        True, description="model range: keep the source estimate inside the scenario's "
+        "pool (the source is in the water, between surface and bottom)")
     max_step_m: float = Field(1.0, gt=0, description="cap on the length of one update (m)")
     hessian_repair: Repair = Field(
         "flip", description="flip: |eigenvalues| when min eig < repair_tol (II.A); clip: "
