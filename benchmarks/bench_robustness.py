@@ -137,14 +137,18 @@ def main() -> None:
           f"speed-up {extrapolated / engine_s:.1f}x (>= 10x: {extrapolated / engine_s >= 10})")
 
     b, e = np.concatenate(base_updates), np.concatenate(eng_updates)
-    specs = [s for v in picked.values() for s in v]
-    clean = np.array([s.noise_pct == s.position_m == s.heading_deg == 0 for s in specs])
     diff = e - b
     print(f"\nagreement on the {base_runs} baseline runs: identical update counts "
-          f"{int((diff == 0).sum())}/{base_runs}; perfect-information runs identical "
-          f"{int((diff[clean] == 0).sum())}/{int(clean.sum())}; mean updates engine "
+          f"{int((diff == 0).sum())}/{base_runs}; mean updates engine "
           f"{e.mean():.2f} vs baseline {b.mean():.2f} (paired difference "
           f"{diff.mean():+.2f} +- {diff.std(ddof=1) / np.sqrt(len(diff)):.2f} s.e.)")
+    for config in ("corner", "surround"):  # no cell of Tables I-XX is error-free
+        scenario = scenario_for(config, "consistent", "thesis", 2003)
+        clean = [RunSpec(10_000 + i, 0.0, 0.0, 0.0) for i in range(5)]
+        res = simulate(scenario, clean)
+        base = [baseline_run(scenario, s) for s in clean]
+        print(f"perfect information, {config}: lower bound {res.lower_bound.tolist()}, "
+              f"engine {res.updates.tolist()}, baseline {base}")
 
 
 if __name__ == "__main__":

@@ -157,6 +157,9 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     # model "range": each run's source estimate (s, k), warm start of the next fit; the
     # robots know their instruments' error levels (radial variance of a uniform +-a
     # position error per axis: a^2 / 3, 2/3 of it when only x and y are off).
+    if search.model == "range" and getattr(source, "objective", None) != "inverse":
+        raise ValueError("search.model 'range' needs the light's objective 'inverse' "
+                         "(F = 1/G = r^2 / power, zero at the source)")
     estimate = np.full((nruns, dims + 1), np.nan)
     radial_var = pos_err**2 / 3 * (2 / 3 if xy_only and dims == 3 else 1.0)
     pool = ((scenario.pool.low_m, scenario.pool.high_m) if search.source_in_pool else None)

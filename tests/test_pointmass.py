@@ -90,3 +90,20 @@ def test_two_dimensional_search_converges(order):
     res = simulate(loads(text), [RunSpec(i, 1, 0.2, 5) for i in range(5)])
     assert res.converged.all()
     assert (res.updates < 3 * res.lower_bound).all()
+
+
+@pytest.mark.parametrize("known", [False, True])
+def test_range_model_meets_the_bound_with_perfect_information(known):
+    search = ("search: {method: history, model: range, formation_radius_m: 2.0, "
+              f"source_power_known: {str(known).lower()}}}\n")
+    for text in (CORNER, SURROUND):
+        res = simulate(loads(text + search), [RunSpec(i, 0, 0, 0) for i in range(3)])
+        np.testing.assert_array_equal(res.updates, res.lower_bound)
+
+
+def test_range_model_is_deterministic_and_batch_independent():
+    s = loads(SURROUND + "search: {method: history, model: range, formation_radius_m: 2}\n")
+    specs = [RunSpec(i, n, p, h) for i, (n, p, h) in enumerate([(10, 1.0, 30), (0, 1.0, 0)])]
+    batch = simulate(s, specs).updates
+    np.testing.assert_array_equal(batch, simulate(s, specs).updates)
+    np.testing.assert_array_equal(batch, [simulate(s, [x]).updates[0] for x in specs])

@@ -38,8 +38,6 @@ METHODS = {
     "trust_region": {"method": "trust_region", "history_updates": 8},
     "formation": {"method": "history", "history_updates": 8, "model": "isotropic",
                   "weighting": "relative", "formation_radius_m": 2.0},
-    "range": {"method": "history", "history_updates": 8, "model": "range",
-              "formation_radius_m": 2.0},
     "trilateration": {"method": "history", "history_updates": 8, "model": "range",
                       "source_power_known": True, "formation_radius_m": 2.0},
 }
