@@ -13,6 +13,14 @@ function of the readings only; its expansion point merely moves the gradient
 (``g(c) = g0 + H (c - c0)``). So one fit about the centroid of the readings, with columns
 scaled by the readings' spread for conditioning, serves every robot that shares those
 readings, and is algebraically the thesis's fit centred at each robot.
+
+Speed (docs/cooperative.md): ``RunningFit`` keeps each run's normal-equation inverse up to
+date as the sequential update replaces one reading at a time; ``repaired_newton`` takes
+the repaired Newton step in closed form (no batched ``eigh``).
+
+Beyond the thesis: ``range_fit`` estimates the light's position from the readings read
+as ranges (geometric least squares, robust to the errors in the believed positions that
+bias the quadratic fit), the engine of ``--method trilateration``.
 """
 
 from __future__ import annotations

@@ -20,6 +20,9 @@ class SearchSpec(Spec):
     (readings of a stationary source stay valid after the robot has moved on, and their
     independent position and sensor errors average out); ``trust_region`` is ``history``
     with the Hessian regularised so the step never leaves a ball where the model is trusted.
+    ``model: range`` (with ``history`` and formation keeping) reads each reading as a
+    range to the source and trilaterates it (``cooperative.range_fit``); with
+    ``source_power_known`` it is the ``trilateration`` method of docs/cooperative.md.
     """
 
     method: Method = Field("thesis", description="thesis | history | trust_region")
