@@ -99,8 +99,11 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     blk_p = np.zeros((nruns, _BLOCK, n, dims))
     blk_h = np.zeros((nruns, _BLOCK, n))
     # NOTE: the condition estimate costs more than the fit; the min_norm fallback steps
-    # on the same solution whatever it is, so it is only computed where it matters.
-    need_cond = trace or search.fallback != "min_norm"
+    # on the same solution whatever it is, so the dynamics compute it only where it
+    # matters. A trace records it from a separate fit of the same readings, so that the
+    # dynamics (and so every result) are the same with and without a trace.
+    need_cond = search.fallback != "min_norm"
+    record_cond = trace and not need_cond and search.model != "range"
 
     def draws_at(k: int, idx: np.ndarray):
         """(sensor (R, n), position (R, n, d), heading (R, n)) for update k."""
@@ -178,6 +181,13 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
         return coop.fit_quadratic(pts, val, fil, search.max_condition,
                                   coop.row_weights(val, search), search.model, need_cond)
 
+    def cond_of(fit, pts, val, fil):
+        """The condition estimate to record for a fit (NaN when nothing records it)."""
+        if not record_cond:
+            return fit.cond
+        return coop.fit_quadratic(pts, val, fil, search.max_condition,
+                                  coop.row_weights(val, search), search.model, True).cond
+
     def store(idx, slots, true_i, bel_i, us_i):
         values[idx[:, None], slots] = read(true_i, us_i, idx)
         points[idx[:, None], slots] = bel_i
@@ -195,7 +205,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
             fit = fit_of(idx)
             step = _fallback(_steps(fit, believed[idx], believed[idx], search), fit,
                              points[idx], values[idx], filled[idx], search)
-            steps[:], conds[:] = step, fit.cond[:, None]
+            steps[:] = step
+            conds[:] = cond_of(fit, points[idx], values[idx], filled[idx])[:, None]
             true[idx], believed[idx] = move(true[idx], believed[idx], step, uh, up, idx,
                                             slice(None))
             store(idx, (slot0 + np.arange(n)) % cap, true[idx], believed[idx], us)
@@ -209,7 +220,7 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
                 fit = running.fit() if running is not None else fit_rows(pts, val, fil, idx)
                 step = _fallback(_steps(fit, bl[:, one], bl, search), fit, pts, val, fil,
                                  search)
-                steps[:, one], conds[:, i] = step, fit.cond
+                steps[:, one], conds[:, i] = step, cond_of(fit, pts, val, fil)
                 tr[:, one], bl[:, one] = move(tr[:, one], bl[:, one], step, uh[:, one],
                                               up[:, one], idx, one)
                 slot = (slot0 + i) % cap

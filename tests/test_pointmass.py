@@ -107,3 +107,15 @@ def test_range_model_is_deterministic_and_batch_independent():
     batch = simulate(s, specs).updates
     np.testing.assert_array_equal(batch, simulate(s, specs).updates)
     np.testing.assert_array_equal(batch, [simulate(s, [x]).updates[0] for x in specs])
+
+
+def test_recording_a_trace_does_not_change_the_run():
+    # `missionsim run` records a trace, sweeps and reproductions do not: the same
+    # (seed, run) must give the same result either way.
+    s = loads(CORNER)
+    specs = [RunSpec(i, 3, 0.6, 10) for i in range(4)]
+    plain = simulate(s, specs)
+    traced = simulate(s, specs, trace=True)
+    np.testing.assert_array_equal(plain.updates, traced.updates)
+    later = traced.trace[traced.trace["update"] > 0]
+    assert later["fit_condition"].notna().all()
