@@ -105,3 +105,24 @@ def test_single_lane_track_has_no_zero_length_legs_and_is_followed_to_its_end():
         d = follower.direction(pos + rng.uniform(-0.3, 0.3, 3), 7.0)
         pos = pos + 7.0 * d
     assert follower.progress_m > 0.9 * follower.length_m
+
+
+def test_single_lane_is_swum_to_its_far_end_before_turning_back():
+    # Regression: on a lane swum back on itself the return leg overlaps the outbound one;
+    # the follower must keep flying the outbound leg until the lane end.
+    import numpy as np
+
+    from missionsim.search.exhaustive import ExhaustiveSpec, TrackFollower, lawnmower_waypoints
+
+    spec = ExhaustiveSpec(spacing_m=25.0)
+    start = np.array([-24.0, -10.0, -5.0])
+    wps = lawnmower_waypoints(start, 0, 10, spec, (-25.0, -25.0), (25.0, 25.0), 400.0)
+    follower = TrackFollower(start, wps)
+    pos, xs = start.copy(), []
+    for _ in range(20):
+        pos = pos + 7.0 * follower.direction(pos, 7.0)
+        xs.append(pos[0])
+    turn = int(np.argmax(xs))
+    assert xs[turn] > 25.0 - 7.0            # reached the east end (turn cut by < one leg)
+    assert all(np.diff(xs[: turn + 1]) > 0)  # eastward all the way out
+    assert xs[-1] < xs[turn] - 30.0          # and then back west

@@ -121,16 +121,26 @@ class TrackFollower:
         return self.points[j] + frac * (self.points[j + 1] - self.points[j])
 
     def _project(self, p: np.ndarray) -> float:
+        """Arc length of ``p``'s projection on the current or the next segment.
+
+        Only projections at or ahead of the progress so far count; of those the nearest
+        wins, and of equally near ones the least far along. A lane swum back on itself
+        overlaps its own return leg, so "equally near" happens: the earlier leg is the
+        one being flown, and at a lane end the return leg is the one ahead.
+        """
         j0 = max(0, int(np.searchsorted(self.cum, self.progress_m, side="right")) - 1)
-        best, best_d = self.progress_m, np.inf
+        best, best_key = self.progress_m, (np.inf, np.inf)
         for j in range(j0, min(j0 + 2, len(self.cum) - 1)):
             a, b = self.points[j], self.points[j + 1]
             ab = b - a
             den = float(ab @ ab)
             u = 0.0 if den <= 0 else min(max(float((p - a) @ ab) / den, 0.0), 1.0)
-            d = float(np.linalg.norm(a + u * ab - p))
-            if d <= best_d + 1e-9:  # ties (a lane swum back on itself): the later segment
-                best, best_d = self.cum[j] + u * np.sqrt(den), d
+            s = self.cum[j] + u * np.sqrt(den)
+            if s < self.progress_m - 1e-9:
+                continue  # behind the vehicle's progress along the track
+            key = (round(float(np.linalg.norm(a + u * ab - p)), 9), s)
+            if key < best_key:
+                best, best_key = s, key
         return max(best, self.progress_m)
 
     def direction(self, believed: np.ndarray, leg_m: float) -> np.ndarray:
