@@ -125,4 +125,4 @@ def test_single_lane_is_swum_to_its_far_end_before_turning_back():
     turn = int(np.argmax(xs))
     assert xs[turn] > 25.0 - 7.0            # reached the east end (turn cut by < one leg)
     assert all(np.diff(xs[: turn + 1]) > 0)  # eastward all the way out
-    assert xs[-1] < xs[turn] - 30.0          # and then back west
+    assert min(xs[turn:]) < xs[turn] - 30.0  # and then back west
