@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
 import numpy as np
@@ -10,7 +11,7 @@ import simpy
 from missionsim.comms.base import Node
 
 
-class ProtocolBase:
+class ProtocolBase(ABC):
     """Holds a protocol's inputs; ``send(node)`` is the only path to the channel."""
 
     kind = ""
@@ -30,8 +31,9 @@ class ProtocolBase:
         self.cycle_s = float(cycle_s)
         self._index = {n.id: i for i, n in enumerate(self.nodes)}
 
-    def start(self) -> None:  # overridden
-        raise NotImplementedError
+    @abstractmethod
+    def start(self) -> None:
+        """Launch the protocol's SimPy processes (each protocol defines its schedule)."""
 
     def notify_new_data(self, node_id: int, t: float) -> None:
         """Default: a protocol on a fixed schedule ignores the hint."""
