@@ -37,6 +37,7 @@ class ProtocolBase(ABC):
 
     def notify_new_data(self, node_id: int, t: float) -> None:
         """Default: a protocol on a fixed schedule ignores the hint."""
+        return None  # noqa: B027 (a deliberate no-op default, not an abstract method)
 
     def send(self, node: Node, *, slot: bool = False) -> simpy.Event | None:
         """Take ``node``'s packet and broadcast it; None if it cannot or has nothing.
