@@ -69,13 +69,20 @@ def water_box(scenario, margin_m: float, dims: int) -> tuple[np.ndarray, np.ndar
     return low, high
 
 
-def clip_target(p_bel: np.ndarray, step: np.ndarray, box) -> tuple[np.ndarray, bool]:
-    """The step whose target ``p_bel + step`` is clipped into ``box``; was it clipped?"""
-    target = p_bel + step
-    inside = np.minimum(np.maximum(target, box[0]), box[1])
-    if np.array_equal(inside, target):
+def clip_target(p_bel, step, box) -> tuple[list[float], bool]:
+    """The step whose target ``p_bel + step`` is clipped into ``box``; was it clipped?
+
+    Plain floats per axis (the mission's 2- or 3-vectors): ``max`` then ``min`` against
+    the box's bounds, which is what ``np.minimum(np.maximum(...))`` computes, NaN
+    included. The step is returned as a list of floats.
+    """
+    step = [float(s) for s in step]
+    target = [float(p) + s for p, s in zip(p_bel, step, strict=True)]
+    inside = [min(max(x, float(lo)), float(hi))
+              for x, lo, hi in zip(target, box[0], box[1], strict=True)]
+    if all(a == b for a, b in zip(inside, target, strict=True)):  # NaN != NaN: clipped
         return step, False
-    return inside - p_bel, True
+    return [x - float(p) for x, p in zip(inside, p_bel, strict=True)], True
 
 
 def uses_integration_time(mission, planner) -> bool:

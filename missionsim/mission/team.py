@@ -57,15 +57,17 @@ class Monitor:
         if math.isnan(self.t_first_detection_s):
             self.t_first_detection_s = t
 
-    def on_update(self, vehicle, t: float, ages: np.ndarray) -> None:
+    def on_update(self, vehicle, t: float, n_readings: int, age_mean_s: float,
+                  age_max_s: float) -> None:
+        """One vehicle update using ``n_readings`` rows of these mean and max ages."""
         self.vehicle_updates += 1
         cycle = int(math.floor(t / self.ctx.mission.cycle.cycle_s + 1e-9))
         if cycle != self._round_cycle:
             self._round_cycle = cycle
             self.rounds += 1
-        if len(ages):
-            self.ages.append(float(ages.sum()) / len(ages))  # = ages.mean()
-            m = float(ages.max())
+        if n_readings:
+            self.ages.append(age_mean_s)
+            m = age_max_s
             self.max_age_s = m if math.isnan(self.max_age_s) else max(self.max_age_s, m)
 
     def on_phase_switch(self, vehicle, t: float) -> None:
@@ -186,8 +188,9 @@ class MissionContext:
         self.protocol = None
         self._outages = self.mission.faults.outages
         #: the water box a step's target is clipped into (None: no clipping)
-        self.water = (water_box(scenario, self.mission.water_margin_m, self.dims)
-                      if self.mission.keep_in_water else None)
+        self.water = (tuple(b.tolist() for b in water_box(
+            scenario, self.mission.water_margin_m, self.dims))
+            if self.mission.keep_in_water else None)
         self.fallback_planner = _straight_planner()
         chosen = self.mission.planner_vehicles
         self._planner_vehicles = None if chosen is None else frozenset(chosen)

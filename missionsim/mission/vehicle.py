@@ -196,28 +196,36 @@ class Vehicle:
 
     def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times) -> None:
         ctx = self.ctx
-        ages = t - times
-        n = len(ages)
+        # NOTE (speed): the 3-vectors of one update as plain floats (the same IEEE
+        # arithmetic as the numpy elementwise operations); the age reductions once, shared
+        # with the monitor (sum / n is what ndarray.mean computes, without its bookkeeping)
+        n = len(times)
+        if n:
+            ages = t - times
+            age_mean, age_max = float(ages.sum()) / n, float(ages.max())
+        else:
+            age_mean = age_max = math.nan
+        bel, stp = p_bel.tolist(), step.tolist()
         self.updates += 1
-        # NOTE: sum / n is what ndarray.mean computes, without its bookkeeping
         ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
                           cond=float(cond), n_readings=n,
-                          step_x=step[0], step_y=step[1], step_z=_z(step),
-                          x=p_bel[0], y=p_bel[1], z=_z(p_bel),
-                          age_mean_s=float(ages.sum()) / n if n else math.nan,
-                          age_max_s=float(ages.max()) if n else math.nan)
-        ctx.monitor.on_update(self, t, ages)
+                          step_x=stp[0], step_y=stp[1], step_z=_z(stp),
+                          x=bel[0], y=bel[1], z=_z(bel),
+                          age_mean_s=age_mean, age_max_s=age_max)
+        ctx.monitor.on_update(self, t, n, age_mean, age_max)
         if ctx.water is not None:
-            step, clipped = clip_target(p_bel, step, ctx.water)
+            stp, clipped = clip_target(bel, stp, ctx.water)
             if clipped:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
-                                  step_x=step[0], step_y=step[1], step_z=_z(step))
-        length = math.sqrt(float(step.dot(step)))  # = np.linalg.norm(step), as computed
+                                  step_x=stp[0], step_y=stp[1], step_z=_z(stp))
+        # = np.linalg.norm(step): the same sum of squares (checked bit for bit)
+        length = math.sqrt(sum(c * c for c in stp))
         if length <= 1e-12:
             self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
             return
-        plan = self._plan(p_bel, step, length)
+        target = [b + s for b, s in zip(bel, stp, strict=True)]
+        plan = self._plan(bel, stp, target, length)
         ctx.monitor.on_plan(plan)
         man = plan.flown
         if man is None:  # fallback "hold": station keeping until the next fix
@@ -230,20 +238,21 @@ class Vehicle:
             self._heading = float(man.states[-1, 0])
             duration, method = man.duration_s, man.method
         ctx.recorder.emit(t, self.id, "manoeuvre_start", duration_s=duration,
-                          target_x=p_bel[0] + step[0], target_y=p_bel[1] + step[1],
-                          target_z=_z(p_bel + step), method=method, update=self.updates,
+                          target_x=target[0], target_y=target[1], target_z=_z(target),
+                          method=method, update=self.updates,
                           start_heading_rad=plan.start_heading_rad,
                           **plan.fields())
         end = self.env.timeout(duration)
         update = self.updates
         end.callbacks.append(lambda _ev: self._manoeuvre_end(update))
 
-    def _plan(self, p_bel, step, length):
-        heading = math.atan2(step[1], step[0]) if abs(step[0]) + abs(step[1]) > 0 \
+    def _plan(self, bel: list[float], stp: list[float], target: list[float], length: float):
+        """Plan the step ``stp`` (floats, ``length`` m) from the belief ``bel`` to ``target``."""
+        heading = math.atan2(stp[1], stp[0]) if abs(stp[0]) + abs(stp[1]) > 0 \
             else self._heading
-        start = np.array([self._heading, 0.0, *_xyz(p_bel)])
-        target = np.array([heading, 0.0, *_xyz(p_bel + step)])
-        return plan_step(self.ctx, self.ctx.planner_of(self.id), start, target, length)
+        start = np.array([self._heading, 0.0, *_xyz(bel)])
+        goal = np.array([heading, 0.0, *_xyz(target)])
+        return plan_step(self.ctx, self.ctx.planner_of(self.id), start, goal, length)
 
     def _manoeuvre_end(self, update: int) -> None:
         if not self._alive:
