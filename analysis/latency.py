@@ -157,11 +157,7 @@ def plot_latency(frame: pd.DataFrame, out: str | Path, *, bitrate_bps=None, loss
     b, p = _setting(sel)
     fig.suptitle(title or f"latency study: {b:g} bps, loss {p:g} (median, IQR band)")
     fig.tight_layout()
-    out = Path(out)
-    with io.atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return out
+    return io.write_png(out, fig)
 
 
 def _select(frame: pd.DataFrame, bitrate_bps, loss) -> pd.DataFrame:

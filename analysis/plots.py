@@ -61,10 +61,6 @@ def plot_trajectories(run_dir: str | Path, out: str | Path) -> Path:
     if rows["vehicle"].nunique() <= 12:
         top.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    out = Path(out)
-    with io.atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return out
+    return io.write_png(out, fig)
 
 

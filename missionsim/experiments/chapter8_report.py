@@ -70,10 +70,7 @@ def figure_case(events_dpip, events_straight, path: Path, title: str, source_m,
     top.legend(loc="best", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    with io.atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return path
+    return io.write_png(path, fig)
 
 
 def figures(res: dict, out: Path) -> list[Path]:

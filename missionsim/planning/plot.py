@@ -50,10 +50,7 @@ def plot_manoeuvre(manoeuvre, path, spec: VehicleSpec = RANGER, title: str = "")
     fig.suptitle(title or f"{manoeuvre.method}: cost {manoeuvre.cost:.4f}, "
                  f"{manoeuvre.iterations} iterations")
     fig.tight_layout()
-    with io.atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
-    return path
+    return io.write_png(path, fig, dpi=120)
 
 
 def plot_timing_map(frame, path, coefficients=(1.0, 3.0)):
@@ -83,7 +80,4 @@ def plot_timing_map(frame, path, coefficients=(1.0, 3.0)):
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title("integration time needed (DPIP solves)")
     fig.tight_layout()
-    with io.atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
-    return path
+    return io.write_png(path, fig, dpi=120)
