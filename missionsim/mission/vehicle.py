@@ -266,9 +266,8 @@ class Vehicle:
         """Compute this window's samples (vectorised) and queue them with their times.
 
         The queue is held as parallel plain lists (times, rows ``(value, x, y, z)`` of the
-        believed position, detections, and for sample rows true positions and readings),
-        so that
-        applying a sample costs no numpy call and no per-sample object but the row tuple.
+        believed position, detections, and for sample rows each row's field tuple), so
+        that applying a sample costs no numpy call and no per-sample object but tuples.
         """
         ctx = self.ctx
         times = t_fix + ctx.sample_offsets_s
@@ -277,12 +276,14 @@ class Vehicle:
         g = g * ctx.sensor_noise(self.rng_sensor, len(times))
         with np.errstate(divide="ignore", invalid="ignore"):
             values = objective(ctx.source.objective, g)
-        bel3 = _pad3(p_bel)
-        t_list, det = times.tolist(), detected.tolist()
+        bel = _pad3(p_bel).T.tolist()
+        t_list, det, vals = times.tolist(), detected.tolist(), values.tolist()
         self._q_t, self._q_det, self._qi = t_list, det, 0
-        self._q_rows = list(zip(values.tolist(), *bel3.T.tolist(), strict=True))
-        self._q_log = (_pad3(p_true).tolist(), g.tolist()) if ctx.mission.log_samples \
-            else None
+        self._q_rows = list(zip(vals, *bel, strict=True))
+        # a sample row's fields, in column order: x y z true_x true_y true_z reading
+        # detected value
+        self._q_log = list(zip(*bel, *_pad3(p_true).T.tolist(), g.tolist(), det, vals,
+                               strict=True)) if ctx.mission.log_samples else None
         if ctx.wants_notifications:
             now = self.env.now
             for k in np.flatnonzero(detected).tolist():
@@ -322,38 +323,42 @@ class Vehicle:
         ml_cap, opt_cap = ml.capacity, opt.capacity
         undetected = math.isnan(ctx.monitor.t_first_detection_s)
         for k in range(i, j):
-            t_k, row = times[k], rows[k]
             if log is not None:
-                tru = log[0][k]
-                emit(t_k, vid, "sample", x=row[1], y=row[2], z=row[3], true_x=tru[0],
-                     true_y=tru[1], true_z=tru[2], reading=log[1][k], detected=det[k],
-                     value=row[0])
+                x, y, z, tx, ty, tz, rd, d, v = log[k]
+                emit(times[k], vid, "sample", x=x, y=y, z=z, true_x=tx, true_y=ty,
+                     true_z=tz, reading=rd, detected=d, value=v)
             if not det[k]:
                 continue
+            t_k, row = times[k], rows[k]
             if undetected:
                 ctx.monitor.on_detection(self, t_k)
                 undetected = False
             val = row[0]
             # NOTE: both buffers' fast reject (memory._Buffer.offer) inlined: most rows
             # are no better than either buffer's worst.
-            if (ml._worst_value <= val and len(ml.rows) >= ml_cap
-                    and opt._worst_value <= val and len(opt.rows) >= opt_cap):
-                continue
-            self._offer_direct(row, t_k)
+            ml_in = ml._worst_value > val or len(ml.rows) < ml_cap
+            opt_in = opt._worst_value > val or len(opt.rows) < opt_cap
+            if ml_in or opt_in:
+                self._offer_direct(row, t_k, ml_in, opt_in)
 
-    def _offer_direct(self, row, t: float) -> None:
-        """``_offer_own`` for the cooperative phase: the rows go straight to the recorder."""
+    def _offer_direct(self, row, t: float, ml_in: bool = True, opt_in: bool = True) -> None:
+        """``_offer_own`` for the cooperative phase: the rows go straight to the recorder.
+
+        ``ml_in`` / ``opt_in`` False: that buffer's fast reject already refused the row
+        (``memory._Buffer.offer`` would return at its first test)."""
         ctx = self.ctx
         key = self.optdata.key(row)  # both buffers share the repeat cell
-        got = self.mylightdata.offer(row, t, key)
-        if got.inserted:
-            if ctx.mission.log_buffers:
-                self._emit_offer(self.mylightdata, got, row, t, self.id)
-            if ctx.wants_notifications:
-                ctx.protocol.notify_new_data(self.id, t)
-        got = self.optdata.offer(row, t, key)
-        if got.inserted and ctx.mission.log_buffers:
-            self._emit_offer(self.optdata, got, row, t, self.id)
+        if ml_in:
+            got = self.mylightdata.offer(row, t, key)
+            if got.inserted:
+                if ctx.mission.log_buffers:
+                    self._emit_offer(self.mylightdata, got, row, t, self.id)
+                if ctx.wants_notifications:
+                    ctx.protocol.notify_new_data(self.id, t)
+        if opt_in:
+            got = self.optdata.offer(row, t, key)
+            if got.inserted and ctx.mission.log_buffers:
+                self._emit_offer(self.optdata, got, row, t, self.id)
 
     def _emit_offer(self, buf, got, row, t: float, origin: int) -> None:
         emit, vid = self.ctx.recorder.emit, self.id
@@ -374,10 +379,10 @@ class Vehicle:
         for k in range(i, j):
             t_k, row = times[k], rows[k]
             if log is not None:
-                tru = log[0][k]
+                x, y, z, tx, ty, tz, rd, d, v = log[k]
                 out.append((t_k, "sample", dict(
-                    x=row[1], y=row[2], z=row[3], true_x=tru[0], true_y=tru[1],
-                    true_z=tru[2], reading=log[1][k], detected=det[k], value=row[0])))
+                    x=x, y=y, z=z, true_x=tx, true_y=ty, true_z=tz, reading=rd, detected=d,
+                    value=v)))
             if det[k]:
                 ctx.monitor.on_detection(self, t_k)
                 self._offer_own(row, t_k, None, out, checks)
