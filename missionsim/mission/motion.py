@@ -81,6 +81,10 @@ class Leg:
 
     def both(self, t) -> tuple[np.ndarray, np.ndarray]:
         """(believed, true) positions at ``t``, sharing one displacement computation."""
+        if isinstance(t, float | int):  # NOTE: one time, plain floats (the same arithmetic)
+            tau = float(t) - self.t0
+            d = self._displacement_scalar(tau)
+            return self.p_bel0 + d, self.p_true0 + d @ self._rot_t + tau * self.current
         tau = np.asarray(t, float) - self.t0
         d = self.displacement(t)
         return self.p_bel0 + d, self.p_true0 + d @ self._rot_t + tau[..., None] * self.current

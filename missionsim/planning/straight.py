@@ -100,6 +100,7 @@ class StraightPlanner:
         of the phases, and the cost."""
         times, states, controls, cost = [0.0], list(q), [], 0.0
         t = 0.0
+        fractions = self._fractions
         for duration, da, db, dp in phases:
             if duration <= 0:
                 continue
@@ -108,12 +109,12 @@ class StraightPlanner:
             a0, b0, x0, y0, z0 = q
             cb = math.cos(b0)
             ex, ey, ez = math.cos(a0) * cb, math.sin(a0) * cb, -math.sin(b0)
-            for s in self._fractions:
+            for s in fractions:
                 ds = dp * s
                 q = [a0 + da * s, b0 + db * s, x0 + ds * ex, y0 + ds * ey, z0 + ds * ez]
-                times.append(t + s * duration)
                 states += q
-                controls += u
+            times += [t + s * duration for s in fractions]
+            controls += u * len(fractions)
             t = times[-1]
         if not controls:  # already there
             times.append(0.0)
