@@ -42,8 +42,9 @@ class Recorder:
         """The long event table, rows in emission order."""
         if not self._rows:
             return pd.DataFrame({c: pd.Series(dtype=d) for c, d in
-                                 zip(BASE_COLUMNS, ("int64", "float64", "int64", "object"))})
-        t, veh, ev, fields = zip(*self._rows)
+                                 zip(BASE_COLUMNS, ("int64", "float64", "int64", "object"),
+                                     strict=True)})
+        t, veh, ev, fields = zip(*self._rows, strict=True)
         extra = pd.DataFrame.from_records(list(fields))
         base = pd.DataFrame({"run": self.run, "t": t, "vehicle": veh, "event": ev})
         return pd.concat([base, extra], axis=1)
