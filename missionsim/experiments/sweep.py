@@ -401,15 +401,6 @@ def _main(args) -> int:
 
 def main_args(argv: list[str]) -> int:
     """Run ``missionsim sweep ARGV...`` as the CLI would (exit code; errors on stderr)."""
-    parser = argparse.ArgumentParser(prog="missionsim")
-    register(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(["sweep", *argv])
-    try:
-        return int(args.func(args))
-    except ScenarioError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted; finished results are kept, run the same command to resume",
-              file=sys.stderr)
-        return 130
+    from missionsim.cli import main
+
+    return main(["sweep", *argv])
