@@ -4,6 +4,12 @@ Schema (every row): ``run`` (int), ``t`` (simulated s, float), ``vehicle`` (int,
 team-wide events), ``event`` (str), then event-specific fields; a field an event does not
 carry is missing (NaN / None) in its row. ``emit`` only appends a tuple, so recording is
 cheap inside SimPy processes; the DataFrame is built once, at the end.
+
+High-volume events can take a fixed-schema fast path: register the field names once
+(``schema("sample", ("x", "y", ...))``), then ``emit_fixed(t, vehicle, "sample", values)``
+appends the values tuple as it is, with no keyword dict. Both kinds of row go into the same
+list, so the emission order is kept; ``frame()`` expands a fixed row into the same fields an
+``emit`` with those keywords would give, so the table is identical either way.
 """
 
 from __future__ import annotations
@@ -24,13 +30,34 @@ class Recorder:
     def __init__(self, run: int = 0, *, skip: frozenset[str] | set[str] = frozenset()):
         self.run = int(run)
         self.skip = frozenset(skip)
-        self._rows: list[tuple[float, int, str, dict]] = []
+        #: (t, vehicle, event, fields): a dict from ``emit``, a values tuple from
+        #: ``emit_fixed`` (names in ``_schemas[event]``)
+        self._rows: list[tuple[float, int, str, dict | tuple]] = []
+        self._schemas: dict[str, tuple[str, ...]] = {}
 
     def emit(self, t: float, vehicle: int, event: str, **fields) -> None:
         """Record one event at simulated time ``t`` (s) for ``vehicle`` (-1: team)."""
         if event in self.skip:
             return
         self._rows.append((float(t), int(vehicle), event, fields))
+
+    def schema(self, event: str, names: tuple[str, ...]) -> None:
+        """Register the field names of ``event``'s fixed-schema rows (see ``emit_fixed``).
+
+        Registering the same names again is a no-op; different names for a kind that is
+        already registered are an error (rows already recorded would change meaning)."""
+        names = tuple(str(n) for n in names)
+        old = self._schemas.setdefault(event, names)
+        if old != names:
+            raise ValueError(f"event {event!r} already has fields {old}, not {names}")
+
+    def emit_fixed(self, t: float, vehicle: int, event: str, values: tuple) -> None:
+        """``emit(t, vehicle, event, **dict(zip(names, values)))`` for a registered schema,
+        without building the keyword dict; ``t`` must be a float and ``vehicle`` an int
+        (they are stored unconverted)."""
+        if event in self.skip:
+            return
+        self._rows.append((t, vehicle, event, values))
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -45,9 +72,23 @@ class Recorder:
                                  zip(BASE_COLUMNS, ("int64", "float64", "int64", "object"),
                                      strict=True)})
         t, veh, ev, fields = zip(*self._rows, strict=True)
-        extra = pd.DataFrame.from_records(list(fields))
+        extra = pd.DataFrame.from_records(self._field_dicts(ev, fields))
         base = pd.DataFrame({"run": self.run, "t": t, "vehicle": veh, "event": ev})
         return pd.concat([base, extra], axis=1)
+
+    def _field_dicts(self, events, fields) -> list[dict]:
+        """Every row's fields as a dict, fixed-schema rows expanded with their names."""
+        schemas = self._schemas
+        out = list(fields)
+        for i, f in enumerate(out):
+            if type(f) is tuple:
+                try:
+                    names = schemas[events[i]]
+                except KeyError:
+                    raise ValueError(f"no schema registered for event {events[i]!r}") \
+                        from None
+                out[i] = dict(zip(names, f, strict=True))
+        return out
 
     def write(self, path: str | os.PathLike) -> Path:
         """Write the table atomically, Parquet or CSV by suffix."""

@@ -48,6 +48,38 @@ def test_recorder_builds_a_long_table():
     assert (frame["run"] == 2).all() and np.isnan(frame["x_m"].iloc[1])
 
 
+def test_recorder_fixed_schema_rows_equal_ordinary_rows_in_emission_order():
+    names = ("x", "detected", "value")
+    rows = [(0.5, 1, "sample", (1.0, True, 0.25)), (0.5, 1, "insert", {"value": 0.25}),
+            (1.0, -1, "sample", (2.0, False, float("nan"))), (1.5, 2, "note", {"x": 3.0}),
+            (2.0, 2, "sample", (4.0, True, -1.0))]
+    fixed, plain = Recorder(run=3), Recorder(run=3)
+    fixed.schema("sample", names)
+    fixed.schema("sample", names)  # the same names again: allowed
+    for t, v, ev, f in rows:
+        if isinstance(f, tuple):
+            fixed.emit_fixed(t, v, ev, f)
+            plain.emit(t, v, ev, **dict(zip(names, f, strict=True)))
+        else:
+            fixed.emit(t, v, ev, **f)
+            plain.emit(t, v, ev, **f)
+    got, want = fixed.frame(), plain.frame()
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    assert list(got["event"]) == ["sample", "insert", "sample", "note", "sample"]
+    assert list(got["x"].iloc[[0, 2, 3, 4]]) == [1.0, 2.0, 3.0, 4.0]
+    assert len(fixed) == 5 and fixed.count("sample") == 3
+    with pytest.raises(ValueError):
+        fixed.schema("sample", ("x", "value"))
+    skipped = Recorder(skip={"sample"})
+    skipped.schema("sample", names)
+    skipped.emit_fixed(0.0, 0, "sample", (1.0, True, 0.5))
+    assert len(skipped) == 0
+    unregistered = Recorder()
+    unregistered.emit_fixed(0.0, 0, "sample", (1.0,))
+    with pytest.raises(ValueError, match="no schema"):
+        unregistered.frame()
+
+
 def test_run_writes_events_and_summary_and_plot(tmp_path):
     out = tmp_path / "run"
     assert cli.main(["run", "scenarios/thesis/surround.yaml", "--out", str(out),
