@@ -16,7 +16,7 @@ import simpy
 from missionsim.comms.channel import Channel
 from missionsim.comms.registry import make_protocol
 from missionsim.mission.manoeuvre import water_box
-from missionsim.mission.vehicle import COOPERATIVE, Vehicle
+from missionsim.mission.vehicle import COOPERATIVE, SAMPLE_FIELDS, Vehicle
 from missionsim.rng import RunStreams
 from missionsim.search.exhaustive import lawnmower_waypoints
 
@@ -166,6 +166,7 @@ class MissionContext:
         self.scenario = scenario
         self.run = int(run)
         self.recorder = recorder
+        recorder.schema("sample", SAMPLE_FIELDS)
         self.planner = planner
         self.mission = scenario.mission
         self.dims = int(scenario.dims)

@@ -56,6 +56,8 @@ from missionsim.search.cooperative import n_coefficients, well_posed
 from missionsim.search.exhaustive import TrackFollower
 
 EXHAUSTIVE, COOPERATIVE = "exhaustive", "cooperative"
+#: the fields of a "sample" row, in column order (recorded with ``Recorder.emit_fixed``)
+SAMPLE_FIELDS = ("x", "y", "z", "true_x", "true_y", "true_z", "reading", "detected", "value")
 
 
 class Vehicle:
@@ -280,8 +282,7 @@ class Vehicle:
         t_list, det, vals = times.tolist(), detected.tolist(), values.tolist()
         self._q_t, self._q_det, self._qi = t_list, det, 0
         self._q_rows = list(zip(vals, *bel, strict=True))
-        # a sample row's fields, in column order: x y z true_x true_y true_z reading
-        # detected value
+        # a sample row's fields, in the order of SAMPLE_FIELDS
         self._q_log = list(zip(*bel, *_pad3(p_true).T.tolist(), g.tolist(), det, vals,
                                strict=True)) if ctx.mission.log_samples else None
         if ctx.wants_notifications:
@@ -317,16 +318,14 @@ class Vehicle:
         """Samples ``i:j`` when no phase switch can happen (cooperative phase): every row
         is recorded the moment it is made, in the order of the per-sample rules."""
         ctx, vid = self.ctx, self.id
-        emit = ctx.recorder.emit
+        emit = ctx.recorder.emit_fixed
         times, det, rows, log = self._q_t, self._q_det, self._q_rows, self._q_log
         ml, opt = self.mylightdata, self.optdata
         ml_cap, opt_cap = ml.capacity, opt.capacity
         undetected = math.isnan(ctx.monitor.t_first_detection_s)
         for k in range(i, j):
             if log is not None:
-                x, y, z, tx, ty, tz, rd, d, v = log[k]
-                emit(times[k], vid, "sample", x=x, y=y, z=z, true_x=tx, true_y=ty,
-                     true_z=tz, reading=rd, detected=d, value=v)
+                emit(times[k], vid, "sample", log[k])  # fields: SAMPLE_FIELDS
             if not det[k]:
                 continue
             t_k, row = times[k], rows[k]
@@ -379,17 +378,17 @@ class Vehicle:
         for k in range(i, j):
             t_k, row = times[k], rows[k]
             if log is not None:
-                x, y, z, tx, ty, tz, rd, d, v = log[k]
-                out.append((t_k, "sample", dict(
-                    x=x, y=y, z=z, true_x=tx, true_y=ty, true_z=tz, reading=rd, detected=d,
-                    value=v)))
+                out.append((t_k, "sample", log[k]))  # a fixed-schema row (a tuple)
             if det[k]:
                 ctx.monitor.on_detection(self, t_k)
                 self._offer_own(row, t_k, None, out, checks)
         self._resolve_phase(checks, out)
-        emit = ctx.recorder.emit
+        rec = ctx.recorder
         for t_k, event, fields in out:
-            emit(t_k, self.id, event, **fields)
+            if type(fields) is tuple:
+                rec.emit_fixed(t_k, self.id, event, fields)
+            else:
+                rec.emit(t_k, self.id, event, **fields)
 
     # -- buffers ------------------------------------------------------------------------
     def _offer_own(self, row, t: float, key, out, checks) -> None:
