@@ -16,7 +16,13 @@ import simpy
 from missionsim.comms.channel import Channel
 from missionsim.comms.registry import make_protocol
 from missionsim.mission.manoeuvre import water_box
-from missionsim.mission.vehicle import COOPERATIVE, SAMPLE_FIELDS, Vehicle
+from missionsim.mission.vehicle import (
+    COOPERATIVE,
+    EVICT_FIELDS,
+    INSERT_FIELDS,
+    SAMPLE_FIELDS,
+    Vehicle,
+)
 from missionsim.rng import RunStreams
 from missionsim.search.exhaustive import lawnmower_waypoints
 
@@ -166,7 +172,9 @@ class MissionContext:
         self.scenario = scenario
         self.run = int(run)
         self.recorder = recorder
-        recorder.schema("sample", SAMPLE_FIELDS)
+        for event, names in (("sample", SAMPLE_FIELDS), ("buffer_insert", INSERT_FIELDS),
+                             ("buffer_evict", EVICT_FIELDS)):
+            recorder.schema(event, names)
         self.planner = planner
         self.mission = scenario.mission
         self.dims = int(scenario.dims)

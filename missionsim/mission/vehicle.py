@@ -58,6 +58,9 @@ from missionsim.search.exhaustive import TrackFollower
 EXHAUSTIVE, COOPERATIVE = "exhaustive", "cooperative"
 #: the fields of a "sample" row, in column order (recorded with ``Recorder.emit_fixed``)
 SAMPLE_FIELDS = ("x", "y", "z", "true_x", "true_y", "true_z", "reading", "detected", "value")
+#: the fields of "buffer_insert" / "buffer_evict" rows (``Recorder.emit_fixed``)
+INSERT_FIELDS = ("buffer", "origin", "value", "x", "y", "z", "rows")
+EVICT_FIELDS = ("buffer", "value", "x", "y", "z", "rows")
 
 
 class Vehicle:
@@ -129,8 +132,7 @@ class Vehicle:
             self._offer_optdata(row, t_row, t, packet.sender, out, checks)
         self.scratch.clear()
         self._resolve_phase(checks, out)
-        for t_k, event, fields in out:
-            self.ctx.recorder.emit(t_k, self.id, event, **fields)
+        self._record(out)
 
     # -- the cycle ----------------------------------------------------------------------
     def _run(self):
@@ -360,13 +362,12 @@ class Vehicle:
                 self._emit_offer(self.optdata, got, row, t, self.id)
 
     def _emit_offer(self, buf, got, row, t: float, origin: int) -> None:
-        emit, vid = self.ctx.recorder.emit, self.id
-        emit(t, vid, "buffer_insert", buffer=buf.name, origin=origin, value=row[0],
-             x=row[1], y=row[2], z=row[3], rows=len(buf.rows))
+        emit, vid, n = self.ctx.recorder.emit_fixed, self.id, len(buf.rows)
+        t = float(t)
+        emit(t, vid, "buffer_insert", (buf.name, origin, row[0], row[1], row[2], row[3], n))
         ev = got.evicted
         if ev is not None:
-            emit(t, vid, "buffer_evict", buffer=buf.name, value=ev[0], x=ev[1], y=ev[2],
-                 z=ev[3], rows=len(buf.rows))
+            emit(t, vid, "buffer_evict", (buf.name, ev[0], ev[1], ev[2], ev[3], n))
 
     def _apply_checking(self, i: int, j: int) -> None:
         """Samples ``i:j`` in the exhaustive phase: the rows are collected first, since a
@@ -383,12 +384,17 @@ class Vehicle:
                 ctx.monitor.on_detection(self, t_k)
                 self._offer_own(row, t_k, None, out, checks)
         self._resolve_phase(checks, out)
-        rec = ctx.recorder
+        self._record(out)
+
+    def _record(self, out) -> None:
+        """Record collected rows ``(t, event, fields)``: a tuple of fields is a
+        fixed-schema row (SAMPLE_FIELDS, INSERT_FIELDS, EVICT_FIELDS), a dict keywords."""
+        rec, vid = self.ctx.recorder, self.id
         for t_k, event, fields in out:
             if type(fields) is tuple:
-                rec.emit_fixed(t_k, self.id, event, fields)
+                rec.emit_fixed(t_k, vid, event, fields)
             else:
-                rec.emit(t_k, self.id, event, **fields)
+                rec.emit(t_k, vid, event, **fields)
 
     # -- buffers ------------------------------------------------------------------------
     def _offer_own(self, row, t: float, key, out, checks) -> None:
@@ -409,12 +415,11 @@ class Vehicle:
     def _log_offer(self, buf, got, row, t, origin, out) -> None:
         if not got.inserted or not self.ctx.mission.log_buffers:
             return
-        out.append((t, "buffer_insert", dict(buffer=buf.name, origin=origin, value=row[0],
-                                             x=row[1], y=row[2], z=row[3], rows=len(buf))))
+        t, n = float(t), len(buf)
+        out.append((t, "buffer_insert", (buf.name, origin, row[0], row[1], row[2], row[3], n)))
         if got.evicted is not None:
             ev = got.evicted
-            out.append((t, "buffer_evict", dict(buffer=buf.name, value=ev[0], x=ev[1],
-                                                y=ev[2], z=ev[3], rows=len(buf))))
+            out.append((t, "buffer_evict", (buf.name, ev[0], ev[1], ev[2], ev[3], n)))
 
     def _resolve_phase(self, checks, out) -> None:
         """Switch phase at the first insertion after which the fit is well posed."""
