@@ -9,6 +9,12 @@ true position and reports it at its *believed* position (true + position error).
 run converges after the first update at whose end every robot is within ``stop.radius_m``
 of the source; a run that reaches ``stop.max_updates`` is *not converged*.
 
+``errors.position_model`` says where the position error sits: ``fresh`` (default, above),
+``persistent``, ``drift``, ``arrival`` (the error is in the executed update: the robot tags
+its reading with the update point it aimed at but is elsewhere by the position error and
+the heading rotation; its next fit is expanded about its true, fixed position) and
+``regressors`` (fresh tags, but each robot expands about its true position).
+
 The readings a robot fits live in a ring buffer of ``history_updates * N`` rows per run
 (``method="thesis"``: N rows, i.e. each robot's latest reading, as in the thesis).
 
@@ -135,7 +141,16 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
         err = position_error(u_pos, idx, robots)
         if model == "drift":  # dead reckoning: the error is in the motion, never fixed
             return moved + err, believed + step
+        if model == "arrival":  # thinks it is at its update point x, is at x + dx
+            return moved + err, true + step
         return moved, moved + err
+
+    # "arrival" and "regressors": the misplaced position is only the reading's tag; the
+    # robot's own expansion point (eq. 2.1's (x, y)) is its true position at the fix.
+    own_true = model in ("arrival", "regressors")
+
+    def centres(true_i, bel_i):
+        return true_i if own_true else bel_i
 
     true = starts.copy()
     values = np.zeros((nruns, cap))
@@ -144,7 +159,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     all_idx = np.arange(nruns)
     us, up, uh = draws_at(0, all_idx)
     val0 = read(true, us, all_idx)
-    believed = true + (0.0 if model == "drift" else position_error(up, all_idx, slice(None)))
+    believed = true + (0.0 if model in ("drift", "arrival")
+                      else position_error(up, all_idx, slice(None)))
     values[:, :n], points[:, :n], filled[:, :n] = val0, believed, True
     converged = np.zeros(nruns, bool)
     updates = np.full(nruns, stop.max_updates)
@@ -203,7 +219,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
         conds = np.zeros((idx.size, n))
         if search.update_order == "simultaneous":
             fit = fit_of(idx)
-            step = _fallback(_steps(fit, believed[idx], believed[idx], search), fit,
+            step = _fallback(_steps(fit, centres(true[idx], believed[idx]), believed[idx],
+                                    search), fit,
                              points[idx], values[idx], filled[idx], search)
             steps[:] = step
             conds[:] = cond_of(fit, points[idx], values[idx], filled[idx])[:, None]
@@ -218,7 +235,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
             for i in range(n):
                 one = slice(i, i + 1)
                 fit = running.fit() if running is not None else fit_rows(pts, val, fil, idx)
-                step = _fallback(_steps(fit, bl[:, one], bl, search), fit, pts, val, fil,
+                step = _fallback(_steps(fit, centres(tr[:, one], bl[:, one]), bl, search), fit,
+                                 pts, val, fil,
                                  search)
                 steps[:, one], conds[:, i] = step, cond_of(fit, pts, val, fil)
                 tr[:, one], bl[:, one] = move(tr[:, one], bl[:, one], step, uh[:, one],

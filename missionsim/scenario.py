@@ -34,11 +34,17 @@ class ErrorSpec(Spec):
     position_m: float = Field(0.0, ge=0, description="believed = true + U(-e, e) per axis (m)")
     position_axes: Literal["xyz", "xy"] = Field(
         "xyz", description="axes the position error applies to (VIII.C used xy)")
-    position_model: Literal["fresh", "persistent", "drift"] = Field(
+    position_model: Literal["fresh", "persistent", "drift", "arrival", "regressors"] = Field(
         "fresh", description="fresh: every reading's reported position is off by a new "
         "error; persistent: one offset per robot for the whole run (a biased positioning "
         "system); drift: the error is in each executed update and the robot never learns "
-        "it (dead reckoning without fixes), so its belief drifts as a random walk")
+        "it (dead reckoning without fixes), so its belief drifts as a random walk; "
+        "arrival: 'error in the position updates': the robot tags its reading with the "
+        "update point it aimed at, x_k + step, but arrived at x + dx (the position error "
+        "and the heading rotation go unnoticed until the next fix, which gives its true "
+        "position as the expansion point of its next fit); regressors: as fresh, but each "
+        "robot expands its own fit about its true position (the error only misplaces "
+        "readings)")
     heading_deg: float = Field(0.0, ge=0, le=180,
                                description="each step rotated about the vertical by U(-h, h) deg")
 

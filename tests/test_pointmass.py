@@ -119,3 +119,35 @@ def test_recording_a_trace_does_not_change_the_run():
     np.testing.assert_array_equal(plain.updates, traced.updates)
     later = traced.trace[traced.trace["update"] > 0]
     assert later["fit_condition"].notna().all()
+
+
+def test_arrival_model_tags_each_reading_with_the_update_point_aimed_at():
+    # errors.position_model "arrival": believed = previous true + the commanded step;
+    # the true move is the rotated step plus the position error, so both go unnoticed
+    # in the reading's tag.
+    s = loads(CORNER + "errors: {position_model: arrival}")
+    t = simulate(s, [RunSpec(0, 0, 0.5, 20)], trace=True).trace
+    xyz = ["x_m", "y_m", "z_m"]
+    prev = t[t["update"] == 0].sort_values("vehicle")[xyz].to_numpy()
+    one = t[t["update"] == 1].sort_values("vehicle")
+    step = one[["step_x_m", "step_y_m", "step_z_m"]].to_numpy()
+    believed = one[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy()
+    np.testing.assert_allclose(believed, prev + step, atol=1e-12)
+    gap = np.abs(one[xyz].to_numpy() - believed)
+    assert gap.max() > 0.3  # the robot is not where it thinks
+
+
+def test_arrival_model_misplaces_readings_by_heading_error_alone():
+    # fresh: heading error alone is harmless (the fix is exact); arrival: it is not.
+    runs = [RunSpec(i, 0, 0, 30) for i in range(6)]
+    fresh = simulate(loads(CORNER), runs)
+    arrival = simulate(loads(CORNER + "errors: {position_model: arrival}"), runs)
+    assert arrival.updates.mean() > fresh.updates.mean() + 5
+
+
+@pytest.mark.parametrize("model", ["arrival", "regressors"])
+def test_own_true_centre_models_equal_fresh_without_errors(model):
+    runs = [RunSpec(i, 3, 0, 0) for i in range(4)]
+    a = simulate(loads(CORNER + f"errors: {{position_model: {model}}}"), runs)
+    b = simulate(loads(CORNER), runs)
+    np.testing.assert_array_equal(a.updates, b.updates)
