@@ -10,6 +10,7 @@ limit are counted in ``unconverged`` and never as converged.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 import pandas as pd
@@ -17,7 +18,7 @@ import pandas as pd
 from missionsim import io
 from missionsim.experiments.thesis_data import robustness_cells, tables
 from missionsim.pointmass import RunSpec, simulate
-from missionsim.scenario import Scenario
+from missionsim.scenario import ErrorSpec, Scenario
 
 #: How the thesis's inconsistent pool geometry is read (docs/interpretation.md).
 READINGS = {
@@ -49,24 +50,25 @@ COLUMNS = ["table", "config", "noise_pct", "position_m", "heading_deg", "thesis_
 
 
 def scenario_for(config: str, reading: str, method: str, seed: int,
-                 max_updates: int = 500) -> Scenario:
+                 max_updates: int = 500, position_model: str = "fresh") -> Scenario:
     return Scenario.model_validate({
         "name": f"robustness-{config}-{reading}-{method}", "seed": seed,
         "team": {"size": 10, "start": READINGS[reading][config]},
         "search": METHODS[method], "stop": {"radius_m": 5.0, "max_updates": max_updates},
+        "errors": {"position_model": position_model},
     })
 
 
 def run_cells(cells: list[dict], runs: int, *, reading: str = "consistent",
               method: str = "thesis", seed: int = 2003, max_updates: int = 500,
-              progress=None) -> pd.DataFrame:
+              progress=None, position_model: str = "fresh") -> pd.DataFrame:
     """Run every cell ``runs`` times; one row per cell with our statistics."""
     out = []
     for config in ("corner", "surround"):
         chosen = [(i, c) for i, c in enumerate(cells) if c["config"] == config]
         if not chosen:
             continue
-        scenario = scenario_for(config, reading, method, seed, max_updates)
+        scenario = scenario_for(config, reading, method, seed, max_updates, position_model)
         specs = [RunSpec(c["index"] * runs + j, c["noise_pct"], c["position_m"],
                          c["heading_deg"]) for _, c in chosen for j in range(runs)]
         res = simulate(scenario, specs, progress=progress)
@@ -96,18 +98,19 @@ def all_cells() -> list[dict]:
 
 def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consistent",
               seed: int = 2003, max_updates: int = 500, alternate: bool = True,
-              quiet: bool = False) -> dict[str, pd.DataFrame]:
+              quiet: bool = False, position_model: str = "fresh") -> dict[str, pd.DataFrame]:
     """All of Tables I-XX: the chosen method, the thesis's method beside it, and the
     cells outside the band re-run under the other geometry reading."""
     cells = all_cells()
     bar = _bar(len(cells) * runs * (1 if method == "thesis" else 2), quiet)
-    main = run_cells(cells, runs, reading=reading, method=method, seed=seed,
-                     max_updates=max_updates, progress=bar.update)
+    common = {"seed": seed, "max_updates": max_updates, "position_model": position_model}
+    main = run_cells(cells, runs, reading=reading, method=method, progress=bar.update,
+                     **common)
     result = {"main": main}
     base = main
     if method != "thesis":
-        base = run_cells(cells, runs, reading=reading, method="thesis", seed=seed,
-                         max_updates=max_updates, progress=bar.update)
+        base = run_cells(cells, runs, reading=reading, method="thesis", progress=bar.update,
+                         **common)
         result["thesis_method"] = base
     bar.close()
     if alternate:
@@ -119,8 +122,7 @@ def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consist
                            outside.heading_deg, strict=True))
             picked = [c for c in cells if (c["table"], c["noise_pct"], c["position_m"],
                                            c["heading_deg"]) in keys]
-            alt = run_cells(picked, runs, reading=other, method="thesis", seed=seed,
-                            max_updates=max_updates)
+            alt = run_cells(picked, runs, reading=other, method="thesis", **common)
             result["alternate"] = alt.assign(reading=other)
     return result
 
@@ -143,6 +145,9 @@ def register_reproduce(targets) -> None:
                    help="geometry reading (docs/interpretation.md)")
     p.add_argument("--seed", type=int, default=2003, help="root seed")
     p.add_argument("--max-updates", type=int, default=500, help="update limit per run")
+    p.add_argument("--position-model", default="fresh",
+                   choices=get_args(ErrorSpec.model_fields["position_model"].annotation),
+                   help="how position error enters (docs/interpretation.md)")
     p.add_argument("--no-alternate", action="store_true",
                    help="skip re-running out-of-band cells under the other reading")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -156,7 +161,7 @@ def cmd_robustness(args) -> int:
         raise SystemExit("--runs must be at least 2 (a standard deviation needs two runs)")
     res = reproduce(args.runs, method=args.method, reading=args.reading, seed=args.seed,
                     max_updates=args.max_updates, alternate=not args.no_alternate,
-                    quiet=args.quiet)
+                    quiet=args.quiet, position_model=args.position_model)
     out = Path(args.out)
     csv = res["main"].copy()
     if "thesis_method" in res:

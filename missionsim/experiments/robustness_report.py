@@ -93,7 +93,8 @@ def report(res: dict, args) -> str:
     lines = [
         "# Tables I-XX reproduced", "",
         f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
-        f"--reading {args.reading} --seed {args.seed}`.", "",
+        f"--reading {args.reading} --seed {args.seed} "
+        f"--position-model {getattr(args, 'position_model', 'fresh')}`.", "",
         f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
         f"geometry reading `{args.reading}` (docs/interpretation.md), {args.runs} runs a cell, "
         f"update limit {args.max_updates}.",
