@@ -15,8 +15,10 @@ list, so the emission order is kept; ``frame()`` expands a fixed row into the sa
 from __future__ import annotations
 
 import os
+from operator import itemgetter
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from missionsim import io
@@ -72,23 +74,41 @@ class Recorder:
                                  zip(BASE_COLUMNS, ("int64", "float64", "int64", "object"),
                                      strict=True)})
         t, veh, ev, fields = zip(*self._rows, strict=True)
-        extra = pd.DataFrame.from_records(self._field_dicts(ev, fields))
+        extra = self._extra(ev, fields)
         base = pd.DataFrame({"run": self.run, "t": t, "vehicle": veh, "event": ev})
         return pd.concat([base, extra], axis=1)
 
-    def _field_dicts(self, events, fields) -> list[dict]:
-        """Every row's fields as a dict, fixed-schema rows expanded with their names."""
+    def _extra(self, events, fields) -> pd.DataFrame:
+        """The event-specific columns: the same table as ``from_records`` of every row's
+        fields as a dict (columns in order of first appearance, a missing field NaN), built
+        from full-width tuples instead, one ``itemgetter`` per field layout."""
         schemas = self._schemas
-        out = list(fields)
-        for i, f in enumerate(out):
-            if type(f) is tuple:
-                try:
-                    names = schemas[events[i]]
-                except KeyError:
-                    raise ValueError(f"no schema registered for event {events[i]!r}") \
-                        from None
-                out[i] = dict(zip(names, f, strict=True))
-        return out
+        try:  # each row's layout: its field names
+            layout = [schemas[e] if type(f) is tuple else tuple(f)
+                      for e, f in zip(events, fields, strict=True)]
+        except KeyError as err:
+            raise ValueError(f"fixed-schema row of event {err.args[0]!r}: no schema "
+                             f"registered") from None
+        widths = {(e, len(f)) for e, f in zip(events, fields, strict=True)
+                  if type(f) is tuple}
+        bad = sorted(e for e, n in widths if len(schemas[e]) != n)
+        if bad:
+            raise ValueError(f"fixed-schema rows with the wrong number of values: {bad}")
+        layouts = dict.fromkeys(layout)
+        columns = list(dict.fromkeys(c for names in layouts for c in names))
+        if not columns:
+            return pd.DataFrame.from_records([{} for _ in fields])
+        pos, getters = {c: k for k, c in enumerate(columns)}, {}
+        for names in layouts:  # value k of a row is column pos[names[k]]; the rest NaN
+            where = dict.fromkeys(range(len(columns)), len(names))
+            where.update((pos[c], k) for k, c in enumerate(names))
+            getters[names] = itemgetter(*where.values())
+        nan = (np.nan,)
+        rows = [getters[names]((f if type(f) is tuple else tuple(f.values())) + nan)
+                for names, f in zip(layout, fields, strict=True)]
+        if len(columns) == 1:  # itemgetter of one index returns the item, not a tuple
+            rows = [(r,) for r in rows]
+        return pd.DataFrame.from_records(rows, columns=columns)
 
     def write(self, path: str | os.PathLike) -> Path:
         """Write the table atomically, Parquet or CSV by suffix."""

@@ -80,6 +80,26 @@ def test_recorder_fixed_schema_rows_equal_ordinary_rows_in_emission_order():
         unregistered.frame()
 
 
+@pytest.mark.parametrize("rows", [
+    [("a", {}), ("b", {})],
+    [("a", {"only": 1.0}), ("b", {})],
+    [("a", {"v": [1, 2]}), ("b", {"v": None, "w": "s"})],
+    [("a", {"k": True}), ("b", {"j": 2, "k": False}), ("c", {"k": None})],
+    [("a", {"k": (1, 2)}), ("b", {"k": (3, 4)})],
+    [("a", {"s": "x", "n": 1.5}), ("b", {"n": 2, "s": "y"})],
+])
+def test_recorder_frame_matches_records_of_dicts(rows):
+    """frame() builds full-width tuples; the table is the one from the rows' dicts."""
+    rec = Recorder(run=1)
+    for i, (event, fields) in enumerate(rows):
+        rec.emit(float(i), i, event, **fields)
+    want = pd.concat([pd.DataFrame({"run": 1, "t": [float(i) for i in range(len(rows))],
+                                    "vehicle": list(range(len(rows))),
+                                    "event": [e for e, _ in rows]}),
+                      pd.DataFrame.from_records([f for _, f in rows])], axis=1)
+    pd.testing.assert_frame_equal(rec.frame(), want, check_exact=True)
+
+
 def test_run_writes_events_and_summary_and_plot(tmp_path):
     out = tmp_path / "run"
     assert cli.main(["run", "scenarios/thesis/surround.yaml", "--out", str(out),
