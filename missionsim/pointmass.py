@@ -158,6 +158,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     filled = np.zeros((nruns, cap), bool)
     all_idx = np.arange(nruns)
     us, up, uh = draws_at(0, all_idx)
+    if model == "common":
+        up = np.repeat(up[:, :1], up.shape[1], axis=1)
     val0 = read(true, us, all_idx)
     believed = true + (0.0 if model in ("drift", "arrival")
                       else position_error(up, all_idx, slice(None)))
@@ -214,6 +216,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
         if idx.size == 0:
             break
         us, up, uh = draws_at(k, idx)
+        if model == "common":  # one positioning error for the whole team each update
+            up = np.repeat(up[:, :1], up.shape[1], axis=1)
         slot0 = (k * n) % cap
         steps = np.zeros((idx.size, n, dims))
         conds = np.zeros((idx.size, n))

@@ -34,7 +34,8 @@ class ErrorSpec(Spec):
     position_m: float = Field(0.0, ge=0, description="believed = true + U(-e, e) per axis (m)")
     position_axes: Literal["xyz", "xy"] = Field(
         "xyz", description="axes the position error applies to (VIII.C used xy)")
-    position_model: Literal["fresh", "persistent", "drift", "arrival", "regressors"] = Field(
+    position_model: Literal["fresh", "persistent", "drift", "arrival", "regressors",
+                            "common"] = Field(
         "fresh", description="fresh: every reading's reported position is off by a new "
         "error; persistent: one offset per robot for the whole run (a biased positioning "
         "system); drift: the error is in each executed update and the robot never learns "
@@ -44,7 +45,8 @@ class ErrorSpec(Spec):
         "and the heading rotation go unnoticed until the next fix, which gives its true "
         "position as the expansion point of its next fit); regressors: as fresh, but each "
         "robot expands its own fit about its true position (the error only misplaces "
-        "readings)")
+        "readings); common: one error per update shared by the whole team (the floating "
+        "positioning system's own error, 'one position error will affect ... all the robots')")
     heading_deg: float = Field(0.0, ge=0, le=180,
                                description="each step rotated about the vertical by U(-h, h) deg")
 

@@ -151,3 +151,15 @@ def test_own_true_centre_models_equal_fresh_without_errors(model):
     a = simulate(loads(CORNER + f"errors: {{position_model: {model}}}"), runs)
     b = simulate(loads(CORNER), runs)
     np.testing.assert_array_equal(a.updates, b.updates)
+
+
+def test_common_position_error_is_one_offset_for_the_whole_team_each_update():
+    s = loads(CORNER + "search: {update_order: simultaneous}\n"
+                       "errors: {position_model: common}")
+    res = simulate(s, [RunSpec(0, 0, 0.5, 0)], trace=True)
+    t = res.trace
+    gap = (t[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy()
+           - t[["x_m", "y_m", "z_m"]].to_numpy())
+    for _, rows in t.assign(gx=gap[:, 0], gy=gap[:, 1]).groupby("update"):
+        assert np.ptp(rows["gx"]) < 1e-9 and np.ptp(rows["gy"]) < 1e-9
+    assert np.abs(gap).max() > 0.1
