@@ -39,6 +39,19 @@ class ProtocolBase(ABC):
         """Default: a protocol on a fixed schedule ignores the hint."""
         return None  # noqa: B027 (a deliberate no-op default, not an abstract method)
 
+    def load_interval_s(self, offered_load: float | None) -> float:
+        """The per-node spacing (s) that holds the team's offered load at ``offered_load``.
+
+        Offered load G (Erlang) = alive nodes x packet airtime / per-node interval, so the
+        interval is ``n_alive * T / G`` with T the largest packet's airtime
+        (``ChannelSpec.max_airtime_s``); 0 when ``offered_load`` is None. Counting only the
+        alive nodes lets the survivors speak more often after a failure.
+        """
+        if offered_load is None:
+            return 0.0
+        alive = sum(1 for n in self.nodes if n.alive)
+        return alive * self.channel.spec.max_airtime_s / offered_load
+
     def send(self, node: Node, *, slot: bool = False) -> simpy.Event | None:
         """Take ``node``'s packet and broadcast it; None if it cannot or has nothing.
 

@@ -4,7 +4,7 @@ What it does: when a node's data become pending (the mission calls ``notify_new_
 the node waits an exponentially distributed delay (from the protocol's generator) and
 broadcasts its packet (``take_packet``). The delay's mean is
 ``max(mean_delay_s, n_alive * T / offered_load)`` with ``T`` the channel's largest-packet
-airtime (:func:`load_interval_s`): with data always pending (the pool light makes every
+airtime (``ProtocolBase.load_interval_s``): with data always pending (the pool light makes every
 sample positive) a fixed mean lets N nodes offer ``N * T / (T + mean)`` Erlang, about 3.5
 for 10 nodes at 80 bps, far past pure ALOHA's optimum of 0.5 where nothing gets through;
 scaling the mean with the alive team keeps the offered load at ``offered_load``. When the broadcast
@@ -27,20 +27,6 @@ from missionsim.comms._timing import LATE, timeout
 from missionsim.comms.registry import register
 
 
-def load_interval_s(protocol, offered_load: float | None) -> float:
-    """The per-node spacing (s) that holds the team's offered load at ``offered_load``.
-
-    Offered load G (Erlang) = alive nodes x packet airtime / per-node interval, so the
-    interval is ``n_alive * T / G`` with T the largest packet's airtime
-    (``ChannelSpec.max_airtime_s``); 0 when ``offered_load`` is None. Counting only the
-    alive nodes lets the survivors speak more often after a failure.
-    """
-    if offered_load is None:
-        return 0.0
-    alive = sum(1 for n in protocol.nodes if n.alive)
-    return alive * protocol.channel.spec.max_airtime_s / offered_load
-
-
 @register("aloha")
 class Aloha(ProtocolBase):
     """Transmit after a random exponential delay whenever data are pending."""
@@ -61,7 +47,7 @@ class Aloha(ProtocolBase):
 
     def _run(self, node):
         while node.alive:
-            mean = max(self.spec.mean_delay_s, load_interval_s(self, self.spec.offered_load))
+            mean = max(self.spec.mean_delay_s, self.load_interval_s(self.spec.offered_load))
             wait = float(self.rng.exponential(mean))
             t = max(self.env.now + wait, self.channel.tx_end_s(node.id))
             yield timeout(self.env, t - self.env.now, LATE)

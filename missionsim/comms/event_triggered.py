@@ -4,7 +4,7 @@ What it does: a node broadcasts when it has new good data (the mission calls
 ``notify_new_data`` when Mylightdata gains a reading), after a random backoff drawn
 uniformly in ``[0, backoff_max_s]`` and no sooner than
 ``max(min_interval_s, n_alive * T / offered_load)`` after its previous broadcast started
-(T: the channel's largest-packet airtime; ``missionsim.comms.aloha.load_interval_s``).
+(T: the channel's largest-packet airtime; ``ProtocolBase.load_interval_s``).
 The load-scaled part is what keeps the "looser" protocol from jamming the channel when
 every sample is positive: a fixed 7 s interval lets 10 nodes at 80 bps offer
 10 x 3.7 / 7 = 5.3 Erlang, and 40 nodes 21; with ``offered_load`` the team offers at most
@@ -27,7 +27,6 @@ import numpy as np
 
 from missionsim.comms._protocol import ProtocolBase
 from missionsim.comms._timing import LATE, timeout
-from missionsim.comms.aloha import load_interval_s
 from missionsim.comms.registry import register
 
 
@@ -56,7 +55,7 @@ class EventTriggered(ProtocolBase):
     def _run(self, node):
         spec = self.spec
         while node.alive:
-            interval = max(spec.min_interval_s, load_interval_s(self, spec.offered_load))
+            interval = max(spec.min_interval_s, self.load_interval_s(spec.offered_load))
             t = max(self.env.now + self._backoff(),
                     self._last_start[node.id] + interval,
                     self.channel.tx_end_s(node.id))

@@ -69,11 +69,18 @@ def _solve(args):
     return _planner(args).plan(start, target, tf)
 
 
-def _cmd_plan(args) -> int:
+def _solve_or_report(args, command: str):
+    """The manoeuvre, or None after printing why it could not be planned."""
     try:
-        m = _solve(args)
+        return _solve(args)
     except (ValueError, ImportError) as exc:
-        print(f"plan: {exc}", file=sys.stderr)
+        print(f"{command}: {exc}", file=sys.stderr)
+        return None
+
+
+def _cmd_plan(args) -> int:
+    m = _solve_or_report(args, "plan")
+    if m is None:
         return 2
     if args.json:
         print(json.dumps(m.to_dict()))
@@ -93,10 +100,8 @@ def _cmd_plan(args) -> int:
 def _cmd_plot(args) -> int:
     from missionsim.planning.plot import plot_manoeuvre
 
-    try:
-        m = _solve(args)
-    except (ValueError, ImportError) as exc:
-        print(f"plot-manoeuvre: {exc}", file=sys.stderr)
+    m = _solve_or_report(args, "plot-manoeuvre")
+    if m is None:
         return 2
     plot_manoeuvre(m, args.out)
     print(f"wrote {args.out} (converged={m.converged}, cost {m.cost:.4f})")
