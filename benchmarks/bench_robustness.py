@@ -72,20 +72,36 @@ def baseline_run(scenario, spec: RunSpec) -> int:
     def read(p, u):
         return objective(source.objective, light_reading(source, p) * (1 + noise * u))
 
+    model = scenario.errors.position_model
+    if model not in ("arrival", "fresh"):
+        raise SystemExit(f"the baseline implements position models arrival and fresh, "
+                         f"not {model!r}")
+    mask = np.ones(dims)
+    if scenario.errors.position_axes == "xy" and dims == 3:
+        mask[2] = 0.0  # depth is measured
     us, up, uh = draws.block()
     values = np.array([read(true[i], us[0, i]) for i in range(n)])
-    believed = true + pos_err * up[0]
-    points = believed.copy()
+    # arrival: the first readings are where the robots are; fresh: misplaced from the start
+    points = true.copy() if model == "arrival" else true + pos_err * up[0] * mask
     for k in range(1, scenario.stop.max_updates + 1):
         if k % _BLOCK == 0:
             us, up, uh = draws.block()
         j = k % _BLOCK
         for i in range(n):
-            step = baseline_step(points, values, believed[i], scenario.search.repair_tol,
+            err = pos_err * up[j, i] * mask
+            # arrival: the robot's fix gives its true position, the centre of its fit;
+            # fresh: it believes its last reported position
+            center = true[i] if model == "arrival" else points[i]
+            step = baseline_step(points, values, center, scenario.search.repair_tol,
                                  scenario.search.max_step_m)
+            aimed = true[i] + step
             true[i] = true[i] + _rotate(step[None], np.array([heading * uh[j, i]]))[0]
-            believed[i] = true[i] + pos_err * up[j, i]
-            values[i], points[i] = read(true[i], us[j, i]), believed[i]
+            if model == "arrival":  # arrives off by the error, reports the aimed point
+                true[i] = true[i] + err
+                points[i] = aimed
+            else:
+                points[i] = true[i] + err
+            values[i] = read(true[i], us[j, i])
         if (np.linalg.norm(true - src, axis=1) <= scenario.stop.radius_m).all():
             return k
     return scenario.stop.max_updates

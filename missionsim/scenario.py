@@ -31,22 +31,26 @@ class ErrorSpec(Spec):
 
     sensor_noise_pct: float = Field(0.0, ge=0, le=100,
                                     description="reading x (1 + U(-p, p)/100)")
-    position_m: float = Field(0.0, ge=0, description="believed = true + U(-e, e) per axis (m)")
-    position_axes: Literal["xyz", "xy"] = Field(
-        "xyz", description="axes the position error applies to (VIII.C used xy)")
-    position_model: Literal["fresh", "persistent", "drift", "arrival", "regressors",
+    position_m: float = Field(0.0, ge=0, description="position error bound: U(-e, e) per axis "
+                              "(m); where it enters is position_model")
+    position_axes: Literal["xy", "xyz"] = Field(
+        "xy", description="axes the position error applies to: xy (default: depth comes from "
+        "a pressure sensor, the horizontal fix from acoustic positioning; VIII.C applies it "
+        "in x and y) or xyz")
+    position_model: Literal["arrival", "fresh", "persistent", "drift", "regressors",
                             "common"] = Field(
-        "fresh", description="fresh: every reading's reported position is off by a new "
-        "error; persistent: one offset per robot for the whole run (a biased positioning "
-        "system); drift: the error is in each executed update and the robot never learns "
-        "it (dead reckoning without fixes), so its belief drifts as a random walk; "
-        "arrival: 'error in the position updates': the robot tags its reading with the "
-        "update point it aimed at, x_k + step, but arrived at x + dx (the position error "
-        "and the heading rotation go unnoticed until the next fix, which gives its true "
-        "position as the expansion point of its next fit); regressors: as fresh, but each "
-        "robot expands its own fit about its true position (the error only misplaces "
-        "readings); common: one error per update shared by the whole team (the floating "
-        "positioning system's own error, 'one position error will affect ... all the robots')")
+        "arrival", description="arrival (default): 'error in the position updates': the "
+        "robot reports its reading at the update point it was sent to, x_k + step, but "
+        "arrived at x + dx (the position error and the heading rotation go unnoticed until "
+        "the next fix, which gives its true position as the expansion point of its next "
+        "fit); fresh: the robot is where its steps put it, and every reading's reported "
+        "position is off by a new error; persistent: one offset per robot for the whole run "
+        "(a biased positioning system); drift: the error is in each executed update and the "
+        "robot never learns it (dead reckoning without fixes), so its belief drifts as a "
+        "random walk; regressors: as fresh, but each robot expands its own fit about its "
+        "true position (the error only misplaces readings); common: one error per update "
+        "shared by the whole team (the floating positioning system's own error, 'one "
+        "position error will affect ... all the robots')")
     heading_deg: float = Field(0.0, ge=0, le=180,
                                description="each step rotated about the vertical by U(-h, h) deg")
 

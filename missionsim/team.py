@@ -62,7 +62,9 @@ StartSpec = Annotated[CornerStart | SurroundStart | ExplicitStart | RandomStart,
 
 
 class TeamSpec(Spec):
-    size: int = Field(10, ge=1, le=10_000, description="number of vehicles (II.C: 10)")
+    size: int = Field(10, ge=1, le=10_000, description=(
+        "number of vehicles (the ten Rangers of I and III; II.C's robustness runs say 12 "
+        "in their stopping rule, docs/interpretation.md)"))
     start: StartSpec = Field(default_factory=CornerStart)
 
 

@@ -107,7 +107,7 @@ def test_run_writes_events_and_summary_and_plot(tmp_path):
     events = pd.read_parquet(out / "events.parquet")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["converged"] is True and summary["updates"] == events["update"].max()
-    assert len(events) == 10 * (summary["updates"] + 1)
+    assert len(events) == 12 * (summary["updates"] + 1)  # the twelve robots of II.C
     assert {"run", "update", "vehicle", "x_m", "believed_x_m", "objective", "step_x_m",
             "distance_m", "fit_condition"} <= set(events.columns)
     assert {"seed", "scenario_hash", "version"} <= set(summary)

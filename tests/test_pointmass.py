@@ -76,7 +76,8 @@ def test_trace_has_one_row_per_robot_per_update():
 
 
 def test_position_error_only_changes_beliefs_not_truth_in_the_fresh_model():
-    res = simulate(loads(CORNER), [RunSpec(0, 0, 0.5, 0)], trace=True)
+    s = loads(CORNER + "errors: {position_model: fresh, position_axes: xyz}")
+    res = simulate(s, [RunSpec(0, 0, 0.5, 0)], trace=True)
     t = res.trace
     gap = np.abs(t[["x_m", "y_m", "z_m"]].to_numpy()
                  - t[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy())
@@ -137,10 +138,21 @@ def test_arrival_model_tags_each_reading_with_the_update_point_aimed_at():
     assert gap.max() > 0.3  # the robot is not where it thinks
 
 
+def test_position_error_defaults_to_arrival_in_x_and_y_only():
+    # The defaults (docs/interpretation.md): arrival, horizontal only (depth is measured).
+    s = loads(CORNER)
+    assert (s.errors.position_model, s.errors.position_axes) == ("arrival", "xy")
+    t = simulate(s, [RunSpec(0, 0, 1.0, 0)], trace=True).trace
+    gap = (t[["x_m", "y_m", "z_m"]].to_numpy()
+           - t[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy())
+    assert np.abs(gap[:, 2]).max() < 1e-12 and np.abs(gap[:, :2]).max() > 0.5
+    assert np.abs(gap).max() <= 1.0 + 1e-12  # heading 0: the gap is the error alone
+
+
 def test_arrival_model_misplaces_readings_by_heading_error_alone():
     # fresh: heading error alone is harmless (the fix is exact); arrival: it is not.
     runs = [RunSpec(i, 0, 0, 30) for i in range(6)]
-    fresh = simulate(loads(CORNER), runs)
+    fresh = simulate(loads(CORNER + "errors: {position_model: fresh}"), runs)
     arrival = simulate(loads(CORNER + "errors: {position_model: arrival}"), runs)
     assert arrival.updates.mean() > fresh.updates.mean() + 5
 
@@ -149,7 +161,7 @@ def test_arrival_model_misplaces_readings_by_heading_error_alone():
 def test_own_true_centre_models_equal_fresh_without_errors(model):
     runs = [RunSpec(i, 3, 0, 0) for i in range(4)]
     a = simulate(loads(CORNER + f"errors: {{position_model: {model}}}"), runs)
-    b = simulate(loads(CORNER), runs)
+    b = simulate(loads(CORNER + "errors: {position_model: fresh}"), runs)
     np.testing.assert_array_equal(a.updates, b.updates)
 
 

@@ -43,17 +43,41 @@ METHODS = {
                       "source_power_known": True, "formation_radius_m": 2.0},
 }
 
+#: The team of the Chapter II simulations. II.C says "a team of 10 robots" once and, in the
+#: stopping rule of both configurations, "all 12 robots" twice; eq. 2.5's least squares
+#: needs more robots than the 10 coefficients of eq. 2.7 (with 10 the fit interpolates
+#: every error). ``--team-size 10`` gives the other reading (docs/interpretation.md).
+TEAM_SIZE = 12
+#: How position error enters (``errors.position_model``); the scenario default.
+POSITION_MODEL = ErrorSpec.model_fields["position_model"].default
+
 BAND = (0.6, 1.6)
 COLUMNS = ["table", "config", "noise_pct", "position_m", "heading_deg", "thesis_mean",
            "thesis_std", "mean", "std", "runs", "unconverged", "lower_bound",
            "ratio_to_bound"]
 
 
+def alternates(chosen: dict) -> dict[str, dict]:
+    """The other readings an out-of-band cell is shown under, each changing one decision
+    of ``chosen`` (keys ``reading``, ``team_size``, ``position_model``)."""
+    out = {}
+    for r in READINGS:
+        if r != chosen["reading"]:
+            out[f"{r} geometry"] = {"reading": r}
+    other_team = 10 if chosen["team_size"] != 10 else TEAM_SIZE
+    out[f"{other_team} robots"] = {"team_size": other_team}
+    for model in ("fresh", "common", "arrival"):
+        if model != chosen["position_model"]:
+            out[f"{model} position error"] = {"position_model": model}
+    return out
+
+
 def scenario_for(config: str, reading: str, method: str, seed: int,
-                 max_updates: int = 500, position_model: str = "fresh") -> Scenario:
+                 max_updates: int = 500, position_model: str = POSITION_MODEL,
+                 team_size: int = TEAM_SIZE) -> Scenario:
     return Scenario.model_validate({
         "name": f"robustness-{config}-{reading}-{method}", "seed": seed,
-        "team": {"size": 10, "start": READINGS[reading][config]},
+        "team": {"size": team_size, "start": READINGS[reading][config]},
         "search": METHODS[method], "stop": {"radius_m": 5.0, "max_updates": max_updates},
         "errors": {"position_model": position_model},
     })
@@ -61,14 +85,16 @@ def scenario_for(config: str, reading: str, method: str, seed: int,
 
 def run_cells(cells: list[dict], runs: int, *, reading: str = "consistent",
               method: str = "thesis", seed: int = 2003, max_updates: int = 500,
-              progress=None, position_model: str = "fresh") -> pd.DataFrame:
+              progress=None, position_model: str = POSITION_MODEL,
+              team_size: int = TEAM_SIZE) -> pd.DataFrame:
     """Run every cell ``runs`` times; one row per cell with our statistics."""
     out = []
     for config in ("corner", "surround"):
         chosen = [(i, c) for i, c in enumerate(cells) if c["config"] == config]
         if not chosen:
             continue
-        scenario = scenario_for(config, reading, method, seed, max_updates, position_model)
+        scenario = scenario_for(config, reading, method, seed, max_updates, position_model,
+                                team_size)
         specs = [RunSpec(c["index"] * runs + j, c["noise_pct"], c["position_m"],
                          c["heading_deg"]) for _, c in chosen for j in range(runs)]
         res = simulate(scenario, specs, progress=progress)
@@ -98,12 +124,14 @@ def all_cells() -> list[dict]:
 
 def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consistent",
               seed: int = 2003, max_updates: int = 500, alternate: bool = True,
-              quiet: bool = False, position_model: str = "fresh") -> dict[str, pd.DataFrame]:
+              quiet: bool = False, position_model: str = POSITION_MODEL,
+              team_size: int = TEAM_SIZE) -> dict[str, pd.DataFrame]:
     """All of Tables I-XX: the chosen method, the thesis's method beside it, and the
     cells outside the band re-run under the other geometry reading."""
     cells = all_cells()
     bar = _bar(len(cells) * runs * (1 if method == "thesis" else 2), quiet)
-    common = {"seed": seed, "max_updates": max_updates, "position_model": position_model}
+    common = {"seed": seed, "max_updates": max_updates, "position_model": position_model,
+              "team_size": team_size}
     main = run_cells(cells, runs, reading=reading, method=method, progress=bar.update,
                      **common)
     result = {"main": main}
@@ -116,14 +144,22 @@ def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consist
     if alternate:
         ratio = base["mean"] / base["thesis_mean"]
         outside = base[~ratio.between(*BAND)]
-        other = next(r for r in READINGS if r != reading)
         if len(outside):
             keys = set(zip(outside.table, outside.noise_pct, outside.position_m,
                            outside.heading_deg, strict=True))
             picked = [c for c in cells if (c["table"], c["noise_pct"], c["position_m"],
                                            c["heading_deg"]) in keys]
-            alt = run_cells(picked, runs, reading=other, method="thesis", **common)
-            result["alternate"] = alt.assign(reading=other)
+            chosen = {"reading": reading, "team_size": team_size,
+                      "position_model": position_model}
+            parts = []
+            for name, change in alternates(chosen).items():
+                args = {**chosen, **change}
+                alt = run_cells(picked, runs, reading=args["reading"], method="thesis",
+                                seed=seed, max_updates=max_updates,
+                                position_model=args["position_model"],
+                                team_size=args["team_size"])
+                parts.append(alt.assign(reading=name))
+            result["alternate"] = pd.concat(parts, ignore_index=True)
     return result
 
 
@@ -145,7 +181,10 @@ def register_reproduce(targets) -> None:
                    help="geometry reading (docs/interpretation.md)")
     p.add_argument("--seed", type=int, default=2003, help="root seed")
     p.add_argument("--max-updates", type=int, default=500, help="update limit per run")
-    p.add_argument("--position-model", default="fresh",
+    p.add_argument("--team-size", type=int, default=TEAM_SIZE,
+                   help=f"robots (default {TEAM_SIZE}: II.C's 'all 12 robots'; 10 is the "
+                   "other reading)")
+    p.add_argument("--position-model", default=POSITION_MODEL,
                    choices=get_args(ErrorSpec.model_fields["position_model"].annotation),
                    help="how position error enters (docs/interpretation.md)")
     p.add_argument("--no-alternate", action="store_true",
@@ -161,7 +200,8 @@ def cmd_robustness(args) -> int:
         raise SystemExit("--runs must be at least 2 (a standard deviation needs two runs)")
     res = reproduce(args.runs, method=args.method, reading=args.reading, seed=args.seed,
                     max_updates=args.max_updates, alternate=not args.no_alternate,
-                    quiet=args.quiet, position_model=args.position_model)
+                    quiet=args.quiet, position_model=args.position_model,
+                    team_size=args.team_size)
     out = Path(args.out)
     csv = res["main"].copy()
     if "thesis_method" in res:
@@ -178,6 +218,11 @@ def cmd_robustness(args) -> int:
           f"{int(ratio.between(*BAND).sum())}/{len(main)} cells within "
           f"{BAND[0]}-{BAND[1]}x of the thesis; unconverged runs: "
           f"{int(main['unconverged'].sum())}")
+    from missionsim.experiments.findings import check
+
+    held = check(res.get("thesis_method", main))
+    print(f"the thesis's findings (thesis's method): {sum(f.holds for f in held)} of "
+          f"{len(held)} hold" + "".join(f"; FAILS: {f.name}" for f in held if not f.holds))
     if args.method != "thesis":
         small = main[main.position_m <= 1.0]
         print(f"method {args.method}: max ratio_to_bound (position error <= 1 m) "

@@ -6,7 +6,15 @@ import math
 
 import pandas as pd
 
-from missionsim.experiments.robustness import BAND, METHODS, thesis_layout
+from missionsim.experiments.findings import check as check_findings
+from missionsim.experiments.findings import markdown as check_markdown
+from missionsim.experiments.robustness import (
+    BAND,
+    METHODS,
+    POSITION_MODEL,
+    TEAM_SIZE,
+    thesis_layout,
+)
 
 THESIS_METHOD = "the thesis: eqs. 2.1-2.7, flip repair"
 AXIS_LABEL = {"noise_pct": "sensor noise (+-%)", "position_m": "position error (+-m)",
@@ -94,9 +102,12 @@ def report(res: dict, args) -> str:
         "# Tables I-XX reproduced", "",
         f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
         f"--reading {args.reading} --seed {args.seed} "
-        f"--position-model {getattr(args, 'position_model', 'fresh')}`.", "",
+        f"--team-size {getattr(args, 'team_size', TEAM_SIZE)} "
+        f"--position-model {getattr(args, 'position_model', POSITION_MODEL)}`.", "",
         f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
-        f"geometry reading `{args.reading}` (docs/interpretation.md), {args.runs} runs a cell, "
+        f"geometry reading `{args.reading}`, {getattr(args, 'team_size', TEAM_SIZE)} robots, "
+        f"position error `{getattr(args, 'position_model', POSITION_MODEL)}` "
+        f"(docs/interpretation.md), {args.runs} runs a cell, "
         f"update limit {args.max_updates}.",
         "Each cell: **our mean updates** (thesis's mean)"
         + (" / the thesis's method on the same seeds" if other is not None else "")
@@ -131,54 +142,36 @@ def report(res: dict, args) -> str:
 
 def findings(frame: pd.DataFrame) -> list[str]:
     """The thesis's qualitative findings, checked on our numbers (the thesis's method)."""
-    f = frame.set_index(["config", "noise_pct", "position_m", "heading_deg"])["mean"]
-    f = f.groupby(level=[0, 1, 2, 3]).mean()
-    corner, surround = f.loc["corner"], f.loc["surround"]
-    common = corner.index.intersection(surround.index)
-    faster = int((surround.loc[common] < corner.loc[common]).sum())
-
-    def single(cfg, axis):
-        s = f.loc[cfg]
-        lv = s.index.to_frame(index=False)
-        others = [a for a in ("noise_pct", "position_m", "heading_deg") if a != axis]
-        mask = (lv[others[0]] == 0) & (lv[others[1]] == 0)
-        return s[mask.to_numpy()].droplevel([a for a in others]).sort_index()
-
-    out = ["## The thesis's findings, on our numbers (thesis's method)", "",
-           f"- surround converges in fewer updates than corner: {faster} of {len(common)} "
-           "matching cells."]
-    for cfg in ("corner", "surround"):
-        pos = single(cfg, "position_m")
-        noise = single(cfg, "noise_pct")
-        head = single(cfg, "heading_deg")
-        out.append(f"- {cfg}: position error 0.2 -> 1.0 -> 2.0 m: "
-                   f"{_fmt(pos.get(0.2))} -> {_fmt(pos.get(1.0))} -> {_fmt(pos.get(2.0))} updates; "
-                   f"noise 1 -> 10 %: {_fmt(noise.get(1.0))} -> {_fmt(noise.get(10.0))}; "
-                   f"heading 5 -> 30 deg: {_fmt(head.get(5.0))} -> {_fmt(head.get(30.0))}.")
-    spread = frame.groupby("noise_pct")["std"].mean()
-    out.append("- spread (mean std over cells) by sensor noise: "
-               + ", ".join(f"{k:g}%: {v:.1f}" for k, v in spread.items()))
-    return out + [""]
+    return check_markdown(check_findings(frame))
 
 
 def alternate_section(base: pd.DataFrame, alt: pd.DataFrame) -> list[str]:
+    """Every out-of-band cell beside the same cell under each other reading."""
+    keys = ["table", "config", "noise_pct", "position_m", "heading_deg"]
     ratio = base["mean"] / base["thesis_mean"]
     outside = base[~ratio.between(*BAND)]
-    reading = alt["reading"].iloc[0]
-    merged = outside.merge(alt, on=["table", "config", "noise_pct", "position_m",
-                                    "heading_deg"], suffixes=("", "_alt"))
-    fixed = int(((merged["mean_alt"] / merged["thesis_mean"]).between(*BAND)).sum())
-    lines = [f"## Cells outside {BAND[0]}-{BAND[1]}x, and the same cells under the "
-             f"`{reading}` reading", "",
-             f"{len(outside)} cells fall outside the band; under the `{reading}` geometry "
-             f"{fixed} of them come inside. Why the others stay out is discussed in "
-             "docs/interpretation.md (position error combined with heading error, and the "
-             "thesis's slower error-free baseline).", "",
-             "| table | noise % | position m | heading deg | thesis | ours | ratio | "
-             f"ours ({reading}) | ratio |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in merged.itertuples():
-        lines.append(f"| {r.table} | {r.noise_pct:g} | {r.position_m:g} | {r.heading_deg:g} | "
-                     f"{_fmt(r.thesis_mean, 0)} | {_fmt(r.mean)} | "
-                     f"{_fmt(r.mean / r.thesis_mean, 2)} | {_fmt(r.mean_alt)} | "
-                     f"{_fmt(r.mean_alt / r.thesis_mean, 2)} |")
+    names = list(dict.fromkeys(alt["reading"]))
+    wide = outside[keys + ["thesis_mean", "mean"]].copy()
+    for name in names:
+        part = alt[alt["reading"] == name][keys + ["mean"]].rename(columns={"mean": name})
+        wide = wide.merge(part, on=keys, how="left")
+    inside = {n: int((wide[n] / wide["thesis_mean"]).between(*BAND).sum()) for n in names}
+    lines = [f"## Cells outside {BAND[0]}-{BAND[1]}x, and the same cells under the other "
+             "readings", "",
+             f"{len(outside)} cells fall outside the band. Each is re-run under each other "
+             "reading of the thesis, changing one decision at a time (docs/interpretation.md); "
+             "the last column names the readings that bring it inside, i.e. the "
+             "interpretation that puts it outside. Cells it brings inside: "
+             + ", ".join(f"{n}: {k}" for n, k in inside.items()) + ".", "",
+             "| table | noise % | position m | heading deg | thesis | ours (ratio) | "
+             + " | ".join(names) + " | inside under |",
+             "|---" * (7 + len(names)) + "|"]
+    for r in wide.to_dict("records"):
+        t = r["thesis_mean"]
+        ins = [n for n in names if BAND[0] <= r[n] / t <= BAND[1]]
+        lines.append(f"| {r['table']} | {r['noise_pct']:g} | {r['position_m']:g} | "
+                     f"{r['heading_deg']:g} | {_fmt(t, 0)} | {_fmt(r['mean'])} "
+                     f"({_fmt(r['mean'] / t, 2)}) | "
+                     + " | ".join(f"{_fmt(r[n])} ({_fmt(r[n] / t, 2)})" for n in names)
+                     + f" | {', '.join(ins) if ins else 'none'} |")
     return lines + [""]

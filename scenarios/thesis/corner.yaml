@@ -1,13 +1,14 @@
-# Chapter II.C.1: the corner start. Ten robots within 1 m of a pool corner, the light at
-# (0, 0, -6), 1 m step cap, converged when all ten are within 5 m of the light.
-# The corner is the printed (25, 25, 6) at the source's depth (see docs/interpretation.md).
+# Chapter II.C.1: the corner start. Twelve robots within 1 m of a pool corner, the light at
+# (0, 0, -6), 1 m step cap, converged when "all 12 robots" are within 5 m of the light.
+# The corner is the printed (25, 25, 6) at the source's depth, and the team is II.C's
+# twelve (the thesis also says "a team of 10"); see docs/interpretation.md.
 name: thesis-corner
 description: Savage (2003) II.C.1, corner configuration, no errors
 seed: 2003
 model: pointmass
 dims: 3
 team:
-  size: 10
+  size: 12
   start:
     kind: corner
     center_m: [25.0, 25.0, -6.0]
@@ -26,6 +27,8 @@ errors:
   sensor_noise_pct: 1.0
   position_m: 0.0
   heading_deg: 0.0
+  position_model: arrival   # the error is in the executed update, noticed at the next fix
+  position_axes: xy         # depth comes from the pressure sensor
 stop:
   radius_m: 5.0
   max_updates: 500

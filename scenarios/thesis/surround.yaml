@@ -1,11 +1,12 @@
-# Chapter II.C.2: the surround start. Ten robots on a ring of 15 m radius around the light.
+# Chapter II.C.2: the surround start. Twelve robots (II.C's "all 12 robots"; see
+# docs/interpretation.md) on a ring of 15 m radius around the light.
 name: thesis-surround
 description: Savage (2003) II.C.2, surround configuration
 seed: 2003
 model: pointmass
 dims: 3
 team:
-  size: 10
+  size: 12
   start:
     kind: surround
     radius_m: 15.0
@@ -21,6 +22,8 @@ errors:
   sensor_noise_pct: 1.0
   position_m: 0.0
   heading_deg: 0.0
+  position_model: arrival   # the error is in the executed update, noticed at the next fix
+  position_axes: xy         # depth comes from the pressure sensor
 stop:
   radius_m: 5.0
   max_updates: 500
