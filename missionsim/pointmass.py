@@ -52,8 +52,9 @@ class RunSpec:
 class BatchResult:
     converged: np.ndarray  # (R,) bool
     updates: np.ndarray  # (R,) int: updates done (the convergence update, or the limit)
-    lower_bound: np.ndarray  # (R,) updates with perfect information under the step cap
+    lower_bound: np.ndarray  # (R,) updates with perfect information, same cap and motion errors
     trace: pd.DataFrame | None = None
+    straight_bound: np.ndarray | None = None  # (R,) the farthest robot flies straight in
 
 
 class _Draws:
@@ -74,9 +75,61 @@ class _Draws:
 
 def lower_bound(starts: np.ndarray, source: np.ndarray, radius_m: float,
                 step_m: float) -> np.ndarray:
-    """Updates needed with perfect information: the farthest robot flies straight in."""
+    """Updates needed with perfect information and no motion error: the farthest robot
+    flies straight in."""
     dist = np.linalg.norm(starts - source, axis=-1).max(axis=-1)
     return np.maximum(0, np.ceil((dist - radius_m) / step_m - 1e-9)).astype(int)
+
+
+def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarray:
+    """Updates needed with perfect information under the same motion errors.
+
+    Every robot knows the source and its own position and steps straight at the source,
+    capped at ``max_step_m``; the step is still rotated by the run's heading error and,
+    where the position model puts the error in the motion (``arrival``, ``drift``),
+    displaced by its position error -- the very draws of the run (same streams, same
+    update and robot), so the bound is paired with the run. Information cannot remove
+    a motion error; without one this equals :func:`lower_bound`.
+    """
+    dims, n = scenario.dims, scenario.team.size
+    src = np.asarray(scenario.source.position_m[:dims], float)
+    radius, cap = scenario.stop.radius_m, scenario.search.max_step_m
+    kicks = scenario.errors.position_model in ("arrival", "drift")
+    mask = np.ones(dims)
+    if scenario.errors.position_axes == "xy" and dims == 3:
+        mask[2] = 0.0
+    pos_err = np.array([r.position_m for r in runs])[:, None, None] * mask
+    heading = np.deg2rad([r.heading_deg for r in runs])[:, None]
+    draws = [_Draws(scenario.seed, r.run, n, dims) for r in runs]
+    if scenario.errors.position_model == "persistent":  # the same stream order as simulate
+        for d in draws:
+            d.position.uniform(-1, 1, (n, dims))
+    pos = starts.astype(float).copy()
+    done = np.zeros(len(runs), bool)
+    out = np.full(len(runs), scenario.stop.max_updates)
+    out[(np.linalg.norm(pos - src, axis=-1) <= radius).all(axis=-1)] = 0
+    done |= out == 0
+    blk_p = blk_h = None
+    for k in range(scenario.stop.max_updates + 1):
+        if k % _BLOCK == 0:
+            blocks = [d.block() for d in draws]
+            blk_p = np.stack([b[1] for b in blocks])
+            blk_h = np.stack([b[2] for b in blocks])
+        if k == 0 or done.all():
+            if done.all():
+                break
+            continue
+        j = k % _BLOCK
+        to = src - pos
+        dist = np.linalg.norm(to, axis=-1, keepdims=True)
+        step = to * np.minimum(1.0, cap / np.maximum(dist, 1e-300))
+        pos = pos + _rotate(step, heading * blk_h[:, j])
+        if kicks:
+            pos = pos + pos_err * blk_p[:, j]
+        inside = (np.linalg.norm(pos - src, axis=-1) <= radius).all(axis=-1)
+        new = inside & ~done
+        out[new], done[new] = k, True
+    return out
 
 
 def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
@@ -265,9 +318,10 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
         if trace:
             _trace_rows(rows, runs, idx, k, true[idx], believed[idx],
                         _latest(values[idx], k, n, cap), steps, src, conds)
-    bound = lower_bound(starts, src, stop.radius_m, search.max_step_m)
+    straight = lower_bound(starts, src, stop.radius_m, search.max_step_m)
+    bound = oracle_bound(scenario, runs, starts)
     frame = pd.DataFrame(rows) if trace else None
-    return BatchResult(converged, updates, bound, frame)
+    return BatchResult(converged, updates, bound, frame, straight)
 
 
 def _steps(fit, centers, team, search):

@@ -16,6 +16,32 @@ def test_perfect_information_meets_the_lower_bound_exactly():
         res = simulate(loads(text), [RunSpec(i, 0, 0, 0) for i in range(5)])
         assert res.converged.all()
         np.testing.assert_array_equal(res.updates, res.lower_bound)
+        np.testing.assert_array_equal(res.lower_bound, res.straight_bound)
+
+
+def test_oracle_bound_keeps_the_motion_errors_and_only_them():
+    # Perfect information cannot undo a motion error: heading error (every model) and,
+    # under arrival, the position error displace the step; fresh's position error is in
+    # the report only, so its bound is the straight flight.
+    runs = [RunSpec(i, 0, 1.0, 0) for i in range(8)]
+    starts = simulate(loads(CORNER), runs).straight_bound
+    fresh = simulate(loads(CORNER + "errors: {position_model: fresh}"), runs)
+    np.testing.assert_array_equal(fresh.lower_bound, fresh.straight_bound)
+    arrival = simulate(loads(CORNER), runs)
+    np.testing.assert_array_equal(arrival.straight_bound, starts)
+    assert arrival.lower_bound.mean() > arrival.straight_bound.mean() + 2
+    heading = simulate(loads(SURROUND), [RunSpec(i, 0, 0, 90) for i in range(8)])
+    assert (heading.lower_bound >= heading.straight_bound).all()  # a turn never helps
+    assert (heading.lower_bound > heading.straight_bound).any()
+
+
+def test_oracle_bound_uses_the_runs_own_draws():
+    # The bound of a run does not depend on its batch, and a batch gives each run its own.
+    s = loads(SURROUND)
+    specs = [RunSpec(i, 0, 1.5, 20) for i in range(5)]
+    batch = simulate(s, specs).lower_bound
+    np.testing.assert_array_equal(batch, [simulate(s, [x]).lower_bound[0] for x in specs])
+    assert len(set(batch.tolist())) > 1
 
 
 def test_lower_bound_hand_worked():

@@ -133,7 +133,10 @@ def test_reproduce_command_writes_csv_and_report(tmp_path, monkeypatch):
     assert cli.main(["reproduce", "robustness", "--runs", "3", "--out", str(out),
                      "--quiet"]) == 0
     csv = pd.read_csv(out / "robustness.csv")
-    assert list(csv.columns[:13]) == rb.COLUMNS
+    assert list(csv.columns[:14]) == rb.COLUMNS
+    assert rb.COLUMNS[:13] == ["table", "config", "noise_pct", "position_m", "heading_deg",
+                               "thesis_mean", "thesis_std", "mean", "std", "runs",
+                               "unconverged", "lower_bound", "ratio_to_bound"]
     assert len(csv) == 3 and np.isfinite(csv["mean"]).all()
     text = (out / "report.md").read_text()
     assert "I. Sensor noise, corner" in text and "(47)" in text

@@ -54,7 +54,7 @@ POSITION_MODEL = ErrorSpec.model_fields["position_model"].default
 BAND = (0.6, 1.6)
 COLUMNS = ["table", "config", "noise_pct", "position_m", "heading_deg", "thesis_mean",
            "thesis_std", "mean", "std", "runs", "unconverged", "lower_bound",
-           "ratio_to_bound"]
+           "ratio_to_bound", "straight_bound"]
 
 
 def alternates(chosen: dict) -> dict[str, dict]:
@@ -101,6 +101,7 @@ def run_cells(cells: list[dict], runs: int, *, reading: str = "consistent",
         upd = res.updates.reshape(len(chosen), runs)
         conv = res.converged.reshape(len(chosen), runs)
         bound = res.lower_bound.reshape(len(chosen), runs)
+        straight = res.straight_bound.reshape(len(chosen), runs)
         for k, (_, cell) in enumerate(chosen):
             ok = upd[k][conv[k]]
             mean = float(ok.mean()) if ok.size else float("nan")
@@ -109,7 +110,8 @@ def run_cells(cells: list[dict], runs: int, *, reading: str = "consistent",
                         "mean": mean,
                         "std": float(ok.std(ddof=1)) if ok.size > 1 else float("nan"),
                         "runs": runs, "unconverged": int((~conv[k]).sum()),
-                        "lower_bound": lb, "ratio_to_bound": mean / lb if lb else float("nan")})
+                        "lower_bound": lb, "ratio_to_bound": mean / lb if lb else float("nan"),
+                        "straight_bound": float(straight[k].mean())})
     frame = pd.DataFrame(out, columns=COLUMNS)
     order = {(c["table"], c["noise_pct"], c["position_m"], c["heading_deg"]): c["index"]
              for c in cells}

@@ -41,7 +41,8 @@ def _pointmass(scenario, run, events):
     updates = int(res.updates[0])
     row = {"converged": bool(res.converged[0]), "updates": updates,
            "sim_time_s": updates * scenario.search.update_period_s,
-           "lower_bound": int(res.lower_bound[0])}
+           "lower_bound": int(res.lower_bound[0]),
+           "straight_bound": int(res.straight_bound[0])}
     return row, res.trace
 
 

@@ -258,7 +258,8 @@ def _pointmass_batch(chunk: Chunk) -> tuple[list[dict], pd.DataFrame | None]:
         updates = int(res.updates[i])
         rows.append({"run": int(run), "seed": int(sc.seed), "converged": bool(res.converged[i]),
                      "updates": updates, "sim_time_s": updates * sc.search.update_period_s,
-                     "lower_bound": int(res.lower_bound[i]), "wall_time_s": wall})
+                     "lower_bound": int(res.lower_bound[i]),
+                     "straight_bound": int(res.straight_bound[i]), "wall_time_s": wall})
     return rows, res.trace
 
 
