@@ -5,15 +5,18 @@ procedure with the next robot"); ``update_order="simultaneous"`` moves all robot
 same readings instead. A robot's step comes from the quadratic fit of the readings it
 knows (``missionsim.search.cooperative``); it moves by that step rotated about the
 vertical by the heading error, then takes a new reading (with sensor noise) at its new
-true position and reports it at its *believed* position (true + position error). The
-run converges after the first update at whose end every robot is within ``stop.radius_m``
-of the source; a run that reaches ``stop.max_updates`` is *not converged*.
+true position and reports it at its *believed* position. The run converges after the
+first update at whose end every robot is within ``stop.radius_m`` of the source; a run
+that reaches ``stop.max_updates`` is *not converged*.
 
-``errors.position_model`` says where the position error sits: ``fresh`` (default, above),
-``persistent``, ``drift``, ``arrival`` (the error is in the executed update: the robot tags
-its reading with the update point it aimed at but is elsewhere by the position error and
-the heading rotation; its next fit is expanded about its true, fixed position) and
-``regressors`` (fresh tags, but each robot expands about its true position).
+``errors.position_model`` says where the position error sits: ``arrival`` (default: the
+error is in the executed update; the robot reports its reading at the update point it
+was sent to but is elsewhere by the position error and the heading rotation; its next
+fit is expanded about its true, fixed position), ``fresh`` (the robot moves exactly and
+reports each reading at its true position + a new error), ``persistent``, ``drift``,
+``regressors`` (fresh tags, but each robot expands about its true position) and
+``common`` (one error per update for the whole team). ``lower_bound`` is the
+perfect-information team under the same motion errors (:func:`oracle_bound`).
 
 The readings a robot fits live in a ring buffer of ``history_updates * N`` rows per run
 (``method="thesis"``: N rows, i.e. each robot's latest reading, as in the thesis).
