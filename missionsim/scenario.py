@@ -39,7 +39,9 @@ class ErrorSpec(Spec):
         "in x and y) or xyz")
     position_model: Literal["arrival", "fresh", "persistent", "drift", "regressors",
                             "common"] = Field(
-        "arrival", description="arrival (default): 'error in the position updates': the "
+        "arrival", description="point-mass model only (a mission's fix is always the true "
+        "position + a new error, docs/mission.md). arrival (default): 'error in the position "
+        "updates': the "
         "robot reports its reading at the update point it was sent to, x_k + step, but "
         "arrived at x + dx (the position error and the heading rotation go unnoticed until "
         "the next fix, which gives its true position as the expansion point of its next "
