@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from missionsim.pointmass import RunSpec, _rotate, lower_bound, simulate
+from missionsim import rng as rngmod
+from missionsim.pointmass import RunSpec, _rotate, lower_bound, oracle_bound, simulate
 from missionsim.scenario import loads
+from missionsim.team import start_positions
 
 CORNER = "team: {start: {kind: corner}}\n"
 SURROUND = "team: {start: {kind: surround}}\n"
@@ -19,29 +21,42 @@ def test_perfect_information_meets_the_lower_bound_exactly():
         np.testing.assert_array_equal(res.lower_bound, res.straight_bound)
 
 
+def _bounds(scenario, runs):
+    """(oracle, straight) bounds of ``runs`` without simulating the search itself."""
+    starts = np.stack([start_positions(scenario.team.start, scenario.team.size,
+                                       scenario.dims, scenario.source.position_m,
+                                       rngmod.stream(scenario.seed, r.run, "start"))
+                       for r in runs])
+    src = np.asarray(scenario.source.position_m[:scenario.dims])
+    return (oracle_bound(scenario, runs, starts),
+            lower_bound(starts, src, scenario.stop.radius_m, scenario.search.max_step_m))
+
+
 def test_oracle_bound_keeps_the_motion_errors_and_only_them():
     # Perfect information cannot undo a motion error: heading error (every model) and,
     # under arrival, the position error displace the step; fresh's position error is in
     # the report only, so its bound is the straight flight.
     runs = [RunSpec(i, 0, 1.0, 0) for i in range(8)]
-    starts = simulate(loads(CORNER), runs).straight_bound
-    fresh = simulate(loads(CORNER + "errors: {position_model: fresh}"), runs)
-    np.testing.assert_array_equal(fresh.lower_bound, fresh.straight_bound)
-    arrival = simulate(loads(CORNER), runs)
-    np.testing.assert_array_equal(arrival.straight_bound, starts)
-    assert arrival.lower_bound.mean() > arrival.straight_bound.mean() + 2
-    heading = simulate(loads(SURROUND), [RunSpec(i, 0, 0, 90) for i in range(8)])
-    assert (heading.lower_bound >= heading.straight_bound).all()  # a turn never helps
-    assert (heading.lower_bound > heading.straight_bound).any()
+    oracle, straight = _bounds(loads(CORNER + "errors: {position_model: fresh}"), runs)
+    np.testing.assert_array_equal(oracle, straight)
+    oracle, straight = _bounds(loads(CORNER), runs)
+    assert oracle.mean() > straight.mean() + 2
+    heading = [RunSpec(i, 0, 0, 90) for i in range(8)]
+    oracle, straight = _bounds(loads(SURROUND), heading)
+    assert (oracle >= straight).all()  # a turn never helps
+    assert (oracle > straight).any()
 
 
-def test_oracle_bound_uses_the_runs_own_draws():
-    # The bound of a run does not depend on its batch, and a batch gives each run its own.
+def test_oracle_bound_is_the_one_simulate_reports_and_uses_the_runs_own_draws():
     s = loads(SURROUND)
     specs = [RunSpec(i, 0, 1.5, 20) for i in range(5)]
-    batch = simulate(s, specs).lower_bound
-    np.testing.assert_array_equal(batch, [simulate(s, [x]).lower_bound[0] for x in specs])
-    assert len(set(batch.tolist())) > 1
+    res = simulate(s, specs)
+    oracle, straight = _bounds(s, specs)
+    np.testing.assert_array_equal(res.lower_bound, oracle)
+    np.testing.assert_array_equal(res.straight_bound, straight)
+    # a run's bound does not depend on its batch, and each run has its own
+    np.testing.assert_array_equal(oracle, [_bounds(s, [x])[0][0] for x in specs])
+    assert len(set(oracle.tolist())) > 1
 
 
 def test_lower_bound_hand_worked():
@@ -66,7 +81,7 @@ def test_a_run_at_its_update_limit_is_not_converged():
 
 
 def test_same_seed_same_result_and_batch_independence():
-    s = loads(CORNER)
+    s = loads(CORNER + "stop: {max_updates: 120}")  # determinism needs no convergence
     specs = [RunSpec(i, n, p, h) for i, (n, p, h) in
              enumerate([(1, 0, 0), (5, 0.6, 10), (10, 1.0, 30), (0, 2.0, 0)])]
     batch = simulate(s, specs)
@@ -89,7 +104,8 @@ def test_heading_error_rotates_without_changing_length():
 
 
 def test_every_step_respects_the_cap():
-    res = simulate(loads(CORNER), [RunSpec(0, 10, 2.0, 30)], trace=True)
+    res = simulate(loads(CORNER + "stop: {max_updates: 120}"), [RunSpec(0, 10, 2.0, 30)],
+                   trace=True)
     steps = res.trace[["step_x_m", "step_y_m", "step_z_m"]].to_numpy()
     assert np.linalg.norm(steps, axis=1).max() <= 1.0 + 1e-9
 
@@ -201,3 +217,33 @@ def test_common_position_error_is_one_offset_for_the_whole_team_each_update():
     for _, rows in t.assign(gx=gap[:, 0], gy=gap[:, 1]).groupby("update"):
         assert np.ptp(rows["gx"]) < 1e-9 and np.ptp(rows["gy"]) < 1e-9
     assert np.abs(gap).max() > 0.1
+
+
+def test_oracle_bound_hand_followed_with_the_runs_draws():
+    # Two robots, arrival error 0.8 m in x and y, heading 40 deg: replay the run's own
+    # heading and position streams by hand (update k uses row k % 32 of the k // 32-th
+    # block, as simulate does) and fly straight at the light.
+    s = loads("team: {size: 2, start: {kind: explicit, positions_m: [[30, 0, -6], "
+              "[0, -18, -6]]}}\nerrors: {position_model: arrival}\n")
+    spec = RunSpec(3, 0, 0.8, 40)
+    heading = rngmod.stream(s.seed, 3, "heading")
+    position = rngmod.stream(s.seed, 3, "position")
+    src = np.array([0.0, 0.0, -6.0])
+    pos = np.array([[30.0, 0, -6], [0, -18.0, -6]])
+    k = 0
+    while True:
+        if k % 32 == 0:
+            up, uh = position.uniform(-1, 1, (32, 2, 3)), heading.uniform(-1, 1, (32, 2))
+        if k > 0:
+            for i in range(2):
+                to = src - pos[i]
+                step = to * min(1.0, 1.0 / np.linalg.norm(to))
+                a = np.deg2rad(40) * uh[k % 32, i]
+                turned = np.array([np.cos(a) * step[0] - np.sin(a) * step[1],
+                                   np.sin(a) * step[0] + np.cos(a) * step[1], step[2]])
+                pos[i] = pos[i] + turned + 0.8 * up[k % 32, i] * [1, 1, 0]
+            if (np.linalg.norm(pos - src, axis=1) <= 5.0).all():
+                break
+        k += 1
+    oracle, straight = _bounds(s, [spec])
+    assert straight[0] == 25 and oracle[0] == k
