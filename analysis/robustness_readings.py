@@ -28,8 +28,9 @@ READINGS = [
     (10, "fresh", "xyz"), (10, "common", "xyz"),
 ]
 
-SHORT = ["surround faster", "position worst", "knee", "heading flat (surround)",
-         "noise costs"]
+#: Column label -> a word of the finding's name (findings.check).
+SHORT = {"surround faster": "surround converges", "position worst": "most disruptive",
+         "knee": "sharply", "heading flat (surround)": "heading", "noise costs": "noise"}
 
 
 def run_reading(team: int, model: str, axes: str, runs: int, seed: int):
@@ -47,6 +48,11 @@ def run_reading(team: int, model: str, axes: str, runs: int, seed: int):
         return run_cells(all_cells(), runs, seed=seed, position_model=model, team_size=team)
     finally:
         rb.scenario_for = original
+
+
+def _named(checks, word):
+    (one,) = [f for f in checks if word in f.name]
+    return one
 
 
 def main() -> None:
@@ -69,7 +75,8 @@ def main() -> None:
         pos = {cfg: findings.single(frame, cfg, "position_m") for cfg in ("corner", "surround")}
         row = (f"| {team} | {model} | {axes} | {int(ratio.between(*BAND).sum())} / {len(frame)} "
                f"| {int(frame['unconverged'].sum())} | "
-               + " | ".join("yes" if f.holds else "**no**" for f in checks) + " | "
+               + " | ".join("yes" if _named(checks, word).holds else "**no**"
+                            for word in SHORT.values()) + " | "
                + " | ".join(" / ".join(f"{v:.0f}" for v in pos[c]) for c in pos) + " |")
         lines.append(row)
         print(row, f"({time.perf_counter() - start:.0f} s)", flush=True)

@@ -42,13 +42,13 @@ def test_regression_cells_within_band_of_the_thesis():
 
 SINGLE = ("I_noise", "II_heading", "III_position", "XI_noise", "XII_position",
           "XIII_heading")
-ALL_ERRORS = ("VII_all_noise1", "X_all_noise10", "XVII_all_noise1", "XX_all_noise10")
+ALL_ERRORS = ("VII_all_noise1", "VIII_all_noise3", "IX_all_noise5", "X_all_noise10")
 
 
 def test_thesis_findings_hold_on_the_single_error_tables():
     # The findings (missionsim/experiments/findings.py) on Tables I-III and XI-XIII, and
-    # the spread on the all-error tables at 1 % and 10 % noise, at the thesis's 20 runs a
-    # cell under the default reading; finding 1 on the cells these share.
+    # the corner's spread on its all-error tables VII-X, at the thesis's 20 runs a cell
+    # under the default reading; finding 1 on the cells these share.
     cells = [c for c in all_cells() if c["table"] in SINGLE + ALL_ERRORS]
     frame = run_cells(cells, 20)
     got = {f.name.split(" (")[0]: f for f in findings.check(frame)}
@@ -57,48 +57,69 @@ def test_thesis_findings_hold_on_the_single_error_tables():
     assert (frame["unconverged"] == 0).all()
 
 
-def _frame(corner_pos, surround_pos, noise=(40, 45, 50, 60), head=(12, 12, 12.5, 13)):
-    """A hand-made results table: single-error cells of both configurations."""
-    rows = []
-    for cfg, pos, base in (("corner", corner_pos, 0), ("surround", surround_pos, -25)):
-        for level, m in zip((0.2, 0.6, 1.0, 1.5, 2.0), pos, strict=True):
-            rows.append((cfg, 0.0, level, 0.0, m, 5.0))
-        for level, m, sd in zip((1, 3, 5, 10), noise, (2, 3, 4, 6), strict=True):
-            rows.append((cfg, float(level), 0.0, 0.0, m + base, sd))
-        for level, m in zip((5, 10, 15, 20, 25, 30), (*head, 13, 13), strict=True):
-            rows.append((cfg, 0.0, 0.0, float(level), m + (0 if cfg == "surround" else 30), 1.0))
-    return pd.DataFrame(rows, columns=["config", "noise_pct", "position_m", "heading_deg",
-                                       "mean", "std"])
+def _thesis_frame(changes=None):
+    """The thesis's own Tables I-XX as a results table; ``changes`` maps
+    (table, noise, position, heading) to a replacement mean."""
+    frame = pd.DataFrame(robustness_cells())
+    frame = frame.assign(mean=frame.thesis_mean, std=frame.thesis_std, unconverged=0)
+    for key, value in (changes or {}).items():
+        table, n, p, h = key
+        at = ((frame.table == table) & (frame.noise_pct == n) & (frame.position_m == p)
+              & (frame.heading_deg == h))
+        assert at.sum() == 1, key
+        frame.loc[at, "mean"] = value
+    return frame
 
 
-def test_findings_knee_is_the_cost_per_metre_above_against_below_one_metre():
-    # Corner 47 / 52 / 56 / 73 / 129 (the thesis's Table III): 11.25 updates/m below 1 m,
-    # 73 above, 6.5x. A straight line (50 + 20 e) has the same cost per metre: 1x.
-    thesis = findings.check(_frame((47, 52, 56, 73, 129), (18, 21, 25, 35, 84)))
-    linear = findings.check(_frame((54, 62, 70, 80, 90), (18, 21, 25, 35, 84)))
-    knee = [f for f in thesis if "sharply" in f.name][0]
-    assert knee.holds and "6.5x" in knee.detail and "6.7x" in knee.detail
-    assert not [f for f in linear if "sharply" in f.name][0].holds
+def _holds(found, word):
+    (one,) = [f for f in found if word in f.name]
+    return one.holds
 
 
-def test_findings_each_fails_when_its_pattern_is_absent():
-    ok = {f.name: f.holds for f in findings.check(_frame((47, 52, 56, 73, 129),
-                                                         (18, 21, 25, 35, 84)))}
-    assert all(ok.values()), ok
-    # the 2 m position cell no dearer than 10 % noise: not the most disruptive
-    weak = findings.check(_frame((47, 52, 56, 58, 59), (18, 21, 25, 35, 84)))
-    assert not [f for f in weak if "most disruptive" in f.name][0].holds
-    # surround heading cells 12 -> 16 (33 % span): heading error matters
-    head = findings.check(_frame((47, 52, 56, 73, 129), (18, 21, 25, 35, 84),
-                                 head=(12, 13, 15, 16)))
-    assert not [f for f in head if "heading" in f.name][0].holds
-    # noise costs nothing: flat means
-    flat = findings.check(_frame((47, 52, 56, 73, 129), (18, 21, 25, 35, 84),
-                                 noise=(50, 49, 50, 49)))
-    assert not [f for f in flat if "noise" in f.name][0].holds
-    # a surround cell slower than its corner cell
-    slow = _frame((47, 52, 56, 73, 129), (18, 21, 25, 35, 140))
-    assert not [f for f in findings.check(slow) if "surround" in f.name][0].holds
+def test_every_check_holds_on_the_thesis_own_tables():
+    # The checks say what the thesis says: its own numbers pass all of them, the five
+    # required findings and the other statements alike.
+    frame = _thesis_frame()
+    found = findings.check(frame)
+    assert len(found) == 5 and all(f.holds for f in found), found
+    assert all(f.holds for f in findings.other_statements(frame))
+    knee = [f for f in found if "sharply" in f.name][0]
+    assert "6.5x" in knee.detail and "6.7x" in knee.detail  # 73 / (9 / 0.8); 59 / (7 / 0.8)
+
+
+def test_each_finding_fails_when_its_pattern_is_absent():
+    # Table III made linear (50 + 20 e): the same cost per metre below and above 1 m.
+    linear = {("III_position", 0.0, e, 0.0): 50 + 20 * e for e in (0.2, 0.6, 1.0, 1.5, 2.0)}
+    assert not _holds(findings.check(_thesis_frame(linear)), "sharply")
+    # the 2 m cell no dearer than 10 % noise (59)
+    weak = _thesis_frame({("III_position", 0.0, 2.0, 0.0): 58.0})
+    assert not _holds(findings.check(weak), "most disruptive")
+    # surround heading 16 -> 20 (25 % span)
+    head = _thesis_frame({("XIII_heading", 0.0, 0.0, 30.0): 20.0})
+    assert not _holds(findings.check(head), "heading")
+    # noise costs nothing in the corner
+    flat = {("I_noise", n, 0.0, 0.0): 50.0 for n in (1.0, 3.0, 5.0, 10.0)}
+    assert not _holds(findings.check(_thesis_frame(flat)), "noise")
+    # one surround cell slower than its corner cell (Table III 2 m: 129)
+    slow = _thesis_frame({("XII_position", 0.0, 2.0, 0.0): 130.0})
+    assert not _holds(findings.check(slow), "surround converges")
+
+
+def test_a_check_never_passes_on_missing_or_unconverged_cells():
+    frame = _thesis_frame()
+    gap = frame[~((frame.table == "III_position") & (frame.position_m == 0.2))]
+    knee = [f for f in findings.check(gap) if "sharply" in f.name][0]
+    assert not knee.holds and "not decidable" in knee.detail
+    nan = _thesis_frame({("XIII_heading", 0.0, 0.0, 30.0): float("nan")})
+    assert not _holds(findings.check(nan), "heading")
+    biased = frame.copy()
+    biased.loc[(biased.table == "III_position") & (biased.position_m == 2.0), "unconverged"] = 3
+    found = findings.check(biased)
+    assert not _holds(found, "sharply") and not _holds(found, "most disruptive")
+    corner_only = frame[frame.config == "corner"]
+    found = findings.check(corner_only)
+    assert len(found) == 5 and not _holds(found, "surround converges")
+    assert not _holds(found, "heading")
 
 
 @pytest.mark.slow

@@ -8,6 +8,7 @@ import pandas as pd
 
 from missionsim.experiments.findings import check as check_findings
 from missionsim.experiments.findings import markdown as check_markdown
+from missionsim.experiments.findings import other_statements
 from missionsim.experiments.robustness import (
     BAND,
     METHODS,
@@ -142,7 +143,7 @@ def report(res: dict, args) -> str:
 
 def findings(frame: pd.DataFrame) -> list[str]:
     """The thesis's qualitative findings, checked on our numbers (the thesis's method)."""
-    return check_markdown(check_findings(frame))
+    return check_markdown(check_findings(frame), other_statements(frame))
 
 
 def alternate_section(base: pd.DataFrame, alt: pd.DataFrame) -> list[str]:

@@ -49,6 +49,7 @@ search:
 errors:
   sensor_noise_pct: 3.0
   position_m: 3.0
+  position_axes: xyz      # the fix errs in depth too, as in the runs docs/ quote (default: xy)
   heading_deg: 1.0
 stop:
   radius_m: 50.0

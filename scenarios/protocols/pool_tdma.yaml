@@ -33,6 +33,7 @@ search:
 errors:
   sensor_noise_pct: 1.0
   position_m: 0.1
+  position_axes: xyz      # the fix errs in depth too, as in the runs docs/ quote (default: xy)
   heading_deg: 2.0
 stop:
   radius_m: 5.0
