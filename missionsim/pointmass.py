@@ -107,6 +107,8 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     if scenario.errors.position_model == "persistent":  # the same stream order as simulate
         for d in draws:
             d.position.uniform(-1, 1, (n, dims))
+    low, high = (np.asarray(scenario.pool.low_m[:dims], float),
+                 np.asarray(scenario.pool.high_m[:dims], float))
     pos = starts.astype(float).copy()
     done = np.zeros(len(runs), bool)
     out = np.full(len(runs), scenario.stop.max_updates)
@@ -129,6 +131,8 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
         pos = pos + _rotate(step, heading * blk_h[:, j])
         if kicks:
             pos = pos + pos_err * blk_p[:, j]
+        if scenario.pool.confine_pointmass:
+            pos = np.clip(pos, low, high)
         inside = (np.linalg.norm(pos - src, axis=-1) <= radius).all(axis=-1)
         new = inside & ~done
         out[new], done[new] = k, True
@@ -191,14 +195,22 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
             err[..., 2] = 0.0
         return err
 
+    low, high = (np.asarray(scenario.pool.low_m[:dims], float),
+                 np.asarray(scenario.pool.high_m[:dims], float))
+    confine = scenario.pool.confine_pointmass
+
+    def inside(p):
+        return np.clip(p, low, high) if confine else p
+
     def move(true, believed, step, u_head, u_pos, idx, robots):
         """Execute ``step``; returns the new (true, believed) positions of ``robots``."""
         moved = true + _rotate(step, heading[idx, None] * u_head)
         err = position_error(u_pos, idx, robots)
         if model == "drift":  # dead reckoning: the error is in the motion, never fixed
-            return moved + err, believed + step
+            return inside(moved + err), believed + step
         if model == "arrival":  # thinks it is at its update point x, is at x + dx
-            return moved + err, true + step
+            return inside(moved + err), inside(true + step)
+        moved = inside(moved)
         return moved, moved + err
 
     # "arrival" and "regressors": the misplaced position is only the reading's tag; the
@@ -208,6 +220,8 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     def centres(true_i, bel_i):
         return true_i if own_true else bel_i
 
+    if confine:  # the corner cluster straddles the pool's corner: start inside
+        starts = inside(starts)
     true = starts.copy()
     values = np.zeros((nruns, cap))
     points = np.zeros((nruns, cap, dims))

@@ -69,6 +69,10 @@ class PoolSpec(Spec):
 
     low_m: tuple[float, float, float] = (-25.0, -25.0, -8.0)
     high_m: tuple[float, float, float] = (25.0, 25.0, 0.0)
+    confine_pointmass: bool = Field(
+        False, description="point-mass model: the robots cannot leave the pool (each "
+        "executed update ends at the walls, floor or surface). Off by default, as the "
+        "thesis's point masses (its printed corner start is above the surface)")
 
 
 class Scenario(Spec):

@@ -247,3 +247,19 @@ def test_oracle_bound_hand_followed_with_the_runs_draws():
         k += 1
     oracle, straight = _bounds(s, [spec])
     assert straight[0] == 25 and oracle[0] == k
+
+
+def test_confined_robots_never_leave_the_pool():
+    # pool.confine_pointmass: the executed update ends at the walls, floor or surface.
+    # The corner start at the source's depth with 10 % noise dives below the 8 m floor
+    # when unconfined.
+    text = CORNER + "errors: {position_m: 1.0}\nstop: {max_updates: 80}\n"
+    free = simulate(loads(text), [RunSpec(i, 10, 1.0, 20) for i in range(3)], trace=True)
+    assert free.trace["z_m"].min() < -8.0
+    s = loads(text + "pool: {confine_pointmass: true}")
+    held = simulate(s, [RunSpec(i, 10, 1.0, 20) for i in range(3)], trace=True).trace
+    xyz = held[["x_m", "y_m", "z_m"]].to_numpy()
+    assert (xyz >= np.array(s.pool.low_m) - 1e-12).all()
+    assert (xyz <= np.array(s.pool.high_m) + 1e-12).all()
+    believed = held[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy()
+    assert (believed[:, 2] >= -8.0 - 1e-12).all()  # arrival: the aimed point is in the pool
