@@ -19,7 +19,7 @@ import time
 
 from missionsim import io
 from missionsim.experiments import findings
-from missionsim.experiments.robustness import BAND, all_cells, run_cells
+from missionsim.experiments.robustness import BAND, Reading, all_cells, run_cells
 
 #: (team size, position model, axes), the default reading first.
 READINGS = [
@@ -34,20 +34,8 @@ SHORT = {"surround faster": "surround converges", "position worst": "most disrup
 
 
 def run_reading(team: int, model: str, axes: str, runs: int, seed: int):
-    import missionsim.experiments.robustness as rb
-
-    original = rb.scenario_for
-
-    def with_axes(*args, **kwargs):
-        s = original(*args, **kwargs).model_dump()
-        s["errors"]["position_axes"] = axes
-        return rb.Scenario.model_validate(s)
-
-    rb.scenario_for = with_axes
-    try:
-        return run_cells(all_cells(), runs, seed=seed, position_model=model, team_size=team)
-    finally:
-        rb.scenario_for = original
+    reading = Reading(team_size=team, position_model=model, position_axes=axes)
+    return run_cells(all_cells(), runs, seed=seed, reading=reading)
 
 
 def _named(checks, word):

@@ -133,7 +133,7 @@ def main() -> None:
     picked = subset(args.baseline_runs, args.runs)
     base_updates, eng_updates, base_s = [], [], 0.0
     for config, specs in picked.items():
-        scenario = scenario_for(config, "consistent", "thesis", 2003)
+        scenario = scenario_for(config, "thesis", 2003)
         eng_updates.append(simulate(scenario, specs).updates)
         start = time.perf_counter()
         base_updates.append(np.array([baseline_run(scenario, s) for s in specs]))
@@ -159,7 +159,7 @@ def main() -> None:
           f"{e.mean():.2f} vs baseline {b.mean():.2f} (paired difference "
           f"{diff.mean():+.2f} +- {diff.std(ddof=1) / np.sqrt(len(diff)):.2f} s.e.)")
     for config in ("corner", "surround"):  # no cell of Tables I-XX is error-free
-        scenario = scenario_for(config, "consistent", "thesis", 2003)
+        scenario = scenario_for(config, "thesis", 2003)
         clean = [RunSpec(10_000 + i, 0.0, 0.0, 0.0) for i in range(5)]
         res = simulate(scenario, clean)
         base = [baseline_run(scenario, s) for s in clean]

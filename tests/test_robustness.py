@@ -166,13 +166,23 @@ def test_reproduce_command_writes_csv_and_report(tmp_path, monkeypatch):
 def test_each_alternate_reading_changes_one_decision():
     import missionsim.experiments.robustness as rb
 
-    chosen = {"reading": "consistent", "team_size": 12, "position_model": "arrival"}
+    chosen = rb.Reading()
+    assert (chosen.geometry, chosen.team_size, chosen.position_model,
+            chosen.position_axes) == ("consistent", 12, "arrival", "xy")
     alts = rb.alternates(chosen)
-    assert alts == {"printed geometry": {"reading": "printed"},
-                    "10 robots": {"team_size": 10},
-                    "fresh position error": {"position_model": "fresh"},
-                    "common position error": {"position_model": "common"}}
-    other = rb.alternates({"reading": "printed", "team_size": 10, "position_model": "fresh"})
-    assert other["consistent geometry"] == {"reading": "consistent"}
-    assert other["12 robots"] == {"team_size": 12}
+    assert alts == {"printed geometry": rb.Reading(geometry="printed"),
+                    "10 robots": rb.Reading(team_size=10),
+                    "fresh position error": rb.Reading(position_model="fresh"),
+                    "common position error": rb.Reading(position_model="common")}
+    other = rb.alternates(rb.Reading("printed", 10, "fresh", "xyz"))
+    assert other["consistent geometry"] == rb.Reading("consistent", 10, "fresh", "xyz")
+    assert other["12 robots"] == rb.Reading("printed", 12, "fresh", "xyz")
     assert "arrival position error" in other and "fresh position error" not in other
+
+
+def test_scenario_for_carries_the_whole_reading():
+    import missionsim.experiments.robustness as rb
+
+    s = rb.scenario_for("corner", reading=rb.Reading("printed", 10, "common", "xyz"))
+    assert s.team.size == 10 and s.team.start.center_m[2] == 6.0
+    assert (s.errors.position_model, s.errors.position_axes) == ("common", "xyz")

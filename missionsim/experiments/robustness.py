@@ -9,6 +9,7 @@ limit are counted in ``unconverged`` and never as converged.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import get_args
 
@@ -48,8 +49,26 @@ METHODS = {
 #: needs more robots than the 10 coefficients of eq. 2.7 (with 10 the fit interpolates
 #: every error). ``--team-size 10`` gives the other reading (docs/interpretation.md).
 TEAM_SIZE = 12
-#: How position error enters (``errors.position_model``); the scenario default.
-POSITION_MODEL = ErrorSpec.model_fields["position_model"].default
+_ERRORS = ErrorSpec.model_fields
+#: How position error enters (``errors.position_model``) and on which axes: the defaults.
+POSITION_MODEL = _ERRORS["position_model"].default
+POSITION_AXES = _ERRORS["position_axes"].default
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of II.C's open decisions (docs/interpretation.md): the geometry
+    (``READINGS``), the team size, and where and on which axes position error enters."""
+
+    geometry: str = "consistent"
+    team_size: int = TEAM_SIZE
+    position_model: str = POSITION_MODEL
+    position_axes: str = POSITION_AXES
+
+    def label(self) -> str:
+        return (f"{self.geometry} geometry, {self.team_size} robots, position error "
+                f"`{self.position_model}` in {self.position_axes}")
+
 
 BAND = (0.6, 1.6)
 COLUMNS = ["table", "config", "noise_pct", "position_m", "heading_deg", "thesis_mean",
@@ -57,44 +76,40 @@ COLUMNS = ["table", "config", "noise_pct", "position_m", "heading_deg", "thesis_
            "ratio_to_bound", "straight_bound"]
 
 
-def alternates(chosen: dict) -> dict[str, dict]:
+def alternates(chosen: Reading) -> dict[str, Reading]:
     """The other readings an out-of-band cell is shown under, each changing one decision
-    of ``chosen`` (keys ``reading``, ``team_size``, ``position_model``)."""
-    out = {}
-    for r in READINGS:
-        if r != chosen["reading"]:
-            out[f"{r} geometry"] = {"reading": r}
-    other_team = 10 if chosen["team_size"] != 10 else TEAM_SIZE
-    out[f"{other_team} robots"] = {"team_size": other_team}
+    of ``chosen``."""
+    out = {f"{g} geometry": replace(chosen, geometry=g) for g in READINGS
+           if g != chosen.geometry}
+    other_team = 10 if chosen.team_size != 10 else TEAM_SIZE
+    out[f"{other_team} robots"] = replace(chosen, team_size=other_team)
     for model in ("fresh", "common", "arrival"):
-        if model != chosen["position_model"]:
-            out[f"{model} position error"] = {"position_model": model}
+        if model != chosen.position_model:
+            out[f"{model} position error"] = replace(chosen, position_model=model)
     return out
 
 
-def scenario_for(config: str, reading: str, method: str, seed: int,
-                 max_updates: int = 500, position_model: str = POSITION_MODEL,
-                 team_size: int = TEAM_SIZE) -> Scenario:
+def scenario_for(config: str, method: str = "thesis", seed: int = 2003,
+                 max_updates: int = 500, reading: Reading = Reading()) -> Scenario:
     return Scenario.model_validate({
-        "name": f"robustness-{config}-{reading}-{method}", "seed": seed,
-        "team": {"size": team_size, "start": READINGS[reading][config]},
+        "name": f"robustness-{config}-{reading.geometry}-{method}", "seed": seed,
+        "team": {"size": reading.team_size, "start": READINGS[reading.geometry][config]},
         "search": METHODS[method], "stop": {"radius_m": 5.0, "max_updates": max_updates},
-        "errors": {"position_model": position_model},
+        "errors": {"position_model": reading.position_model,
+                   "position_axes": reading.position_axes},
     })
 
 
-def run_cells(cells: list[dict], runs: int, *, reading: str = "consistent",
+def run_cells(cells: list[dict], runs: int, *, reading: Reading = Reading(),
               method: str = "thesis", seed: int = 2003, max_updates: int = 500,
-              progress=None, position_model: str = POSITION_MODEL,
-              team_size: int = TEAM_SIZE) -> pd.DataFrame:
+              progress=None) -> pd.DataFrame:
     """Run every cell ``runs`` times; one row per cell with our statistics."""
     out = []
     for config in ("corner", "surround"):
         chosen = [(i, c) for i, c in enumerate(cells) if c["config"] == config]
         if not chosen:
             continue
-        scenario = scenario_for(config, reading, method, seed, max_updates, position_model,
-                                team_size)
+        scenario = scenario_for(config, method, seed, max_updates, reading)
         specs = [RunSpec(c["index"] * runs + j, c["noise_pct"], c["position_m"],
                          c["heading_deg"]) for _, c in chosen for j in range(runs)]
         res = simulate(scenario, specs, progress=progress)
@@ -124,22 +139,20 @@ def all_cells() -> list[dict]:
     return [{**c, "index": i} for i, c in enumerate(robustness_cells())]
 
 
-def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consistent",
+def reproduce(runs: int = 20, *, method: str = "thesis", reading: Reading = Reading(),
               seed: int = 2003, max_updates: int = 500, alternate: bool = True,
-              quiet: bool = False, position_model: str = POSITION_MODEL,
-              team_size: int = TEAM_SIZE) -> dict[str, pd.DataFrame]:
+              quiet: bool = False) -> dict[str, pd.DataFrame]:
     """All of Tables I-XX: the chosen method, the thesis's method beside it, and the
-    cells outside the band re-run under the other geometry reading."""
+    cells outside the band re-run under each other reading (``alternates``)."""
     cells = all_cells()
     bar = _bar(len(cells) * runs * (1 if method == "thesis" else 2), quiet)
-    common = {"seed": seed, "max_updates": max_updates, "position_model": position_model,
-              "team_size": team_size}
-    main = run_cells(cells, runs, reading=reading, method=method, progress=bar.update,
+    common = {"seed": seed, "max_updates": max_updates, "reading": reading}
+    main = run_cells(cells, runs, method=method, progress=bar.update,
                      **common)
     result = {"main": main}
     base = main
     if method != "thesis":
-        base = run_cells(cells, runs, reading=reading, method="thesis", progress=bar.update,
+        base = run_cells(cells, runs, method="thesis", progress=bar.update,
                          **common)
         result["thesis_method"] = base
     bar.close()
@@ -151,15 +164,10 @@ def reproduce(runs: int = 20, *, method: str = "thesis", reading: str = "consist
                            outside.heading_deg, strict=True))
             picked = [c for c in cells if (c["table"], c["noise_pct"], c["position_m"],
                                            c["heading_deg"]) in keys]
-            chosen = {"reading": reading, "team_size": team_size,
-                      "position_model": position_model}
             parts = []
-            for name, change in alternates(chosen).items():
-                args = {**chosen, **change}
-                alt = run_cells(picked, runs, reading=args["reading"], method="thesis",
-                                seed=seed, max_updates=max_updates,
-                                position_model=args["position_model"],
-                                team_size=args["team_size"])
+            for name, other in alternates(reading).items():
+                alt = run_cells(picked, runs, reading=other, method="thesis", seed=seed,
+                                max_updates=max_updates)
                 parts.append(alt.assign(reading=name))
             result["alternate"] = pd.concat(parts, ignore_index=True)
     return result
@@ -179,7 +187,7 @@ def register_reproduce(targets) -> None:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--method", default="thesis", choices=sorted(METHODS),
                    help="cooperative method (default: the thesis's)")
-    p.add_argument("--reading", default="consistent", choices=sorted(READINGS),
+    p.add_argument("--reading", default=Reading.geometry, choices=sorted(READINGS),
                    help="geometry reading (docs/interpretation.md)")
     p.add_argument("--seed", type=int, default=2003, help="root seed")
     p.add_argument("--max-updates", type=int, default=500, help="update limit per run")
@@ -187,8 +195,11 @@ def register_reproduce(targets) -> None:
                    help=f"robots (default {TEAM_SIZE}: II.C's 'all 12 robots'; 10 is the "
                    "other reading)")
     p.add_argument("--position-model", default=POSITION_MODEL,
-                   choices=get_args(ErrorSpec.model_fields["position_model"].annotation),
+                   choices=get_args(_ERRORS["position_model"].annotation),
                    help="how position error enters (docs/interpretation.md)")
+    p.add_argument("--position-axes", default=POSITION_AXES,
+                   choices=get_args(_ERRORS["position_axes"].annotation),
+                   help="axes the position error applies to")
     p.add_argument("--no-alternate", action="store_true",
                    help="skip re-running out-of-band cells under the other reading")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -200,10 +211,10 @@ def cmd_robustness(args) -> int:
 
     if args.runs < 2:
         raise SystemExit("--runs must be at least 2 (a standard deviation needs two runs)")
-    res = reproduce(args.runs, method=args.method, reading=args.reading, seed=args.seed,
+    reading = Reading(args.reading, args.team_size, args.position_model, args.position_axes)
+    res = reproduce(args.runs, method=args.method, reading=reading, seed=args.seed,
                     max_updates=args.max_updates, alternate=not args.no_alternate,
-                    quiet=args.quiet, position_model=args.position_model,
-                    team_size=args.team_size)
+                    quiet=args.quiet)
     out = Path(args.out)
     csv = res["main"].copy()
     if "thesis_method" in res:

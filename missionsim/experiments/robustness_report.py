@@ -9,13 +9,7 @@ import pandas as pd
 from missionsim.experiments.findings import check as check_findings
 from missionsim.experiments.findings import markdown as check_markdown
 from missionsim.experiments.findings import other_statements
-from missionsim.experiments.robustness import (
-    BAND,
-    METHODS,
-    POSITION_MODEL,
-    TEAM_SIZE,
-    thesis_layout,
-)
+from missionsim.experiments.robustness import BAND, METHODS, Reading, thesis_layout
 
 THESIS_METHOD = "the thesis: eqs. 2.1-2.7, flip repair"
 AXIS_LABEL = {"noise_pct": "sensor noise (+-%)", "position_m": "position error (+-m)",
@@ -94,6 +88,10 @@ def table_markdown(table: str, spec: dict, ours: dict, other: dict | None) -> st
     return "\n".join(lines) + "\n"
 
 
+def _reading(args) -> Reading:
+    return Reading(args.reading, args.team_size, args.position_model, args.position_axes)
+
+
 def report(res: dict, args) -> str:
     main = res["main"]
     other = res.get("thesis_method")
@@ -103,11 +101,10 @@ def report(res: dict, args) -> str:
         "# Tables I-XX reproduced", "",
         f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
         f"--reading {args.reading} --seed {args.seed} "
-        f"--team-size {getattr(args, 'team_size', TEAM_SIZE)} "
-        f"--position-model {getattr(args, 'position_model', POSITION_MODEL)}`.", "",
+        f"--team-size {args.team_size} --position-model {args.position_model} "
+        f"--position-axes {args.position_axes}`.", "",
         f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
-        f"geometry reading `{args.reading}`, {getattr(args, 'team_size', TEAM_SIZE)} robots, "
-        f"position error `{getattr(args, 'position_model', POSITION_MODEL)}` "
+        f"reading: {_reading(args).label()} "
         f"(docs/interpretation.md), {args.runs} runs a cell, "
         f"update limit {args.max_updates}.",
         "Each cell: **our mean updates** (thesis's mean)"
