@@ -43,6 +43,12 @@ def _named(checks, word):
     return one
 
 
+def _mark(finding) -> str:
+    if finding.holds:
+        return "yes"
+    return "n/d" if "not decidable" in finding.detail else "**no**"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=20)
@@ -63,12 +69,12 @@ def main() -> None:
         pos = {cfg: findings.single(frame, cfg, "position_m") for cfg in ("corner", "surround")}
         row = (f"| {team} | {model} | {axes} | {int(ratio.between(*BAND).sum())} / {len(frame)} "
                f"| {int(frame['unconverged'].sum())} | "
-               + " | ".join("yes" if _named(checks, word).holds else "**no**"
-                            for word in SHORT.values()) + " | "
+               + " | ".join(_mark(_named(checks, word)) for word in SHORT.values()) + " | "
                + " | ".join(" / ".join(f"{v:.0f}" for v in pos[c]) for c in pos) + " |")
         lines.append(row)
         print(row, f"({time.perf_counter() - start:.0f} s)", flush=True)
-    lines += ["", "Thesis: Table III 47 / 52 / 56 / 73 / 129, Table XII 18 / 21 / 25 / 35 / 84 "
+    lines += ["", "n/d: not decidable, a cell the check needs holds unconverged runs.", "",
+              "Thesis: Table III 47 / 52 / 56 / 73 / 129, Table XII 18 / 21 / 25 / 35 / 84 "
               "(position error 0.2 / 0.6 / 1.0 / 1.5 / 2.0 m)."]
     if args.out:
         io.write_text(args.out, "\n".join(lines) + "\n")

@@ -73,6 +73,8 @@ def baseline_run(scenario, spec: RunSpec) -> int:
         return objective(source.objective, light_reading(source, p) * (1 + noise * u))
 
     model = scenario.errors.position_model
+    if scenario.pool.confine_pointmass:
+        raise SystemExit("the baseline does not implement pool.confine_pointmass")
     if model not in ("arrival", "fresh"):
         raise SystemExit(f"the baseline implements position models arrival and fresh, "
                          f"not {model!r}")

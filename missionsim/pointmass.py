@@ -92,7 +92,9 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     where the position model puts the error in the motion (``arrival``, ``drift``),
     displaced by its position error -- the very draws of the run (same streams, same
     update and robot), so the bound is paired with the run. Information cannot remove
-    a motion error; without one this equals :func:`lower_bound`.
+    a motion error; without one this equals :func:`lower_bound`. With
+    ``pool.confine_pointmass`` the starts and every update are clipped to the pool, as in
+    :func:`simulate` (where a ``drift`` robot's belief is not: it does not know).
     """
     dims, n = scenario.dims, scenario.team.size
     src = np.asarray(scenario.source.position_m[:dims], float)
@@ -110,6 +112,8 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     low, high = (np.asarray(scenario.pool.low_m[:dims], float),
                  np.asarray(scenario.pool.high_m[:dims], float))
     pos = starts.astype(float).copy()
+    if scenario.pool.confine_pointmass:  # as simulate: the team starts inside the pool
+        pos = np.clip(pos, low, high)
     done = np.zeros(len(runs), bool)
     out = np.full(len(runs), scenario.stop.max_updates)
     out[(np.linalg.norm(pos - src, axis=-1) <= radius).all(axis=-1)] = 0

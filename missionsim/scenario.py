@@ -106,6 +106,18 @@ class Scenario(Spec):
                 raise ValueError(f"team.start.positions_m[{bad[0]}] has "
                                  f"{len(start.positions_m[bad[0]])} coordinates; dims is "
                                  f"{self.dims}")
+        if self.pool.confine_pointmass and self.model == "pointmass":
+            centre = getattr(start, "center_m", None)
+            if centre is None and getattr(start, "kind", "") == "surround":
+                centre = self.source.position_m
+            low, high = self.pool.low_m[:self.dims], self.pool.high_m[:self.dims]
+            if centre is not None and any(not lo <= c <= hi for c, lo, hi in
+                                          zip(centre[:self.dims], low, high, strict=True)):
+                raise ValueError(
+                    f"pool.confine_pointmass: the start's centre {tuple(centre)} is outside "
+                    f"the pool {tuple(low)}-{tuple(high)}; confining would flatten the "
+                    "team against the pool's walls or surface (the printed geometry starts "
+                    "6 m above the surface)")
         return self
 
     def digest(self) -> str:

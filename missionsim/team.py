@@ -17,8 +17,8 @@ class CornerStart(Spec):
 
     Uniform in the ball of that radius (``"up to a meter around the point"``). The
     default centre (25, 25, -6) is the printed (25, 25, 6) at the source's depth: see
-    docs/interpretation.md for why, and ``scenarios/thesis/corner_printed.yaml`` for the
-    printed reading.
+    docs/interpretation.md for why, and ``missionsim reproduce robustness --reading
+    printed`` for the printed reading.
     """
 
     kind: Literal["corner"] = "corner"

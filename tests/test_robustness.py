@@ -40,21 +40,15 @@ def test_regression_cells_within_band_of_the_thesis():
     assert (frame["unconverged"] == 0).all()
 
 
-SINGLE = ("I_noise", "II_heading", "III_position", "XI_noise", "XII_position",
-          "XIII_heading")
-ALL_ERRORS = ("VII_all_noise1", "VIII_all_noise3", "IX_all_noise5", "X_all_noise10")
-
-
-def test_thesis_findings_hold_on_the_single_error_tables():
-    # The findings (missionsim/experiments/findings.py) on Tables I-III and XI-XIII, and
-    # the corner's spread on its all-error tables VII-X, at the thesis's 20 runs a cell
-    # under the default reading; finding 1 on the cells these share.
-    cells = [c for c in all_cells() if c["table"] in SINGLE + ALL_ERRORS]
-    frame = run_cells(cells, 20)
-    got = {f.name.split(" (")[0]: f for f in findings.check(frame)}
-    assert all(f.holds for f in got.values()), [f for f in got.values() if not f.holds]
-    assert len(got) == 5
-    assert (frame["unconverged"] == 0).all()
+def test_the_full_reproduction_keeps_every_finding_and_most_cells_in_band():
+    # Tables I-XX at the thesis's 20 runs a cell, default reading (about 15 s): the five
+    # findings (missionsim/experiments/findings.py) hold, no run fails to converge.
+    frame = run_cells(all_cells(), 20)
+    found = findings.check(frame)
+    assert len(found) == 5 and all(f.holds for f in found), [f for f in found if not f.holds]
+    ratio = frame["mean"] / frame["thesis_mean"]
+    assert ratio.between(0.6, 1.6).sum() >= 195  # 205 of 244 measured (seed 2003)
+    assert frame["unconverged"].sum() == 0
 
 
 def _thesis_frame(changes=None):
@@ -105,6 +99,17 @@ def test_each_finding_fails_when_its_pattern_is_absent():
     assert not _holds(findings.check(slow), "surround converges")
 
 
+def test_the_knee_needs_a_real_rise_but_not_a_cost_below_one_metre():
+    def knee(values):
+        return _holds(findings.check(_thesis_frame(
+            {("III_position", 0.0, e, 0.0): v
+             for e, v in zip((0.2, 0.6, 1.0, 1.5, 2.0), values, strict=True)})), "sharply")
+
+    assert knee((57, 52, 56, 73, 129))  # no cost below 1 m, a large rise above
+    assert not knee((58, 58, 58.05, 58.3, 60))  # 31x per metre, but 2 updates
+    assert not knee((47, 52, 56, 73, 70))  # no rise at 2 m
+
+
 def test_a_check_never_passes_on_missing_or_unconverged_cells():
     frame = _thesis_frame()
     gap = frame[~((frame.table == "III_position") & (frame.position_m == 0.2))]
@@ -116,19 +121,14 @@ def test_a_check_never_passes_on_missing_or_unconverged_cells():
     biased.loc[(biased.table == "III_position") & (biased.position_m == 2.0), "unconverged"] = 3
     found = findings.check(biased)
     assert not _holds(found, "sharply") and not _holds(found, "most disruptive")
+    no_column = frame.drop(columns="unconverged")
+    assert not any(f.holds for f in findings.check(no_column))
+    one_surround = frame[(frame.config == "corner") | (frame.table == "XII_position")]
+    assert not _holds(findings.check(one_surround), "surround converges")
     corner_only = frame[frame.config == "corner"]
     found = findings.check(corner_only)
     assert len(found) == 5 and not _holds(found, "surround converges")
     assert not _holds(found, "heading")
-
-
-@pytest.mark.slow
-def test_full_reproduction_keeps_every_finding_and_most_cells_in_band():
-    frame = run_cells(all_cells(), 20)
-    assert all(f.holds for f in findings.check(frame))
-    ratio = frame["mean"] / frame["thesis_mean"]
-    assert ratio.between(0.6, 1.6).sum() >= 195  # 205 of 244 measured (seed 2003)
-    assert frame["unconverged"].sum() == 0
 
 
 def test_ratio_to_bound_is_mean_over_bound():

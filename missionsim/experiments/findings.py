@@ -12,8 +12,11 @@ thing (docs/interpretation.md, "The thesis's findings as checks"):
    error (30 deg).
 3. *Its effect grows sharply beyond the 1 m step:* in each configuration the cost per
    metre of position error from 1 to 2 m, ``(m(2) - m(1)) / 1``, is at least
-   ``KNEE_RATIO`` times the cost per metre from 0.2 to 1 m, ``(m(1) - m(0.2)) / 0.8``.
-   (The thesis's own tables give 6.5x for the corner and 6.7x for the surround.)
+   ``KNEE_RATIO`` times the cost per metre from 0.2 to 1 m, ``(m(1) - m(0.2)) / 0.8``
+   (any rise counts when there is no cost below 1 m), and the rise from 1 to 2 m is at
+   least ``KNEE_MIN_RISE`` of the 1 m cell, so that a 2-update wobble is no knee. (The
+   thesis's own tables give 6.5x and +130 % for the corner, 6.7x and +236 % for the
+   surround.)
 4. *Heading error barely matters in the surround start:* the heading-only surround cells
    span at most ``HEADING_SPAN`` of their smallest mean (the thesis: 16-18, 12.5 %).
 5. *More sensor noise means more updates and a wider spread:* in each configuration the
@@ -26,10 +29,12 @@ thing (docs/interpretation.md, "The thesis's findings as checks"):
    noise's. A slope over all four levels, rather than a strict order of neighbours,
    because neighbouring levels differ by less than the sampling error of 20 runs (the
    thesis's own Table XI has 23, 23). The surround's spread is one of the other
-   statements below: in our model it stays flat.
+   statements below: in our model it is nearly flat.
 
-A check whose cells are missing, not a number, or hold unconverged runs (their means are
-over the converged runs only, so biased) *fails*, saying so; it never passes vacuously.
+Every check reads the cells it needs from the thesis's grid (``robustness_cells``), not
+from whatever the table holds. A check whose cells are missing, not a number, or hold
+unconverged runs (their means are over the converged runs only, so biased), or a table
+without an ``unconverged`` column, *fails*, saying so; it never passes vacuously.
 
 ``other_statements`` checks the thesis's further claims about the combined-error tables
 the same way. They are not among issue 2's required findings, and several fail in our
@@ -44,7 +49,10 @@ import numpy as np
 import pandas as pd
 
 KNEE_RATIO = 2.0
+KNEE_MIN_RISE = 0.25  # ... and the 2 m cell at least this fraction above the 1 m cell
 HEADING_SPAN = 0.2
+NO_EFFECT_SPAN = 0.2  # other statements: "no correlation" = a row spans at most this
+STD_FLAT = 1.5  # other statements: the spread at 1.5 m at most this times that at 0.2 m
 
 _AXES = ("noise_pct", "position_m", "heading_deg")
 
@@ -84,55 +92,71 @@ class _Cells:
     def __init__(self, frame: pd.DataFrame):
         self.frame = frame
         self.means = _means(frame)
-        key = ["config", *_AXES]
-        self.unconverged = (frame.groupby(key)["unconverged"].sum()
+        self.stds = frame.set_index(["config", *_AXES])["std"].groupby(level=[0, 1, 2, 3]).mean()
+        self.unconverged = (frame.groupby(["config", *_AXES])["unconverged"].sum()
                             if "unconverged" in frame else None)
         self.problems: list[str] = []
 
+    def _check(self, k, value, what):
+        label = f"{k[0]} {k[1]:g} % / {k[2]:g} m / {k[3]:g} deg"
+        if not np.isfinite(value):
+            self.problems.append(f"no {what} for {label}")
+        elif self.unconverged is None:
+            self.problems.append("the table has no 'unconverged' column")
+        elif self.unconverged.get(k, 0) > 0:
+            self.problems.append(f"{int(self.unconverged[k])} unconverged runs in {label}")
+
     def get(self, cfg: str, noise=0.0, position=0.0, heading=0.0) -> float:
         k = (cfg, float(noise), float(position), float(heading))
-        value = self.means.get(k, np.nan)
-        label = f"{cfg} {noise:g} % / {position:g} m / {heading:g} deg"
-        if not np.isfinite(value):
-            self.problems.append(f"no mean for {label}")
-        elif self.unconverged is not None and self.unconverged.get(k, 0) > 0:
-            self.problems.append(f"{int(self.unconverged[k])} unconverged runs in {label}")
-        return float(value)
+        value = float(self.means.get(k, np.nan))
+        self._check(k, value, "mean")
+        return value
+
+    def std(self, cfg: str, noise=0.0, position=0.0, heading=0.0) -> float:
+        k = (cfg, float(noise), float(position), float(heading))
+        value = float(self.stds.get(k, np.nan))
+        self._check(k, value, "standard deviation")
+        return value
 
     def finding(self, name: str, holds: bool, detail: str) -> Finding:
-        problems, self.problems = self.problems, []
+        problems, self.problems = list(dict.fromkeys(self.problems)), []
         if problems:
-            return Finding(name, False, detail + "; not decidable: " + "; ".join(problems))
+            shown = problems[:3] + ([f"and {len(problems) - 3} more"] if len(problems) > 3 else [])
+            return Finding(name, False, detail + "; not decidable: " + "; ".join(shown))
         return Finding(name, bool(holds), detail)
 
 
 POSITIONS = (0.2, 0.6, 1.0, 1.5, 2.0)
 NOISES = (1.0, 3.0, 5.0, 10.0)
 HEADINGS = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
+ALL_ERROR_HEADINGS = (10.0, 20.0, 30.0)
 CONFIGS = ("corner", "surround")
+
+
+def _grid() -> dict[str, set]:
+    """The thesis's cells per configuration: (noise, position, heading) keys."""
+    from missionsim.experiments.thesis_data import robustness_cells
+
+    out: dict[str, set] = {c: set() for c in CONFIGS}
+    for c in robustness_cells():
+        out[c["config"]].add((c["noise_pct"], c["position_m"], c["heading_deg"]))
+    return out
+
+
+def _all_errors(max_position=2.0):
+    return [(n, e, h) for n in NOISES for e in POSITIONS if e <= max_position
+            for h in ALL_ERROR_HEADINGS]
 
 
 def check(frame: pd.DataFrame) -> list[Finding]:
     """The five findings on ``frame`` (one row per cell: config, levels, mean, std,
     unconverged), always five, in the order of the module's docstring."""
     c = _Cells(frame)
-    out = []
-    corner = c.means.loc["corner"] if "corner" in c.means.index.get_level_values(0) else None
-    surround = (c.means.loc["surround"] if "surround" in c.means.index.get_level_values(0)
-                else None)
-    if corner is None or surround is None:
-        c.problems.append("needs both configurations")
-        shared, faster = [], 0
-    else:
-        shared = corner.index.intersection(surround.index)
-        faster = int((surround.loc[shared] < corner.loc[shared]).sum())
-        for k in shared:
-            c.get("corner", *k), c.get("surround", *k)
-        if not len(shared):
-            c.problems.append("no cells shared by the two configurations")
-    out.append(c.finding("surround converges in fewer updates than corner in every "
-                         "matching cell", faster == len(shared),
-                         f"{faster} of {len(shared)} cells"))
+    grid = _grid()
+    shared = sorted(grid["corner"] & grid["surround"])
+    faster = sum(c.get("surround", *k) < c.get("corner", *k) for k in shared)
+    out = [c.finding("surround converges in fewer updates than corner in every matching "
+                     "cell", faster == len(shared), f"{faster} of {len(shared)} cells")]
     worst, knee = [], []
     for cfg in CONFIGS:
         p2, n10, h30 = c.get(cfg, position=2.0), c.get(cfg, noise=10.0), c.get(cfg, heading=30.0)
@@ -143,12 +167,12 @@ def check(frame: pd.DataFrame) -> list[Finding]:
     for cfg in CONFIGS:
         pos = [c.get(cfg, position=e) for e in POSITIONS]
         below, above = (pos[2] - pos[0]) / 0.8, pos[4] - pos[2]
-        ratio = above / below if below > 0 else np.nan
-        if not below > 0:
-            c.problems.append(f"{cfg}: no cost below 1 m to compare with")
-        knee.append((ratio >= KNEE_RATIO,
+        ratio = above / below if below > 0 else (np.inf if above > 0 else np.nan)
+        rise = above / pos[2]
+        knee.append((ratio >= KNEE_RATIO and rise >= KNEE_MIN_RISE,
                      f"{cfg}: {below:.1f} updates/m below 1 m, {above:.1f} above "
-                     f"({ratio:.1f}x; means " + " / ".join(f"{v:.1f}" for v in pos) + ")"))
+                     f"({ratio:.1f}x, +{100 * rise:.0f} %; means "
+                     + " / ".join(f"{v:.1f}" for v in pos) + ")"))
     out.append(c.finding(f"position error's effect grows sharply beyond the 1 m step "
                          f"(>= {KNEE_RATIO:g}x the cost per metre)",
                          all(ok for ok, _ in knee), "; ".join(d for _, d in knee)))
@@ -165,63 +189,86 @@ def check(frame: pd.DataFrame) -> list[Finding]:
         noisy &= slope > 0
         details.append(f"{cfg} means " + " / ".join(f"{v:.1f}" for v in means)
                        + f" (slope {slope:+.2f}/%)")
-    spread = _spread(c, "corner")
-    details.append("corner spread " + " / ".join(f"{v:.1f}" for v in spread)
+    spread = _spread(c, "corner", 1.0)
+    details.append("corner spread (all-error cells up to 1 m) "
+                   + " / ".join(f"{v:.1f}" for v in spread)
                    + f" (slope {_slope(NOISES, spread):+.2f}/%)")
     out.append(c.finding("more sensor noise means more updates and a wider spread",
                          noisy and _slope(NOISES, spread) > 0, "; ".join(details)))
     return out
 
 
-def _spread(c: _Cells, cfg: str) -> list[float]:
-    """Mean standard deviation of the all-error cells up to 1 m, per noise level."""
-    f = c.frame
-    out = []
-    for n in NOISES:
-        part = f[(f.config == cfg) & (f.noise_pct == n) & (f.position_m > 0)
-                 & (f.position_m <= 1.0) & (f.heading_deg > 0)]
-        for r in part.itertuples():
-            c.get(cfg, r.noise_pct, r.position_m, r.heading_deg)
-        if not len(part) or not np.isfinite(part["std"]).all():
-            c.problems.append(f"no all-error standard deviations for {cfg} at {n:g} %")
-        out.append(float(part["std"].mean()) if len(part) else float("nan"))
-    return out
+def _spread(c: _Cells, cfg: str, max_position: float) -> list[float]:
+    """Mean standard deviation of the all-error cells up to ``max_position``, per noise."""
+    return [float(np.mean([c.std(cfg, n, e, h) for n2, e, h in _all_errors(max_position)
+                           if n2 == n])) for n in NOISES]
+
+
+def _worst(c: _Cells, cfg: str, pair: tuple[str, str]) -> float:
+    """The largest mean of the two-error table that varies ``pair`` (all its cells)."""
+    levels = {"noise_pct": NOISES, "position_m": POSITIONS, "heading_deg": ALL_ERROR_HEADINGS}
+    cells = []
+    for a in levels[pair[0]]:
+        for b in levels[pair[1]]:
+            k = {"noise_pct": 0.0, "position_m": 0.0, "heading_deg": 0.0, pair[0]: a, pair[1]: b}
+            cells.append(c.get(cfg, k["noise_pct"], k["position_m"], k["heading_deg"]))
+    return max(cells)
 
 
 def other_statements(frame: pd.DataFrame) -> list[Finding]:
-    """The thesis's further claims about its combined-error tables, checked likewise."""
+    """The thesis's further claims about its combined-error tables, checked likewise.
+
+    Quoted from II.C: the corner's "the combination of sensor noise with any other
+    disturbance causes the greatest delay. This is most clearly seen in Table VI" and the
+    surround's "the position and sensor noise combination produced the most dramatic
+    effects"; Tables VII-X "no correlation between the increase in position error and the
+    number of updates" and their standard deviation has "no correlation with either the
+    position error or the heading error"; and the surround summary: the mean update
+    "dependent on the sensor noise and heading error but not position noise", "kept below
+    25. A significant improvement on the combination of sensor noise and position error",
+    and "the variation about the mean increases as the sensor noise increases".
+    """
     c = _Cells(frame)
     out = []
     for cfg, tables in (("corner", "IV-VI"), ("surround", "XIV-XVI")):
-        noise_pos = max(c.get(cfg, noise=n, position=2.0) for n in NOISES)
-        head_pos = max(c.get(cfg, position=2.0, heading=h) for h in (10.0, 20.0, 30.0))
-        noise_head = max(c.get(cfg, noise=n, heading=h) for n in NOISES
-                         for h in (10.0, 20.0, 30.0))
+        noise_pos = _worst(c, cfg, ("noise_pct", "position_m"))
+        head_pos = _worst(c, cfg, ("heading_deg", "position_m"))
+        noise_head = _worst(c, cfg, ("noise_pct", "heading_deg"))
         out.append(c.finding(
             f"{cfg}: sensor noise with position error is the most dramatic combination "
             f"(Tables {tables})", noise_pos > max(head_pos, noise_head),
             f"worst cells: noise + position {noise_pos:.1f}, heading + position "
             f"{head_pos:.1f}, noise + heading {noise_head:.1f}"))
     for cfg, tables in (("corner", "VII-X"), ("surround", "XVII-XX")):
-        rows = []
+        spans = []
         for n in NOISES:
-            for h in (10.0, 20.0, 30.0):
+            for h in ALL_ERROR_HEADINGS:
                 m = [c.get(cfg, n, e, h) for e in POSITIONS]
-                rows.append((max(m) - min(m)) / min(m))
+                spans.append((max(m) - min(m)) / min(m))
         out.append(c.finding(
             f"{cfg}: with all three errors, position error makes little difference "
-            f"(Tables {tables}: 'no correlation')", max(rows) <= HEADING_SPAN,
-            f"largest span over the position levels of one row: {100 * max(rows):.0f} % "
-            f"(limit {100 * HEADING_SPAN:.0f} %)"))
-    spread = _spread(c, "surround")
-    out.append(c.finding("surround: the variation about the mean increases with the noise",
-                         _slope(NOISES, spread) > 0,
+            f"(Tables {tables}: 'no correlation')", max(spans) <= NO_EFFECT_SPAN,
+            f"largest span over the position levels of one row: {100 * max(spans):.0f} % "
+            f"(limit {100 * NO_EFFECT_SPAN:.0f} %)"))
+    lo = np.mean([c.std("corner", n, 0.2, h) for n in NOISES for h in ALL_ERROR_HEADINGS])
+    # 1.5 m, beyond the step: the thesis's Table IX prints no standard deviation at 2 m
+    hi = np.mean([c.std("corner", n, 1.5, h) for n in NOISES for h in ALL_ERROR_HEADINGS])
+    out.append(c.finding(
+        "corner: with all three errors the spread does not grow with position error "
+        "(Tables VII-X)", hi <= STD_FLAT * lo,
+        f"mean standard deviation {lo:.1f} at 0.2 m, {hi:.1f} at 1.5 m "
+        f"(limit {STD_FLAT:g}x)"))
+    spread = _spread(c, "surround", 2.0)
+    out.append(c.finding("surround: the variation about the mean increases with the noise "
+                         "(Tables XVII-XX)", _slope(NOISES, spread) > 0,
                          "spread " + " / ".join(f"{v:.1f}" for v in spread)
                          + f" (slope {_slope(NOISES, spread):+.3f}/%)"))
-    allerr = [c.get("surround", n, e, h) for n in NOISES for e in POSITIONS
-              for h in (10.0, 20.0, 30.0)]
-    out.append(c.finding("surround: with all three errors the mean stays below 25 updates",
-                         max(allerr) < 25, f"largest mean {max(allerr):.1f}"))
+    allerr = max(c.get("surround", *k) for k in _all_errors())
+    noise_pos = _worst(c, "surround", ("noise_pct", "position_m"))
+    out.append(c.finding("surround: with all three errors the mean stays below 25 updates, "
+                         "well below sensor noise with position error (Table XVI)",
+                         allerr < 25 and allerr < noise_pos,
+                         f"largest mean {allerr:.1f}; Table XVI's {noise_pos:.1f}"))
     return out
 
 

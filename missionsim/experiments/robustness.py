@@ -64,10 +64,12 @@ class Reading:
     team_size: int = TEAM_SIZE
     position_model: str = POSITION_MODEL
     position_axes: str = POSITION_AXES
+    confine: bool = False  # pool.confine_pointmass
 
     def label(self) -> str:
         return (f"{self.geometry} geometry, {self.team_size} robots, position error "
-                f"`{self.position_model}` in {self.position_axes}")
+                f"`{self.position_model}` in {self.position_axes}"
+                + (", confined to the pool" if self.confine else ""))
 
 
 BAND = (0.6, 1.6)
@@ -86,6 +88,8 @@ def alternates(chosen: Reading) -> dict[str, Reading]:
     for model in ("fresh", "common", "arrival"):
         if model != chosen.position_model:
             out[f"{model} position error"] = replace(chosen, position_model=model)
+    if chosen.confine:  # the printed geometry starts above the surface: not confinable
+        out = {k: v for k, v in out.items() if v.geometry != "printed"}
     return out
 
 
@@ -97,6 +101,7 @@ def scenario_for(config: str, method: str = "thesis", seed: int = 2003,
         "search": METHODS[method], "stop": {"radius_m": 5.0, "max_updates": max_updates},
         "errors": {"position_model": reading.position_model,
                    "position_axes": reading.position_axes},
+        "pool": {"confine_pointmass": reading.confine},
     })
 
 
@@ -200,6 +205,8 @@ def register_reproduce(targets) -> None:
     p.add_argument("--position-axes", default=POSITION_AXES,
                    choices=get_args(_ERRORS["position_axes"].annotation),
                    help="axes the position error applies to")
+    p.add_argument("--confine", action="store_true",
+                   help="robots cannot leave the pool (pool.confine_pointmass)")
     p.add_argument("--no-alternate", action="store_true",
                    help="skip re-running out-of-band cells under the other reading")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -211,7 +218,11 @@ def cmd_robustness(args) -> int:
 
     if args.runs < 2:
         raise SystemExit("--runs must be at least 2 (a standard deviation needs two runs)")
-    reading = Reading(args.reading, args.team_size, args.position_model, args.position_axes)
+    if args.confine and args.reading == "printed":
+        raise SystemExit("--confine cannot be used with --reading printed: its starts are "
+                         "6 m above the surface, outside the pool")
+    reading = Reading(args.reading, args.team_size, args.position_model, args.position_axes,
+                      args.confine)
     res = reproduce(args.runs, method=args.method, reading=reading, seed=args.seed,
                     max_updates=args.max_updates, alternate=not args.no_alternate,
                     quiet=args.quiet)

@@ -89,7 +89,8 @@ def table_markdown(table: str, spec: dict, ours: dict, other: dict | None) -> st
 
 
 def _reading(args) -> Reading:
-    return Reading(args.reading, args.team_size, args.position_model, args.position_axes)
+    return Reading(args.reading, args.team_size, args.position_model, args.position_axes,
+                   getattr(args, "confine", False))
 
 
 def report(res: dict, args) -> str:
@@ -102,7 +103,8 @@ def report(res: dict, args) -> str:
         f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
         f"--reading {args.reading} --seed {args.seed} "
         f"--team-size {args.team_size} --position-model {args.position_model} "
-        f"--position-axes {args.position_axes}`.", "",
+        f"--position-axes {args.position_axes}"
+        + (" --confine" if getattr(args, "confine", False) else "") + "`.", "",
         f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
         f"reading: {_reading(args).label()} "
         f"(docs/interpretation.md), {args.runs} runs a cell, "
