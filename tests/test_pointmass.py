@@ -263,3 +263,12 @@ def test_confined_robots_never_leave_the_pool():
     assert (xyz <= np.array(s.pool.high_m) + 1e-12).all()
     believed = held[["believed_x_m", "believed_y_m", "believed_z_m"]].to_numpy()
     assert (believed[:, 2] >= -8.0 - 1e-12).all()  # arrival: the aimed point is in the pool
+
+
+def test_oracle_bound_clips_its_own_starts_under_confinement():
+    # Called with raw starts (the corner cluster straddles the pool's corner), the oracle
+    # clips them as simulate does, so both give the same bound.
+    s = loads(CORNER + "pool: {confine_pointmass: true}")
+    specs = [RunSpec(i, 0, 0.6, 10) for i in range(6)]
+    oracle, _ = _bounds(s, specs)
+    np.testing.assert_array_equal(oracle, simulate(s, specs).lower_bound)
