@@ -105,10 +105,13 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
         mask[2] = 0.0
     pos_err = np.array([r.position_m for r in runs])[:, None, None] * mask
     heading = np.deg2rad([r.heading_deg for r in runs])[:, None]
-    draws = [_Draws(scenario.seed, r.run, n, dims) for r in runs]
-    if scenario.errors.position_model == "persistent":  # the same stream order as simulate
-        for d in draws:
-            d.position.uniform(-1, 1, (n, dims))
+    # Only the heading and (with kicks) position streams matter, drawn in simulate's
+    # blocks of _BLOCK updates; a run without a motion error needs no draws at all.
+    kicked = kicks & (pos_err.reshape(len(runs), -1).max(axis=1) > 0)
+    moving = (heading[:, 0] > 0) | kicked
+    streams = {i: (rngmod.stream(scenario.seed, r.run, "heading"),
+                   rngmod.stream(scenario.seed, r.run, "position") if kicked[i] else None)
+               for i, r in enumerate(runs) if moving[i]}
     low, high = (np.asarray(scenario.pool.low_m[:dims], float),
                  np.asarray(scenario.pool.high_m[:dims], float))
     pos = starts.astype(float).copy()
@@ -118,15 +121,18 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     out = np.full(len(runs), scenario.stop.max_updates)
     out[(np.linalg.norm(pos - src, axis=-1) <= radius).all(axis=-1)] = 0
     done |= out == 0
-    blk_p = blk_h = None
+    blk_p = np.zeros((len(runs), _BLOCK, n, dims))
+    blk_h = np.zeros((len(runs), _BLOCK, n))
     for k in range(scenario.stop.max_updates + 1):
+        if done.all():
+            break
         if k % _BLOCK == 0:
-            blocks = [d.block() for d in draws]
-            blk_p = np.stack([b[1] for b in blocks])
-            blk_h = np.stack([b[2] for b in blocks])
-        if k == 0 or done.all():
-            if done.all():
-                break
+            for i, (head_s, pos_s) in streams.items():
+                if not done[i]:  # the same order and shapes as _Draws.block
+                    if pos_s is not None:
+                        blk_p[i] = pos_s.uniform(-1, 1, (_BLOCK, n, dims))
+                    blk_h[i] = head_s.uniform(-1, 1, (_BLOCK, n))
+        if k == 0:
             continue
         j = k % _BLOCK
         to = src - pos
