@@ -100,10 +100,7 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     src = np.asarray(scenario.source.position_m[:dims], float)
     radius, cap = scenario.stop.radius_m, scenario.search.max_step_m
     kicks = scenario.errors.position_model in ("arrival", "drift")
-    mask = np.ones(dims)
-    if scenario.errors.position_axes == "xy" and dims == 3:
-        mask[2] = 0.0
-    pos_err = np.array([r.position_m for r in runs])[:, None, None] * mask
+    pos_err = np.array([r.position_m for r in runs])[:, None, None] * _error_axes(scenario)
     heading = np.deg2rad([r.heading_deg for r in runs])[:, None]
     # Only the heading and (with kicks) position streams matter, drawn in simulate's
     # blocks of _BLOCK updates; a run without a motion error needs no draws at all.
@@ -112,8 +109,7 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     streams = {i: (rngmod.stream(scenario.seed, r.run, "heading"),
                    rngmod.stream(scenario.seed, r.run, "position") if kicked[i] else None)
                for i, r in enumerate(runs) if moving[i]}
-    low, high = (np.asarray(scenario.pool.low_m[:dims], float),
-                 np.asarray(scenario.pool.high_m[:dims], float))
+    low, high = _pool_box(scenario)
     pos = starts.astype(float).copy()
     if scenario.pool.confine_pointmass:  # as simulate: the team starts inside the pool
         pos = np.clip(pos, low, high)
@@ -149,6 +145,21 @@ def oracle_bound(scenario, runs: list[RunSpec], starts: np.ndarray) -> np.ndarra
     return out
 
 
+def _pool_box(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The pool's (low, high) corners in the scenario's dimensions."""
+    d = scenario.dims
+    return (np.asarray(scenario.pool.low_m[:d], float),
+            np.asarray(scenario.pool.high_m[:d], float))
+
+
+def _error_axes(scenario) -> np.ndarray:
+    """1 on the axes position error applies to, 0 elsewhere (``errors.position_axes``)."""
+    axes = np.ones(scenario.dims)
+    if scenario.errors.position_axes == "xy" and scenario.dims == 3:
+        axes[2] = 0.0
+    return axes
+
+
 def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
              progress=None) -> BatchResult:
     """Advance every run of ``runs`` to convergence or the update limit.
@@ -164,6 +175,7 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     nruns = len(runs)
     cap = n * (1 if search.method == "thesis" else search.history_updates)
     xy_only = scenario.errors.position_axes == "xy"
+    axes = _error_axes(scenario)
 
     starts = np.stack([start_positions(scenario.team.start, n, dims, source.position_m,
                                        rngmod.stream(scenario.seed, r.run, "start")) for r in runs])
@@ -201,12 +213,9 @@ def simulate(scenario, runs: list[RunSpec], *, trace: bool = False,
     def position_error(u_pos, idx, robots):
         err = pos_err[idx, None, None] * (offsets[idx][:, robots] if model == "persistent"
                                           else u_pos)
-        if xy_only and dims == 3:
-            err[..., 2] = 0.0
-        return err
+        return err * axes
 
-    low, high = (np.asarray(scenario.pool.low_m[:dims], float),
-                 np.asarray(scenario.pool.high_m[:dims], float))
+    low, high = _pool_box(scenario)
     confine = scenario.pool.confine_pointmass
 
     def inside(p):
