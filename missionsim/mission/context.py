@@ -20,6 +20,7 @@ import simpy
 from missionsim.mission.instruments import Instruments
 from missionsim.mission.manoeuvre import depth_band, water_box
 from missionsim.mission.monitor import Monitor
+from missionsim.mission.plan_batch import PlanBatch
 from missionsim.mission.update_batch import UpdateBatch
 
 
@@ -54,6 +55,8 @@ class VehicleContext:
     tracks_progress: bool = False
     #: (z_low, z_high) the depth controller holds the true position in (None: no control)
     depth_band: tuple | None = None
+    #: the plans requested at one instant, solved together (``plan_batch.PlanBatch``)
+    plans: Any = None
 
 
 class MissionContext:
@@ -91,7 +94,8 @@ class MissionContext:
             sample_offsets_s=np.arange(1, cyc.n_samples + 1) / cyc.sample_hz,
             water=water, recorder=recorder, monitor=self.monitor, batch=self.batch,
             instruments=Instruments(scenario.errors, self.mission.faults.outages, self.dims),
-            planner_of=self.planner_of, fallback_planner=fallback_planner)
+            planner_of=self.planner_of, fallback_planner=fallback_planner,
+            plans=PlanBatch(self))
         rec = self.mission.recovery
         self.vehicle_view.tracks_progress = (rec.progress_cycles is not None
                                              or rec.trust_radius)

@@ -1,7 +1,7 @@
 """One cooperative step as a manoeuvre: the water box, tf (VII.E, VIII.A), the planner's outcome.
 
-The vehicle hands a step (its believed position and the capped Newton step) to
-:func:`plan_step`, which
+The vehicle hands a step (its believed position and the capped Newton step) to the
+mission's :class:`~missionsim.mission.plan_batch.PlanBatch`, which
 
 1. clips the target into the water (``mission.keep_in_water``): the scenario's pool box,
    shrunk by ``water_margin_m``, so no step leads above the surface (z > 0) or through a
@@ -11,7 +11,9 @@ The vehicle hands a step (its believed position and the capped Newton step) to
    :func:`missionsim.planning.timing.integration_time`) for ``manoeuvre_time:
    integration_time`` (the default for the dpip planner via ``auto``), else the step's
    length over ``manoeuvre_speed_mps``;
-3. plans with the mission's planner and, when the plan does not converge, applies
+3. plans with the mission's planner (:func:`plan_all`: all the steps requested at one
+   instant at once, see :mod:`missionsim.mission.plan_batch`) and, when the plan does
+   not converge, applies
    ``mission.planner_fallback``: ``straight`` (the default) flies the straight planner's
    manoeuvre to the same target, ``hold`` keeps station until the next fix, ``fly``
    flies the unconverged plan as it is.
@@ -107,19 +109,30 @@ def uses_integration_time(mission, planner) -> bool:
                                           and getattr(planner, "name", "") == "dpip")
 
 
-def plan_step(ctx, planner, start: np.ndarray, target: np.ndarray,
-              length_m: float) -> StepPlan:
-    """Plan ``start -> target`` (states [alpha, beta, x, y, z]) with ``planner``."""
-    mission = ctx.mission
+def step_time(mission, planner, start: np.ndarray, target: np.ndarray,
+              length_m: float) -> float:
+    """tf of the step ``start -> target``: the integration-time rule or length / speed."""
     if uses_integration_time(mission, planner):
-        tf = integration_time(start, target, times=mission.integration_times_s)
-    else:
-        tf = length_m / mission.manoeuvre_speed_mps
-    primary = planner.plan(start, target, tf)
+        return integration_time(start, target, times=mission.integration_times_s)
+    return length_m / mission.manoeuvre_speed_mps
+
+
+def plan_all(planner, problems: list) -> list[Manoeuvre]:
+    """The planner's manoeuvres for (start, target, tf) ``problems``: its ``plan_many``
+    (K problems at once) where it has one, else ``plan`` one at a time."""
+    many = getattr(planner, "plan_many", None)
+    if many is not None:
+        return many(problems)
+    return [planner.plan(*p) for p in problems]
+
+
+def step_outcome(ctx, start: np.ndarray, target: np.ndarray, tf: float,
+                 primary: Manoeuvre) -> StepPlan:
+    """What is flown given the primary plan (``mission.planner_fallback``)."""
     heading = float(start[0])
     if primary.converged:
         return StepPlan(primary, primary, tf, FALLBACK_NONE, heading)
-    rule = mission.planner_fallback
+    rule = ctx.mission.planner_fallback
     if rule == "straight":
         return StepPlan(ctx.fallback_planner.plan(start, target, tf), primary, tf, rule,
                         heading)

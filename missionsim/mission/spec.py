@@ -141,6 +141,11 @@ class MissionSpec(Spec):
         "straight", description="when the planner does not converge: 'straight' flies the "
         "straight planner's manoeuvre to the same target, 'hold' keeps station until the "
         "next fix, 'fly' flies the unconverged plan as it is (it may miss the target)")
+    batch_plans: bool = Field(
+        True, description="solve the plans the vehicles request at one simulated instant "
+        "together (the planner's plan_many: DPIP vectorised over the vehicles); false: one "
+        "at a time. The same plans and event times either way (the fixes fall on the "
+        "cycle grid, so nothing waits)")
     keep_in_water: bool = Field(
         True, description="clip a cooperative step's target into the pool box (scenario "
         "pool, shrunk by water_margin_m): never above the surface or outside the walls")

@@ -51,7 +51,7 @@ import simpy
 from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
 from missionsim.memory import Mylightdata, Optdata, Scratch
-from missionsim.mission.manoeuvre import clip_target, plan_step
+from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import Progress, expanding_square
 from missionsim.search.cooperative import OK, n_coefficients, well_posed
@@ -200,7 +200,10 @@ class Vehicle:
                 else:
                     self.progress.observe(window_best)
                     result = yield self.ctx.batch.request(self, p_bel)
-                    self._cooperative_update(t_fix, p_true, p_bel, rot, *result)
+                    step = self._cooperative_update(t_fix, p_true, p_bel, rot, *result)
+                    if step is not None:  # the team's plans of this instant, together
+                        plan = yield self._plan(*step)
+                        self._fly(t_fix, p_true, p_bel, rot, step[2], plan)
                 self._queue_samples(t_fix)
                 c += 1
         except simpy.Interrupt:
@@ -251,7 +254,9 @@ class Vehicle:
         """Optdata's (points, values, sample times) for the update batch."""
         return self.optdata.points_values(self.dims)
 
-    def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times) -> None:
+    def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times):
+        """Record the update and decide the step; (belief, step, target, length) of a
+        step to plan and fly, or None (no move, or the fit given up)."""
         ctx = self.ctx
         # NOTE (speed): the 3-vectors of one update as plain floats (the same IEEE
         # arithmetic as the numpy elementwise operations); the age reductions once, shared
@@ -302,8 +307,11 @@ class Vehicle:
         if length <= 1e-12:
             self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
             return
-        target = [b + s for b, s in zip(bel, stp, strict=True)]
-        plan = self._plan(bel, stp, target, length)
+        return bel, stp, [b + s for b, s in zip(bel, stp, strict=True)], length
+
+    def _fly(self, t, p_true, p_bel, rot, target, plan) -> None:
+        """Start flying the planned step (``plan``: a ``manoeuvre.StepPlan``)."""
+        ctx = self.ctx
         ctx.monitor.on_plan(plan)
         man = plan.flown
         if man is None:  # fallback "hold": station keeping until the next fix
@@ -348,12 +356,13 @@ class Vehicle:
         self._exhaustive_leg(t, p_true, p_bel, rot)
 
     def _plan(self, bel: list[float], stp: list[float], target: list[float], length: float):
-        """Plan the step ``stp`` (floats, ``length`` m) from the belief ``bel`` to ``target``."""
+        """Request the plan of the step ``stp`` (floats, ``length`` m) from the belief
+        ``bel`` to ``target``: an event whose value is the ``manoeuvre.StepPlan``."""
         heading = math.atan2(stp[1], stp[0]) if abs(stp[0]) + abs(stp[1]) > 0 \
             else self._heading
         start = np.array([self._heading, 0.0, *_xyz(bel)])
         goal = np.array([heading, 0.0, *_xyz(target)])
-        return plan_step(self.ctx, self.ctx.planner_of(self.id), start, goal, length)
+        return self.ctx.plans.request(self.ctx.planner_of(self.id), start, goal, length)
 
     def _manoeuvre_end(self, update: int) -> None:
         if not self._alive:

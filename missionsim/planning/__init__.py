@@ -24,7 +24,8 @@ def _builtins() -> None:
     declare(PLANNERS, [
         ("straight", o.StraightOptions, o.constructor("missionsim.planning.straight:"
                                                       "StraightPlanner")),
-        ("dpip", o.DPIPOptions, o.constructor("missionsim.planning.dpip:DPIPPlanner")),
+        ("dpip", o.DPIPOptions, o.constructor("missionsim.planning.dpip_batch:"
+                                              "BatchDPIPPlanner")),
         ("shooting", o.ShootingOptions,
          o.constructor("missionsim.planning.shooting:ShootingPlanner")),
         ("genetic", o.GeneticOptions, o.constructor("missionsim.planning.genetic:"

@@ -119,30 +119,32 @@ class Layout:
         return ab
 
     def constraint_rows(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """J (4, 3M): final (beta, x, y, z) as linear functions of v."""
+        """J (4, 3M): final (beta, x, y, z) as linear functions of v (with leading batch
+        axes, like ``gradient``, ``controls`` and ``stage_blocks``: (K, 4, 3M))."""
         M = self.M
-        C = np.concatenate([A[:, 2:5, 0:2], B[:, 2:5, :]], axis=2)     # (M, 3, 5)
+        C = np.concatenate([A[..., 2:5, 0:2], B[..., 2:5, :]], axis=-1)  # (M, 3, 5)
         JB = C @ self.T                                                 # (M, 3, 6)
-        Jp = JB[:, :, 3:].copy()
-        Jp[:-1] += JB[1:, :, :3]
-        J = np.zeros((4, 3 * M))
-        J[1:] = np.transpose(Jp, (1, 0, 2)).reshape(3, 3 * M)
-        J[0, 3 * (M - 1) + 1] = 1.0
+        Jp = JB[..., 3:].copy()
+        Jp[..., :-1, :, :] += JB[..., 1:, :, :3]
+        lead = A.shape[:-3]
+        J = np.zeros(lead + (4, 3 * M))
+        J[..., 1:, :] = np.swapaxes(Jp, -3, -2).reshape(lead + (3, 3 * M))
+        J[..., 0, 3 * (M - 1) + 1] = 1.0
         return J
 
     def gradient(self, b: np.ndarray) -> np.ndarray:
         """g (3M,) of the linear term sum_k b_k' du_k."""
         g = b.copy()
-        g[:-1, 0:2] -= b[1:, 0:2]
-        g[:, 0:2] *= 1.0 / self.h
-        return g.ravel()
+        g[..., :-1, 0:2] -= b[..., 1:, 0:2]
+        g[..., 0:2] *= 1.0 / self.h
+        return g.reshape(b.shape[:-2] + (-1,))
 
     def controls(self, v: np.ndarray) -> np.ndarray:
         """du (M, 3) from v."""
-        V = v.reshape(self.M, 3)
+        V = v.reshape(v.shape[:-1] + (self.M, 3))
         du = V.copy()
-        du[1:, 0:2] -= V[:-1, 0:2]
-        du[:, 0:2] *= 1.0 / self.h
+        du[..., 1:, 0:2] -= V[..., :-1, 0:2]
+        du[..., 0:2] *= 1.0 / self.h
         return du
 
 

@@ -92,14 +92,17 @@ class Discretisation:
 
     def _angles(self, start, controls):
         h = self.h
-        alpha = start[0] + h * np.concatenate([[0.0], np.cumsum(controls[:, 0])])
-        beta = start[1] + h * np.concatenate([[0.0], np.cumsum(controls[:, 1])])
-        a = alpha[:-1, None] + self._tau[None, :] * controls[:, 0:1]
-        b = beta[:-1, None] + self._tau[None, :] * controls[:, 1:2]
+        zero = np.zeros(controls.shape[:-2] + (1,))
+        alpha = start[..., 0:1] + h * np.concatenate([zero, np.cumsum(controls[..., 0], -1)], -1)
+        beta = start[..., 1:2] + h * np.concatenate([zero, np.cumsum(controls[..., 1], -1)], -1)
+        a = alpha[..., :-1, None] + self._tau * controls[..., 0:1]
+        b = beta[..., :-1, None] + self._tau * controls[..., 1:2]
         return alpha, beta, a, b
 
     def rollout(self, start, controls) -> np.ndarray:
-        """Node states (N, 5) from the start state and controls (N-1, 3).
+        """Node states (N, 5) from the start state and controls (N-1, 3) (or a batch:
+        start (K, 5), controls (K, N-1, 3) -> (K, N, 5); every kernel here takes leading
+        batch axes, the same arithmetic per problem).
 
         # NOTE: shaped for speed (called several times an SQP iteration): only the nose
         # direction d = (ca cb, sa cb, -sb) is formed, Simpson-weighted by a matrix-vector
@@ -107,16 +110,17 @@ class Discretisation:
         """
         alpha, beta, a, b = self._angles(start, controls)
         cb, w = np.cos(b), self._w
-        out = np.empty((len(controls) + 1, 5))
-        out[:, 0], out[:, 1] = alpha, beta
-        steps = np.empty((len(controls), 3))
-        steps[:, 0] = (np.cos(a) * cb) @ w
-        steps[:, 1] = (np.sin(a) * cb) @ w
-        steps[:, 2] = -(np.sin(b) @ w)
-        steps *= controls[:, 2:3]
-        out[0, 2:5] = start[2:5]
-        np.cumsum(steps, axis=0, out=out[1:, 2:5])
-        out[1:, 2:5] += start[2:5]
+        lead, m = controls.shape[:-2], controls.shape[-2]
+        out = np.empty(lead + (m + 1, 5))
+        out[..., 0], out[..., 1] = alpha, beta
+        steps = np.empty(lead + (m, 3))
+        steps[..., 0] = (np.cos(a) * cb) @ w
+        steps[..., 1] = (np.sin(a) * cb) @ w
+        steps[..., 2] = -(np.sin(b) @ w)
+        steps *= controls[..., 2:3]
+        out[..., 0, 2:5] = start[..., 2:5]
+        np.cumsum(steps, axis=-2, out=out[..., 1:, 2:5])
+        out[..., 1:, 2:5] += start[..., None, 2:5]
         return out
 
     def jacobians(self, start, controls):
@@ -128,30 +132,32 @@ class Discretisation:
         """
         alpha, beta, a, b = self._angles(start, controls)
         ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-        m = len(controls)
-        prods = np.empty((6, m, len(self._w)))
+        lead, m = controls.shape[:-2], controls.shape[-2]
+        prods = np.empty((6,) + lead + (m, len(self._w)))
         np.multiply(ca, cb, out=prods[0])
         np.multiply(sa, cb, out=prods[1])
         np.multiply(ca, sb, out=prods[2])
         np.multiply(sa, sb, out=prods[3])
         prods[4], prods[5] = sb, cb
-        (cacb, sacb, casb, sasb, sb_, cb_) = prods @ self._weights2   # each (m, 2)
-        u3 = controls[:, 2]
-        g = np.stack([cacb[:, 0], sacb[:, 0], -sb_[:, 0]], axis=1)
-        states = np.empty((m + 1, 5))
-        states[:, 0], states[:, 1] = alpha, beta
-        states[0, 2:5] = start[2:5]
-        np.cumsum(u3[:, None] * g, axis=0, out=states[1:, 2:5])
-        states[1:, 2:5] += start[2:5]
-        A = np.broadcast_to(np.eye(5), (m, 5, 5)).copy()
-        B = np.zeros((m, 5, 3))
-        A[:, 2, 0], A[:, 3, 0] = -u3 * sacb[:, 0], u3 * cacb[:, 0]        # u3 w.d_a
-        A[:, 2, 1], A[:, 3, 1], A[:, 4, 1] = -u3 * casb[:, 0], -u3 * sasb[:, 0], -u3 * cb_[:, 0]
-        B[:, 0, 0] = self.h
-        B[:, 1, 1] = self.h
-        B[:, 2, 0], B[:, 3, 0] = -u3 * sacb[:, 1], u3 * cacb[:, 1]        # u3 (w tau).d_a
-        B[:, 2, 1], B[:, 3, 1], B[:, 4, 1] = -u3 * casb[:, 1], -u3 * sasb[:, 1], -u3 * cb_[:, 1]
-        B[:, 2:5, 2] = g
+        (cacb, sacb, casb, sasb, sb_, cb_) = prods @ self._weights2   # each (..., m, 2)
+        u3 = controls[..., 2]
+        g = np.stack([cacb[..., 0], sacb[..., 0], -sb_[..., 0]], axis=-1)
+        states = np.empty(lead + (m + 1, 5))
+        states[..., 0], states[..., 1] = alpha, beta
+        states[..., 0, 2:5] = start[..., 2:5]
+        np.cumsum(u3[..., None] * g, axis=-2, out=states[..., 1:, 2:5])
+        states[..., 1:, 2:5] += start[..., None, 2:5]
+        A = np.broadcast_to(np.eye(5), lead + (m, 5, 5)).copy()
+        B = np.zeros(lead + (m, 5, 3))
+        A[..., 2, 0], A[..., 3, 0] = -u3 * sacb[..., 0], u3 * cacb[..., 0]     # u3 w.d_a
+        A[..., 2, 1], A[..., 3, 1], A[..., 4, 1] = (-u3 * casb[..., 0], -u3 * sasb[..., 0],
+                                                    -u3 * cb_[..., 0])
+        B[..., 0, 0] = self.h
+        B[..., 1, 1] = self.h
+        B[..., 2, 0], B[..., 3, 0] = -u3 * sacb[..., 1], u3 * cacb[..., 1]     # u3 (w tau).d_a
+        B[..., 2, 1], B[..., 3, 1], B[..., 4, 1] = (-u3 * casb[..., 1], -u3 * sasb[..., 1],
+                                                    -u3 * cb_[..., 1])
+        B[..., 2:5, 2] = g
         return states, A, B
 
     def lagrangian_hessians(self, states, controls, lam_next) -> np.ndarray:
@@ -160,10 +166,10 @@ class Discretisation:
 
         ``lam_next`` (N-1, 5) holds the multiplier of each interval's end state.
         """
-        a = states[:-1, 0:1] + self._tau[None, :] * controls[:, 0:1]
-        b = states[:-1, 1:2] + self._tau[None, :] * controls[:, 1:2]
+        a = states[..., :-1, 0:1] + self._tau * controls[..., 0:1]
+        b = states[..., :-1, 1:2] + self._tau * controls[..., 1:2]
         ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-        c = lam_next[:, None, 2:5]                       # (M, 1, 3) position multipliers
+        c = lam_next[..., None, 2:5]                     # (M, 1, 3) position multipliers
         cx, cy, cz = c[..., 0], c[..., 1], c[..., 2]
         e_aa = -cx * ca * cb - cy * sa * cb               # c . d_aa
         e_ab = cx * sa * sb - cy * ca * sb                # c . d_ab
@@ -172,29 +178,28 @@ class Discretisation:
         e_b = -cx * ca * sb - cy * sa * sb - cz * cb      # c . d_b
         E = np.stack([e_aa, e_ab, e_bb, e_a, e_b], axis=-1)   # (M, J, 5)
         w, tau = self._w, self._tau
-        s0, s1, s2 = (np.einsum("j,kjq->kq", w * tau**p, E) for p in (0, 1, 2))
-        u3 = controls[:, 2]
-        m = len(controls)
-        H = np.zeros((m, 8, 8))
+        s0, s1, s2 = (np.einsum("j,...jq->...q", w * tau**p, E) for p in (0, 1, 2))
+        u3 = controls[..., 2]
+        H = np.zeros(controls.shape[:-1] + (8, 8))
         ia, ib, i1, i2, i3 = 0, 1, 5, 6, 7
 
         def put(i, j, v):
-            H[:, i, j] = v
-            H[:, j, i] = v
+            H[..., i, j] = v
+            H[..., j, i] = v
 
-        put(ia, ia, u3 * s0[:, 0])
-        put(ia, ib, u3 * s0[:, 1])
-        put(ib, ib, u3 * s0[:, 2])
-        put(ia, i1, u3 * s1[:, 0])
-        put(ia, i2, u3 * s1[:, 1])
-        put(ib, i1, u3 * s1[:, 1])
-        put(ib, i2, u3 * s1[:, 2])
-        put(i1, i1, u3 * s2[:, 0])
-        put(i1, i2, u3 * s2[:, 1])
-        put(i2, i2, u3 * s2[:, 2])
-        put(ia, i3, s0[:, 3])
-        put(ib, i3, s0[:, 4])
-        put(i1, i3, s1[:, 3])
-        put(i2, i3, s1[:, 4])
+        put(ia, ia, u3 * s0[..., 0])
+        put(ia, ib, u3 * s0[..., 1])
+        put(ib, ib, u3 * s0[..., 2])
+        put(ia, i1, u3 * s1[..., 0])
+        put(ia, i2, u3 * s1[..., 1])
+        put(ib, i1, u3 * s1[..., 1])
+        put(ib, i2, u3 * s1[..., 2])
+        put(i1, i1, u3 * s2[..., 0])
+        put(i1, i2, u3 * s2[..., 1])
+        put(i2, i2, u3 * s2[..., 2])
+        put(ia, i3, s0[..., 3])
+        put(ib, i3, s0[..., 4])
+        put(i1, i3, s1[..., 3])
+        put(i2, i3, s1[..., 4])
         return H
 

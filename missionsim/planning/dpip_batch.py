@@ -1,0 +1,488 @@
+"""``plan_many``: K DPIP manoeuvres solved at once, vectorised over K.
+
+The same algorithm as :meth:`missionsim.planning.dpip.DPIPPlanner.plan`, run in lockstep
+on a batch of problems ("lanes"): every SQP iteration of every lane still iterating is one
+pass of batched numpy over a leading lane axis, through the same kernels as the single
+solve (``Discretisation.rollout``/``jacobians``/``lagrangian_hessians`` and the
+``banded.Layout`` maps, which take leading batch axes):
+
+* the rollout, the Jacobians, the costates, the exact Lagrangian Hessians and the KKT
+  errors of all lanes at once;
+* the QP by the single solve's active-set method (its working-set guess, the convexity
+  certificate on J's null space, block principal pivoting, the central-path
+  refinement; ``dpip._active_set_qp``), with every factorisation and solve a batched
+  block LDL^T of all lanes (:mod:`missionsim.planning.block_ldl`: the forward DP
+  recursion, a loop over the stages, each step for all lanes);
+* the line search on the l1 merit with the second-order correction: each backtracking
+  round one batched rollout of the lanes still searching.
+
+A lane whose QP the active-set method does not settle (a QP not convex on J's null
+space, a working set not verified within ``active_set_tries``, a singular pivot) has that
+QP solved by the single solve's own QP routine (``DPIPPlanner._qp_banded``: the interior
+point with inertia control), lane by lane, and rejoins the batch. First guesses are the
+single solve's and are tried in the same order with the same rule (``first_guess``,
+``EXPLORE``, ``explore_cut``): the j-th first guess of every problem that still needs one
+is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on
+both. So every lane follows the single solve's iterates up to round-off (tested: plan_many
+on K problems equals K single solves).
+
+The registry's ``dpip`` planner is :class:`BatchDPIPPlanner` (``plan`` as before, plus
+``plan_many``), which the mission calls for the plans of one instant. For
+``qp_solver="riccati"`` or ``active_set_tries=0`` there is no batched QP: the problems
+are solved one at a time by :meth:`DPIPPlanner.plan`.
+
+``Manoeuvre.seconds`` of a batched plan is the batch's wall time divided by the number of
+problems (``info["batch_size"]``, ``info["batch_seconds"]``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from missionsim.planning import banded, block_ldl
+from missionsim.planning.discretise import TERMINAL_INDEX
+from missionsim.planning.dpip import (
+    EXPLORE,
+    N_STATES,
+    N_TERMINAL,
+    DPIPPlanner,
+    _Bounds,
+    _converged,
+    _interior,
+    _least_squares_multipliers,
+    _off_axis,
+    _reachability,
+    _use_least_squares,
+    _validated,
+)
+
+TI = list(TERMINAL_INDEX)
+
+
+# ---- batched pieces of the SQP ------------------------------------------------------
+def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
+    """``dpip._costates`` for lanes: A (L, M, 5, 5), lam_final (L, 5) -> (L, M+1, 5)."""
+    L, m = A.shape[:2]
+    lam = np.empty((L, m + 1, N_STATES))
+    lam[:, :, 2:5] = lam_final[:, None, 2:5]
+    incr = np.einsum("lkpa,lp->lka", A[:, :, 2:5, 0:2], lam_final[:, 2:5])
+    tail = np.cumsum(incr[:, ::-1], axis=1)[:, ::-1]
+    lam[:, :m, 0:2] = lam_final[:, None, 0:2] + tail
+    lam[:, m, 0:2] = lam_final[:, 0:2]
+    return lam
+
+
+def _cost(h: float, U: np.ndarray, R: np.ndarray) -> np.ndarray:
+    return h * np.einsum("lki,ij,lkj->l", U, R, U)
+
+
+class _LaneBounds:
+    """``dpip._Bounds`` over lanes: slacks (L, nb) and the scatter to (L, 3M)."""
+
+    def __init__(self, bounds: _Bounds):
+        self.b = bounds
+        self.P = np.zeros((bounds.size, bounds.n))
+        self.P[np.arange(bounds.size), bounds.idx] = 1.0
+
+    def slack(self, U: np.ndarray) -> np.ndarray:
+        return self.b.sgn * (U.reshape(len(U), -1)[:, self.b.idx] - self.b.c)
+
+    def scatter(self, w: np.ndarray) -> np.ndarray:
+        return w @ self.P
+
+
+def _kkt_errors(disc, X, U, A, B, R, nu, goal, lb: _LaneBounds, z) -> list[dict]:
+    """``dpip._kkt_errors`` for lanes."""
+    h = disc.h
+    lam = _costates(A, nu @ _PSI)
+    stat = 2.0 * h * U @ R.T + np.einsum("lkia,lki->lka", B, lam[:, 1:])
+    comp = np.zeros(len(U))
+    if lb.b.size:
+        stat = stat - lb.scatter(lb.b.sgn * z).reshape(U.shape)
+        comp = np.max(np.abs(lb.slack(U) * z), axis=1)
+    feas = np.max(np.abs(X[:, -1, TI] - goal), axis=1)
+    st = np.max(np.abs(stat), axis=(1, 2)) / h
+    return [{"stationarity": float(a), "feasibility": float(b), "complementarity": float(c)}
+            for a, b, c in zip(st, feas, comp / h, strict=True)]
+
+
+_PSI = np.zeros((N_TERMINAL, N_STATES))
+_PSI[np.arange(N_TERMINAL), TERMINAL_INDEX] = 1.0
+
+
+class _QPs:
+    """The QPs of one SQP iteration of n lanes: steps, multipliers, outcome, and how to
+    solve a correction (batched factors, or the single solve's ``_QPResult``)."""
+
+    def __init__(self, n: int, M: int, nb: int):
+        self.d = np.zeros((n, M, 3))
+        self.nu = np.zeros((n, N_TERMINAL))
+        self.z = np.zeros((n, nb))
+        self.active = np.zeros((n, nb), bool)
+        self.ok = np.zeros(n, bool)
+        self.iterations = np.zeros(n, int)
+        self.shift = np.zeros(n)
+        self.reason = [""] * n
+        self.batched = np.zeros(n, bool)     # settled by the batched active-set solve
+        self.single: dict = {}               # lane -> dpip._QPResult
+        self.factor = None                   # block_ldl.Factor of the batched lanes
+        self.factor_rows = np.zeros(n, int)  # lane -> row of ``factor``
+
+
+def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
+                mu_target, qps: _QPs) -> None:
+    """``dpip._active_set_qp`` for all lanes at once; settled lanes are filled in ``qps``.
+
+    (0) the whole QP convex on J's null space (KKT inertia at a zero barrier); then up to
+    ``active_set_tries`` working sets, each one batched factorisation of the QP with the
+    working set's u3 held at its bounds plus the central-path slack, verified by strict
+    feasibility of the other bounds and positive multipliers of the held ones, and
+    re-solved once with the refined slacks.
+    """
+    bounds = lb.b
+    fac0 = block_ldl.factor(D, O, J)
+    pending = fac0.convex.copy()
+    if not pending.any():
+        return
+    g0 = layout.gradient(grad)                                   # (n, 3M)
+    slack0 = lb.slack(U)
+    work = guess.copy()
+    z_prev = np.where(has_z[:, None], z, 0.0)
+    sgn = bounds.sgn
+    facs, rows = [], {}
+    for _ in range(planner.active_set_tries):
+        lanes = np.flatnonzero(pending)
+        if not lanes.size:
+            break
+        w = work[lanes]
+        count = w.astype(float) @ lb.P                           # held per variable
+        clash = (count > 1.0).any(axis=1)                        # both bounds of one u3
+        pending[lanes[clash]] = False
+        lanes, w, count = lanes[~clash], w[~clash], count[~clash]
+        if not lanes.size:
+            break
+        fixed = count > 0.0
+        zw = z_prev[lanes]
+        delta = np.clip(mu_target / np.where(zw > 0, zw, mu_target), 1e-13, 1e-6)
+        Dl, Ol, Jl = D[lanes], O[lanes], J[lanes]
+        Df, Of = block_ldl.fix(Dl, Ol, fixed)
+        fac = block_ldl.factor(Df, Of, np.where(fixed[:, None, :], 0.0, Jl))
+        alive = ~fac.bad
+        pending[lanes[fac.bad]] = False
+        new_work = w.copy()
+        for refined in (False, True):
+            values = lb.scatter(np.where(w, sgn * (delta - slack0[lanes]), 0.0))
+            gl = g0[lanes] + block_ldl.matvec(Dl, Ol, values)
+            psil = psi[lanes] + (Jl @ values[..., None])[..., 0]
+            v, nu = block_ldl.solve(fac, np.where(fixed, -values, gl), psil)
+            full = block_ldl.matvec(Dl, Ol, v) + g0[lanes] \
+                + (np.swapaxes(Jl, -1, -2) @ nu[..., None])[..., 0]
+            finite = np.isfinite(v).all(axis=1)
+            pending[lanes[alive & ~finite]] = False
+            alive &= finite
+            zw_new = sgn * (full @ lb.P.T)                       # per bound entry
+            d = layout.controls(v)
+            s_new = lb.slack(U[lanes] + d)
+            violated = ~w & (s_new <= 0.0)
+            dropped = w & (zw_new <= 0.0)
+            fails = violated.any(axis=1) | dropped.any(axis=1)
+            broken = alive & fails
+            new_work[broken] = ((w & ~dropped) | violated)[broken]
+            if refined:
+                for k in np.flatnonzero(alive & ~fails):
+                    lane = lanes[k]
+                    z_full = mu_target / np.maximum(s_new[k], 1e-300)
+                    z_full[w[k]] = zw_new[k][w[k]]
+                    qps.d[lane], qps.nu[lane], qps.z[lane] = d[k], nu[k], z_full
+                    qps.active[lane], qps.ok[lane], qps.iterations[lane] = w[k], True, 1
+                    qps.reason[lane], qps.batched[lane] = "active set", True
+                    rows[lane] = (len(facs), k)
+                    pending[lane] = False
+            else:   # verified: once more with the central-path slacks mu / z
+                delta = np.where(w, np.clip(mu_target / np.where(w, zw_new, 1.0), 1e-13,
+                                            1e-6), delta)
+            alive &= ~fails
+        facs.append(fac)
+        work[lanes] = new_work
+    if rows:
+        lanes_done = sorted(rows)
+        parts = [facs[k].take(np.array([r])) for k, r in (rows[ln] for ln in lanes_done)]
+        qps.factor = block_ldl.Factor(*(np.concatenate([getattr(p, f) for p in parts])
+                                        for f in ("Pinv", "G", "J", "YJ", "S_inv", "bad",
+                                                  "negative", "positive")))
+        for row, lane in enumerate(lanes_done):
+            qps.factor_rows[lane] = row
+
+
+def _corrections(disc, layout, qps: _QPs, rows, psi_try):
+    """Second-order correction steps e (len(rows), M, 3) of the lanes ``rows`` (NaN
+    where none can be solved), as ``DPIPPlanner._correction`` solves them."""
+    e = np.full((len(rows), disc.intervals, 3), np.nan)
+    batched = [k for k, r in enumerate(rows) if qps.batched[r]]
+    if batched:
+        fac = qps.factor.take(qps.factor_rows[np.asarray(rows)[batched]])
+        v, _ = block_ldl.solve(fac, np.zeros((len(batched), 3 * disc.intervals)),
+                               psi_try[batched])
+        e[batched] = layout.controls(v)
+    for k, r in enumerate(rows):
+        qp = qps.single.get(r)
+        if qp is None or qp.kkt is None or qp.factor is None:
+            continue
+        try:
+            e[k], _ = qp.kkt.solve(qp.factor, np.zeros((disc.intervals, 3)), psi_try[k])
+        except np.linalg.LinAlgError:
+            continue
+    return e
+
+
+class BatchDPIPPlanner(DPIPPlanner):
+    """The DPIP planner (``mission.planner: dpip``) with ``plan_many``: ``plan`` is
+    :meth:`DPIPPlanner.plan`, ``plan_many`` solves K problems at once (module docstring)."""
+
+    def plan_many(self, problems) -> list:
+        """Plan every (start, target, tf) of ``problems`` at once.
+
+        Returns the manoeuvres in the order of ``problems``; each is what
+        ``self.plan(start, target, tf)`` returns, up to round-off.
+        """
+        problems = list(problems)
+        if not problems:
+            return []
+        if self.qp_solver != "banded" or self.active_set_tries < 1:
+            return [self.plan(*p) for p in problems]
+        t0 = time.perf_counter()
+        lo, hi = self._bounds()
+        out: list = [None] * len(problems)
+        items = []
+        for i, (start, target, tf) in enumerate(problems):
+            start, target, tf = _validated(start, target, tf)
+            disc = self._discretisation(tf)
+            starts = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
+            verdict = _reachability(start, target, tf, lo, hi)
+            if verdict:
+                out[i] = self._result(disc, start, target, _interior(starts[0][1], lo, hi), 0,
+                                         False, verdict, t0, {}, lo, hi)
+                continue
+            explore = self.first_guess == "auto" and _off_axis(start, target)
+            items.append({"i": i, "start": start, "target": target, "disc": disc,
+                          "starts": starts, "explore": explore, "tried": [], "done": False})
+        j = 0
+        while True:
+            groups: dict = {}
+            for it in items:
+                if it["done"] or j >= len(it["starts"]):
+                    continue
+                name, guess = it["starts"][j]
+                tried = it["tried"]
+                if any(r.converged for _, r in tried) and not (it["explore"] and name in EXPLORE):
+                    it["done"] = True
+                    continue
+                costs = [r.cost for _, r in tried if r.converged]
+                key = (it["disc"].nodes, it["disc"].tf)
+                groups.setdefault(key, []).append((it, name, _interior(guess, lo, hi),
+                                                   min(costs) if costs else None))
+            if not groups:
+                break
+            for lanes in groups.values():
+                disc = lanes[0][0]["disc"]
+                results = self._solve_lanes(disc, lanes, lo, hi, t0)
+                for (it, name, _, _), m in zip(lanes, results, strict=True):
+                    it["tried"].append((name, m))
+            j += 1
+        wall = time.perf_counter() - t0
+        per = wall / len(problems)
+        for it in items:
+            tried = it["tried"]
+            converged = [(n, r) for n, r in tried if r.converged]
+            name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
+            best.info.update(starts=len(tried), start=name,
+                             total_iterations=int(sum(r.iterations for _, r in tried)))
+            if not best.converged:
+                best = replace(best, reason=(
+                    f"no first guess converged ({len(tried)} tried: "
+                    f"{', '.join(n for n, _ in tried)}); from the first: {best.reason}"))
+            out[it["i"]] = best
+        return [replace(m, seconds=per, info={**m.info, "batch_size": len(problems),
+                                              "batch_seconds": wall}) for m in out]
+
+    def _solve_lanes(self, disc, lanes, lo, hi, t0) -> list:
+        """``DPIPPlanner._solve`` for every lane of one (nodes, tf) group, in lockstep."""
+        L, M, h = len(lanes), disc.intervals, disc.h
+        R = self._weight()
+        start = np.array([ln[0]["start"] for ln in lanes])
+        target = np.array([ln[0]["target"] for ln in lanes])
+        U = np.array([ln[2] for ln in lanes])
+        incumbent = [ln[3] for ln in lanes]
+        goal = target[:, TI]
+        lb = _LaneBounds(_Bounds.of(lo, hi, M))
+        nb = lb.b.size
+        nu = np.zeros((L, N_TERMINAL))
+        z = np.zeros((L, nb))
+        has_z = np.zeros(L, bool)
+        active = np.zeros((L, nb), bool)
+        has_active = np.zeros(L, bool)
+        rho = np.ones(L)
+        inner = np.zeros(L, int)
+        backtracks = np.zeros(L, int)
+        regularised = np.zeros(L, int)
+        corrections = np.zeros(L, int)
+        shortcuts = np.zeros(L, int)
+        history: list[list] = [[] for _ in range(L)]
+        memory = [{} for _ in range(L)]
+        reason = [""] * L
+        converged = np.zeros(L, bool)
+        its = np.zeros(L, int)
+        kkt: list[dict] = [{} for _ in range(L)]
+        X, A, B = disc.jacobians(start, U)
+        for k in range(L):
+            if _use_least_squares(self.multiplier_guess, start[k], target[k]):
+                nu[k] = _least_squares_multipliers(A[k], B[k], _PSI, 2.0 * h * U[k] @ R.T)
+        layout = self._layout(disc)
+        stopped = np.zeros(L, bool)
+        for it in range(1, self.max_iterations + 1):
+            running = np.flatnonzero(~stopped)
+            if not running.size:
+                break
+            r = running
+            its[r] = it
+            Ur, Xr, Ar, Br = U[r], X[r], A[r], B[r]
+            psi = Xr[:, -1, TI] - goal[r]
+            lam = _costates(Ar, nu[r] @ _PSI)
+            Hst = disc.lagrangian_hessians(Xr, Ur, lam[:, 1:])
+            Hst[..., 5:, 5:] += 2.0 * h * R
+            grad = 2.0 * h * Ur @ R.T
+            qps = self._lane_qps(disc, Hst, Ar, Br, grad, Ur, lb, psi, z[r], has_z[r], active[r],
+                       has_active[r], memory, r)
+            regularised[r] += qps.shift > 0
+            inner[r] += qps.iterations
+            shortcuts[r] += np.array([s == "active set" for s in qps.reason], int)
+            for k in np.flatnonzero(~qps.ok):
+                reason[r[k]] = f"QP subproblem failed at SQP iteration {it}: {qps.reason[k]}"
+                stopped[r[k]] = True
+            q = np.flatnonzero(qps.ok)            # rows of the lanes with a QP step
+            if not q.size:
+                continue
+            lanes_q = r[q]
+            d = qps.d[q]
+            rho[lanes_q] = np.maximum(rho[lanes_q], 1.5 * np.max(np.abs(qps.nu[q]), axis=1) + 1e-6)
+            abs_psi = np.abs(psi[q]).sum(axis=1)
+            merit0 = _cost(h, U[lanes_q], R) + rho[lanes_q] * abs_psi
+            slope = np.sum(grad[q] * d, axis=(1, 2)) - rho[lanes_q] * abs_psi
+            step = np.ones(len(q))
+            U_new = np.full((len(q), M, 3), np.nan)
+            accepted = np.zeros(len(q), bool)
+            for ls in range(40):
+                s = np.flatnonzero(~accepted)
+                if not s.size:
+                    break
+                lanes_s = lanes_q[s]
+                U_try = U[lanes_s] + step[s, None, None] * d[s]
+                X_try = disc.rollout(start[lanes_s], U_try)
+                psi_try = X_try[:, -1, TI] - goal[lanes_s]
+                merit = _cost(h, U_try, R) + rho[lanes_s] * np.abs(psi_try).sum(axis=1)
+                if ls == 0 and self.second_order_correction:
+                    e = _corrections(disc, layout, qps, q[s], psi_try)
+                    U_soc = U_try + e
+                    ok = np.isfinite(U_soc).all(axis=(1, 2)) & (U_soc > lo).all(axis=(1, 2)) & \
+                        (U_soc < hi).all(axis=(1, 2))
+                    if ok.any():
+                        k_ok = np.flatnonzero(ok)
+                        X_soc = disc.rollout(start[lanes_s[k_ok]], U_soc[k_ok])
+                        psi_soc = X_soc[:, -1, TI] - goal[lanes_s[k_ok]]
+                        merit_soc = _cost(h, U_soc[k_ok], R) + rho[lanes_s[k_ok]] * \
+                            np.abs(psi_soc).sum(axis=1)
+                        better = merit_soc < merit[k_ok]
+                        take = k_ok[better]
+                        U_try[take] = U_soc[take]
+                        merit[take] = merit_soc[better]
+                        corrections[lanes_s[take]] += 1
+                m0 = merit0[s]
+                good = merit <= m0 + 1e-4 * step[s] * np.minimum(slope[s], 0.0) + 1e-13 * np.abs(m0)
+                U_new[s[good]] = U_try[good]
+                accepted[s[good]] = True
+                step[s[~good]] *= 0.5
+                backtracks[lanes_s[~good]] += 1
+            for k in np.flatnonzero(~accepted):
+                reason[lanes_q[k]] = f"line search failed at SQP iteration {it}"
+                stopped[lanes_q[k]] = True
+            a = np.flatnonzero(accepted)
+            if not a.size:
+                continue
+            la, qa = lanes_q[a], q[a]
+            U[la] = U_new[a]
+            active[la], has_active[la] = qps.active[qa], True
+            st = step[a]
+            nu[la] = nu[la] + st[:, None] * (qps.nu[qa] - nu[la])
+            z[la] = np.where(has_z[la, None], z[la] + st[:, None] * (qps.z[qa] - z[la]),
+                             qps.z[qa])
+            has_z[la] = True
+            X[la], A[la], B[la] = disc.jacobians(start[la], U[la])
+            errs = _kkt_errors(disc, X[la], U[la], A[la], B[la], R, nu[la], goal[la], lb, z[la])
+            costs = _cost(h, U[la], R)
+            dmax = np.max(np.abs(d[a]), axis=(1, 2))
+            for k, lane in enumerate(la):
+                kk = kkt[lane] = errs[k]
+                history[lane].append({"step": float(st[k]), "inner": int(qps.iterations[qa[k]]),
+                                      "penalty": 0.0, "shift": float(qps.shift[qa[k]]),
+                                      "d_max": float(dmax[k]), "kkt": max(kk.values()),
+                                      "cost": float(costs[k]), **kk})
+                if _converged(kk, self.tol, self.constraint_tol):
+                    converged[lane] = stopped[lane] = True
+                    reason[lane] = (
+                        f"converged: stationarity {kk['stationarity']:.1e}, "
+                        f"complementarity {kk['complementarity']:.1e} <= tol {self.tol:g}; "
+                        f"final-constraint error {kk['feasibility']:.1e} <= "
+                        f"{self.constraint_tol:g}")
+                elif (incumbent[lane] is not None and self.explore_cut is not None
+                      and it >= self.explore_cut_after
+                      and history[lane][-1]["cost"] > self.explore_cut * incumbent[lane]):
+                    stopped[lane] = True
+                    reason[lane] = (
+                        f"stopped at SQP iteration {it}: cost {history[lane][-1]['cost']:.4g} "
+                        f"> {self.explore_cut:g} x the cheapest converged start's "
+                        f"{incumbent[lane]:.4g}")
+        out = []
+        for k in range(L):
+            if not stopped[k]:
+                kk = kkt[k]
+                reason[k] = (f"iteration limit {self.max_iterations} reached: KKT error "
+                             f"{max(kk.values()) if kk else float('nan'):.2e}")
+            info = {"inner_iterations": int(inner[k]), "backtracks": int(backtracks[k]),
+                    "second_order_corrections": int(corrections[k]),
+                    "active_set_qps": int(shortcuts[k]),
+                    "regularised_iterations": int(regularised[k]), "nu": nu[k].tolist(),
+                    "kkt": {kk: float(v) for kk, v in kkt[k].items()}, "merit_rho": float(rho[k]),
+                    "terminal_penalty": 0.0, "history": history[k]}
+            out.append(self._result(disc, start[k], target[k], U[k], int(its[k]),
+                                       bool(converged[k]), reason[k], t0, info, lo, hi))
+        return out
+
+    def _lane_qps(self, disc, Hst, A, B, grad, U, lb, psi, z, has_z, guess, has_guess, memory,
+             qps_lanes) -> _QPs:
+        """The QPs of the lanes ``qps_lanes`` (indices into the batch's per-lane state)."""
+        layout = self._layout(disc)
+        n, M = U.shape[:2]
+        qps = _QPs(n, M, lb.b.size)
+        if not lb.b.size or lb.b.u3_only:
+            E = layout.stage_blocks(Hst[:, :, list(banded.REDUCED)][:, :, :, list(banded.REDUCED)])
+            D, O = block_ldl.blocks(E)
+            J = layout.constraint_rows(A, B)
+            _active_set(self, layout, D, O, J, grad, U, lb, psi, z, has_z,
+                        np.where(has_guess[:, None], guess, False),
+                        0.1 * self.constraint_tol * disc.h, qps)
+        for r in np.flatnonzero(~qps.batched):
+            lane = qps_lanes[r]
+            qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b, psi[r],
+                                           z[r] if has_z[r] else None, memory[lane],
+                                           guess[r] if has_guess[r] else None)
+            qps.single[r] = qp
+            qps.d[r], qps.nu[r], qps.ok[r] = qp.d, qp.nu, qp.ok
+            qps.iterations[r], qps.shift[r], qps.reason[r] = qp.iterations, shift, qp.reason
+            if qp.z is not None:
+                qps.z[r] = qp.z
+            if qp.active is not None:
+                qps.active[r] = qp.active
+        return qps

@@ -1,0 +1,154 @@
+"""plan_many: K DPIP problems at once, the same plans as K single solves."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from missionsim import scenario as scenarios
+from missionsim.log import Recorder
+from missionsim.mission import simulate_mission
+from missionsim.planning import banded, block_ldl
+from missionsim.planning.dpip_batch import BatchDPIPPlanner as DPIPPlanner
+from missionsim.planning.steps import random_steps, step_from
+
+
+def _random_qp(rng, K, M, indefinite=()):
+    E = rng.normal(size=(K, M, 6, 6))
+    E = E @ np.swapaxes(E, -1, -2) + 0.1 * np.eye(6)
+    for k in indefinite:
+        E[k] -= 4.0 * np.eye(6)
+    J = rng.normal(size=(K, 4, 3 * M))
+    return E, J
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_block_ldl_solves_and_certifies_like_the_banded_factorisation(seed):
+    rng = np.random.default_rng(seed)
+    K, M = 6, 7
+    layout = banded.Layout(M, 0.1)
+    E, J = _random_qp(rng, K, M, indefinite=(1, 4))
+    g, psi = rng.normal(size=(K, 3 * M)), rng.normal(size=(K, 4))
+    D, O = block_ldl.blocks(E)
+    fac = block_ldl.factor(D, O, J)
+    v, nu = block_ldl.solve(fac, g, psi)
+    for k in range(K):
+        ab = layout.hessian_band(E[k])
+        dense = np.zeros((3 * M, 3 * M))
+        for i in range(3 * M):
+            e = np.zeros(3 * M)
+            e[i] = 1.0
+            dense[:, i] = banded.matvec(ab, e)
+        assert np.allclose(block_ldl.matvec(D, O, g)[k], dense @ g[k], atol=1e-12)
+        assert fac.negative[k] == int(np.sum(np.linalg.eigvalsh(dense) <= 0))
+        try:
+            ref = banded.factor(ab, J[k], M, check_inertia=True)
+        except banded.InertiaError:
+            assert not fac.convex[k]
+            continue
+        assert fac.convex[k]
+        v_ref, nu_ref = banded.solve(ref, g[k], psi[k])
+        assert np.allclose(v[k], v_ref, atol=1e-10) and np.allclose(nu[k], nu_ref, atol=1e-10)
+
+
+def test_fixed_variables_match_the_banded_fix():
+    rng = np.random.default_rng(3)
+    K, M = 3, 6
+    layout = banded.Layout(M, 0.2)
+    E, J = _random_qp(rng, K, M)
+    D, O = block_ldl.blocks(E)
+    fixed = np.zeros((K, 3 * M), bool)
+    fixed[:, 2::3] = rng.random((K, M)) < 0.5
+    Df, Of = block_ldl.fix(D, O, fixed)
+    x = rng.normal(size=(K, 3 * M))
+    for k in range(K):
+        ab = banded.fix_variables(layout.hessian_band(E[k]), np.flatnonzero(fixed[k]))
+        assert np.allclose(block_ldl.matvec(Df, Of, x)[k], banded.matvec(ab, x[k]), atol=1e-12)
+
+
+def _problems(seed, n, aimed=0.0):
+    """n random cooperative steps (N <= 20); a share ``aimed`` of them with the start's
+    nose turned within 0.3 rad of the target (one first guess, as most mission steps)."""
+    rng = np.random.default_rng(seed)
+    steps = [s for s in random_steps(rng, 3 * n) if s.nodes <= 20][:n]
+    out = []
+    for k, s in enumerate(steps):
+        start = s.start.copy()
+        if k < aimed * n:
+            d = s.target[2:4] - start[2:4]
+            start[0] = np.arctan2(d[1], d[0]) + rng.uniform(-0.3, 0.3)
+        out.append((start, s.target, s.tf, s.nodes))
+    return out
+
+
+@pytest.mark.parametrize("seed, n, aimed", [
+    (0, 6, 0.7), pytest.param(1, 24, 0.0, marks=pytest.mark.slow)])
+def test_plan_many_equals_single_solves(seed, n, aimed):
+    """K random cooperative steps (mixed tf and N) at once = K single solves."""
+    probs = _problems(seed, n, aimed)
+    by_nodes = {}
+    for p in probs:
+        by_nodes.setdefault(p[3], []).append(p)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for nodes, group in by_nodes.items():
+            pl = DPIPPlanner(nodes=nodes)
+            many = pl.plan_many([p[:3] for p in group])
+            for p, m in zip(group, many, strict=True):
+                one = pl.plan(*p[:3])
+                assert m.converged == one.converged and m.iterations == one.iterations
+                assert m.info["start"] == one.info["start"]
+                assert m.info["starts"] == one.info["starts"]
+                assert np.allclose(m.controls, one.controls, rtol=0, atol=1e-8)
+                assert np.allclose(m.states, one.states, rtol=0, atol=1e-9)
+                assert abs(m.cost - one.cost) <= 1e-9 * max(1.0, one.cost)
+                assert m.info["batch_size"] == len(group)
+
+
+def test_a_problem_gets_the_same_bits_in_any_batch():
+    """Batching never changes a plan: each lane's arithmetic is its own."""
+    probs = [p[:3] for p in _problems(2, 5, 0.8)]
+    pl = DPIPPlanner(nodes=15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        together = pl.plan_many(probs)
+        alone = [pl.plan_many([p])[0] for p in probs]
+    for a, b in zip(together, alone, strict=True):
+        assert np.array_equal(a.controls, b.controls) and a.reason == b.reason
+
+
+def test_plan_many_edge_cases():
+    pl = DPIPPlanner(nodes=12)
+    assert pl.plan_many([]) == []
+    far = step_from(0.0, 0.0, [50.0, 0.0, 0.0], 0.0, 1.0, 12)     # 50 m in 1 s
+    ok = step_from(0.3, 0.0, [0.8, 0.3, -0.2], 0.0, 1.0, 12)
+    many = pl.plan_many([(far.start, far.target, far.tf), (ok.start, ok.target, ok.tf)])
+    assert not many[0].converged and "unreachable" in many[0].reason
+    assert many[1].converged
+    with pytest.raises(ValueError, match="final time"):
+        pl.plan_many([(ok.start, ok.target, -1.0)])
+    riccati = DPIPPlanner(nodes=12, qp_solver="riccati")
+    got = riccati.plan_many([(ok.start, ok.target, ok.tf)])[0]
+    assert np.array_equal(got.controls, riccati.plan(ok.start, ok.target, ok.tf).controls)
+
+
+def _pool(batch: bool):
+    return scenarios.validate({
+        "model": "mission", "seed": 3,
+        "mission": {"planner": "dpip", "batch_plans": batch, "log_samples": False,
+                    "planner_options": {"nodes": 12}},
+        "team": {"size": 3, "start": {"kind": "surround"}},
+        "errors": {"sensor_noise_pct": 3.0, "position_m": 0.2, "heading_deg": 10.0},
+        "stop": {"radius_m": 0.001, "max_time_s": 60.0, "max_updates": 10**6}})
+
+
+def test_event_log_is_identical_batched_and_unbatched():
+    logs, summaries = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for batch in (True, False):
+            rec = Recorder()
+            summaries.append(simulate_mission(_pool(batch), 0, rec))
+            logs.append(rec.frame())
+    assert summaries[0]["manoeuvres"] >= 5
+    assert logs[0].equals(logs[1])
