@@ -226,6 +226,16 @@ def test_speed_bound_is_on_by_default_and_held():
     assert held.constraint_error <= 1e-8
 
 
+@pytest.mark.parametrize("target", [[0, 0, 0, 0, 1.0], [0, 0, 0, 0, -1.0], [0, 0, -1, 0, 0.0]])
+def test_bounds_held_strictly_without_floating_point_warnings(target):
+    # with both u3 bounds active, a slack of ~1e-13 against u3 = 2.5 once rounded to an
+    # ulp outside the bound, and the interior point divided by a zero slack
+    with np.errstate(all="raise"):
+        m = DPIPPlanner().plan(np.zeros(5), np.array(target, float), 1.0)
+    assert m.converged, m.reason
+    assert np.all(m.controls[:, 2] > 0.01) and np.all(m.controls[:, 2] < 2.5)
+
+
 @pytest.mark.parametrize("option,value,message", [
     ("nodes", 2, "nodes must be an integer >= 3"),
     ("nodes", 2.5, "nodes must be an integer"),

@@ -358,7 +358,9 @@ class DPIPPlanner:
             if U_new is None:
                 reason = f"line search failed at SQP iteration {it}"
                 break
-            U = U_new
+            # the QP keeps U + d strictly inside the bounds in exact arithmetic; rounding
+            # (a slack of ~1e-13 against u3 = 2.5) can put it an ulp outside: move back
+            U = _inside(U_new, lo, hi)
             active = qp.active
             nu = nu + step * (qp.nu - nu)
             z = qp.z if z is None else z + step * (qp.z - z)
@@ -543,7 +545,9 @@ class DPIPPlanner:
             target = max(sigma * mu, mu_target) - ds * dz
             dd, ds, dz, nu_new = _newton(kkt, fac, g, sig_d, d, s, z, sig, idx, sgn, target,
                                          psi, bounds)
-            alpha = _max_step(s, ds, z, dz, max(0.99, 1.0 - mu))
+            # fraction to the boundary tau = max(0.99, 1 - mu), kept below 1 so that
+            # no slack or dual lands exactly on zero when mu underflows 1 - mu to 1.0
+            alpha = _max_step(s, ds, z, dz, min(max(0.99, 1.0 - mu), 1.0 - 1e-12))
             d += alpha * dd
             z = z + alpha * dz
             nu = nu + alpha * (nu_new - nu)
@@ -629,6 +633,15 @@ def _interior(U, lo, hi) -> np.ndarray:
     margin = np.where(np.isfinite(width), np.minimum(0.01 * np.where(np.isfinite(width),
                                                                     width, 0.0), 1e-3), 1e-3)
     return np.clip(U, lo + margin, hi - margin)
+
+
+def _inside(U, lo, hi) -> np.ndarray:
+    """U with every bounded entry at least a few ulps strictly inside its bound."""
+    def pad(c):  # finite bounds only (inf - inf would be nan)
+        return 8.0 * np.finfo(float).eps * np.maximum(1.0, np.abs(np.where(
+            np.isfinite(c), c, 0.0)))
+
+    return np.clip(U, lo + pad(lo), hi - pad(hi))
 
 
 def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,

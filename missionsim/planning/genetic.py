@@ -9,7 +9,10 @@ children by multi-point crossover (VI.C.5a), mutates every ``mutation_interval``
 generations (VI.E.5: an individual mutates with probability ``mutation_rate`` and then
 has one bit flipped in every gene), and reinserts elitistically (VI.E.6). It stops when
 the combined error reaches ``target_error`` (0.1 in the thesis), when the population has
-collapsed onto one point, or at ``max_generations``.
+collapsed onto one point, or at ``max_generations``. The vehicle's top speed
+(``u3_max``, on by default) is kept by :mod:`missionsim.planning.speed`: a target farther
+than u3_max tf is reported infeasible before the search, and a best individual faster
+than u3_max anywhere on a dense time grid is not reported solved.
 
 The operators are small functions of arrays and a ``numpy.random.Generator`` so each can
 be tested alone. No GA library is used: DEAP and PyGAD offer SUS and bit-flip mutation
@@ -23,9 +26,10 @@ import time
 
 import numpy as np
 
-from missionsim.planning import costate
+from missionsim.planning import costate, speed
 from missionsim.planning.base import Manoeuvre
 from missionsim.rng import stream
+from missionsim.vehicle.params import RANGER
 
 N_GENES = costate.N_STATE
 GENE_BITS = 21
@@ -157,7 +161,9 @@ class GeneticPlanner:
     ``max_seconds`` (optional wall-clock cap), ``converge_tol`` (population collapsed
     when every gene's spread is below it), ``seed``/``run`` (stream
     ``missionsim.rng.stream(seed, run, "genetic")``), ``nodes``, ``R``.
-    ``max_iterations`` is accepted as another name for ``max_generations``.
+    ``max_iterations`` is accepted as another name for ``max_generations``. ``u3_max``:
+    the vehicle's top speed (m/s, ``VehicleSpec.max_speed_mps`` by default; None: no
+    bound, the thesis's own problem), see :mod:`missionsim.planning.speed`.
     """
 
     name = "genetic"
@@ -167,9 +173,11 @@ class GeneticPlanner:
                  target_error: float = 0.1, max_generations: int = 2000,
                  max_seconds: float | None = None, converge_tol: float = 1e-4,
                  seed: int = 0, run: int = 0, nodes: int = 25, R=None,
-                 rng: np.random.Generator | None = None, max_iterations: int | None = None):
+                 rng: np.random.Generator | None = None, max_iterations: int | None = None,
+                 u3_max: float | None = RANGER.max_speed_mps):
         if max_iterations is not None:  # the registry's common name for the work limit
             max_generations = max_iterations
+        self.u3_max = speed.check_top_speed(u3_max)
         if population < 2 or children < 2 or children % 2:
             raise ValueError("population must be >= 2 and children an even number >= 2")
         if not 1 <= crossover_points <= N_GENES * GENE_BITS - 1:
@@ -188,6 +196,10 @@ class GeneticPlanner:
         """Search the initial costates that bring ``start`` to ``target`` in ``tf``."""
         start, target, tf = costate.check_problem(start, target, tf)
         t0 = time.perf_counter()
+        verdict = speed.unreachable(start, target, tf, self.u3_max)
+        if verdict:
+            return speed.infeasible_manoeuvre(start, tf, self.nodes, verdict, self.name,
+                                              time.perf_counter() - t0)
         run = self._evolve(start, target, tf, t0)
         return self._manoeuvre(start, target, tf, run, time.perf_counter() - t0)
 
@@ -241,21 +253,29 @@ class GeneticPlanner:
 
     def _manoeuvre(self, start, target, tf, run, seconds) -> Manoeuvre:
         times = np.linspace(0.0, tf, self.nodes)
-        ext = costate.integrate(start, run["best"], tf, R=self.R, t_eval=times)
-        traj = ext.nodes[0]
+        dense = np.union1d(times, np.linspace(0.0, tf, 401))
+        ext = costate.integrate(start, run["best"], tf, R=self.R, t_eval=dense)
+        traj_dense = ext.nodes[0]
+        q_d = traj_dense[:, : costate.N_STATE]
+        p_d = traj_dense[:, costate.N_STATE : 2 * costate.N_STATE]
+        u_dense = costate.optimal_control(q_d, p_d, np.linalg.inv(self.R))
+        traj = traj_dense[np.searchsorted(dense, times)]
         q, p = traj[:, : costate.N_STATE], traj[:, costate.N_STATE : 2 * costate.N_STATE]
         u = costate.optimal_control(q, p, np.linalg.inv(self.R))
         res = costate.final_residual(traj[-1], target)
-        solved = run["why"] == "solved"
+        too_fast = speed.over_speed(u_dense[:, 2], self.u3_max)
+        solved = run["why"] == "solved" and not too_fast
         min_u3 = float(np.min(u[:, 2]))
         reason = (f"{run['why']} after {run['generations']} generations: combined error "
                   f"{run['error']:.4f} (target {self.target_error})")
         if min_u3 < 0:
             reason += f"; backward motion (min u3 = {min_u3:.3f} m/s)"
+        reason += too_fast
         info = {"costates_initial": run["best"].tolist(), "costates_final": p[-1].tolist(),
                 "combined_error": run["error"], "generations": run["generations"],
                 "evaluations": run["evaluations"], "termination": run["why"],
                 "history": run["history"], "min_u3": min_u3, "backward": min_u3 < 0,
+                "max_u3": float(np.max(u_dense[:, 2])),
                 "population": self.population, "crossover_points": self.crossover_points}
         return Manoeuvre(times=times, states=q, controls=u, cost=float(traj[-1, -1]),
                          iterations=run["generations"], constraint_error=float(np.max(np.abs(res))),

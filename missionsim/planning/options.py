@@ -84,6 +84,9 @@ class ShootingOptions(Spec):
     p_max: float = Field(50.0, gt=0, le=1e6, description="costate bound")
     max_iterations: int | None = Field(None, ge=1, le=10_000_000,
                                        description="another name for max_evaluations")
+    u3_max: float | None = Field(
+        2.5, gt=0, le=100, description="top speed (m/s; VehicleSpec.max_speed_mps); null "
+        "drops it (the thesis's own problem)")
 
 
 class GeneticOptions(Spec):
@@ -106,6 +109,9 @@ class GeneticOptions(Spec):
     R: _Weight = Field(None, description="control weights (3x3 or diagonal)")
     max_iterations: int | None = Field(None, ge=0, le=10_000_000,
                                        description="another name for max_generations")
+    u3_max: float | None = Field(
+        2.5, gt=0, le=100, description="top speed (m/s; VehicleSpec.max_speed_mps); null "
+        "drops it (the thesis's own problem)")
 
 
 def _set_options(options: Spec) -> dict[str, Any]:

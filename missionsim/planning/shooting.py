@@ -12,7 +12,10 @@ counts as ``funcCount`` and it is the unit of work; the root finder's own outer
 iteration count (when it reports one) is kept in ``info["root_iterations"]``.
 
 Shooting cannot impose ``u3 >= 0`` (V.E): backward motion is detected on a dense time grid
-and reported in ``info`` and ``reason``.
+and reported in ``info`` and ``reason``. The vehicle's top speed (``u3_max``, on by default)
+is kept by :mod:`missionsim.planning.speed`: a target farther than u3_max tf is reported
+infeasible before any search, and a solution faster than u3_max anywhere on the dense grid
+is not converged.
 """
 
 from __future__ import annotations
@@ -22,9 +25,10 @@ import time
 import numpy as np
 from scipy.optimize import root
 
-from missionsim.planning import costate
+from missionsim.planning import costate, speed
 from missionsim.planning.base import Manoeuvre
 from missionsim.rng import stream
+from missionsim.vehicle.params import RANGER
 
 GUESS_RULES = ("difference", "sign", "random")
 ROOT_METHODS = ("hybr", "lm", "broyden1", "broyden2", "anderson", "krylov", "df-sane")
@@ -96,7 +100,9 @@ class ShootingPlanner:
     ``random_range`` (interval of random guesses), ``free_heading`` (replace the final
     heading condition by ``p_alpha(tf) = 0``; the thesis's fsolve fixed all five final
     states), ``nodes`` (node times of the returned manoeuvre), ``R`` (control weights).
-    ``max_iterations`` is accepted as another name for ``max_evaluations``.
+    ``max_iterations`` is accepted as another name for ``max_evaluations``. ``u3_max``:
+    the vehicle's top speed (m/s, ``VehicleSpec.max_speed_mps`` by default; None: no
+    bound, the thesis's own problem), see :mod:`missionsim.planning.speed`.
     """
 
     name = "shooting"
@@ -105,9 +111,11 @@ class ShootingPlanner:
                  max_evaluations: int = 1000, seed: int = 0, run: int = 0,
                  random_range: tuple[float, float] = (0.0, 1.0), free_heading: bool = False,
                  nodes: int = 25, R=None, p_max: float = 50.0,
-                 rng: np.random.Generator | None = None, max_iterations: int | None = None):
+                 rng: np.random.Generator | None = None, max_iterations: int | None = None,
+                 u3_max: float | None = RANGER.max_speed_mps):
         if max_iterations is not None:  # the registry's common name for the work limit
             max_evaluations = max_iterations
+        self.u3_max = speed.check_top_speed(u3_max)
         if isinstance(guess, str) and guess not in GUESS_RULES:
             raise ValueError(f"guess must be one of {GUESS_RULES} or a 5-vector, got {guess!r}")
         if method not in ROOT_METHODS:
@@ -134,6 +142,10 @@ class ShootingPlanner:
         """Solve the two-point boundary-value problem from ``start`` to ``target`` in ``tf``."""
         start, target, tf = costate.check_problem(start, target, tf)
         t0 = time.perf_counter()
+        verdict = speed.unreachable(start, target, tf, self.u3_max)
+        if verdict:
+            return speed.infeasible_manoeuvre(start, tf, self.nodes, verdict, self.name,
+                                              time.perf_counter() - t0)
         p_init = self.first_guess(start, target)
         fmap = ShootingMap(start, target, tf, free_heading=self.free_heading, R=self.R,
                            max_evaluations=self.max_evaluations, p_max=self.p_max)
@@ -163,11 +175,12 @@ class ShootingPlanner:
         u = costate.optimal_control(q, p, np.linalg.inv(self.R))
         res = costate.final_residual(traj[-1], target, free_heading=self.free_heading)
         error = float(np.max(np.abs(res)))
-        converged = bool(np.isfinite(error) and error <= self.tol)
+        too_fast = speed.over_speed(u[:, 2], self.u3_max)
+        converged = bool(np.isfinite(error) and error <= self.tol and not too_fast)
         min_u3 = float(np.min(u[:, 2]))
         backward = min_u3 < 0.0
         idx = np.searchsorted(dense_t, node_t)
-        reason = _reason(converged, error, self.tol, message, backward, min_u3)
+        reason = _reason(converged, error, self.tol, message, backward, min_u3) + too_fast
         info = {
             "costates_initial": p_sol.tolist(),
             "costates_final": p[-1].tolist(),
@@ -179,6 +192,7 @@ class ShootingPlanner:
             "history": list(fmap.history),
             "residual": res.tolist(),
             "min_u3": min_u3,
+            "max_u3": float(np.max(u[:, 2])),
             "backward": backward,
             "backward_time_fraction": float(np.mean(u[:, 2] < 0.0)),
             "free_heading": self.free_heading,
@@ -192,6 +206,7 @@ class ShootingPlanner:
 
 def _reason(converged, error, tol, message, backward, min_u3) -> str:
     head = (f"converged: final error {error:.2e} <= {tol:.0e}" if converged
+            else f"final error {error:.2e} <= {tol:.0e}" if error <= tol
             else f"not converged: final error {error:.2e} > {tol:.0e} ({message})")
     if backward:
         head += f"; backward motion (min u3 = {min_u3:.3f} m/s, shooting cannot forbid it)"

@@ -85,8 +85,9 @@ def _case(values) -> str:
 def _shoot(guess, start, target, seed=0, run=0):
     from missionsim.planning.shooting import ShootingPlanner
 
-    return ShootingPlanner(guess=guess, seed=seed, run=run).plan(np.asarray(start, float),
-                                                                np.asarray(target, float), 1.0)
+    # the thesis's own problem: no top speed (V.D bounds nothing)
+    planner = ShootingPlanner(guess=guess, seed=seed, run=run, u3_max=None)
+    return planner.plan(np.asarray(start, float), np.asarray(target, float), 1.0)
 
 
 def _random_stats(start, target, trials, seed, run0) -> dict:
@@ -157,8 +158,9 @@ def guess_rules(cfg, seed, max_rows=None, bar=None) -> tuple[list[dict], list[di
 def _ga_runs(cfg, seed, run0, target, **options) -> list:
     from missionsim.planning.genetic import GeneticPlanner
 
+    # the thesis's own problem: no top speed (VI.E bounds nothing)
     return [GeneticPlanner(seed=seed, run=run0 + k, max_generations=cfg["max_generations"],
-                           **options).plan(ORIGIN, np.asarray(target, float), 1.0)
+                           u3_max=None, **options).plan(ORIGIN, np.asarray(target, float), 1.0)
             for k in range(cfg["repeats"])]
 
 
