@@ -42,16 +42,18 @@ if TYPE_CHECKING:  # the heavy modules load on first use, not on ``import missio
 __all__ = ["RunResult", "ScenarioError", "load", "run", "scenario_file", "sweep", "variant"]
 
 
-def load(source: str | os.PathLike, overrides: dict[str, Any] | None = None) -> Scenario:
+def load(source: str | os.PathLike, overrides: dict[str, Any] | None = None,
+         texts: dict[str, str] | None = None) -> Scenario:
     """The validated scenario of a YAML file, or of a bundled scenario by name
     (``"thesis/corner"``, ``"protocols/latency_base"``; :func:`missionsim.bundled.names`).
 
     ``overrides`` (``{dotted path: value}``) are applied as ``--set`` would apply them.
-    Raises :class:`~missionsim.errors.ScenarioError` (``FILE:LINE: field: message``).
+    Raises :class:`~missionsim.errors.ScenarioError` (``FILE:LINE: field: message``; a
+    bad override as ``--set PATH=VALUE: field: message``, ``texts`` the values as typed).
     """
     from missionsim import scenario as sc
 
-    return sc.load(scenario_file(source), dict(overrides or {}))
+    return sc.load(scenario_file(source), dict(overrides or {}), texts)
 
 
 def scenario_file(source: str | os.PathLike) -> Path:

@@ -161,12 +161,55 @@ def load_raw(path: str | Path) -> tuple[dict, LineMap]:
     return parse_document(decode(raw, str(path)), str(path))
 
 
-def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
-    """Load, apply ``overrides`` (dotted path -> value) and validate a scenario file."""
+def load(path: str | Path, overrides: dict[str, Any] | None = None,
+         texts: dict[str, str] | None = None) -> Scenario:
+    """Load, apply ``overrides`` (dotted path -> value) and validate a scenario file.
+
+    A problem with an overridden value is reported as ``--set PATH=TEXT: field: message``
+    (not at the file's line, which the override replaced); ``texts`` are the values as the
+    user typed them (default: the values shown as YAML flow text).
+    """
     data, lines = load_raw(path)
-    if overrides:
-        data = with_overrides(data, overrides, str(path))
-    return validate(data, str(path), lines)
+    if not overrides:
+        return validate(data, str(path), lines)
+    data = with_overrides(data, overrides, str(path))
+    try:
+        return validate(data, str(path), lines)
+    except ScenarioError as exc:
+        raise ScenarioError([blame_override(p, overrides, texts) for p in exc.problems]
+                            ) from None
+
+
+def overridden_by(problem_path: str, overrides) -> list[str]:
+    """The overridden dotted paths a problem at ``problem_path`` lies in (or contains)."""
+    return [p for p in overrides if problem_path == p or problem_path.startswith(p + ".")
+            or problem_path.startswith(p + "[") or p.startswith(problem_path + ".")]
+
+
+def blame_override(problem: Problem, overrides: dict[str, Any],
+                   texts: dict[str, str] | None = None) -> Problem:
+    """``problem`` located at the ``--set`` that gave its value, if one did."""
+    hit = overridden_by(problem.path, overrides)
+    if not hit:
+        return problem
+    shown = ", ".join(f"--set {p}={(texts or {}).get(p, show_value(overrides[p]))}"
+                      for p in hit)
+    return Problem(shown, None, problem.path, problem.message)
+
+
+def show_value(value: Any) -> str:
+    """A value as ``--set`` text (YAML flow syntax: ``abc``, ``3``, ``[1, 2]``, ``.nan``)."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, float) and value != value:
+        return ".nan"
+    if isinstance(value, float) and value in (float("inf"), float("-inf")):
+        return ".inf" if value > 0 else "-.inf"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(show_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {show_value(v)}" for k, v in value.items()) + "}"
+    return json.dumps(value)
 
 
 def loads(text: str, file: str = "<string>") -> Scenario:

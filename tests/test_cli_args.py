@@ -66,6 +66,37 @@ def test_bad_arguments_exit_2_with_a_message(tmp_path, capsys, argv, fragment):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("argv,first_line", [
+    (["run", CORNER, "--out", "OUT", "--set", "team.size=abc"],
+     "--set team.size=abc: team.size: Input should be a valid integer"),
+    (["run", CORNER, "--out", "OUT", "--set", "errors.heading_deg=500"],
+     "--set errors.heading_deg=500: errors.heading_deg: Input should be less than"),
+    (["run", CORNER, "--out", "OUT", "--set", "team.start={kind: corner, radius_m: -1}"],
+     "--set team.start={kind: corner, radius_m: -1}: team.start.radius_m: "),
+    (["run", CORNER, "--out", "OUT", "--set", "team.size=3", "--set", "team.size=4"],
+     "--set team.size=4: team.size: already set (--set team.size=3)"),
+    (["sweep", CORNER, "--out", "OUT", "--set", "team.size=4,abc", "--runs", "1"],
+     "--set team.size=abc: team.size: Input should be a valid integer"),
+])
+def test_a_bad_set_value_is_blamed_on_the_set_not_the_file(tmp_path, capsys, argv,
+                                                            first_line):
+    argv = [str(tmp_path / "out") if a == "OUT" else a for a in argv]
+    code, err = _code(argv, capsys)
+    assert code == 2, err
+    assert err.startswith(first_line), err
+    assert CORNER not in err  # no scenario file line: the file did not say it
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_bad_override_from_the_api_names_the_override():
+    from missionsim import api
+
+    with pytest.raises(api.ScenarioError) as info:
+        api.load(CORNER, {"team.start.center_m": [float("nan"), 25, -6]})
+    assert str(info.value).startswith("--set team.start.center_m=[.nan, 25, -6]: "
+                                      "team.start.center_m[0]: "), str(info.value)
+
+
 def test_a_huge_sweep_is_refused_or_streamed_without_allocating(tmp_path, capsys):
     from missionsim.batch import sweep as sw
 

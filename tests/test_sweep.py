@@ -87,8 +87,9 @@ def test_cli_bad_set_fails_before_anything_runs(scenario_file, tmp_path, capsys)
     assert code == 2
     assert not out.exists()
     err = capsys.readouterr().err
-    assert f"{scenario_file}" in err and "errors.heading_deg" in err
-    assert "--set errors.heading_deg=500" in err
+    # the bad value is blamed on the --set that gave it, not on the file's line
+    assert err.startswith("--set errors.heading_deg=500: errors.heading_deg: "), err
+    assert "less than or equal to 180" in err
 
 
 # ------------------------------------------------------------------ rows and determinism

@@ -222,9 +222,12 @@ def build_document(raw: dict, assignments: list[Assignment], runs: int = 20, *,
             data = scen.with_overrides(raw, values, file)
             points.append(Point(index, values, scen.validate(data, file, lines)))
         except ScenarioError as exc:
+            typed = {path: texts[path][repr(v)] for path, v in values.items()}
             for p in exc.problems:
-                note = _involved(p.path, values, texts)
-                fixed = Problem(p.file, p.line, p.path, f"{p.message} (with {note})")
+                fixed = scen.blame_override(p, values, typed)
+                if fixed is p:  # a rule between fields: the file's line, and the --set
+                    fixed = Problem(p.file, p.line, p.path, f"{p.message} (with "
+                                    f"{_involved(p.path, values, texts)})")
                 problems.setdefault(str(fixed), fixed)
     if problems:
         raise ScenarioError(list(problems.values()))

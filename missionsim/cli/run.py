@@ -24,28 +24,33 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_run)
 
 
-def parse_sets(items: list[str]) -> dict:
-    """``["a.b=3", ...]`` -> ``{"a.b": 3}`` with YAML scalar parsing of the values."""
+def parse_sets(items: list[str]) -> tuple[dict, dict]:
+    """``["a.b=3", ...]`` -> ``({"a.b": 3}, {"a.b": "3"})``: the values, YAML-parsed, and
+    the texts as typed."""
     from missionsim.errors import Problem, ScenarioError
     from missionsim.scenario import parse_value
 
-    out = {}
+    out, texts = {}, {}
     for item in items:
         path, sep, value = item.partition("=")
+        path = path.strip()
         if not sep or not path:
             raise ScenarioError([Problem("--set", None, item, "expected PATH=VALUE")])
-        out[path.strip()] = parse_value(value, path.strip())
-    return out
+        if path in out:
+            raise ScenarioError([Problem(f"--set {item}", None, path,
+                                         f"already set (--set {path}={texts[path]})")])
+        out[path], texts[path] = parse_value(value, path), value.strip()
+    return out, texts
 
 
 def cmd_run(args) -> int:
     from missionsim import api, io
     from missionsim.batch.runner import is_run_folder
 
-    overrides = parse_sets(args.set)
+    overrides, texts = parse_sets(args.set)
     if args.seed is not None:
-        overrides["seed"] = args.seed
-    scenario = api.load(args.scenario, overrides)
+        overrides["seed"], texts["seed"] = args.seed, str(args.seed)
+    scenario = api.load(args.scenario, overrides, texts)
     kinds = formats(args)
     if args.run < 0:
         raise UsageError(f"--run {args.run}: a run index is >= 0")
