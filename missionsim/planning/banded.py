@@ -33,6 +33,7 @@ when it is wrong does the caller need to regularise.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,20 +202,44 @@ def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
             D[:, p, q] = full[2 * BAND + p - q, 3 * np.arange(M) + q]
             if M > 1:   # O_j[p, q] = H[3(j-1) + p, 3j + q]
                 O[1:, p, q] = full[2 * BAND + p - q - 3, 3 * np.arange(1, M) + q]
-    P = np.empty((M, 3, 3))
-    prev_inv = None
+    # NOTE: shaped for speed: the recursion is sequential, so it runs on Python floats
+    # (a 3x3 numpy product costs more than the arithmetic in it); 9 entries a block.
+    Dl, Ol = D.reshape(M, 9).tolist(), O.reshape(M, 9).tolist()
+    out = []
+    inv = None
+    sqrt = math.sqrt
     for j in range(M):
-        pj = D[j] if j == 0 else D[j] - O[j].T @ (prev_inv @ O[j])
-        P[j] = pj
-        (a, b, c), (_, e, f), (_, _, i) = pj.tolist()
+        d = Dl[j]
+        if inv is None:
+            a, b, c, e, f, i = d[0], d[1], d[2], d[4], d[5], d[8]
+        else:  # P_j = D_j - O_j' P_{j-1}^-1 O_j (symmetric: six entries)
+            o = Ol[j]
+            w = [inv[0] * o[0] + inv[1] * o[3] + inv[2] * o[6],
+                 inv[0] * o[1] + inv[1] * o[4] + inv[2] * o[7],
+                 inv[0] * o[2] + inv[1] * o[5] + inv[2] * o[8],
+                 inv[1] * o[0] + inv[3] * o[3] + inv[4] * o[6],
+                 inv[1] * o[1] + inv[3] * o[4] + inv[4] * o[7],
+                 inv[1] * o[2] + inv[3] * o[5] + inv[4] * o[8],
+                 inv[2] * o[0] + inv[4] * o[3] + inv[5] * o[6],
+                 inv[2] * o[1] + inv[4] * o[4] + inv[5] * o[7],
+                 inv[2] * o[2] + inv[4] * o[5] + inv[5] * o[8]]   # P^-1 O
+            a = d[0] - (o[0] * w[0] + o[3] * w[3] + o[6] * w[6])
+            b = d[1] - (o[0] * w[1] + o[3] * w[4] + o[6] * w[7])
+            c = d[2] - (o[0] * w[2] + o[3] * w[5] + o[6] * w[8])
+            e = d[4] - (o[1] * w[1] + o[4] * w[4] + o[7] * w[7])
+            f = d[5] - (o[1] * w[2] + o[4] * w[5] + o[7] * w[8])
+            i = d[8] - (o[2] * w[2] + o[5] * w[5] + o[8] * w[8])
+        out.append((a, b, c, b, e, f, c, f, i))
         c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
         det = a * c00 + b * c01 + c * c02
-        bound = (float(np.sqrt((pj * pj).sum(axis=0)).prod()))
-        if not (abs(det) > 1e-12 * bound and np.isfinite(det)):
+        bound = (sqrt(a * a + b * b + c * c) * sqrt(b * b + e * e + f * f)
+                 * sqrt(c * c + f * f + i * i))
+        if not (abs(det) > 1e-12 * bound and math.isfinite(det)):
             return None
         r = 1.0 / det
-        c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
-        prev_inv = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) * r
+        inv = (c00 * r, c01 * r, c02 * r, (a * i - c * c) * r, (b * c - a * f) * r,
+               (a * e - b * b) * r)   # upper triangle of P_j^-1: 00 01 02 11 12 22
+    P = np.array(out).reshape(M, 3, 3)
     return P
 
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from missionsim.planning import banded, guesses, riccati
+from missionsim.planning import banded, guesses, library, riccati
 from missionsim.planning.base import Manoeuvre
 from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
 from missionsim.planning.timing import body_offset
@@ -159,11 +159,14 @@ class DPIPPlanner:
     start, in the 2-3 s region of the integration-time rule, eq. 8.2: ahead < -left^2;
     zeros elsewhere; see ``_use_least_squares``); ``first_guess``: "thesis" (the
     thesis's first control history alone, VII.D: what Tables XXVIII-XXX count
-    iterations from), "line" (:func:`guesses.line_guess` alone) or "auto" (the
-    default: the line guess; for a target more than 45 degrees off the nose also the
-    thesis's, the two pitch loops and a full circle, keeping the cheapest converged; if
-    none of those converges, turn-fly-turn and the turn to the other side;
-    ``max_iterations`` holds for each start); ``explore_cut``: a start run after one
+    iterations from), "line" (:func:`guesses.line_guess` alone), "multistart" (the
+    line guess; for a target more than 45 degrees off the nose also the thesis's, the
+    two pitch loops and a full circle, keeping the cheapest converged; if none of those
+    converges, turn-fly-turn and the turn to the other side) or "auto" (the default:
+    the warm starts of the manoeuvre library, :func:`library.warm_starts`, one a shape
+    of optimum in the problem's grid cell, all run, the cheapest converged kept; only if
+    none converges, the "multistart" guesses; ``max_iterations`` holds for each start;
+    see ``_first_guesses``); ``explore_cut``: a start run after one
     has converged is stopped once, after ``explore_cut_after`` SQP iterations, its cost
     exceeds ``explore_cut`` times the cheapest converged one's (None: never stopped).
     """
@@ -205,8 +208,8 @@ class DPIPPlanner:
                                             and self.u3_max > self.u3_min):
             raise ValueError(f"u3_max must be finite and > u3_min ({self.u3_min} m/s), "
                              f"got {self.u3_max!r}")
-        if self.first_guess not in ("auto", "thesis", "line"):
-            raise ValueError(f"first_guess must be auto, thesis or line, got "
+        if self.first_guess not in ("auto", "multistart", "thesis", "line"):
+            raise ValueError(f"first_guess must be auto, multistart, thesis or line, got "
                              f"{self.first_guess!r}")
         if self.qp_solver not in ("banded", "riccati"):
             raise ValueError(f"qp_solver must be banded or riccati, got {self.qp_solver!r}")
@@ -214,12 +217,14 @@ class DPIPPlanner:
         self._bounds()
 
     # ---- public -------------------------------------------------------------------
-    def plan(self, start, target, tf: float, initial_controls=None) -> Manoeuvre:
+    def plan(self, start, target, tf: float, initial_controls=None,
+             initial_multipliers=None) -> Manoeuvre:
         """Plan from ``start`` to ``target`` (both [alpha, beta, x, y, z]) in ``tf`` s.
 
-        From ``initial_controls`` (N-1, 3) if given, else from the first guesses of
-        ``first_guess`` in turn until one converges (``info["starts"]``: how many were
-        tried, ``info["start"]``: which one converged; ``iterations`` are that start's).
+        From ``initial_controls`` (N-1, 3) if given (and ``initial_multipliers``, the
+        terminal multipliers of beta, x, y, z, if given; else ``multiplier_guess``'s),
+        else from the first guesses of ``first_guess`` (``info["starts"]``: how many
+        were tried, ``info["start"]``: the one kept; ``iterations`` are that start's).
         """
         t0 = time.perf_counter()
         start, target, tf = _validated(start, target, tf)
@@ -227,23 +232,28 @@ class DPIPPlanner:
         lo, hi = self._bounds()
         verdict = _reachability(start, target, tf, lo, hi)
         if initial_controls is not None:
-            starts = [("given", np.array(initial_controls, dtype=float).reshape(
-                disc.intervals, 3))]
+            nu0 = None if initial_multipliers is None else \
+                np.asarray(initial_multipliers, float).reshape(N_TERMINAL)
+            tiers = [([("given", np.array(initial_controls, dtype=float).reshape(
+                disc.intervals, 3), nu0)], False)]
         else:
-            starts = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
+            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
         if verdict:
-            return self._result(disc, start, target, _interior(starts[0][1], lo, hi), 0,
-                                False, verdict, t0, {}, lo, hi)
+            return self._result(disc, start, target, _interior(tiers[0][0][0][1], lo, hi),
+                                0, False, verdict, t0, {}, lo, hi)
         tried = []
-        explore = initial_controls is None and self.first_guess == "auto" and \
-            _off_axis(start, target)
-        for name, guess in starts:
-            if any(r.converged for _, r in tried) and not (explore and name in EXPLORE):
+        for tier, explore in tiers:
+            tier_converged = False
+            for name, guess, nu0 in tier:
+                if tier_converged and not explore:
+                    break
+                costs = [r.cost for _, r in tried if r.converged]
+                m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi, t0,
+                                min(costs) if costs else None, nu0)
+                tried.append((name, m))
+                tier_converged |= m.converged
+            if tier_converged:
                 break
-            costs = [r.cost for _, r in tried if r.converged]
-            m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi, t0,
-                            min(costs) if costs else None)
-            tried.append((name, m))
         converged = [(n, r) for n, r in tried if r.converged]
         name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
         best.info.update(starts=len(tried), start=name,
@@ -255,21 +265,38 @@ class DPIPPlanner:
         return replace(best, reason=reason, seconds=time.perf_counter() - t0)
 
     def _first_guesses(self, start, target, intervals, tf, lo, hi) -> list:
-        """(name, controls) in the order tried (``first_guess``; see :mod:`guesses`)."""
-        thesis = ("thesis", thesis_first_guess(start, target, intervals))
+        """The first guesses of ``first_guess`` in tiers, tried in order:
+        [([(name, controls, terminal multipliers or None), ...], explore), ...].
+
+        Within a tier the starts run until one converges, or all of them (keeping the
+        cheapest converged) if ``explore``; a later tier runs only if none of a tier
+        converged. "auto": the library's starts (:mod:`library`, all explored), then the
+        "multistart" tiers; "multistart": the line guess; for a target more than 45
+        degrees off the nose the thesis's, both pitch loops and a circle explored with
+        it; then turn-fly-turn and the turn to the other side (:mod:`guesses`).
+        """
+        thesis = ("thesis", thesis_first_guess(start, target, intervals), None)
         if self.first_guess == "thesis":
-            return [thesis]
-        line = ("line", guesses.line_guess(start, target, intervals, tf, lo, hi))
+            return [([thesis], False)]
+        line = ("line", guesses.line_guess(start, target, intervals, tf, lo, hi), None)
         if self.first_guess == "line":
-            return [line]
-        out = [line, thesis, ("pitch up", np.tile([0.0, 1.0, 1.0], (intervals, 1))),
-               ("pitch down", np.tile([0.0, -1.0, 1.0], (intervals, 1))),
-               ("circle", guesses.circle_guess(start, target, intervals, tf, lo, hi)),
-               ("turn-fly-turn",
-                guesses.turn_fly_turn_guess(start, target, intervals, tf, lo, hi))]
+            return [([line], False)]
         other = -1.0 if thesis[1][0, 0] > 0 else 1.0
-        out.append(("turn other side", np.tile([other, 0.0, 1.0], (intervals, 1))))
-        return out
+        tiers = [([line, thesis, ("pitch up", np.tile([0.0, 1.0, 1.0], (intervals, 1)), None),
+                   ("pitch down", np.tile([0.0, -1.0, 1.0], (intervals, 1)), None),
+                   ("circle", guesses.circle_guess(start, target, intervals, tf, lo, hi),
+                    None)], _off_axis(start, target)),
+                 ([("turn-fly-turn",
+                    guesses.turn_fly_turn_guess(start, target, intervals, tf, lo, hi), None),
+                   ("turn other side", np.tile([other, 0.0, 1.0], (intervals, 1)), None)],
+                  False)]
+        if self.first_guess == "multistart":
+            return tiers
+        warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1)
+        lib_tier = [(f"library {i + 1}", w["controls"],
+                     library.world_multipliers(w["nu"], float(start[0])))
+                    for i, w in enumerate(warm)]
+        return ([(lib_tier, True)] if lib_tier else []) + tiers
 
     # ---- set-up -------------------------------------------------------------------
     def _discretisation(self, tf: float) -> Discretisation:
@@ -295,7 +322,8 @@ class DPIPPlanner:
         return np.eye(3) if self.weight is None else np.asarray(self.weight, float)
 
     # ---- the SQP loop ---------------------------------------------------------------
-    def _solve(self, disc, start, target, U, lo, hi, t0, incumbent=None) -> Manoeuvre:
+    def _solve(self, disc, start, target, U, lo, hi, t0, incumbent=None,
+               nu0=None) -> Manoeuvre:
         R = self._weight()
         h = disc.h
         Psi = np.zeros((N_TERMINAL, N_STATES))
@@ -309,7 +337,9 @@ class DPIPPlanner:
         inner_total, backtracks, regularised, corrections, shortcuts = 0, 0, 0, 0, 0
         history: list[dict] = []
         X, A, B = disc.jacobians(start, U)
-        if _use_least_squares(self.multiplier_guess, start, target):
+        if nu0 is not None:
+            nu = np.array(nu0, dtype=float)
+        elif _use_least_squares(self.multiplier_guess, start, target):
             nu = _least_squares_multipliers(A, B, Psi, 2.0 * h * U @ R.T)
         reason, converged, it = "", False, 0
         kkt = {}
@@ -569,10 +599,6 @@ class DPIPPlanner:
 
 
 # ---- helpers ----------------------------------------------------------------------
-#: The first guesses of distinct manoeuvre shapes ("auto"): for an off-axis target all are
-#: run and the cheapest converged one kept; the others are tried only if these fail.
-EXPLORE = ("line", "thesis", "pitch up", "pitch down", "circle")
-
 
 def _off_axis(start, target, cos_limit: float = np.cos(np.pi / 4)) -> bool:
     """Whether the target lies more than 45 degrees off the start's nose direction.

@@ -60,6 +60,9 @@ class DPIPOptions(Spec):
                                       description="interior-point iterations per QP")
     multiplier_guess: Literal["auto", "zeros", "least-squares"] = Field(
         "auto", description="first guess of the Lagrange multipliers")
+    first_guess: Literal["auto", "multistart", "thesis", "line"] = Field(
+        "auto", description="where the SQP starts: auto (the manoeuvre library's warm "
+        "starts, then the multistart guesses), multistart, thesis or line")
     qp_solver: Literal["banded", "riccati"] = Field("banded", description="QP solver")
     second_order_correction: bool = Field(True, description="second-order correction step")
     active_set_tries: int = Field(4, ge=0, le=100, description="active-set retries")

@@ -1,0 +1,217 @@
+"""A library of optimal manoeuvres: near-optimal warm starts for DPIP.
+
+The manoeuvre problem (eq. 5.23, cost sum h u'Ru, final pitch and position fixed, final
+heading free) is invariant under a translation and under a rotation about the vertical:
+the heading rate, pitch rate and speed that solve it from a start heading alpha0 solve
+the rotated problem from any other heading. It is also mirror symmetric about the
+body's vertical plane (left -> -left, u1 -> -u1). So a problem is fixed by its
+*body-frame target* (:func:`body_frame`)
+
+    (start pitch, ahead, left, down, final pitch)
+
+(the offset in the frame of the start heading, z down as in eq. 5.23), its final time
+and its number of nodes. Without the speed bounds it is also invariant under a change of
+time scale (t -> c t, u -> u / c: the same path, cost / c), so one final time serves
+every tf up to the bounds' effect.
+
+The library (``data/manoeuvres.npz``, built by :mod:`missionsim.planning.library_build`)
+holds the optimum of every point of a grid over the direction of the offset (angle off
+the nose 0-180 deg, left side only by the mirror symmetry; elevation -90 to 90 deg),
+its length (0.3-1.5 m), the start pitch and the final pitch (-0.5 to 0.5 rad), each the
+best of a multi-start solve, at :data:`LIBRARY_NODES` nodes over :data:`LIBRARY_TF_S`.
+A query (:func:`warm_starts`) interpolates multilinearly between the 32 grid points of
+its cell, but only between optima of the same *shape* (:func:`_shape`: the net heading
+change and the pitch extremes; near the border between two local minima the cell's
+corners hold both, and averaging them would give neither), so it returns one start per
+shape present in the cell, the heaviest first, each with its terminal multipliers. The
+controls are resampled onto the query's intervals by their time integrals (so the net
+heading and pitch changes are kept) and time-scaled to its tf (u tf_lib / tf, and the
+multipliers, which scale like the cost, by the same factor).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: Grid of the library: body-frame offset direction, length, start and final pitch.
+AZIMUTH_DEG = np.linspace(0.0, 180.0, 9)       # angle off the nose, left side (mirror)
+ELEVATION_DEG = np.linspace(-90.0, 90.0, 7)    # above the horizontal (up = -z)
+RADIUS_M = np.array([0.0, 0.3, 0.9, 1.5])       # 0: a pure attitude change, or none
+START_PITCH_RAD = np.array([-0.5, 0.0, 0.5])
+FINAL_PITCH_RAD = np.array([-0.5, 0.0, 0.5])
+AXES = (AZIMUTH_DEG, ELEVATION_DEG, RADIUS_M, START_PITCH_RAD, FINAL_PITCH_RAD)
+LIBRARY_NODES = 25
+LIBRARY_TF_S = 2.0
+#: Two optima are of different shapes when their net heading change or a pitch extreme
+#: differ by more than this (rad).
+SHAPE_TOL_RAD = 0.75
+#: Starts of a shape lighter than this share of the cell's weight are not returned.
+MIN_WEIGHT = 0.05
+
+PATH = Path(__file__).with_name("data") / "manoeuvres.npz"
+
+
+def body_frame(start, target) -> np.ndarray:
+    """(start pitch, ahead, left, down, final pitch) of a problem: the target in the
+    frame of the start heading (ahead along it, left 90 deg anticlockwise seen from
+    above, down = z)."""
+    start = np.asarray(start, float)
+    target = np.asarray(target, float)
+    a = start[..., 0]
+    dx, dy = target[..., 2] - start[..., 2], target[..., 3] - start[..., 3]
+    ca, sa = np.cos(a), np.sin(a)
+    return np.stack([start[..., 1], ca * dx + sa * dy, -sa * dx + ca * dy,
+                     target[..., 4] - start[..., 4], target[..., 1]], axis=-1)
+
+
+def grid_problem(index) -> tuple[np.ndarray, np.ndarray]:
+    """(start, target) states of grid point ``index`` (five axis indices), heading 0."""
+    az, el, r, b0, bf = (np.radians(AXES[0][index[0]]), np.radians(AXES[1][index[1]]),
+                         AXES[2][index[2]], AXES[3][index[3]], AXES[4][index[4]])
+    offset = r * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), -np.sin(el)])
+    return np.array([0.0, b0, 0.0, 0.0, 0.0]), np.array([0.0, bf, *offset])
+
+
+@dataclass(frozen=True)
+class Library:
+    """The grid's optima: ``controls`` (grid..., M, 3) at :data:`LIBRARY_TF_S`,
+    ``nu`` (grid..., 4) terminal multipliers (beta, ahead, left, down), ``cost``."""
+
+    controls: np.ndarray
+    nu: np.ndarray
+    cost: np.ndarray
+
+    @functools.cached_property
+    def shapes(self) -> np.ndarray:
+        return _shape(self.controls.astype(float), LIBRARY_TF_S)
+
+
+@functools.lru_cache(maxsize=4)
+def load(path: str | Path = PATH) -> Library:
+    """The library stored at ``path`` (``missionsim.planning.library_build`` writes it)."""
+    with np.load(path) as f:
+        shape = tuple(len(a) for a in AXES)
+        for name, axis in zip(("azimuth", "elevation", "radius", "start_pitch",
+                               "final_pitch"), AXES, strict=True):
+            if not np.allclose(f[name], axis):
+                raise ValueError(f"{path}: grid axis {name} differs from the code's; rebuild "
+                                 "with python -m missionsim.planning.library_build")
+        lib = Library(f["controls"].astype(float), f["nu"].astype(float),
+                      f["cost"].astype(float))
+    if lib.controls.shape[:5] != shape:
+        raise ValueError(f"{path}: library of grid {lib.controls.shape[:5]}, expected {shape}")
+    return lib
+
+
+def available(path: str | Path = PATH) -> bool:
+    return Path(path).is_file()
+
+
+def _shape(controls: np.ndarray, tf: float) -> np.ndarray:
+    """(net heading change, lowest pitch change, highest pitch change) of each control
+    history (..., M, 3) over tf: what tells local minima apart (turn left or right,
+    pitch over the top or under)."""
+    h = tf / controls.shape[-2]
+    heading = np.cumsum(controls[..., 0], axis=-1) * h
+    pitch = np.cumsum(controls[..., 1], axis=-1) * h
+    return np.stack([heading[..., -1], pitch.min(axis=-1), pitch.max(axis=-1)], axis=-1)
+
+
+def _cell(body: np.ndarray):
+    """Grid cell of a body-frame target: lower corner indices (5,), fractions (5,), and
+    whether the problem is the mirror image of one on the left side."""
+    b0, ahead, left, down, bf = body
+    horizontal = float(np.hypot(ahead, left))
+    radius = float(np.sqrt(horizontal**2 + down**2))
+    az = np.degrees(np.arctan2(abs(left), ahead)) if horizontal > 0 else 0.0
+    el = np.degrees(np.arctan2(-down, horizontal)) if radius > 0 else 0.0
+    coords = (az, el, radius, b0, bf)
+    lower, frac = np.empty(5, int), np.empty(5)
+    for i, (axis, c) in enumerate(zip(AXES, coords, strict=True)):
+        if len(axis) == 1:
+            lower[i], frac[i] = 0, 0.0
+            continue
+        c = float(np.clip(c, axis[0], axis[-1]))
+        j = int(np.clip(np.searchsorted(axis, c, side="right") - 1, 0, len(axis) - 2))
+        lower[i], frac[i] = j, (c - axis[j]) / (axis[j + 1] - axis[j])
+    return lower, frac, left < 0, radius
+
+
+def _resample(controls: np.ndarray, intervals: int) -> np.ndarray:
+    """Piecewise-constant controls (M, 3) on [0, 1] onto ``intervals`` equal intervals,
+    each the mean of the old ones over it (the time integral is kept exactly)."""
+    m = controls.shape[0]
+    cum = np.concatenate([np.zeros((1, 3)), np.cumsum(controls, axis=0) / m])
+    edges = np.linspace(0.0, 1.0, intervals + 1)
+    at = np.stack([np.interp(edges, np.linspace(0.0, 1.0, m + 1), cum[:, j])
+                   for j in range(3)], axis=1)
+    return np.diff(at, axis=0) * intervals
+
+
+def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> list[dict]:
+    """Near-optimal starts for the problem with body-frame target ``body`` (see
+    :func:`body_frame`), final time ``tf`` (s) and ``nodes`` nodes.
+
+    A list, heaviest first, of ``{"controls": (nodes-1, 3), "nu": (4,) in the body frame
+    (beta, ahead, left, down), "weight": share of the cell, "shape": (3,)}``; empty if
+    the library is not installed. Controls and multipliers are for the start heading 0;
+    they hold for any start heading except the multipliers of ahead/left, which
+    :func:`world_multipliers` rotates.
+    """
+    if library is None:
+        if not available():
+            return []
+        library = load()
+    body = np.asarray(body, float)
+    lower, frac, mirrored, radius = _cell(body)
+    # beyond the grid's longest offset: the same path stretched (scaling u3 scales the
+    # whole path exactly, eq. 5.23: the angles do not depend on the speed)
+    stretch = radius / RADIUS_M[-1] if radius > RADIUS_M[-1] else 1.0
+    corners = np.array(np.meshgrid(*[[0, 1] if len(a) > 1 else [0] for a in AXES],
+                                   indexing="ij")).reshape(5, -1).T
+    weights = np.prod(np.where(corners == 1, frac, 1.0 - frac), axis=1)
+    order = np.argsort(-weights, kind="stable")
+    groups: list[dict] = []
+    for c in order:
+        idx = tuple(lower + corners[c])
+        shape = library.shapes[idx]
+        for g in groups:
+            if np.all(np.abs(shape - g["seed"]) <= SHAPE_TOL_RAD):
+                break
+        else:
+            g = {"seed": shape, "w": [], "u": [], "nu": []}
+            groups.append(g)
+        g["w"].append(weights[c])
+        g["u"].append(library.controls[idx])
+        g["nu"].append(library.nu[idx])
+    scale = LIBRARY_TF_S / float(tf)
+    out = []
+    for g in groups:
+        w = np.array(g["w"])
+        total = float(w.sum())
+        if total < MIN_WEIGHT and out:
+            continue
+        w = w / total if total > 0 else np.full(len(w), 1.0 / len(w))
+        u = np.tensordot(w, np.array(g["u"]), axes=1)
+        nu = np.tensordot(w, np.array(g["nu"]), axes=1)
+        u = _resample(u, nodes - 1) * scale
+        u[:, 2] *= stretch
+        nu = nu * scale
+        if mirrored:  # mirror image: heading rate and the left multiplier change sign
+            u[:, 0] = -u[:, 0]
+            nu = nu * np.array([1.0, 1.0, -1.0, 1.0])
+        out.append({"controls": u, "nu": nu, "weight": total, "shape": g["seed"]})
+    out.sort(key=lambda s: -s["weight"])
+    return out
+
+
+def world_multipliers(nu_body: np.ndarray, start_heading: float) -> np.ndarray:
+    """Terminal multipliers (beta, x, y, z) in the world frame from the body frame's
+    (beta, ahead, left, down): the (ahead, left) pair rotated by the start heading."""
+    ca, sa = np.cos(start_heading), np.sin(start_heading)
+    b, a, l, d = nu_body
+    return np.array([b, ca * a - sa * l, sa * a + ca * l, d])

@@ -1,0 +1,97 @@
+"""The manoeuvre library: body frame, resampling, mirror and rotation, warm starts."""
+
+import numpy as np
+import pytest
+
+from missionsim.planning import library as lib
+from missionsim.planning.discretise import Discretisation
+from missionsim.planning.dpip import DPIPPlanner
+
+needs_library = pytest.mark.skipif(not lib.available(), reason="library data not built")
+
+
+def test_body_frame_is_the_offset_in_the_start_heading_frame():
+    start = np.array([np.pi / 2, 0.2, 1.0, 2.0, 3.0])      # heading +y
+    target = np.array([9.9, -0.1, 1.0, 3.0, 2.5])           # 1 m along +y, 0.5 m up
+    np.testing.assert_allclose(lib.body_frame(start, target), [0.2, 1.0, 0.0, -0.5, -0.1],
+                               atol=1e-15)
+    start[0] = 0.0                                          # heading +x: the same offset is left
+    np.testing.assert_allclose(lib.body_frame(start, target)[1:3], [0.0, 1.0], atol=1e-15)
+
+
+def test_resample_keeps_the_time_integral():
+    rng = np.random.default_rng(0)
+    U = rng.normal(size=(24, 3))
+    for m in (9, 24, 49):
+        V = lib._resample(U, m)
+        assert V.shape == (m, 3)
+        np.testing.assert_allclose(V.sum(axis=0) / m, U.sum(axis=0) / 24, atol=1e-12)
+    np.testing.assert_allclose(lib._resample(U, 24), U, atol=1e-12)
+    np.testing.assert_allclose(lib._resample(U, 48)[::2], U, atol=1e-12)
+
+
+def test_world_multipliers_rotate_the_horizontal_pair():
+    nu = np.array([0.5, 1.0, 2.0, -3.0])
+    np.testing.assert_allclose(lib.world_multipliers(nu, 0.0), nu)
+    np.testing.assert_allclose(lib.world_multipliers(nu, np.pi / 2), [0.5, -2.0, 1.0, -3.0],
+                               atol=1e-15)
+
+
+def _tiny_library():
+    """A library whose every grid point holds one control history: a left turn."""
+    shape = tuple(len(a) for a in lib.AXES)
+    U = np.tile([0.4, 0.1, 0.8], (lib.LIBRARY_NODES - 1, 1))
+    controls = np.broadcast_to(U, shape + U.shape).copy()
+    nu = np.broadcast_to([1.0, 2.0, 3.0, 4.0], shape + (4,)).copy()
+    return lib.Library(controls, nu, np.ones(shape))
+
+
+def test_warm_start_time_scales_mirrors_and_stretches():
+    L = _tiny_library()
+    (left,) = lib.warm_starts([0.0, 0.5, 0.5, 0.0, 0.0], 1.0, 13, L)
+    assert left["controls"].shape == (12, 3) and left["weight"] == pytest.approx(1.0)
+    scale = lib.LIBRARY_TF_S / 1.0
+    np.testing.assert_allclose(left["controls"], np.tile([0.4, 0.1, 0.8], (12, 1)) * scale)
+    np.testing.assert_allclose(left["nu"], np.array([1.0, 2.0, 3.0, 4.0]) * scale)
+    (right,) = lib.warm_starts([0.0, 0.5, -0.5, 0.0, 0.0], 1.0, 13, L)
+    np.testing.assert_allclose(right["controls"][:, 0], -left["controls"][:, 0])
+    np.testing.assert_allclose(right["nu"], left["nu"] * [1, 1, -1, 1])
+    (far,) = lib.warm_starts([0.0, 3.0, 0.0, 0.0, 0.0], 1.0, 13, L)   # twice the longest
+    np.testing.assert_allclose(far["controls"][:, 2], 2.0 * left["controls"][:, 2])
+
+
+def test_cells_mixing_two_shapes_give_one_start_each():
+    L = _tiny_library()
+    controls = L.controls.copy()
+    controls[:, :, :, :, 1:] *= np.array([-1.0, 1.0, 1.0])    # final pitch > -0.5: turn right
+    L2 = lib.Library(controls, L.nu, L.cost)
+    starts = lib.warm_starts([0.0, 0.5, 0.5, 0.0, -0.4], 2.0, 25, L2)  # 20 % of the way up
+    assert len(starts) == 2
+    assert starts[0]["weight"] == pytest.approx(0.8) and starts[1]["weight"] == pytest.approx(0.2)
+    assert starts[0]["controls"][0, 0] > 0 > starts[1]["controls"][0, 0]
+
+
+@needs_library
+def test_library_optimum_is_a_kkt_point_of_dpip():
+    # a grid point: DPIP started from the library's entry stops at once, at its cost
+    L = lib.load()
+    index = (3, 2, 2, 1, 0)
+    start, target = lib.grid_problem(index)
+    (w,) = lib.warm_starts(lib.body_frame(start, target), lib.LIBRARY_TF_S,
+                           lib.LIBRARY_NODES, L)[:1]
+    np.testing.assert_allclose(w["controls"], L.controls[index], atol=1e-6)
+    m = DPIPPlanner(nodes=lib.LIBRARY_NODES).plan(start, target, lib.LIBRARY_TF_S,
+                                                  initial_controls=w["controls"],
+                                                  initial_multipliers=w["nu"])
+    assert m.converged and m.iterations <= 2
+    assert m.cost == pytest.approx(float(L.cost[index]), rel=1e-5)
+    disc = Discretisation(lib.LIBRARY_NODES, lib.LIBRARY_TF_S)
+    assert disc.cost(L.controls[index], np.eye(3)) == pytest.approx(float(L.cost[index]),
+                                                                     rel=1e-5)
+
+
+@needs_library
+def test_library_file_matches_the_code_grid():
+    L = lib.load()
+    assert L.controls.shape == tuple(len(a) for a in lib.AXES) + (lib.LIBRARY_NODES - 1, 3)
+    assert np.all(np.isfinite(L.controls)) and np.all(L.cost > 0)
