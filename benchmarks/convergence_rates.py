@@ -1,26 +1,46 @@
 """How often the team finds the source: convergence rates per scenario, protocol and loss.
 
     python benchmarks/convergence_rates.py --out DIR [--runs 100] [--jobs 2]
-        [--scenarios a.yaml,b.yaml] [--losses 0,0.1,0.2] [--baseline]
+        [--scenarios a.yaml,b.yaml] [--protocols own,ideal] [--losses 0,0.2]
+        [--reception sinr] [--baseline] [--budget-s S] [--report-only] [--reclassify]
 
-For each scenario it runs ``missionsim sweep`` over the loss axis (constant loss per
-reception) with the scenario's own rules (the thesis pool with ``mission.recovery.
-progress_cycles: 15`` selected, since its file keeps the thesis's rules), and with
-``--baseline`` once more at no loss with the thesis's rules (``progress_cycles: null``)
-for the paired comparison. Each folder is resumable (rerun the same command to finish).
-It prints, and writes to ``DIR/convergence.md``, one row per scenario and loss: the
-converged fraction with its 95 % Wilson interval, the median convergence time of the
-converged runs, the runs that ended pinned (a vehicle whose last 10 steps were clipped),
-and the paired medians against the thesis's rules (runs that converged under both).
+A *row* is one scenario file under one protocol (``own``: the file's; or a kind such as
+``tdma``, which replaces the file's protocol section by that kind's defaults), at one
+constant loss per reception (the ideal channel is lossless, so it has one row), under the
+scenario's own rules: the re-acquisition rules each bundled file selects; the thesis pool
+(``scenarios/thesis/``), whose file keeps the thesis's rules, with
+``mission.recovery.progress_cycles: 15`` selected. ``--baseline`` adds each row once more
+under the thesis's rules (``mission.recovery`` and ``mission.memory.ttl_s`` at their
+defaults, which are the thesis's) for the paired medians. Reception is the ``sinr`` rule
+by default (``mission.comms.channel.reception``), at the scenario's own modem source level
+and geometry; ``--reception collision`` gives the range cut-off rule.
 
-A measurement, not a timed test: the ocean runs take seconds each; run it with ``nice``.
+Runs ``0 .. N-1`` of every row are simulated in row order on ``--jobs`` worker processes;
+each run is stored the moment it ends (``missionsim.batch.rate_store``: one JSON and its
+classifier rows per run), so a killed measurement loses only the runs in flight and
+rerunning the same command finishes it. ``--budget-s`` stops starting new runs after that
+many seconds of wall time (what is done is reported; rerun to continue).
+
+It prints, and writes to ``DIR/convergence.md`` and ``DIR/convergence.csv``, one line per
+row: the runs, the converged fraction with its 95 % Wilson interval, the median and
+quartiles of the convergence time of the converged runs (the others are counted in the
+rate, never dropped), the runs that ended pinned (some vehicle's last 10 steps all clipped
+at a boundary: tested on every run, converged or not), the classifier's cause of every
+failure (``missionsim.analysis.failures``), the paired medians against the thesis's rules
+(runs that converged under both), and the command that reproduces the row; then which of
+the targets hold (>= 99 % converged over >= 100 runs; the ideal channel 100 %; paired
+median no worse; no run pinned).
+
+A measurement, not a timed test: run it with ``nice`` (a pool run takes 1-4 s, an ocean
+run 3-10 s on one core).
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -28,120 +48,246 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from missionsim.analysis.convergence import format_rate, paired_medians, rate_table  # noqa: E402
-from missionsim.analysis.failures import classify_sweep  # noqa: E402
+from missionsim import io  # noqa: E402
+from missionsim import scenario as sc  # noqa: E402
+from missionsim.analysis.convergence import format_rate, paired_medians, rate_row  # noqa: E402
+from missionsim.batch import rate_store  # noqa: E402
 
-DEFAULT = ("thesis/pool_light_round_robin.yaml", "protocols/pool_ideal.yaml",
-           "protocols/pool_tdma.yaml", "protocols/pool_aloha.yaml",
-           "protocols/pool_event_triggered.yaml", "protocols/latency_base.yaml",
-           "ocean/pinger_search.yaml")
-LOSS = "mission.comms.channel.loss"
-QUIET = ("mission.log_samples=false", "mission.log_buffers=false")
-
-
-def loss_values(losses: list[float]) -> str:
-    return ",".join(f"{{kind: constant, probability: {p:g}}}" for p in losses)
-
-
-def sweep(scenario: Path, out: Path, runs: int, jobs: int, sets: list[str]) -> None:
-    cmd = [sys.executable, "-m", "missionsim", "sweep", str(scenario), "--runs", str(runs),
-           "--jobs", str(jobs), "--executor", "processes" if jobs > 1 else "serial",
-           "--events", "--quiet", "--out", str(out)]
-    for s in (*QUIET, *sets):
-        cmd += ["--set", s]
-    subprocess.run(cmd, check=True, cwd=ROOT, env={**_env(), "PYTHONPATH": str(ROOT)})
+DEFAULT = ("protocols/latency_base.yaml", "ocean/pinger_search.yaml",
+           "drop/pool_drop_zone.yaml", "drop/pool_drop_zone_40.yaml",
+           "drop/ocean_drop_near.yaml", "drop/ocean_drop_far.yaml",
+           "thesis/pool_light_round_robin.yaml", "protocols/pool_tdma.yaml",
+           "protocols/pool_aloha.yaml", "protocols/pool_event_triggered.yaml",
+           "protocols/pool_ideal.yaml")
+#: the rules the thesis pool's file does not select (its file keeps the thesis's)
+IMPROVED = {"mission.recovery.progress_cycles": 15}
+#: the thesis's rules: re-acquisition and time to live at their (thesis) defaults
+THESIS = {"mission.recovery": {}, "mission.memory.ttl_s": None}
+TARGET_RATE = 0.99
+TARGET_RUNS = 100
 
 
-def _env() -> dict:
-    import os
+@dataclass(frozen=True)
+class Row:
+    """One measured variant: scenario file, protocol, loss (None: lossless), rules."""
 
-    return dict(os.environ)
+    scenario: str
+    protocol: str
+    loss: float | None
+    rules: str  # "own" or "thesis"
 
-
-def improved_sets(name: str) -> list[str]:
-    """The thesis pool keeps the thesis's rules in its file; select the new ones."""
-    return ["mission.recovery.progress_cycles=15"] if name.startswith("thesis/") else []
-
-
-def table(name: str, folder: Path, base: Path | None, scenario) -> pd.DataFrame:
-    res = pd.read_parquet(folder / "results.parquet")
-    loss_col = next((c for c in res.columns if c.startswith(LOSS)), None)
-    res["loss"] = (res[loss_col].map(_probability) if loss_col else 0.0)
-    causes = classify_sweep(folder, scenario)
-    res = res.merge(causes[["point", "run", "cause", "pinned_vehicles"]], on=["point", "run"])
-    rows = rate_table(res, ["loss"])
-    rows.insert(0, "scenario", name)
-    rows["pinned_runs"] = [int((g.pinned_vehicles > 0).sum()) for _, g in
-                           res.groupby("loss", sort=False)]
-    rows["causes"] = [", ".join(f"{c} {n}" for c, n in
-                                g.cause[g.cause != ""].value_counts().items()) or "-"
-                      for _, g in res.groupby("loss", sort=False)]
-    if base is not None:
-        b = pd.read_parquet(base / "results.parquet")
-        thesis = rate_table(b).iloc[0]
-        pm = paired_medians(b, res[res.loss == 0.0])
-        rows["thesis_rules"] = [format_rate(thesis) if lo == 0.0 else "" for lo in rows.loss]
-        rows["paired"] = [f"{pm['pairs']} pairs: {pm['t_median_before_s']:g} -> "
-                          f"{pm['t_median_after_s']:g} s" if lo == 0.0 else ""
-                          for lo in rows.loss]
-    return rows
+    @property
+    def label(self) -> str:
+        loss = "lossless" if self.loss is None else f"loss{self.loss:g}"
+        return (f"{self.scenario.removesuffix('.yaml').replace('/', '_')}__{self.protocol}"
+                f"__{loss}__{self.rules}")
 
 
-def _probability(cell) -> float:
-    if isinstance(cell, dict):
-        return float(cell.get("probability", 0.0))
-    import yaml
-
-    return float(yaml.safe_load(str(cell)).get("probability", 0.0))
+def scenario_path(name: str) -> Path:
+    """A name under ``scenarios/`` (``ocean/pinger_search.yaml``), or a path to a file."""
+    return Path(name) if Path(name).is_absolute() else ROOT / "scenarios" / name
 
 
-def markdown(t: pd.DataFrame) -> str:
-    cols = ["scenario", "loss", "converged (95 % Wilson)", "median time (converged)",
-            "pinned runs", "causes of failures"]
-    has_base = "thesis_rules" in t
-    if has_base:
-        cols += ["thesis's rules, no loss", "paired medians (thesis -> now)"]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, r in t.iterrows():
-        cells = [f"`{r.scenario}`", f"{r.loss:g}", format_rate(r), f"{r.t_median_s:g} s",
-                 str(r.pinned_runs), r.causes]
-        if has_base:
-            cells += [r.get("thesis_rules", ""), r.get("paired", "")]
+def rows(scenarios, protocols, losses, baseline: bool) -> list[Row]:
+    """Scenarios x protocols x losses (x rules), in that order; one lossless row for the
+    ideal channel (a file whose own protocol is ideal counts as ideal)."""
+    out = []
+    for name in scenarios:
+        own = sc.load(scenario_path(name)).mission.comms.protocol.kind
+        seen = set()
+        for proto in protocols:
+            kind = own if proto == "own" else proto
+            if kind in seen:
+                continue
+            seen.add(kind)
+            label = "own" if kind == own else kind
+            for loss in ([None] if kind == "ideal" else losses):
+                for rules in ("own", "thesis") if baseline else ("own",):
+                    out.append(Row(name, label, loss, rules))
+    return out
+
+
+def overrides(row: Row, reception: str) -> dict:
+    """The dotted-path overrides that make ``row`` of its scenario file."""
+    out = {"mission.log_samples": False, "mission.log_buffers": False,
+           "mission.comms.channel.reception": reception}
+    if row.protocol != "own":
+        out["mission.comms.protocol"] = {"kind": row.protocol}
+    if row.loss is not None:
+        out["mission.comms.channel.loss"] = {"kind": "constant", "probability": row.loss}
+    if row.rules == "thesis":
+        out.update(THESIS)
+    elif row.scenario.startswith("thesis/"):
+        out.update(IMPROVED)
+    return out
+
+
+def scenario_of(row: Row, reception: str):
+    path = scenario_path(row.scenario)
+    raw, lines = sc.load_raw(path)
+    return sc.validate(sc.with_overrides(raw, overrides(row, reception), str(path)),
+                       str(path), lines)
+
+
+def command(row: Row, runs: int, reception: str) -> str:
+    """The one command that reproduces ``row`` (with its baseline when it is one)."""
+    loss = "" if row.loss is None else f" --losses {row.loss:g}"
+    proto = "" if row.protocol == "own" else f" --protocols {row.protocol}"
+    rec = "" if reception == "sinr" else f" --reception {reception}"
+    base = " --baseline" if row.rules == "thesis" else ""
+    return (f"python benchmarks/convergence_rates.py --out DIR --runs {runs} --scenarios "
+            f"{row.scenario}{proto}{loss}{rec}{base}")
+
+
+def measure(todo: list[tuple[Row, object]], out: Path, runs: int, jobs: int,
+            budget_s: float | None) -> None:
+    """Simulate the missing runs of every row, row by row, storing each as it ends."""
+    from missionsim.batch.executors import make_executor
+
+    start = time.monotonic()
+
+    def tasks():
+        for row, scenario in todo:
+            folder = out / row.label
+            done = rate_store.done_runs(folder)
+            for run in range(runs):
+                if budget_s is not None and time.monotonic() - start > budget_s:
+                    return
+                if run not in done:
+                    yield rate_store.RunTask(str(folder), scenario, run)
+
+    n = 0
+    with make_executor("processes" if jobs > 1 else "serial", jobs) as ex:
+        for _rec in ex.imap_unordered(rate_store.measure, tasks()):
+            n += 1
+            if n % 20 == 0:
+                print(f"  {n} runs measured ({time.monotonic() - start:.0f} s)",
+                      file=sys.stderr, flush=True)
+
+
+def row_table(row: Row, folder: Path, scenario, reclassify: bool) -> dict:
+    rec = rate_store.records(folder, scenario if reclassify else None)
+    out = {"scenario": row.scenario, "protocol": row.protocol,
+           "loss": "-" if row.loss is None else row.loss, "rules": row.rules}
+    if rec.empty:
+        return {**out, "runs": 0}
+    out.update(rate_row(rec.converged.astype(bool), rec.t_converged_s))
+    out["run_ids"] = _span(rec.run.tolist())
+    out["pinned_runs"] = int((rec.pinned_vehicles > 0).sum())
+    fails = rec.loc[~rec.converged.astype(bool)]
+    out["causes"] = ", ".join(f"{c} {k}" for c, k in fails.cause.value_counts().items()) or "-"
+    out["failed_runs"] = " ".join(str(r) for r in fails.run) or "-"
+    out["wall_s"] = float(rec.wall_time_s.sum())
+    out["_records"] = rec
+    return out
+
+
+def _span(ids: list[int]) -> str:
+    ids = sorted(ids)
+    return (f"{ids[0]}-{ids[-1]}" if ids == list(range(ids[0], ids[-1] + 1))
+            else f"{len(ids)} of {ids[0]}-{ids[-1]}")
+
+
+def add_paired(table: list[dict]) -> None:
+    """Paired medians of each own-rules row against its thesis-rules twin."""
+    twins = {(t["scenario"], t["protocol"], t["loss"]): t for t in table
+             if t["rules"] == "thesis" and t["runs"]}
+    for t in table:
+        base = twins.get((t["scenario"], t["protocol"], t["loss"]))
+        if t["rules"] != "own" or base is None or not t["runs"]:
+            continue
+        pm = paired_medians(base["_records"], t["_records"])
+        t["paired"] = (f"{pm['pairs']} pairs: {pm['t_median_before_s']:g} -> "
+                       f"{pm['t_median_after_s']:g} s")
+        t["paired_ok"] = bool(pm["pairs"]) and pm["t_median_after_s"] <= pm["t_median_before_s"]
+
+
+COLUMNS = ("scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
+           "median (IQR) time, converged runs", "pinned runs", "causes of failures",
+           "paired medians (thesis -> own rules)")
+
+
+def markdown(table: list[dict]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for t in table:
+        if not t["runs"]:
+            continue
+        time_s = (f"{t['t_median_s']:g} s ({t['t_q1_s']:g}-{t['t_q3_s']:g})"
+                  if t["converged"] else "no run converged")
+        loss = t["loss"] if t["loss"] == "-" else f"{t['loss']:g}"
+        cells = [f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
+                 format_rate(t), time_s, t["pinned_runs"], t["causes"], t.get("paired", "")]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+def targets(table: list[dict]) -> list[str]:
+    """Which targets each own-rules row meets (the thesis's rules are the reference)."""
+    out = []
+    for t in table:
+        if t["rules"] != "own" or not t["runs"]:
+            continue
+        name = f"{t['scenario']} {t['protocol']} loss {t['loss']}"
+        need = 1.0 if t["protocol"] == "ideal" or t["loss"] == "-" else TARGET_RATE
+        checks = [f"rate {t['rate']:.3f} {'>=' if t['rate'] >= need else '<'} {need:g}",
+                  f"runs {t['runs']} {'>=' if t['runs'] >= TARGET_RUNS else '<'} "
+                  f"{TARGET_RUNS}",
+                  f"pinned {t['pinned_runs']}"]
+        ok = t["rate"] >= need and t["runs"] >= TARGET_RUNS and t["pinned_runs"] == 0
+        if "paired_ok" in t:
+            checks.append(f"paired median {'no worse' if t['paired_ok'] else 'WORSE'}")
+            ok = ok and t["paired_ok"]
+        out.append(f"- {'MET' if ok else 'NOT MET'}: {name}: " + "; ".join(checks))
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--runs", type=int, default=100)
-    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--runs", type=int, default=100, help="runs 0 .. N-1 of every row")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     ap.add_argument("--scenarios", default=",".join(DEFAULT),
                     help="paths under scenarios/, comma-separated")
-    ap.add_argument("--losses", default="0,0.1,0.2")
+    ap.add_argument("--protocols", default="own",
+                    help="'own' (the file's) and/or protocol kinds, comma-separated")
+    ap.add_argument("--losses", default="0,0.2", help="constant loss per reception")
+    ap.add_argument("--reception", default="sinr", choices=("sinr", "threshold", "collision"))
     ap.add_argument("--baseline", action="store_true",
-                    help="also run the thesis's rules at no loss (paired medians)")
+                    help="also run every row under the thesis's rules (paired medians)")
+    ap.add_argument("--budget-s", type=float, help="start no run after this wall time (s)")
     ap.add_argument("--report-only", action="store_true", help="only tabulate DIR")
+    ap.add_argument("--reclassify", action="store_true",
+                    help="recompute causes and pinned runs with the current classifier")
     args = ap.parse_args(argv)
-    from missionsim import scenario as sc
-
+    if args.runs < 1 or args.jobs < 1:
+        ap.error("--runs and --jobs must be >= 1")
     losses = [float(x) for x in args.losses.split(",")]
-    tables = []
-    for name in args.scenarios.split(","):
-        path = ROOT / "scenarios" / name
-        stem = name.replace("/", "_").removesuffix(".yaml")
-        folder, base = args.out / stem, args.out / f"{stem}_thesis_rules"
+    if any(not 0 <= p <= 1 for p in losses):
+        ap.error("--losses: probabilities in [0, 1]")
+    todo = []
+    for row in rows(args.scenarios.split(","), args.protocols.split(","), losses,
+                    args.baseline):
+        scenario = scenario_of(row, args.reception)
         if not args.report_only:
-            sweep(path, folder, args.runs, args.jobs,
-                  [*improved_sets(name), f"{LOSS}={loss_values(losses)}"])
-            if args.baseline:
-                sweep(path, base, args.runs, args.jobs,
-                      ["mission.recovery.progress_cycles=null"])
-        scenario = sc.load(path)
-        tables.append(table(name, folder, base if base.exists() else None, scenario))
-        print(markdown(tables[-1]), flush=True)
-    text = markdown(pd.concat(tables, ignore_index=True))
-    (args.out / "convergence.md").write_text(text + "\n")
+            rate_store.open_row(args.out / row.label, {
+                "scenario": row.scenario, "protocol": row.protocol, "loss": row.loss,
+                "rules": row.rules, "overrides": overrides(row, args.reception),
+                "digest": scenario.digest(), "command": command(row, args.runs,
+                                                                args.reception)})
+        todo.append((row, scenario))
+    if not args.report_only:
+        measure(todo, args.out, args.runs, args.jobs, args.budget_s)
+    table = [row_table(row, args.out / row.label, scenario, args.reclassify)
+             for row, scenario in todo]
+    add_paired(table)
+    for t, (row, _) in zip(table, todo, strict=True):
+        t["command"] = command(row, args.runs, args.reception)
+    text = "\n".join([markdown(table), "", "Targets:", *targets(table), "",
+                      "Commands:", *(f"- {t['command']}" for t in table if t["runs"]), ""])
+    csv = pd.DataFrame([{k: v for k, v in t.items() if not k.startswith("_")} for t in table])
+    args.out.mkdir(parents=True, exist_ok=True)
+    io.write_text(args.out / "convergence.md", text)
+    io.write_csv(args.out / "convergence.csv", csv)
     print(text)
     return 0
 

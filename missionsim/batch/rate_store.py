@@ -1,0 +1,117 @@
+"""One folder of measured runs for a convergence rate: one file per run, written as it ends.
+
+A *row* of a rate measurement is one scenario variant (a scenario file with overrides);
+its folder holds ``row.json`` (the file, the overrides and the validated scenario's
+digest) and, per finished run ``j``, ``runs/rJJJJJ.events.parquet`` (the rows the failure
+classifier reads) then ``runs/rJJJJJ.json`` (the run's summary row, whether it ended
+pinned, and the classifier's cause and evidence). Each file is written atomically and the
+JSON last, so a run is either recorded whole or not at all: killing a measurement loses
+only the runs in flight, and rerunning it computes only the runs without a JSON.
+
+The pinned test is made on **every** run, converged or not: a vehicle is pinned when its
+last ``PINNED_STEPS`` (10) updates were all clipped at the water box
+(``missionsim.analysis.failures.pinned_vehicles``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from missionsim import io
+from missionsim.analysis import failures
+
+#: rows kept per run: what the classifier reads, and the convergence row
+KEPT_EVENTS = (*failures.EVENTS, "convergence")
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """Run ``run`` of ``scenario`` into the row folder ``folder`` (picklable)."""
+
+    folder: str
+    scenario: object
+    run: int
+
+
+def run_path(folder: str | Path, run: int, suffix: str = ".json") -> Path:
+    return Path(folder) / "runs" / f"r{int(run):05d}{suffix}"
+
+
+def measure(task: RunTask) -> dict:
+    """Simulate one run, classify it and store it; returns its record."""
+    from missionsim.log import Recorder
+    from missionsim.mission.run import simulate_mission
+
+    sc = task.scenario
+    start = time.perf_counter()
+    recorder = Recorder(task.run, skip=frozenset({"sample", "buffer_insert", "buffer_evict"}))
+    summary = dict(simulate_mission(sc, task.run, recorder))
+    wall_s = time.perf_counter() - start
+    events = recorder.frame()
+    events = events[events.event.isin(KEPT_EVENTS)]
+    events = events[[c for c in failures.COLUMNS if c in events.columns]]
+    io.write_parquet(run_path(task.folder, task.run, ".events.parquet"),
+                     events.reset_index(drop=True))
+    record = {"run": int(task.run), "summary": summary, "wall_time_s": wall_s,
+              **evidence(summary, events, sc)}
+    io.write_json(run_path(task.folder, task.run), record)
+    return record
+
+
+def evidence(summary: dict, events: pd.DataFrame, scenario) -> dict:
+    """The pinned test (every run) and the classifier's cause and evidence (failures)."""
+    pinned = failures.pinned_vehicles(events)
+    e = failures.classify_run(summary, events, scenario.source.position_m[: scenario.dims],
+                              scenario.stop.radius_m, scenario.mission.cycle.cycle_s)
+    return {"converged": bool(summary.get("converged")),
+            "t_converged_s": summary.get("t_converged_s"),
+            "pinned_vehicles": len(pinned), "cause": e.cause, "flags": list(e.flags),
+            "end_distance_m": e.end_distance_m, "best_distance_m": e.best_distance_m,
+            "end_age_s": e.end_age_s, "fit_failed_share": e.fit_failed_share,
+            "delivery_ratio": e.delivery_ratio, "never_cooperative": e.never_cooperative}
+
+
+def open_row(folder: str | Path, identity: dict) -> None:
+    """Create the row folder, or check that it holds the same row (same digest)."""
+    folder = Path(folder)
+    meta = folder / "row.json"
+    if meta.exists():
+        old = json.loads(meta.read_text())
+        if old.get("digest") != identity.get("digest"):
+            raise ValueError(f"{folder}: holds another row (scenario digest "
+                             f"{old.get('digest')} != {identity.get('digest')}; the "
+                             "overrides or the code's defaults changed): use another --out")
+        return
+    (folder / "runs").mkdir(parents=True, exist_ok=True)
+    io.write_json(meta, identity)
+
+
+def done_runs(folder: str | Path) -> set[int]:
+    """The run indices recorded whole in ``folder``."""
+    return {int(p.name[1:6]) for p in (Path(folder) / "runs").glob("r*.json")}
+
+
+def records(folder: str | Path, scenario=None) -> pd.DataFrame:
+    """One row per recorded run, sorted by run. With ``scenario``, the cause, flags and
+    pinned count are recomputed from the kept events by the current classifier."""
+    rows = []
+    for p in sorted((Path(folder) / "runs").glob("r*.json")):
+        rec = json.loads(p.read_text())
+        if scenario is not None:
+            ev = pd.read_parquet(run_path(folder, rec["run"], ".events.parquet"))
+            rec.update(evidence(rec["summary"], ev, scenario))
+        flat = {k: v for k, v in rec.items() if k != "summary"}
+        flat["flags"] = ",".join(flat.get("flags") or [])
+        rows.append(flat)
+    cols = ["run", "converged", "t_converged_s", "pinned_vehicles", "cause", "flags",
+            "wall_time_s"]
+    frame = pd.DataFrame(rows, columns=None if rows else cols)
+    if rows:
+        frame["t_converged_s"] = pd.to_numeric(frame.t_converged_s, errors="coerce")
+        frame = frame.sort_values("run", ignore_index=True)
+    return frame
