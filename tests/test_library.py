@@ -23,11 +23,11 @@ def test_resample_keeps_the_time_integral():
     rng = np.random.default_rng(0)
     U = rng.normal(size=(24, 3))
     for m in (9, 24, 49):
-        V = lib._resample(U, m)
+        V = lib.resample(U, m)
         assert V.shape == (m, 3)
         np.testing.assert_allclose(V.sum(axis=0) / m, U.sum(axis=0) / 24, atol=1e-12)
-    np.testing.assert_allclose(lib._resample(U, 24), U, atol=1e-12)
-    np.testing.assert_allclose(lib._resample(U, 48)[::2], U, atol=1e-12)
+    np.testing.assert_allclose(lib.resample(U, 24), U, atol=1e-12)
+    np.testing.assert_allclose(lib.resample(U, 48)[::2], U, atol=1e-12)
 
 
 def test_world_multipliers_rotate_the_horizontal_pair():

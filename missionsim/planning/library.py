@@ -20,7 +20,7 @@ the nose 0-180 deg, left side only by the mirror symmetry; elevation -90 to 90 d
 its length (0.3-1.5 m), the start pitch and the final pitch (-0.5 to 0.5 rad), each the
 best of a multi-start solve, at :data:`LIBRARY_NODES` nodes over :data:`LIBRARY_TF_S`.
 A query (:func:`warm_starts`) interpolates multilinearly between the 32 grid points of
-its cell, but only between optima of the same *shape* (:func:`_shape`: the net heading
+its cell, but only between optima of the same *shape* (:func:`shape_signature`: the net heading
 change and the pitch extremes; near the border between two local minima the cell's
 corners hold both, and averaging them would give neither), so it returns one start per
 shape present in the cell, the heaviest first, each with its terminal multipliers. The
@@ -87,7 +87,7 @@ class Library:
 
     @functools.cached_property
     def shapes(self) -> np.ndarray:
-        return _shape(self.controls.astype(float), LIBRARY_TF_S)
+        return shape_signature(self.controls.astype(float), LIBRARY_TF_S)
 
 
 @functools.lru_cache(maxsize=4)
@@ -111,7 +111,7 @@ def available(path: str | Path = PATH) -> bool:
     return Path(path).is_file()
 
 
-def _shape(controls: np.ndarray, tf: float) -> np.ndarray:
+def shape_signature(controls: np.ndarray, tf: float) -> np.ndarray:
     """(net heading change, lowest pitch change, highest pitch change) of each control
     history (..., M, 3) over tf: what tells local minima apart (turn left or right,
     pitch over the top or under)."""
@@ -141,7 +141,7 @@ def _cell(body: np.ndarray):
     return lower, frac, left < 0, radius
 
 
-def _resample(controls: np.ndarray, intervals: int) -> np.ndarray:
+def resample(controls: np.ndarray, intervals: int) -> np.ndarray:
     """Piecewise-constant controls (M, 3) on [0, 1] onto ``intervals`` equal intervals,
     each the mean of the old ones over it (the time integral is kept exactly)."""
     m = controls.shape[0]
@@ -198,7 +198,7 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
         w = w / total if total > 0 else np.full(len(w), 1.0 / len(w))
         u = np.tensordot(w, np.array(g["u"]), axes=1)
         nu = np.tensordot(w, np.array(g["nu"]), axes=1)
-        u = _resample(u, nodes - 1) * scale
+        u = resample(u, nodes - 1) * scale
         u[:, 2] *= stretch
         nu = nu * scale
         if mirrored:  # mirror image: heading rate and the left multiplier change sign

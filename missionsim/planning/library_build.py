@@ -11,7 +11,7 @@ LIBRARY_NODES` nodes, u3 in [0.01, 2.5] m/s):
    (:func:`missionsim.planning.optimality.first_guesses`: the thesis's, the line and
    turn-fly-turn guesses, the two turns and the two pitch loops);
 2. continuation: every point is solved again from its grid neighbours' optima (one step
-   along each axis) whose shape (:func:`library._shape`) it has not got, keeping any
+   along each axis) whose shape (:func:`library.shape_signature`) it has not got, keeping any
    cheaper optimum, until a sweep changes nothing (at most ``--sweeps``): a local
    minimum that the fixed starts fell into at one point is replaced by the neighbours'
    lower one;
@@ -104,16 +104,16 @@ def _neighbours(index):
 
 
 def _other_shapes(found, index) -> list:
-    """The neighbours' optima of shapes (:func:`library._shape`) that the point's own
+    """The neighbours' optima of shapes (:func:`library.shape_signature`) that the point's own
     optimum and each other's do not have: only those can lead to another minimum."""
     own = found[index][1]
-    seen = [] if own is None else [lib._shape(own, lib.LIBRARY_TF_S)]
+    seen = [] if own is None else [lib.shape_signature(own, lib.LIBRARY_TF_S)]
     out = []
     for j in sorted(set(_neighbours(index)) - {index}):
         u = found[j][1]
         if u is None:
             continue
-        shape = lib._shape(u, lib.LIBRARY_TF_S)
+        shape = lib.shape_signature(u, lib.LIBRARY_TF_S)
         if all(np.any(np.abs(shape - s) > lib.SHAPE_TOL_RAD) for s in seen):
             seen.append(shape)
             out.append(u)
