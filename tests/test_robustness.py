@@ -172,6 +172,11 @@ def test_reproduce_command_writes_csv_and_report(tmp_path, monkeypatch):
     assert "I. Sensor noise, corner" in text and "| 1 | 47 · **" in text
     assert "default reading" in text and "other reading" in text
     assert "the straight flight" in text and "perfect-information bound" in text
+    # the converged fraction with its Wilson interval beside the means
+    assert (csv.converged_lo <= csv.converged_frac).all()
+    assert (csv.converged_frac <= csv.converged_hi).all()
+    assert "Converged runs over this table's cells (95 % Wilson): default " in text
+    assert "| converged runs (95 % Wilson) |" in text
 
 
 def test_each_alternate_reading_changes_one_decision():

@@ -76,18 +76,46 @@ def paired_medians(before: pd.DataFrame, after: pd.DataFrame, on: str = "run") -
             "t_median_after_s": float(both.t_converged_s_after.median())}
 
 
+#: the time a sweep's runs converge in: seconds (mission), else update rounds (point mass)
+TIME_COLUMNS = ("t_converged_s", "updates")
+
+
+def sweep_summary(frame: pd.DataFrame, axes: Sequence[str]) -> pd.DataFrame:
+    """One row per grid point of a sweep's result table: its axes' values, the runs, the
+    converged count and fraction with its 95 % Wilson interval, and the median and
+    quartiles of the convergence time over the runs that converged (``t_converged_s_median``,
+    ``_q1``, ``_q3`` for missions, in s; ``updates_median``, ... for the point-mass model,
+    in update rounds). Runs that did not converge are counted in ``runs``, never dropped.
+    Empty without a ``converged`` column."""
+    time_col = next((c for c in TIME_COLUMNS if c in frame), None)
+    if "converged" not in frame or time_col is None or frame.empty:
+        return pd.DataFrame()
+    axes = [a for a in axes if a in frame]
+    rows = []
+    for key, g in frame.groupby(["point", *axes], sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        r = rate_row(g.converged.astype(bool), pd.to_numeric(g[time_col], errors="coerce"))
+        times = {f"{time_col}_median": r.pop("t_median_s"), f"{time_col}_q1": r.pop("t_q1_s"),
+                 f"{time_col}_q3": r.pop("t_q3_s")}
+        rows.append({**dict(zip(["point", *axes], key, strict=True)), **r, **times})
+    return pd.DataFrame(rows)
+
+
 def sweep_lines(frame: pd.DataFrame, axes: Sequence[str]) -> list[str]:
     """One line per grid point of a sweep's result table: its axes' values, the converged
-    fraction with its 95 % Wilson interval, and the median convergence time of the
-    converged runs (the headline of every sweep)."""
-    if "converged" not in frame or "t_converged_s" not in frame:
+    fraction with its 95 % Wilson interval, and the median (quartiles) convergence time of
+    the converged runs (the headline of every sweep)."""
+    table = sweep_summary(frame, axes)
+    if table.empty:
         return []
     axes = [a for a in axes if a in frame]
-    table = rate_table(frame, ["point", *axes])
+    col = next(c for c in TIME_COLUMNS if f"{c}_median" in table)
+    unit = " s" if col == "t_converged_s" else " updates"
     out = []
     for _, r in table.iterrows():
         where = ", ".join(f"{a}={_show(r[a])}" for a in axes) or "the scenario"
-        t = f"median {r.t_median_s:g} s" if r.converged else "no time"
+        t = (f"median {r[col + '_median']:g}{unit} (IQR {r[col + '_q1']:g}-"
+             f"{r[col + '_q3']:g})" if r.converged else "no run converged")
         out.append(f"  point {int(r.point)} ({where}): converged {format_rate(r)}, {t} "
                    "(converged runs)")
     return out
@@ -105,5 +133,5 @@ def _show(value) -> str:
 
 def format_rate(row: Mapping) -> str:
     """``'98 / 100 (0.930-0.994)'``: converged / runs and the 95 % Wilson interval."""
-    return (f"{row['converged']} / {row['runs']} "
+    return (f"{int(row['converged'])} / {int(row['runs'])} "
             f"({row['rate_lo']:.3f}-{row['rate_hi']:.3f})")

@@ -363,6 +363,17 @@ def _result_row(sweep: Sweep, point: Point, row: dict) -> dict:
     return out
 
 
+def _write_summary(root, frame: pd.DataFrame, axes: list[str]) -> None:
+    """``summary.csv``: per grid point the converged fraction with its 95 % Wilson interval
+    beside the median and quartiles of the convergence time of the converged runs."""
+    from missionsim import io
+    from missionsim.analysis.convergence import sweep_summary
+
+    table = sweep_summary(frame, axes)
+    if not table.empty:
+        io.write_csv(root / "summary.csv", table)
+
+
 def run_sweep(sweep: Sweep, out: str | os.PathLike, executor=None, *,
               chunk_size: int | None = None, formats: tuple[str, ...] = FORMATS,
               quiet: bool = True, on_chunk=None, extra_meta: dict | None = None
@@ -402,6 +413,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, executor=None, *,
         if missing:  # pragma: no cover - every chunk either stored or raised
             raise SweepError(f"{out}: {missing} runs missing after the sweep")
         store.write_results(frame, formats)
+        _write_summary(store.root, frame, [a.path for a in sweep.assignments])
         from missionsim import io
         io.write_json(store.root / "sweep.json", {**sweep.meta(), **(extra_meta or {}),
                                                   "status": "complete"})

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
+from missionsim.analysis.convergence import wilson
 from missionsim.pointmass import RunSpec, simulate
 from missionsim.reproduce.thesis_data import robustness_cells, tables
 from missionsim.scenario import ErrorSpec, Scenario
@@ -154,6 +155,11 @@ def run_cells(cells: list[dict], runs: int, *, reading: Reading = Reading(),
                         "ratio_to_straight": mean / float(straight[k].mean())
                         if straight[k].mean() else float("nan")})
     frame = pd.DataFrame(out, columns=COLUMNS)
+    ok = frame.runs - frame.unconverged  # the converged fraction beside every mean
+    frame["converged_frac"] = ok / frame.runs
+    bounds = [wilson(int(k), int(n)) for k, n in zip(ok, frame.runs, strict=True)]
+    frame["converged_lo"] = [b[0] for b in bounds]
+    frame["converged_hi"] = [b[1] for b in bounds]
     order = {(c["table"], c["noise_pct"], c["position_m"], c["heading_deg"]): c["index"]
              for c in cells}
     frame["_o"] = [order[(r.table, r.noise_pct, r.position_m, r.heading_deg)]

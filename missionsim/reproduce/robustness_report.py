@@ -102,7 +102,23 @@ def table_markdown(table: str, spec: dict, frames: list[dict]) -> str:
             cells = [cell(_levels(fixed, rows["axis"], rv, cols["axis"], cv))
                      for cv in cols["values"]]
             lines.append(f"| {rv:g} | " + " | ".join(cells) + " |")
+    names = ["default", "other", "thesis's method, default", "thesis's method, other"]
+    lines += ["", "Converged runs over this table's cells (95 % Wilson): "
+              + "; ".join(f"{name} {converged_text(f.values())}"
+                          for name, f in zip(names, frames, strict=False)) + "."]
     return "\n".join(lines) + "\n"
+
+
+def converged_text(rows) -> str:
+    """``'k / n (lo-hi)'``: the converged runs of the cells ``rows`` (each with ``runs`` and
+    ``unconverged``) and their 95 % Wilson interval; failed runs are counted, not dropped."""
+    from missionsim.analysis.convergence import format_rate, wilson
+
+    rows = list(rows)
+    n = int(sum(r["runs"] for r in rows))
+    k = n - int(sum(r["unconverged"] for r in rows))
+    lo, hi = wilson(k, n)
+    return format_rate({"converged": k, "runs": n, "rate_lo": lo, "rate_hi": hi})
 
 
 def _reading(args) -> Reading:
@@ -173,7 +189,9 @@ def summary(res: dict, methods: list[tuple[str, str, str]]) -> list[str]:
 
     lines += [f"| cells within {BAND[0]}-{BAND[1]}x of the thesis " + both(band),
               "| ratio to the thesis " + both(spread),
-              "| unconverged runs " + both(lambda f: str(int(f["unconverged"].sum()))), ""]
+              "| unconverged runs " + both(lambda f: str(int(f["unconverged"].sum()))),
+              "| converged runs (95 % Wilson) "
+              + both(lambda f: converged_text(f.to_dict("records"))), ""]
     lines += [f"Against the bounds, cells with position error <= 1 m: how many have a mean "
               f"within {LIMIT}x of the bound (max, median ratio there; max over all 244 "
               "cells). The perfect-information bound (`lower_bound`) is a team that knows "
