@@ -12,7 +12,7 @@ SRC = (0.0, 0.0, -6.0)
 
 def log(rows):
     cols = ["t", "vehicle", "event", "true_x", "true_y", "true_z", "update", "status",
-            "age_mean_s"]
+            "age_mean_s", "phase"]
     return pd.DataFrame([{c: r.get(c, math.nan) for c in cols} for r in rows])
 
 
@@ -80,6 +80,16 @@ def test_pinned_needs_the_last_ten_steps_clipped():
     assert classify(nine).cause == "slow"
 
 
+def test_a_reacquisition_among_the_last_steps_is_not_pinned():
+    left = switched() + updates(0, 30, clipped=range(21, 31)) + fixes(0, [(25, 25, 0)] * 31)
+    # the vehicle gave up at its 25th update (t = 2 + 7 * 25) and came back to the wall
+    left.append(dict(t=2.0 + 7 * 25, vehicle=0, event="phase_switch", phase="reacquire"))
+    assert pinned_vehicles(log(left)) == []
+    before = left[:-1] + [dict(t=2.0 + 7 * 20, vehicle=0, event="phase_switch",
+                               phase="reacquire")]
+    assert pinned_vehicles(log(before)) == [0]  # it left before the last ten steps
+
+
 def test_walking_away_from_the_best_approach():
     path = [(20 - k, 0, -6) for k in range(15)] + [(5 + 2 * k, 0, -6) for k in range(10)]
     e = classify(switched() + updates(0, 24) + fixes(0, path))
@@ -94,13 +104,20 @@ def test_stale_and_degenerate_fits_are_causes_before_their_symptoms():
     assert e.cause == "stale_fit" and set(e.flags) >= {"walking_away", "pinned", "stale_fit"}
     bad = switched() + updates(0, 24, age=500.0, status=4) + fixes(0, path)
     assert classify(bad).cause == "degenerate_fit"
+    sub = switched() + updates(0, 24, age=500.0, status=5) + fixes(0, path)
+    assert classify(sub).cause == "stale_fit"  # a subspace fit is well posed
 
 
 def test_cause_table_counts_every_run():
-    runs = pd.DataFrame({"converged": [True, False, False], "cause": ["", "pinned", "slow"]})
+    runs = pd.DataFrame({"converged": [True, False, False], "cause": ["", "pinned", "slow"],
+                         "pinned_vehicles": [0, 2, 0], "point": [0, 1, 1]})
     t = cause_table(runs).iloc[0]
     assert t.runs == 3 and t.converged == 1 and t.pinned == 1 and t.slow == 1
+    assert t.pinned_runs == 1
     assert sum(int(t[c]) for c in CAUSES) == 2
+    per_point = cause_table(runs, ["point"])
+    assert per_point.point.tolist() == [0, 1] and per_point.runs.tolist() == [1, 2]
+    assert per_point.converged.tolist() == [1, 0] and per_point.pinned_runs.tolist() == [0, 1]
 
 
 def test_a_run_folder_is_classified_like_a_sweep_row(tmp_path, capsys):

@@ -89,7 +89,8 @@ def test_optdata_time_to_live_drops_by_the_measured_time():
 
 
 # -- the failures the classifier found, and their fix -----------------------------------
-IMPROVED = {"mission.recovery.progress_cycles": 15}
+DETECTOR = {"mission.recovery.progress_cycles": 15}
+IMPROVED = {**DETECTOR, "mission.recovery.subspace_fit": True}
 
 
 def mission(path, run, max_time_s, **overrides):
@@ -107,6 +108,24 @@ def mission(path, run, max_time_s, **overrides):
 def test_regression_runs_converge_with_the_improved_rules(path, run, bound_s):
     thesis = mission(path, run, bound_s, **{"mission.recovery.progress_cycles": None})
     assert not thesis["converged"]  # the thesis's rules: the failure this test is about
-    fixed = mission(path, run, bound_s, **IMPROVED)
+    fixed = mission(path, run, bound_s, **DETECTOR)  # the detector alone fixes it ...
     assert fixed["converged"] and fixed["t_converged_s"] <= bound_s
     assert fixed["reacquisitions"] >= 1
+    best = mission(path, run, bound_s, **IMPROVED)  # ... and so do the bundled rules
+    assert best["converged"] and best["t_converged_s"] <= bound_s
+
+
+def test_never_cooperative_coplanar_lanes_converge_with_the_subspace_fit():
+    """The latency base on the ideal channel, run 1: exact navigation, each vehicle's lanes
+    at its own depth, so the 20 best readings lie on two lanes at two depths, in one
+    plane: the isotropic fit's condition estimate is ~3e16, no vehicle ever switches
+    (thesis's rules and the detector alike). On the span of the readings the fit is well
+    posed; the step parallel to it plus the excitation converges."""
+    path, ideal = "scenarios/protocols/latency_base.yaml", {
+        "mission.comms.protocol.kind": "ideal"}
+    before = mission(path, 1, 600.0, **ideal, **{"mission.recovery.subspace_fit": False})
+    assert not before["converged"] and before["cooperative_vehicles"] == 0
+    assert before["updates"] == 0
+    fixed = mission(path, 1, 600.0, **ideal, **{"mission.recovery.subspace_fit": True})
+    assert fixed["converged"] and fixed["t_converged_s"] <= 400.0
+    assert fixed["cooperative_vehicles"] == fixed["team_size"]

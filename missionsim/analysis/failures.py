@@ -10,13 +10,17 @@ The true positions on the ``fix`` rows are the analyst's view, never a vehicle's
 Evidence (:class:`Evidence`), computed per run:
 
 - ``pinned_vehicles``: alive vehicles whose last ``PINNED_STEPS`` (10) updates were all
-  clipped at the water box (``step_clipped`` rows with those update numbers);
+  clipped at the water box (``step_clipped`` rows with those update numbers) with no
+  re-acquisition among them (a ``phase_switch`` to ``reacquire`` at or after the first of
+  them means the vehicle left the wall: its last steps did not all push into it);
 - ``end_distance_m`` / ``best_distance_m``: the farthest alive vehicle's true distance from
   the source at the last fix, and the smallest such team distance over the run;
 - ``end_age_s``: the mean ``age_mean_s`` of the last ``TAIL`` (10 %) of updates (how old
   the readings were that the last steps were fitted on);
 - ``fit_failed_share``: the share of the last updates whose fit was not well posed
-  (status other than ok: too few, ill-conditioned, or a fallback step);
+  (status other than ok or subspace: too few, ill-conditioned, or a fallback step; a fit
+  well posed on the span of its readings, ``mission.recovery.subspace_fit``, is not a
+  failed one);
 - ``delivery_ratio``: receptions / (broadcasts x (team size - 1)), from the summary's
   channel counters (or, without them, from the ``broadcast_start`` / ``reception`` rows);
 - ``never_cooperative``: alive vehicles that never switched to the cooperative phase.
@@ -65,7 +69,9 @@ STALE_CYCLES = 20.0
 #: summary's ``broadcasts`` and ``receptions``)
 EVENTS = ("fix", "update", "step_clipped", "phase_switch", "failure")
 COLUMNS = ("point", "run", "t", "vehicle", "event", "true_x", "true_y", "true_z", "update",
-           "status", "age_mean_s")
+           "status", "age_mean_s", "phase")
+#: update statuses whose fit was well posed (``search.quadfit``: OK and SUBSPACE)
+WELL_POSED = (0, 5)
 
 
 @dataclass(frozen=True)
@@ -86,17 +92,24 @@ class Evidence:
 
 
 def pinned_vehicles(events: pd.DataFrame, steps: int = PINNED_STEPS) -> list[int]:
-    """Alive vehicles whose last ``steps`` updates were all clipped at the water box."""
+    """Alive vehicles whose last ``steps`` updates were all clipped at the water box, with
+    no re-acquisition since the first of them."""
     upd = events[events.event == "update"]
     clipped = events[events.event == "step_clipped"]
     failed = set(events.loc[events.event == "failure", "vehicle"].astype(int))
+    switch = events[events.event == "phase_switch"]
+    if "phase" in switch.columns:
+        left = switch[switch.phase.astype(str) == "reacquire"]
+    else:
+        left = switch.iloc[:0]
     out = []
     for vid, rows in upd.groupby("vehicle"):
         if int(vid) in failed or len(rows) < steps:
             continue
-        last = set(rows["update"].astype(int).nlargest(steps))
+        tail = rows.nlargest(steps, "update")
+        last = set(tail["update"].astype(int))
         hit = set(clipped.loc[clipped.vehicle == vid, "update"].astype(int))
-        if last <= hit:
+        if last <= hit and not (left.loc[left.vehicle == vid, "t"] >= tail.t.min()).any():
             out.append(int(vid))
     return out
 
@@ -123,7 +136,7 @@ def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: flo
     upd = events[events.event == "update"]
     tail = upd[upd.t >= upd.t.max() - TAIL * (upd.t.max() - upd.t.min())] if len(upd) else upd
     end_age = float(tail.age_mean_s.mean()) if len(tail) else math.nan
-    fit_failed = float((tail.status != 0).mean()) if len(tail) else math.nan
+    fit_failed = float((~tail.status.isin(WELL_POSED)).mean()) if len(tail) else math.nan
     switched = set(events.loc[events.event == "phase_switch", "vehicle"].astype(int))
     never_coop = len(set(range(n)) - failed - switched)
     broadcasts = summary.get("broadcasts")
@@ -220,12 +233,33 @@ def classify_folder(folder: str | Path, scenario) -> pd.DataFrame:
                           "never_cooperative": e.never_cooperative}])
 
 
-def cause_table(classified: pd.DataFrame) -> pd.DataFrame:
-    """Counts of each cause (columns ``CAUSES`` that occur) and of converged runs."""
+def cause_table(classified: pd.DataFrame, by: list[str] | None = None) -> pd.DataFrame:
+    """Counts of each cause (columns ``CAUSES``) and of converged runs, with the runs
+    that ended pinned (``pinned_runs``); one row, or one per group of the columns ``by``
+    (e.g. a sweep's grid point)."""
+    if by:
+        parts = [cause_table(g).assign(**dict(zip(by, key if isinstance(key, tuple)
+                                                  else (key,), strict=True)))
+                 for key, g in classified.groupby(list(by), sort=True, dropna=False)]
+        table = pd.concat(parts, ignore_index=True)
+        return table[list(by) + [c for c in table.columns if c not in by]]
     counts = classified.loc[~classified.converged, "cause"].value_counts()
-    row = {"runs": len(classified), "converged": int(classified.converged.sum())}
+    row = {"runs": len(classified), "converged": int(classified.converged.sum()),
+           "pinned_runs": int((classified.get("pinned_vehicles", pd.Series(dtype=int))
+                                > 0).sum())}
     row.update({c: int(counts.get(c, 0)) for c in CAUSES})
     return pd.DataFrame([row])
+
+
+def grid_columns(folder: str | Path) -> pd.DataFrame:
+    """A sweep folder's ``point`` with the values of its grid keys (empty for a run)."""
+    path = Path(folder) / "results.parquet"
+    if not path.exists():
+        return pd.DataFrame()
+    res = pd.read_parquet(path)
+    cols = list(res.columns)
+    keys = cols[cols.index("point") + 1: cols.index("run")] if "run" in cols else []
+    return res[["point"] + keys].drop_duplicates("point")
 
 
 def _as_list(v) -> list:
@@ -243,7 +277,8 @@ def _isnan(v) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m missionsim.analysis.failures SCENARIO DIR [SCENARIO DIR ...]``: the cause
-    table of each sweep (run with ``--events``) or run folder, one line per folder."""
+    table of each sweep (run with ``--events``) or run folder: one line per folder, or per
+    grid point of a sweep over some keys."""
     import sys
 
     from missionsim.scenario import load
@@ -256,10 +291,16 @@ def main(argv: list[str] | None = None) -> int:
     tables = []
     for sc, folder in zip(args[::2], args[1::2], strict=True):
         try:
-            t = cause_table(classify_folder(folder, load(sc)))
+            classified = classify_folder(folder, load(sc))
+            grid = grid_columns(folder)
         except FileNotFoundError as exc:
             print(f"failures: {exc}", file=sys.stderr)
             return 2
+        if len(grid.columns) > 1:  # one row per grid point, with its values
+            classified = classified.merge(grid, on="point")
+            t = cause_table(classified, list(grid.columns))
+        else:
+            t = cause_table(classified)
         t.insert(0, "sweep", folder)
         tables.append(t)
     print(pd.concat(tables, ignore_index=True).to_string(index=False))

@@ -84,6 +84,15 @@ class RecoverySpec(Spec):
     spiral_spacing_m: float | None = Field(
         None, gt=0, le=1e6, description="leg spacing of the expanding square (m); null = "
         "mission.exhaustive.spacing_m")
+    subspace_fit: bool = Field(
+        False, description="where the fit of Optdata is not well posed, fit it on the span "
+        "its readings determine (missionsim.search.subspace) and step parallel to it; the "
+        "phase switch then needs a well-posed fit on a span of dimension >= dims - 1")
+    excitation_m: float | None = Field(
+        None, ge=0, le=1e6, description="subspace_fit: the step also moves this far along "
+        "the least observable direction, in the pattern +e, -2e, +e (three levels, so "
+        "the vehicle's own readings make it observable); null = search.max_step_m / 4, "
+        "0 = none")
 
 
 class Progress:

@@ -8,6 +8,7 @@ import numpy as np
 import simpy
 
 from missionsim.search.cooperative import newton_step
+from missionsim.search.subspace import subspace_steps
 
 if TYPE_CHECKING:
     from missionsim.mission.context import MissionContext
@@ -18,7 +19,9 @@ class UpdateBatch:
 
     Every cooperative vehicle asks at its fix; all fixes of a cycle share one instant, so
     the team's updates are one batched fit (B = vehicles updating). Each vehicle fits its
-    own Optdata about its own believed position: batching changes no result.
+    own Optdata about its own believed position: batching changes no result. With
+    ``mission.recovery.subspace_fit`` the fits that are not well posed are made on the span
+    their readings determine (``missionsim.search.subspace``).
     """
 
     def __init__(self, ctx: MissionContext):
@@ -26,7 +29,9 @@ class UpdateBatch:
         self._waiting: list[tuple] = []
 
     def request(self, vehicle, center: np.ndarray) -> simpy.Event:
-        """An event whose value is ``(step, status, cond, reading_times)`` for ``vehicle``."""
+        """An event whose value is ``(step, status, cond, reading_times, unobserved)`` for
+        ``vehicle`` (``unobserved``: the least observable unit direction of a subspace fit,
+        or None)."""
         ev = self.ctx.env.event()
         if not self._waiting:
             solve = self.ctx.env.timeout(0.0)
@@ -45,6 +50,14 @@ class UpdateBatch:
         for b, (p, v, _) in enumerate(inputs):
             pts[b, : len(v)], vals[b, : len(v)], mask[b, : len(v)] = p, v, True
         centers = np.array([c for _, c, _ in waiting])
-        res = newton_step(pts, vals, centers, self.ctx.search, mask)
+        if self.ctx.mission.recovery.subspace_fit:
+            res = subspace_steps(pts, vals, centers, self.ctx.search, mask)
+            dims_used = res.rank
+        else:
+            res = newton_step(pts, vals, centers, self.ctx.search, mask)
+            dims_used = None
         for b, (_, _, ev) in enumerate(waiting):
-            ev.succeed((res.step[b], int(res.status[b]), float(res.cond[b]), inputs[b][2]))
+            unobserved = (res.unobserved[b] if dims_used is not None and dims_used[b] < dims
+                          else None)
+            ev.succeed((res.step[b], int(res.status[b]), float(res.cond[b]), inputs[b][2],
+                        unobserved))

@@ -54,8 +54,9 @@ from missionsim.memory import Mylightdata, Optdata, Scratch
 from missionsim.mission.manoeuvre import clip_target, plan_step
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import Progress, expanding_square
-from missionsim.search.cooperative import OK, n_coefficients, well_posed
+from missionsim.search.cooperative import OK, SUBSPACE, n_coefficients, well_posed
 from missionsim.search.exhaustive import TrackFollower
+from missionsim.search.subspace import subspace_well_posed
 from missionsim.vehicle.params import RANGER
 from missionsim.vehicle.propulsion import leg_energy_j
 
@@ -90,6 +91,7 @@ class Vehicle:
         self.ttl_s = mem.ttl_s
         self.progress = Progress(ctx.mission.recovery, ctx.search.max_step_m)
         self._window_best = math.inf
+        self._excited = 0  # excitation steps taken (mission.recovery.excitation_m)
         self.rng_sensor = rngs["sensor"]
         self.rng_position = rngs["position"]
         self.rng_heading = rngs["heading"]
@@ -251,7 +253,25 @@ class Vehicle:
         """Optdata's (points, values, sample times) for the update batch."""
         return self.optdata.points_values(self.dims)
 
-    def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times) -> None:
+    def _excite(self, stp: list[float], unobserved: np.ndarray) -> list[float]:
+        """The step plus the excitation along the least observable direction
+        (``mission.recovery.excitation_m``): +e, -2e, +e, ... so that the vehicle's own
+        readings lie at three levels along it. The step parallel to the span is shortened
+        so the whole stays within ``search.max_step_m``."""
+        cap = self.ctx.search.max_step_m
+        e = self.ctx.mission.recovery.excitation_m
+        e = 0.25 * cap if e is None else e
+        if e <= 0.0:
+            return stp
+        along = min((1.0, -2.0, 1.0)[self._excited % 3] * e, cap)
+        self._excited += 1
+        room = math.sqrt(max(cap * cap - along * along, 0.0))
+        norm = math.sqrt(sum(c * c for c in stp))
+        scale = room / norm if norm > room else 1.0
+        return [c * scale + along * n for c, n in zip(stp, unobserved.tolist(), strict=True)]
+
+    def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times,
+                            unobserved=None) -> None:
         ctx = self.ctx
         # NOTE (speed): the 3-vectors of one update as plain floats (the same IEEE
         # arithmetic as the numpy elementwise operations); the age reductions once, shared
@@ -264,10 +284,12 @@ class Vehicle:
             age_mean = age_max = math.nan
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
-        refused = rec_spec.refuse_ill_posed and status != OK
+        refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
         if refused:
             stp = [0.0] * len(stp)
-        elif rec_spec.trust_radius:
+        elif unobserved is not None:
+            stp = self._excite(stp, unobserved)
+        if not refused and rec_spec.trust_radius:
             norm = math.sqrt(sum(c * c for c in stp))
             r = self.progress.radius_m
             if norm > r:
@@ -534,7 +556,10 @@ class Vehicle:
         for b, (_, _, p) in enumerate(checks):
             pts[b, : len(p)] = p
             mask[b, : len(p)] = True
-        ok = well_posed(pts, mask, self.ctx.search)
+        if self.ctx.mission.recovery.subspace_fit:
+            ok = subspace_well_posed(pts, mask, self.ctx.search, max(1, self.dims - 1))
+        else:
+            ok = well_posed(pts, mask, self.ctx.search)
         if not ok.any():
             return
         b = int(np.argmax(ok))

@@ -45,6 +45,7 @@ from missionsim.search.quadfit import (  # noqa: F401
     ILL_CONDITIONED,
     OK,
     STATUS_NAMES,
+    SUBSPACE,
     TOO_FEW,
     Fit,
     RunningFit,

@@ -32,8 +32,12 @@ FALLBACK_GRADIENT = 3  # quadratic ill-posed, moved down a linear fit's gradient
 FALLBACK_MIN_NORM = 4  # quadratic ill-posed, stepped on the minimum-norm fit
 
 
+SUBSPACE = 5  # full fit ill-posed; well posed on the span of the readings (search.subspace)
+
+
 STATUS_NAMES = {OK: "ok", TOO_FEW: "too_few", ILL_CONDITIONED: "ill_conditioned",
-                FALLBACK_GRADIENT: "fallback_gradient", FALLBACK_MIN_NORM: "fallback_min_norm"}
+                FALLBACK_GRADIENT: "fallback_gradient", FALLBACK_MIN_NORM: "fallback_min_norm",
+                SUBSPACE: "subspace"}
 
 
 def n_coefficients(dims: int, model: str = "full") -> int:
