@@ -52,6 +52,7 @@ from missionsim import io  # noqa: E402
 from missionsim import scenario as sc  # noqa: E402
 from missionsim.analysis.convergence import format_rate, paired_medians, rate_row  # noqa: E402
 from missionsim.batch import rate_store  # noqa: E402
+from missionsim.mission.recovery import IMPROVED_RULES  # noqa: E402
 
 DEFAULT = ("protocols/latency_base.yaml", "ocean/pinger_search.yaml",
            "drop/pool_drop_zone.yaml", "drop/pool_drop_zone_40.yaml",
@@ -60,7 +61,7 @@ DEFAULT = ("protocols/latency_base.yaml", "ocean/pinger_search.yaml",
            "protocols/pool_aloha.yaml", "protocols/pool_event_triggered.yaml",
            "protocols/pool_ideal.yaml")
 #: the rules the thesis pool's file does not select (its file keeps the thesis's)
-IMPROVED = {"mission.recovery.progress_cycles": 15}
+IMPROVED = dict(IMPROVED_RULES)
 #: the thesis's rules: re-acquisition and time to live at their (thesis) defaults
 THESIS = {"mission.recovery": {}, "mission.memory.ttl_s": None}
 TARGET_RATE = 0.99

@@ -11,6 +11,7 @@ import pytest
 
 from missionsim import scenario as sc
 from missionsim.batch.runner import run_one
+from missionsim.mission.recovery import IMPROVED_RULES
 
 ROOT = Path(__file__).resolve().parents[1] / "scenarios"
 ALL = sorted(ROOT.glob("**/*.yaml"))
@@ -43,7 +44,7 @@ def test_protocol_scenarios_differ_from_the_thesis_pool_only_in_the_protocol():
     """... and in the re-acquisition rules, which the thesis pool leaves off."""
     for kind in PROTOCOLS[1:]:
         base = sc.load(ROOT / "thesis/pool_light_round_robin.yaml",
-                       {"mission.recovery.progress_cycles": 15}).model_dump()
+                       IMPROVED_RULES).model_dump()
         assert base["mission"]["comms"]["protocol"]["kind"] == "round_robin"
         other = sc.load(ROOT / f"protocols/pool_{kind}.yaml").model_dump()
         assert other["mission"]["comms"]["protocol"]["kind"] == kind

@@ -11,7 +11,7 @@ from missionsim import scenario as scenarios
 from missionsim.log import Recorder
 from missionsim.memory import Optdata
 from missionsim.mission import simulate_mission
-from missionsim.mission.recovery import Progress, RecoverySpec, expanding_square
+from missionsim.mission.recovery import IMPROVED_RULES, Progress, RecoverySpec, expanding_square
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -90,7 +90,7 @@ def test_optdata_time_to_live_drops_by_the_measured_time():
 
 # -- the failures the classifier found, and their fix -----------------------------------
 DETECTOR = {"mission.recovery.progress_cycles": 15}
-IMPROVED = {**DETECTOR, "mission.recovery.subspace_fit": True}
+IMPROVED = IMPROVED_RULES
 
 
 def mission(path, run, max_time_s, **overrides):

@@ -58,6 +58,9 @@ from pydantic import Field
 from missionsim.spec import Spec
 
 MIN_RADIUS_FRACTION = 1.0 / 16.0
+#: the improved rules of the bundled pool scenarios, as ``--set`` overrides: what to add to a
+#: scenario that keeps the thesis's rules (``scenarios/thesis/*``) to compare like with like
+IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.subspace_fit": True}
 
 
 class RecoverySpec(Spec):
