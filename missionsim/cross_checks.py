@@ -88,6 +88,13 @@ def _lanes(s) -> Iterator[FieldError]:
     high = ex.high_m or s.pool.high_m[:2]
     cross = 1 if ex.lane_axis == "x" else 0
     lanes = (high[cross] - low[cross]) / ex.spacing_m
+    if ex.lanes_per_vehicle is not None:
+        lanes = ex.lanes_per_vehicle * s.team.size
+        if lanes > MAX_LANES:
+            yield FieldError(("mission", "exhaustive", "lanes_per_vehicle"),
+                             f"{ex.lanes_per_vehicle} lanes x {s.team.size} vehicles = "
+                             f"{lanes:,} lanes; at most {MAX_LANES:,}")
+        return
     if lanes > MAX_LANES:
         yield FieldError(("mission", "exhaustive", "spacing_m"),
                          f"{lanes:,.0f} lanes {ex.spacing_m:g} m apart across the "

@@ -126,3 +126,28 @@ def test_single_lane_is_swum_to_its_far_end_before_turning_back():
     assert xs[turn] > 25.0 - 7.0            # reached the east end (turn cut by < one leg)
     assert all(np.diff(xs[: turn + 1]) > 0)  # eastward all the way out
     assert min(xs[turn:]) < xs[turn] - 30.0  # and then back west
+
+
+@pytest.mark.parametrize("team", [4, 10, 16])
+def test_same_coverage_gives_every_vehicle_the_same_lanes_at_any_team_size(team):
+    from missionsim.search.exhaustive import lane_spacing_m, lawnmower_lanes
+
+    spec = ExhaustiveSpec(lanes_per_vehicle=2, lane_axis="x", spacing_m=2.5)
+    spacing = lane_spacing_m(spec, team, LOW[1], HIGH[1])
+    assert spacing == pytest.approx(50.0 / (2 * team))
+    lanes = lane_offsets(LOW[1], HIGH[1], spacing)
+    assert len(lanes) == 2 * team
+    assert [len(vehicle_lanes(i, team, len(lanes))) for i in range(team)] == [2] * team
+    # one pass of a vehicle's own lanes: two 50 m lanes and one shift of N spacings
+    # (the width over 2), the same length whatever the team size
+    start = np.array([-25.0, lanes[0], -5.0])
+    first = list(zip(range(2), lawnmower_lanes(start, 0, team, spec, LOW, HIGH), strict=False))
+    pts = np.vstack([start[None, :]] + [p for _, p in first])
+    length = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+    assert length == pytest.approx(100.0 + 25.0)
+
+
+def test_lanes_per_vehicle_none_keeps_the_spacing():
+    from missionsim.search.exhaustive import lane_spacing_m
+
+    assert lane_spacing_m(ExhaustiveSpec(spacing_m=2.5), 40, -25.0, 25.0) == 2.5

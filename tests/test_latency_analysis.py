@@ -82,5 +82,70 @@ def test_study_grids_sweep_the_four_axes_over_every_protocol():
     assert [s.split("=", 1)[0] for s in sets] == [
         "mission.comms.protocol", "team.size", "mission.comms.channel.bitrate_bps",
         "mission.comms.channel.loss.probability"]
-    assert runs >= 3 and set(GRIDS["default"][0]) == set(PROTOCOLS)
-    assert min(GRIDS["full"][1]) == 4 and max(GRIDS["full"][1]) == 40
+    assert runs >= 3 and set(GRIDS["default"].protocols) == set(PROTOCOLS)
+    assert min(GRIDS["full"].team_sizes) == 4 and max(GRIDS["full"].team_sizes) == 40
+
+
+def test_named_grids_fix_their_settings_and_the_scale_grid_has_5000_runs():
+    from missionsim.studies.latency import _sweeps
+
+    team = grid_sets("team")[0]
+    assert "mission.exhaustive.lanes_per_vehicle=2" in team
+    g = GRIDS["scale"]
+    ideal_points = len(g.team_sizes)
+    other_points = (len(g.protocols) - 1) * len(g.team_sizes) * len(g.bitrates_bps) * \
+        len(g.losses)
+    assert (ideal_points + other_points) * g.runs >= 5000 and g.runs >= 20
+    subs = _sweeps("scale")
+    # the ideal sub-sweep drops the bit-rate and loss axes but keeps the fixed settings
+    assert [s.split("=")[0] for s in subs["ideal"]] == [
+        "mission.exhaustive.lanes_per_vehicle", "stop.max_time_s",
+        "mission.comms.protocol", "team.size"]
+    assert "mission.comms.channel.reception=sinr" in grid_sets("ocean")[0]
+    assert GRIDS["ocean"].scenario.name == "pinger_search.yaml"
+
+
+def _censored_frame():
+    """Two protocols, 20 paired runs each; round robin loses 5 runs at the 2,400 s limit."""
+    rng = np.random.default_rng(3)
+    rows = []
+    for kind, base, lost in (("ideal", 200.0, 0), ("round_robin", 400.0, 5)):
+        for run in range(20):
+            conv = run >= lost
+            t = base + rng.normal(0, 20)
+            rows.append({"protocol": kind, "team_size": 10, "bitrate_bps": 80.0, "loss": 0.0,
+                         "run": run, "converged": conv, "t_converged_s": t if conv else np.nan,
+                         "t_end_s": t if conv else 2400.0, "t_first_detection_s": 50.0,
+                         "t_all_cooperative_s": 80.0, "bytes_on_air": 640,
+                         "info_age_mean_s": base / 5, "modem_energy_j": 3 * base + run,
+                         "propulsion_energy_j": 10.0 * base})
+    return la.tidy(pd.DataFrame(rows))
+
+
+def test_summary_counts_non_converged_runs_in_the_censored_median_and_its_interval():
+    table = la.summary_table(_censored_frame())
+    rr = table[table.protocol == "round_robin"].iloc[0]
+    assert rr.converged_frac == 0.75 and rr.converged_lo < 0.75 < rr.converged_hi
+    # 5 of 20 at 2,400 s: the censored median is the mean of ranks 10 and 11 of all 20,
+    # above the median of the 15 converged runs
+    t = _censored_frame().query("protocol == 'round_robin'")
+    every = np.sort(np.where(t.converged, t.t_converged_s, 2400.0))
+    assert rr.t_censored_median_s == pytest.approx((every[9] + every[10]) / 2)
+    assert rr.t_censored_median_s > rr.t_converged_s_median
+    assert rr.t_censored_lo_s <= rr.t_censored_median_s <= rr.t_censored_hi_s
+    # energy: modem + propulsion per run, with an interval on the median
+    assert rr.energy_j_median == pytest.approx(3 * 400 + 9.5 + 4000.0)
+    assert rr.energy_j_lo <= rr.energy_j_median <= rr.energy_j_hi
+    ideal = table[table.protocol == "ideal"].iloc[0]
+    assert ideal.t_search_to_converged_s_median == pytest.approx(
+        ideal.t_converged_s_median - 50.0)
+
+
+def test_age_panels_and_energy_figure_are_written(tmp_path):
+    frame = _censored_frame()
+    ref = pd.Series({"age_mean_s": 60.0, "intercept_s": 100.0, "slope_s_per_s": 2.0,
+                     "slope_ci_low": 1.5, "slope_ci_high": 2.5})
+    paths = la.write_report_tables(frame, tmp_path, reference=ref)
+    for name in ("age_panels", "energy_time"):
+        data = paths[name].read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

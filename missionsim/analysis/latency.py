@@ -15,6 +15,16 @@ mission's row (``t_first_detection_s``, ``t_all_cooperative_s``, ``t_converged_s
   channel's at the same (team size, bit rate, loss): the delay a protocol costs.
 - :func:`plot_latency`: convergence time against team size per protocol (median line,
   IQR band), bytes on air and information age (bytes on a log axis); one PNG written atomically.
+- :func:`plot_age_panels`: one panel per protocol, information age on the x-axis and the
+  median convergence time (non-converged runs at their time limit, ``analysis.censored``)
+  with its bootstrap 95 % interval on the y-axis, one point per grid setting, with the
+  dose-response line of the ideal channel with an injected delay as the reference.
+- :func:`plot_energy_time`: modem and propulsion energy against convergence time, every
+  run and each protocol's median with its bootstrap intervals on both axes.
+
+The summary's censored columns (``t_censored_median_s`` and its ``_lo``/``_hi``) count every
+run; the plain ``t_converged_s_*`` percentiles are over the runs that converged, beside the
+converged fraction and its Wilson interval.
 """
 
 from __future__ import annotations
@@ -26,10 +36,14 @@ import numpy as np
 import pandas as pd
 
 from missionsim import io
+from missionsim.analysis.censored import bootstrap_median_ci, censored_times
 from missionsim.analysis.convergence import wilson
 
 METRICS = ("t_first_detection_s", "t_all_cooperative_s", "t_converged_s", "bytes_on_air",
-           "info_age_mean_s", "modem_energy_j", "modem_tx_energy_j", "propulsion_energy_j")
+           "info_age_mean_s", "modem_energy_j", "modem_tx_energy_j", "propulsion_energy_j",
+           "energy_j", "t_search_to_converged_s")
+#: metrics whose median also gets a bootstrap 95 % interval in the summary
+CI_METRICS = ("energy_j", "modem_energy_j", "propulsion_energy_j", "info_age_mean_s")
 KEYS = ("protocol", "team_size", "bitrate_bps", "loss")
 PROTOCOL_ORDER = ("ideal", "round_robin", "tdma", "event_triggered", "aloha",
                   "slotted_aloha")
@@ -56,20 +70,31 @@ def tidy(frame: pd.DataFrame) -> pd.DataFrame:
     out = frame.rename(columns={k: v for k, v in COLUMNS.items() if k in frame})
     if "protocol" in out:
         out["protocol"] = out["protocol"].map(_protocol_kind)
-    return out.loc[:, ~out.columns.duplicated()]
+    out = out.loc[:, ~out.columns.duplicated()]
+    if {"modem_energy_j", "propulsion_energy_j"} <= set(out):
+        out["energy_j"] = out["modem_energy_j"] + out["propulsion_energy_j"]
+    if {"t_converged_s", "t_first_detection_s"} <= set(out):
+        # the coverage-adjusted time: from the team's first detection to convergence
+        out["t_search_to_converged_s"] = out["t_converged_s"] - out["t_first_detection_s"]
+    return out
 
 
 def _keys(frame: pd.DataFrame, by) -> list[str]:
     return [k for k in (by or KEYS) if k in frame]
 
 
-def summary_table(frame: pd.DataFrame, by=None) -> pd.DataFrame:
+def summary_table(frame: pd.DataFrame, by=None, seed: int = 0) -> pd.DataFrame:
     """Median, 25th and 75th percentile of each metric, fraction converged with its 95 %
-    Wilson interval (``converged_lo``, ``converged_hi``), run count.
+    Wilson interval (``converged_lo``, ``converged_hi``), run count, and the censored
+    median convergence time with its bootstrap 95 % interval.
 
     One row per group of ``by`` (default: the :data:`KEYS` present); metric columns are
     ``<metric>_median``, ``<metric>_q25``, ``<metric>_q75``. NaN times (an event that did
-    not happen) are left out of the percentiles.
+    not happen) are left out of the percentiles. ``t_censored_median_s``,
+    ``t_censored_lo_s``, ``t_censored_hi_s`` count every run (a run that did not converge
+    at its end time, :mod:`missionsim.analysis.censored`), when the frame has ``t_end_s``;
+    each of :data:`CI_METRICS` present gets ``<metric>_lo``/``_hi`` (bootstrap of the
+    median, the resamples seeded by ``seed``).
     """
     keys = _keys(frame, by)
     groups = frame.groupby(keys, sort=True)
@@ -85,7 +110,26 @@ def summary_table(frame: pd.DataFrame, by=None) -> pd.DataFrame:
         parts[f"{m}_q25"] = col.quantile(0.25)
         parts[f"{m}_q75"] = col.quantile(0.75)
     table = pd.DataFrame(parts).reset_index()
-    return _order(table)
+    return _order(_with_intervals(table, frame, keys, seed))
+
+
+def _with_intervals(table: pd.DataFrame, frame: pd.DataFrame, keys, seed: int) -> pd.DataFrame:
+    """The censored median time and the bootstrap intervals of :func:`summary_table`."""
+    rng = np.random.default_rng(seed)
+    cens = frame.assign(_t=censored_times(frame)) if "t_end_s" in frame else None
+    extra = []
+    for _, g in frame.groupby(keys, sort=True):
+        row = {}
+        if cens is not None:
+            t = cens.loc[g.index, "_t"]
+            lo, hi = bootstrap_median_ci(t, rng)
+            row.update(t_censored_median_s=float(t.median()), t_censored_lo_s=lo,
+                       t_censored_hi_s=hi)
+        for m in CI_METRICS:
+            if m in g:
+                row[f"{m}_lo"], row[f"{m}_hi"] = bootstrap_median_ci(g[m], rng)
+        extra.append(row)
+    return pd.concat([table, pd.DataFrame(extra, index=table.index)], axis=1)
 
 
 def ratio_table(table: pd.DataFrame, metric: str = "t_converged_s",
@@ -183,12 +227,19 @@ def _setting(sel: pd.DataFrame) -> tuple[float, float]:
     return b, p
 
 
-def write_report_tables(frame: pd.DataFrame, out_dir: str | Path) -> dict[str, Path]:
-    """Write ``summary.csv``, ``ratios.csv`` and one ``latency_<bps>bps_loss<p>.png``
-    per (bit rate, loss) setting into ``out_dir``; returns the paths by name."""
+def write_report_tables(frame: pd.DataFrame, out_dir: str | Path, reference=None
+                        ) -> dict[str, Path]:
+    """Write ``summary.csv``, ``ratios.csv``, one ``latency_<bps>bps_loss<p>.png`` per
+    (bit rate, loss) setting, ``age_panels.png`` (with the dose-response fit row
+    ``reference``, if given) and ``energy_time.png`` into ``out_dir``; returns the paths
+    by name."""
     out_dir = Path(out_dir)
     table = summary_table(frame)
     paths = {"summary": io.write_csv(out_dir / "summary.csv", table)}
+    if "t_end_s" in frame and "info_age_mean_s" in frame:
+        paths["age_panels"] = plot_age_panels(frame, out_dir / "age_panels.png", reference)
+    if {"t_end_s", "modem_energy_j", "propulsion_energy_j"} <= set(frame):
+        paths["energy_time"] = plot_energy_time(frame, out_dir / "energy_time.png")
     if "ideal" in set(table.get("protocol", [])):
         paths["ratios"] = io.write_csv(out_dir / "ratios.csv", ratio_table(table))
     settings = frame[[k for k in ("bitrate_bps", "loss") if k in frame]].drop_duplicates()
@@ -197,3 +248,113 @@ def write_report_tables(frame: pd.DataFrame, out_dir: str | Path) -> dict[str, P
         name = f"latency_{b:g}bps_loss{p:g}"
         paths[name] = plot_latency(frame, out_dir / f"{name}.png", bitrate_bps=b, loss=p)
     return paths
+
+
+def _settings(rows: pd.DataFrame) -> list[str]:
+    return [k for k in KEYS[1:] if k in rows and rows[k].nunique() > 1]
+
+
+def _reference_line(ax, reference, xs) -> None:
+    """The dose-response fit (a ``fit.csv`` row: intercept, slope and its interval,
+    pivoting at the mean age of its runs) over ``xs``, with the slope's band."""
+    r = reference
+    x0 = float(r["age_mean_s"])
+    y0 = float(r["intercept_s"]) + float(r["slope_s_per_s"]) * x0
+    ax.plot(xs, y0 + float(r["slope_s_per_s"]) * (xs - x0), "k--", lw=1,
+            label=f"ideal + injected delay: {float(r['slope_s_per_s']):.2f} s per s of age")
+    ax.fill_between(xs, y0 + float(r["slope_ci_low"]) * (xs - x0),
+                    y0 + float(r["slope_ci_high"]) * (xs - x0), color="k", alpha=0.08, lw=0)
+
+
+def plot_age_panels(frame: pd.DataFrame, out: str | Path, reference=None,
+                    title: str = "") -> Path:
+    """One panel per protocol: median information age (x) against the censored median
+    convergence time with its bootstrap 95 % interval (y), one point per grid setting
+    (team size, bit rate, loss), labelled with converged / runs.
+
+    ``reference``: a dose-response fit row (``studies.dose_response.fit_table``) drawn in
+    every panel. Written to ``out`` (PNG) atomically.
+    """
+    table = summary_table(frame)
+    protocols = list(dict.fromkeys(table["protocol"]))
+    ncol = min(3, len(protocols))
+    nrow = -(-len(protocols) // ncol)
+    plt = _pyplot()
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5.2 * ncol, 4.3 * nrow), squeeze=False,
+                             sharex=True, sharey=True)
+    ages = table["info_age_mean_s_median"].to_numpy(float)
+    finite = ages[np.isfinite(ages)]
+    xs = np.linspace(0.0, 1.1 * finite.max(), 50) if finite.size else np.array([0.0, 1.0])
+    colours = {n: f"C{i}" for i, n in enumerate(sorted(table.get("team_size", [0]).unique()))}
+    for ax, protocol in zip(axes.flat, protocols, strict=False):
+        rows = table[table["protocol"] == protocol]
+        varied = _settings(rows)
+        for _, r in rows.iterrows():
+            y, lo, hi = r["t_censored_median_s"], r["t_censored_lo_s"], r["t_censored_hi_s"]
+            colour = colours.get(r.get("team_size", 0), "C0")
+            ax.errorbar([r["info_age_mean_s_median"]], [y], yerr=[[y - lo], [hi - y]],
+                        fmt="o", color=colour, capsize=3, ms=5)
+            k, n = int(round(r["converged_frac"] * r["runs"])), int(r["runs"])
+            tag = ", ".join(f"{_short(v)}={r[v]:g}" for v in varied if v != "team_size")
+            ax.annotate(f"{k}/{n}" + (f" {tag}" if tag else ""),
+                        (r["info_age_mean_s_median"], y), fontsize=6,
+                        textcoords="offset points", xytext=(4, -8))
+        if reference is not None:
+            _reference_line(ax, reference, xs)
+        for n, colour in colours.items():
+            if "team_size" in rows and n in set(rows["team_size"]):
+                ax.plot([], [], "o", color=colour, label=f"{n} AUVs")
+        ax.set_title(protocol)
+        ax.set(xlabel="median information age of the readings used (s)",
+               ylabel="median convergence time (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(protocols):]:
+        ax.set_visible(False)
+    fig.suptitle(title or "convergence time against information age (medians with bootstrap "
+                 "95 % CIs; non-converged runs at the time limit; k/n converged)", fontsize=10)
+    fig.tight_layout()
+    return io.write_png(out, fig)
+
+
+def _short(key: str) -> str:
+    return {"bitrate_bps": "bps", "loss": "loss", "team_size": "N"}.get(key, key)
+
+
+def plot_energy_time(frame: pd.DataFrame, out: str | Path, title: str = "") -> Path:
+    """Modem and propulsion energy (J, per run, team total) against convergence time:
+    every run (x: its convergence time, or its time limit with a cross when it did not
+    converge) and each protocol's median over all its runs with bootstrap 95 % intervals
+    on both axes. Written to ``out`` (PNG) atomically."""
+    frame = frame.assign(_t=censored_times(frame))
+    rng = np.random.default_rng(0)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    for ax, metric, label in zip(axes, ("modem_energy_j", "propulsion_energy_j"),
+                                 ("modem energy (J, team)", "propulsion energy (J, team)"),
+                                 strict=True):
+        for i, (protocol, g) in enumerate(_by_protocol(frame)):
+            colour = f"C{i}"
+            ok = g["converged"].astype(bool)
+            ax.scatter(g.loc[ok, "_t"], g.loc[ok, metric], s=6, alpha=0.25, color=colour)
+            ax.scatter(g.loc[~ok, "_t"], g.loc[~ok, metric], s=14, alpha=0.5, marker="x",
+                       color=colour)
+            tx, ty = float(g["_t"].median()), float(g[metric].median())
+            xlo, xhi = bootstrap_median_ci(g["_t"], rng)
+            ylo, yhi = bootstrap_median_ci(g[metric], rng)
+            ax.errorbar([tx], [ty], xerr=[[tx - xlo], [xhi - tx]], yerr=[[ty - ylo], [yhi - ty]],
+                        fmt="o", color=colour, ms=7, capsize=3, mec="k",
+                        label=f"{protocol} ({int(ok.sum())}/{len(g)} conv.)")
+        ax.set(xlabel="convergence time (s; x = not converged, at the limit)", ylabel=label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(title or "energy against convergence time (runs; protocol medians with "
+                 "bootstrap 95 % CIs)", fontsize=10)
+    fig.tight_layout()
+    return io.write_png(out, fig)
+
+
+def _by_protocol(frame: pd.DataFrame):
+    rank = {p: i for i, p in enumerate(PROTOCOL_ORDER)}
+    names = sorted(frame["protocol"].unique(), key=lambda p: rank.get(p, len(rank)))
+    return [(p, frame[frame["protocol"] == p]) for p in names]

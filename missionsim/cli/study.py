@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 from missionsim.cli import argtypes
 from missionsim.cli.options import UsageError, add_format, add_progress, formats, show_progress
@@ -24,13 +25,21 @@ def register(subparsers) -> None:
     size.add_argument("--quick", action="store_true", help="a 6-run smoke grid")
     size.add_argument("--full", action="store_true",
                       help="the big grid (259 grid points x 20 runs): a big machine or Dask")
+    size.add_argument("--grid", choices=("quick", "default", "full", "team", "scale", "ocean"),
+                      default=None, help="a named grid: team = team size at the same "
+                      "coverage per vehicle; scale = the 5,100-run grid for a Dask "
+                      "LocalCluster; ocean = the pinger search under SINR + image model")
     p.add_argument("--out", required=True, type=argtypes.output_dir, metavar="DIR",
                    help="output (and resume) folder")
     p.add_argument("--runs", type=argtypes.count, default=None, metavar="N",
                    help="runs per grid point (default: the grid's)")
     _add_executor(p)
-    p.add_argument("--scenario", default=LATENCY_SCENARIO,
-                   help="the base scenario: a YAML file or a bundled name")
+    p.add_argument("--scenario", default=None,
+                   help="the base scenario: a YAML file or a bundled name (default: the "
+                   f"grid's; {LATENCY_SCENARIO}, the ocean grid ocean/pinger_search.yaml)")
+    p.add_argument("--reference", default=None, metavar="DOSE_DIR",
+                   help="a 'missionsim study dose' output folder: its fit (staleness rule "
+                   "off) is drawn as the reference line in age_panels.png")
     add_format(p, "parquet,csv", "formats of results.* (the summary tables stay CSV)")
     add_progress(p)
     p.set_defaults(func=cmd_latency)
@@ -54,8 +63,12 @@ def register(subparsers) -> None:
                    help="output (and resume) folder")
     d.add_argument("--runs", type=argtypes.count, default=20, metavar="N",
                    help="paired runs per point")
-    d.add_argument("--delays", default="0,7,14,35,70,140,280", metavar="D,D,...",
-                   help="injected delays in s")
+    d.add_argument("--scale", choices=("pool", "ocean"), default="pool",
+                   help="pool: latency base, 10 AUVs, staleness ttl 140 s; ocean: pinger "
+                   "search, 6 AUVs, SINR + image model, ttl 1800 s")
+    d.add_argument("--delays", default=None, metavar="D,D,...",
+                   help="injected delays in s (default: pool 0,7,14,35,70,140,280; "
+                   "ocean 0,600,2700)")
     _add_executor(d)
     add_format(d, "csv", "formats of runs.* (the summary tables stay CSV)")
     add_progress(d)
@@ -71,13 +84,17 @@ def cmd_latency(args) -> int:
         raise UsageError("--scheduler needs --executor dask")
     if args.scheduler and (problem := argtypes.scheduler_problem(args.scheduler)):
         raise UsageError(f"--scheduler: {problem}")
-    grid = "quick" if args.quick else "full" if args.full else "default"
+    if args.reference and not (Path(args.reference) / "fit.csv").is_file():
+        raise UsageError(f"--reference: no fit.csv in {args.reference} (the output folder "
+                         "of 'missionsim study dose')")
+    grid = args.grid or ("quick" if args.quick else "full" if args.full else "default")
     kinds = formats(args)
     start = time.perf_counter()
     table, paths = run_study(args.out, grid, args.runs, executor=args.executor,
                              jobs=args.jobs, scheduler=args.scheduler,
-                             scenario=scenario_file(args.scenario),
-                             quiet=not show_progress(args), formats=kinds)
+                             scenario=args.scenario and scenario_file(args.scenario),
+                             quiet=not show_progress(args), formats=kinds,
+                             reference=args.reference)
     print(f"latency study ({grid}): {len(table)} runs in {time.perf_counter() - start:.0f} s;"
           f" wrote {', '.join(str(p) for p in paths.values())}")
     return 0
@@ -107,17 +124,20 @@ def cmd_channel(args) -> int:
 def cmd_dose(args) -> int:
     from missionsim.studies.dose_response import run_study as run_dose
 
-    try:
-        delays = tuple(float(x) for x in args.delays.split(","))
-    except ValueError:
-        print(f"--delays: not a list of numbers: {args.delays!r}", file=sys.stderr)
-        return 2
-    if any(not (0 <= d <= 1e5) for d in delays):
+    delays = None
+    if args.delays is not None:
+        try:
+            delays = tuple(float(x) for x in args.delays.split(","))
+        except ValueError:
+            print(f"--delays: not a list of numbers: {args.delays!r}", file=sys.stderr)
+            return 2
+    if delays is not None and any(not (0 <= d <= 1e5) for d in delays):
         print(f"--delays: each delay must be in [0, 1e5] s, got {args.delays!r}",
               file=sys.stderr)
         return 2
     start = time.perf_counter()
-    table, _, _, paths = run_dose(args.out, args.runs, delays, executor=args.executor,
+    table, _, _, paths = run_dose(args.out, args.runs, delays, scale=args.scale,
+                                  executor=args.executor,
                                   jobs=args.jobs, scheduler=args.scheduler,
                                   quiet=not show_progress(args), formats=formats(args))
     print(f"dose-response study: {len(table)} runs in {time.perf_counter() - start:.0f} s; "

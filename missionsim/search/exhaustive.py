@@ -42,6 +42,11 @@ class ExhaustiveSpec(Spec):
     high_m: Point2_m | None = Field(
         None, description="opposite (x, y) corner (m); None = the scenario's pool")
     lane_axis: Literal["x", "y"] = Field("x", description="the lanes run along this axis")
+    lanes_per_vehicle: int | None = Field(
+        None, ge=1, le=10_000, description="same coverage per vehicle: the lane spacing "
+        "becomes the area's cross-track width / (lanes_per_vehicle x team size), so every "
+        "vehicle has exactly this many lanes whatever the team size (spacing_m is then "
+        "ignored for the lanes; the re-acquisition spiral keeps it); None = spacing_m")
 
     @model_validator(mode="after")
     def _area(self) -> ExhaustiveSpec:
@@ -56,6 +61,14 @@ def lane_offsets(low: float, high: float, spacing_m: float) -> np.ndarray:
     used = n * spacing_m
     first = low + 0.5 * (high - low - used) + 0.5 * spacing_m
     return first + spacing_m * np.arange(n)
+
+
+def lane_spacing_m(spec: ExhaustiveSpec, team_size: int, low: float, high: float) -> float:
+    """The lane spacing in use: ``spacing_m``, or with ``lanes_per_vehicle`` = k the width
+    over k N, so that :func:`lane_offsets` makes exactly k N lanes (k per vehicle)."""
+    if spec.lanes_per_vehicle is None:
+        return spec.spacing_m
+    return (high - low) / (spec.lanes_per_vehicle * max(1, int(team_size)))
 
 
 def vehicle_lanes(index: int, team_size: int, n_lanes: int) -> list[int]:
@@ -76,7 +89,8 @@ def lawnmower_lanes(start: np.ndarray, index: int, team_size: int, spec: Exhaust
     dims = start.shape[0]
     along = 0 if spec.lane_axis == "x" else 1
     cross = 1 - along
-    lanes = lane_offsets(low_xy[cross], high_xy[cross], spec.spacing_m)
+    lanes = lane_offsets(low_xy[cross], high_xy[cross],
+                         lane_spacing_m(spec, team_size, low_xy[cross], high_xy[cross]))
     own = vehicle_lanes(index, team_size, len(lanes))
     ends = (float(low_xy[along]), float(high_xy[along]))
     near = 0 if abs(start[along] - ends[0]) <= abs(start[along] - ends[1]) else 1

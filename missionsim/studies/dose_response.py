@@ -1,20 +1,29 @@
 """The latency dose-response study: convergence time against an injected delay.
 
-``missionsim study dose --out DIR [--runs N] [--delays 0,7,...] [--jobs J]`` sweeps the
-``ideal`` channel with an injected delay d (``IdealSpec.delay_s``: every broadcast
-delivered d seconds late, nothing lost, no airtime) over the latency study's base scenario
-(``scenarios/protocols/latency_base.yaml``: the thesis pool, 10 vehicles from a random
-west-edge strip, exact navigation, the re-acquisition rule ``recovery.progress_cycles: 15``
-which makes the instant ideal channel converge), at fixed team and geometry, with the
-staleness rule off (``memory.ttl_s: null``) and on (``ttl_s: 140``). Every point runs the
-same run indices, so the runs are paired across delays and rules.
+``missionsim study dose --out DIR [--scale pool|ocean] [--runs N] [--delays 0,7,...]
+[--ttl T] [--jobs J]`` sweeps the ``ideal`` channel with an injected delay d
+(``IdealSpec.delay_s``: every broadcast delivered d seconds late, nothing lost, no airtime)
+at fixed team and geometry, with the staleness rule off (``memory.ttl_s: null``) and on
+(``ttl_s: T``). Every point runs the same run indices, so the runs are paired across
+delays and rules. Two scales (:data:`SCALES`):
+
+- ``pool``: the latency study's base (``scenarios/protocols/latency_base.yaml``: the
+  thesis pool, 10 vehicles from a random west-edge strip, exact navigation, the
+  re-acquisition rule ``recovery.progress_cycles: 15``); d in 0-280 s, T = 140 s (20 of
+  its 7 s cycles).
+- ``ocean``: the pinger search (``scenarios/ocean/pinger_search.yaml``: 6 AUVs kilometres
+  from a beacon on a 4,000 m seabed) with SINR reception over the image model
+  (:data:`OCEAN_PHYSICS`), the same channel set-up as the ocean protocol grid of
+  ``missionsim study latency --grid ocean``, so the two sets of runs share a scenario
+  except for the protocol; d of 0, 600 and 2,700 s, T = 1,800 s (about three times the instant
+  ideal channel's mean information age there, as 140 s is in the pool).
 
 Outputs: ``DIR/runs.csv`` (one row per run: delay, ttl, converged, convergence time,
 mean information age, energy), ``DIR/dose_response.csv`` (one row per point: runs,
-converged, the median convergence time with a bootstrap 95 % interval, the median
-information age) and ``DIR/fit.csv`` (least-squares line of convergence time on mean
-information age per rule, slope with a bootstrap 95 % interval), and
-``DIR/dose_response.png``.
+converged with its Wilson interval, the median convergence time with a bootstrap 95 %
+interval, the median information age) and ``DIR/fit.csv`` (least-squares line of
+convergence time on mean information age per rule, slope with a bootstrap 95 % interval),
+and ``DIR/dose_response.png``.
 
 Non-converged runs are never dropped: each is counted, and enters the medians at the time
 limit (its convergence time is at least that), so a median that a censored run can move is
@@ -23,23 +32,45 @@ a lower bound; the table says how many runs each point lost.
 
 from __future__ import annotations
 
-import math
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-BASE = Path(__file__).resolve().parents[2] / "scenarios" / "protocols" / "latency_base.yaml"
+from missionsim import bundled
+from missionsim.analysis.censored import BOOTSTRAP, bootstrap_median_ci, censored_times
+from missionsim.analysis.convergence import wilson
+from missionsim.studies.latency import OCEAN_PHYSICS
+
+BASE = bundled.path("protocols/latency_base.yaml")
 DELAYS_S = (0.0, 7.0, 14.0, 35.0, 70.0, 140.0, 280.0)
 TTLS = (None, 140.0)
-BOOTSTRAP = 2000
 
 
-def sets(delays=DELAYS_S, ttls=TTLS) -> list[str]:
-    """The sweep's ``--set`` texts."""
+@dataclass(frozen=True)
+class Scale:
+    """One scale of the study: base scenario, default delays and rules, fixed settings."""
+
+    scenario: Path
+    delays_s: tuple[float, ...]
+    ttls_s: tuple[float | None, ...]
+    fixed: tuple[str, ...]
+    label: str
+
+
+SCALES = {
+    "pool": Scale(BASE, DELAYS_S, TTLS, (), "pool, 10 AUVs"),
+    "ocean": Scale(bundled.path("ocean/pinger_search.yaml"), (0.0, 600.0, 2700.0),
+                   (None, 1800.0), OCEAN_PHYSICS, "ocean, 6 AUVs, SINR + image model"),
+}
+
+
+def sets(delays=DELAYS_S, ttls=TTLS, fixed=()) -> list[str]:
+    """The sweep's ``--set`` texts: the delay and the rule, then the fixed settings."""
     proto = ",".join(f"{{kind: ideal, delay_s: {d:g}}}" for d in delays)
     ttl = ",".join("null" if t is None else f"{t:g}" for t in ttls)
-    return [f"mission.comms.protocol={proto}", f"mission.memory.ttl_s={ttl}"]
+    return [f"mission.comms.protocol={proto}", f"mission.memory.ttl_s={ttl}", *fixed]
 
 
 def _delay(text) -> float:
@@ -49,11 +80,14 @@ def _delay(text) -> float:
     return float(value.get("delay_s", 0.0))
 
 
-def run_study(out, runs: int = 20, delays=DELAYS_S, ttls=TTLS, *, executor: str = "processes",
-              jobs: int = 2, scheduler: str | None = None, scenario=BASE, quiet: bool = True,
-              seed: int = 0, formats: tuple[str, ...] = ("csv",)):
-    """Run (or resume) the sweep into ``out/sweep``; write the tables and the figure
-    (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay CSV)."""
+def run_study(out, runs: int = 20, delays=None, ttls=None, *, scale: str = "pool",
+              executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
+              scenario=None, quiet: bool = True, seed: int = 0,
+              formats: tuple[str, ...] = ("csv",)):
+    """Run (or resume) the sweep of ``scale`` (:data:`SCALES`; ``delays``, ``ttls`` and
+    ``scenario`` default to the scale's) into ``out/sweep``; write the tables and the
+    figure (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay
+    CSV)."""
     import pandas as pd
 
     from missionsim import io
@@ -61,9 +95,12 @@ def run_study(out, runs: int = 20, delays=DELAYS_S, ttls=TTLS, *, executor: str 
     from missionsim.batch.executors import make_executor
 
     out = Path(out)
-    sweep = sw.build(scenario, sets(delays, ttls), runs)
+    sc = SCALES[scale]
+    delays = sc.delays_s if delays is None else delays
+    ttls = sc.ttls_s if ttls is None else ttls
+    sweep = sw.build(scenario or sc.scenario, sets(delays, ttls, sc.fixed), runs)
     frame = sw.run_sweep(sweep, out / "sweep", make_executor(executor, jobs, scheduler),
-                         quiet=quiet, extra_meta={"study": "dose_response"})
+                         quiet=quiet, extra_meta={"study": "dose_response", "scale": scale})
     table = pd.DataFrame({
         "delay_s": frame["mission.comms.protocol"].map(_delay),
         "ttl_s": pd.to_numeric(frame["mission.memory.ttl_s"], errors="coerce"),
@@ -78,24 +115,8 @@ def run_study(out, runs: int = 20, delays=DELAYS_S, ttls=TTLS, *, executor: str 
     paths["points"] = io.write_csv(out / "dose_response.csv", points)
     fits = fit_table(table, seed=seed)
     paths["fit"] = io.write_csv(out / "fit.csv", fits)
-    paths["figure"] = plot(table, points, fits, out / "dose_response.png")
+    paths["figure"] = plot(table, points, fits, out / "dose_response.png", label=sc.label)
     return table, points, fits, paths
-
-
-def censored_times(table) -> np.ndarray:
-    """Convergence times with each non-converged run at its end time (a lower bound)."""
-    return np.where(table["converged"], table["t_converged_s"], table["t_end_s"]).astype(float)
-
-
-def bootstrap_median_ci(x, rng: np.random.Generator, n: int = BOOTSTRAP,
-                        level: float = 0.95) -> tuple[float, float]:
-    """Percentile bootstrap interval of the median of ``x``."""
-    x = np.asarray(x, dtype=float)
-    if len(x) == 0:
-        return math.nan, math.nan
-    meds = np.median(x[rng.integers(0, len(x), (n, len(x)))], axis=1)
-    a = (1 - level) / 2
-    return float(np.quantile(meds, a)), float(np.quantile(meds, 1 - a))
 
 
 def point_table(table, seed: int = 0):
@@ -107,11 +128,14 @@ def point_table(table, seed: int = 0):
     t = table.assign(t_censored_s=censored_times(table))
     for (ttl, delay), g in t.groupby([t.ttl_s.fillna(-1.0), "delay_s"], sort=True):
         lo, hi = bootstrap_median_ci(g.t_censored_s, rng)
+        k = int(g.converged.sum())
+        c_lo, c_hi = wilson(k, len(g))
         rows.append({"ttl_s": None if ttl < 0 else ttl, "delay_s": delay, "runs": len(g),
-                     "converged": int(g.converged.sum()),
+                     "converged": k, "converged_lo": c_lo, "converged_hi": c_hi,
                      "t_median_s": float(g.t_censored_s.median()), "t_ci_low_s": lo,
                      "t_ci_high_s": hi, "info_age_median_s": float(g.info_age_mean_s.median()),
-                     "modem_energy_median_j": float(g.modem_energy_j.median())})
+                     "modem_energy_median_j": float(g.modem_energy_j.median()),
+                     "propulsion_energy_median_j": float(g.propulsion_energy_j.median())})
     return pd.DataFrame(rows)
 
 
@@ -130,7 +154,9 @@ def fit_table(table, seed: int = 0):
         with warnings.catch_warnings():  # NOTE: a resample may repeat one run: ill-posed
             warnings.simplefilter("ignore")
             slopes = np.array([np.polyfit(x[i], y[i], 1)[0] for i in idx])
-        rows.append({"ttl_s": None if ttl < 0 else ttl, "runs": len(g), "intercept_s": a,
+        rows.append({"ttl_s": None if ttl < 0 else ttl, "runs": len(g),
+                     "age_mean_s": float(x.mean()), "age_min_s": float(x.min()),
+                     "age_max_s": float(x.max()), "intercept_s": a,
                      "slope_s_per_s": b, "slope_ci_low": float(np.quantile(slopes, 0.025)),
                      "slope_ci_high": float(np.quantile(slopes, 0.975)),
                      "spearman": float(pd.Series(x).rank().corr(pd.Series(y).rank()))})
@@ -141,7 +167,7 @@ def _rule_key(frame):
     return frame.ttl_s.astype(float).fillna(-1.0)
 
 
-def plot(table, points, fits, path):
+def plot(table, points, fits, path, label: str = "pool, 10 AUVs"):
     """Convergence time against injected delay and against information age, one column
     per staleness rule; medians with bootstrap 95 % CIs; non-converged runs marked."""
     import matplotlib
@@ -170,7 +196,7 @@ def plot(table, points, fits, path):
                     fmt="o-", color="k", capsize=3, label="median, bootstrap 95 % CI")
         ax.set_xlabel("injected delay d (s)")
         ax.set_ylabel("convergence time (s)")
-        ax.set_title(f"ideal channel + delay d, 10 AUVs, pool, {int(pts.runs.max())} "
+        ax.set_title(f"ideal channel + delay d, {label}, {int(pts.runs.max())} "
                      f"paired runs a point\n{rule}", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

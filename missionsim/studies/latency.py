@@ -23,6 +23,7 @@ packet change with it (a 32-byte broadcast at 5,400 bps is one padded 256-byte f
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from missionsim import bundled
@@ -37,37 +38,71 @@ PROTOCOLS = {
     "aloha": "{kind: aloha}",
 }
 
-#: grid name -> (protocols, team sizes, bit rates (bps), loss probabilities, default runs)
+#: the ocean grid's channel (the dose study's ocean scale uses the same)
+OCEAN_PHYSICS = ("mission.comms.channel.reception=sinr",
+                 "mission.comms.channel.acoustics.propagation=image",
+                 "mission.comms.channel.acoustics.water_depth_m=4000")
+#: the ocean scenario has no loss section; the loss axis needs its kind
+CONSTANT_LOSS = ("mission.comms.channel.loss.kind=constant",)
+#: same coverage per vehicle: every vehicle has two lanes whatever the team size (the lane
+#: spacing is the area's width over 2 N), so the team sweeps the pool once in the same time
+SAME_COVERAGE = ("mission.exhaustive.lanes_per_vehicle=2",)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A study grid: the swept axes, the default runs per point, fixed settings, base."""
+
+    protocols: tuple[str, ...]
+    team_sizes: tuple[int, ...]
+    bitrates_bps: tuple[float, ...]
+    losses: tuple[float, ...]
+    runs: int
+    fixed: tuple[str, ...] = ()
+    scenario: Path = BASE
+
+
+#: grid name -> :class:`Grid`. ``team`` removes the lane-coverage confound of the team-size
+#: axis (:data:`SAME_COVERAGE`); ``scale`` is the >= 5,000-run grid sized for a Dask
+#: LocalCluster on 2 cores (small teams, a 1,800 s limit, 100 paired runs a point);
+#: ``ocean`` is the pinger search under SINR reception over the image model.
 GRIDS = {
-    "quick": (("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
-    "default": (tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
-    "full": (tuple(PROTOCOLS), (4, 6, 10, 15, 20, 30, 40), (80, 506, 5400),
-             (0.0, 0.1, 0.3), 20),
+    "quick": Grid(("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
+    "default": Grid(tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
+    "full": Grid(tuple(PROTOCOLS), (4, 6, 10, 15, 20, 30, 40), (80, 506, 5400),
+                 (0.0, 0.1, 0.3), 20),
+    "team": Grid(tuple(PROTOCOLS), (4, 6, 10, 16), (80,), (0.0,), 20, SAME_COVERAGE),
+    "scale": Grid(tuple(PROTOCOLS), (4, 6, 10), (80, 5400), (0.0, 0.2), 100,
+                  (*SAME_COVERAGE, "stop.max_time_s=1800")),
+    "ocean": Grid(("round_robin", "event_triggered", "aloha"), (6,), (80,), (0.0,), 20,
+                  (*OCEAN_PHYSICS, *CONSTANT_LOSS), bundled.path("ocean/pinger_search.yaml")),
 }
 
 
 def grid_sets(name: str, protocols=None) -> tuple[list[str], int]:
-    """The sweep's ``--set`` texts of grid ``name`` (optionally only ``protocols``) and
-    its default runs per point."""
-    all_protocols, sizes, rates, losses, runs = GRIDS[name]
+    """The sweep's ``--set`` texts of grid ``name`` (optionally only ``protocols``): its
+    fixed settings first, then the four axes; and its default runs per point."""
+    g = GRIDS[name]
     sets = [
-        "mission.comms.protocol=" + ",".join(PROTOCOLS[p] for p in protocols or all_protocols),
-        "team.size=" + ",".join(str(n) for n in sizes),
-        "mission.comms.channel.bitrate_bps=" + ",".join(f"{r:g}" for r in rates),
-        "mission.comms.channel.loss.probability=" + ",".join(f"{p:g}" for p in losses),
+        *g.fixed,
+        "mission.comms.protocol=" + ",".join(PROTOCOLS[p] for p in protocols or g.protocols),
+        "team.size=" + ",".join(str(n) for n in g.team_sizes),
+        "mission.comms.channel.bitrate_bps=" + ",".join(f"{r:g}" for r in g.bitrates_bps),
+        "mission.comms.channel.loss.probability=" + ",".join(f"{p:g}" for p in g.losses),
     ]
-    return sets, runs
+    return sets, g.runs
 
 
 def _sweeps(grid: str) -> dict[str, list[str]]:
     """Sub-sweeps of a grid: the ideal channel is instant and lossless, so its runs do not
     depend on the bit rate or the loss: it is swept over the team size alone (``ideal/``)
     and its rows stand for every (bit rate, loss) setting; the others over everything."""
-    protocols = GRIDS[grid][0]
+    protocols = GRIDS[grid].protocols
     others = [p for p in protocols if p != "ideal"]
     out = {}
     if "ideal" in protocols:
-        out["ideal"] = grid_sets(grid, ["ideal"])[0][:2]
+        sets = grid_sets(grid, ["ideal"])[0]
+        out["ideal"] = sets[:-2]
     if others:
         out["protocols"] = grid_sets(grid, others)[0]
     return out
@@ -77,7 +112,7 @@ def _replicate_ideal(frame, grid: str):
     """The ideal rows once per (bit rate, loss) setting of the grid (same runs)."""
     import pandas as pd
 
-    _, _, rates, losses, _ = GRIDS[grid]
+    rates, losses = GRIDS[grid].bitrates_bps, GRIDS[grid].losses
     ideal = frame[frame["protocol"] == "ideal"]
     rest = frame[frame["protocol"] != "ideal"]
     copies = [ideal.assign(bitrate_bps=float(r), loss=float(p)) for r in rates for p in losses]
@@ -86,9 +121,12 @@ def _replicate_ideal(frame, grid: str):
 
 def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *,
               executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
-              scenario: str | Path = BASE, quiet: bool = True,
-              formats: tuple[str, ...] = ("parquet", "csv")):
+              scenario: str | Path | None = None, quiet: bool = True,
+              formats: tuple[str, ...] = ("parquet", "csv"), reference=None):
     """Run (or resume) the study into ``out``; returns (tidy result frame, written paths).
+
+    ``reference``: a ``missionsim study dose`` output folder whose fit (staleness rule off,
+    as in the latency base) is drawn in ``age_panels.png``.
 
     Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
     ``out/results.{parquet,csv}`` (``formats``; tidy columns, the ideal rows repeated for
@@ -102,7 +140,8 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     from missionsim.batch.executors import make_executor
 
     out = Path(out)
-    n_runs = runs or GRIDS[grid][4]
+    n_runs = runs or GRIDS[grid].runs
+    scenario = scenario or GRIDS[grid].scenario
     frames = []
     for sub, sets in _sweeps(grid).items():
         sweep = sw.build(scenario, sets, n_runs)
@@ -112,4 +151,22 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
         frames.append(tidy(frame).drop(columns="point"))
     table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
     io.write_tables(out / "results", table, formats)
-    return table, write_report_tables(table, out)
+    return table, write_report_tables(table, out, reference_fit(reference))
+
+
+def reference_fit(folder: str | Path | None, ttl_s: float | None = None):
+    """The dose-response fit row of the rule ``ttl_s`` (None: staleness rule off) from a
+    ``missionsim study dose`` output folder's ``fit.csv``; None without a folder."""
+    import pandas as pd
+
+    if folder is None:
+        return None
+    path = Path(folder) / "fit.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no fit.csv (run missionsim study dose --out "
+                                f"{folder} first)")
+    fits = pd.read_csv(path)
+    rows = fits[fits.ttl_s.isna()] if ttl_s is None else fits[fits.ttl_s == ttl_s]
+    if rows.empty:
+        raise ValueError(f"{path}: no fit for ttl_s={ttl_s}")
+    return rows.iloc[0]
