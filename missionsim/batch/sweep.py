@@ -222,9 +222,12 @@ def build_document(raw: dict, assignments: list[Assignment], runs: int = 20, *,
             data = scen.with_overrides(raw, values, file)
             points.append(Point(index, values, scen.validate(data, file, lines)))
         except ScenarioError as exc:
+            typed = {path: texts[path][repr(v)] for path, v in values.items()}
             for p in exc.problems:
-                note = _involved(p.path, values, texts)
-                fixed = Problem(p.file, p.line, p.path, f"{p.message} (with {note})")
+                fixed = scen.blame_override(p, values, typed)
+                if fixed is p:  # a rule between fields: the file's line, and the --set
+                    fixed = Problem(p.file, p.line, p.path, f"{p.message} (with "
+                                    f"{_involved(p.path, values, texts)})")
                 problems.setdefault(str(fixed), fixed)
     if problems:
         raise ScenarioError(list(problems.values()))
@@ -360,6 +363,17 @@ def _result_row(sweep: Sweep, point: Point, row: dict) -> dict:
     return out
 
 
+def _write_summary(root, frame: pd.DataFrame, axes: list[str]) -> None:
+    """``summary.csv``: per grid point the converged fraction with its 95 % Wilson interval
+    beside the median and quartiles of the convergence time of the converged runs."""
+    from missionsim import io
+    from missionsim.analysis.convergence import sweep_summary
+
+    table = sweep_summary(frame, axes)
+    if not table.empty:
+        io.write_csv(root / "summary.csv", table)
+
+
 def run_sweep(sweep: Sweep, out: str | os.PathLike, executor=None, *,
               chunk_size: int | None = None, formats: tuple[str, ...] = FORMATS,
               quiet: bool = True, on_chunk=None, extra_meta: dict | None = None
@@ -399,6 +413,7 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, executor=None, *,
         if missing:  # pragma: no cover - every chunk either stored or raised
             raise SweepError(f"{out}: {missing} runs missing after the sweep")
         store.write_results(frame, formats)
+        _write_summary(store.root, frame, [a.path for a in sweep.assignments])
         from missionsim import io
         io.write_json(store.root / "sweep.json", {**sweep.meta(), **(extra_meta or {}),
                                                   "status": "complete"})

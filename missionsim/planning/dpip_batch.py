@@ -20,9 +20,10 @@ A lane whose QP the active-set method does not settle (a QP not convex on J's nu
 space, a working set not verified within ``active_set_tries``, a singular pivot) has that
 QP solved by the single solve's own QP routine (``DPIPPlanner._qp_banded``: the interior
 point with inertia control), lane by lane, and rejoins the batch. First guesses are the
-single solve's and are tried in the same order with the same rule (``first_guess``,
-``EXPLORE``, ``explore_cut``): the j-th first guess of every problem that still needs one
-is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on
+single solve's (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then
+the multi-start tiers) and are tried in the same order with the same rules (tiers,
+exploring tiers, ``explore_cut``): the next first guess of every problem that still needs
+one is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on
 both. So every lane follows the single solve's iterates up to round-off (tested: plan_many
 on K problems equals K single solves).
 
@@ -45,21 +46,47 @@ import numpy as np
 from missionsim.planning import banded, block_ldl
 from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
-    EXPLORE,
     N_STATES,
     N_TERMINAL,
     DPIPPlanner,
     _Bounds,
     _converged,
+    _inside,
     _interior,
     _least_squares_multipliers,
-    _off_axis,
     _reachability,
     _use_least_squares,
     _validated,
 )
 
 TI = list(TERMINAL_INDEX)
+
+
+class _Starts:
+    """One problem's first guesses, run in the single solve's order: tier by tier;
+    within a tier until one converges (all of it, if the tier explores); a later tier
+    only if none of a tier converged (``DPIPPlanner.plan``)."""
+
+    def __init__(self, i, start, target, disc, tiers):
+        self.i, self.start, self.target, self.disc, self.tiers = i, start, target, disc, tiers
+        self.tried: list = []
+        self.tier, self.pos, self.tier_converged = 0, 0, False
+
+    def next(self):
+        """The next (name, controls, multipliers) to run, or None when done."""
+        while self.tier < len(self.tiers):
+            starts, explore = self.tiers[self.tier]
+            if self.pos < len(starts) and not (self.tier_converged and not explore):
+                return starts[self.pos]
+            if self.tier_converged:
+                return None
+            self.tier, self.pos = self.tier + 1, 0
+        return None
+
+    def record(self, name, manoeuvre) -> None:
+        self.tried.append((name, manoeuvre))
+        self.pos += 1
+        self.tier_converged |= manoeuvre.converged
 
 
 # ---- batched pieces of the SQP ------------------------------------------------------
@@ -260,42 +287,34 @@ class BatchDPIPPlanner(DPIPPlanner):
         for i, (start, target, tf) in enumerate(problems):
             start, target, tf = _validated(start, target, tf)
             disc = self._discretisation(tf)
-            starts = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
+            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
             verdict = _reachability(start, target, tf, lo, hi)
             if verdict:
-                out[i] = self._result(disc, start, target, _interior(starts[0][1], lo, hi), 0,
-                                         False, verdict, t0, {}, lo, hi)
+                out[i] = self._result(disc, start, target,
+                                      _interior(tiers[0][0][0][1], lo, hi), 0, False,
+                                      verdict, t0, {}, lo, hi)
                 continue
-            explore = self.first_guess == "auto" and _off_axis(start, target)
-            items.append({"i": i, "start": start, "target": target, "disc": disc,
-                          "starts": starts, "explore": explore, "tried": [], "done": False})
-        j = 0
+            items.append(_Starts(i, start, target, disc, tiers))
         while True:
             groups: dict = {}
             for it in items:
-                if it["done"] or j >= len(it["starts"]):
+                nxt = it.next()
+                if nxt is None:
                     continue
-                name, guess = it["starts"][j]
-                tried = it["tried"]
-                if any(r.converged for _, r in tried) and not (it["explore"] and name in EXPLORE):
-                    it["done"] = True
-                    continue
-                costs = [r.cost for _, r in tried if r.converged]
-                key = (it["disc"].nodes, it["disc"].tf)
-                groups.setdefault(key, []).append((it, name, _interior(guess, lo, hi),
-                                                   min(costs) if costs else None))
+                name, guess, nu0 = nxt
+                costs = [r.cost for _, r in it.tried if r.converged]
+                groups.setdefault((it.disc.nodes, it.disc.tf), []).append(
+                    (it, name, _interior(guess, lo, hi), min(costs) if costs else None, nu0))
             if not groups:
                 break
             for lanes in groups.values():
-                disc = lanes[0][0]["disc"]
-                results = self._solve_lanes(disc, lanes, lo, hi, t0)
-                for (it, name, _, _), m in zip(lanes, results, strict=True):
-                    it["tried"].append((name, m))
-            j += 1
+                results = self._solve_lanes(lanes[0][0].disc, lanes, lo, hi, t0)
+                for (it, name, *_), m in zip(lanes, results, strict=True):
+                    it.record(name, m)
         wall = time.perf_counter() - t0
         per = wall / len(problems)
         for it in items:
-            tried = it["tried"]
+            tried = it.tried
             converged = [(n, r) for n, r in tried if r.converged]
             name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
             best.info.update(starts=len(tried), start=name,
@@ -304,7 +323,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                 best = replace(best, reason=(
                     f"no first guess converged ({len(tried)} tried: "
                     f"{', '.join(n for n, _ in tried)}); from the first: {best.reason}"))
-            out[it["i"]] = best
+            out[it.i] = best
         return [replace(m, seconds=per, info={**m.info, "batch_size": len(problems),
                                               "batch_seconds": wall}) for m in out]
 
@@ -312,8 +331,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         """``DPIPPlanner._solve`` for every lane of one (nodes, tf) group, in lockstep."""
         L, M, h = len(lanes), disc.intervals, disc.h
         R = self._weight()
-        start = np.array([ln[0]["start"] for ln in lanes])
-        target = np.array([ln[0]["target"] for ln in lanes])
+        start = np.array([ln[0].start for ln in lanes])
+        target = np.array([ln[0].target for ln in lanes])
         U = np.array([ln[2] for ln in lanes])
         incumbent = [ln[3] for ln in lanes]
         goal = target[:, TI]
@@ -338,7 +357,9 @@ class BatchDPIPPlanner(DPIPPlanner):
         kkt: list[dict] = [{} for _ in range(L)]
         X, A, B = disc.jacobians(start, U)
         for k in range(L):
-            if _use_least_squares(self.multiplier_guess, start[k], target[k]):
+            if lanes[k][4] is not None:
+                nu[k] = lanes[k][4]
+            elif _use_least_squares(self.multiplier_guess, start[k], target[k]):
                 nu[k] = _least_squares_multipliers(A[k], B[k], _PSI, 2.0 * h * U[k] @ R.T)
         layout = self._layout(disc)
         stopped = np.zeros(L, bool)
@@ -412,7 +433,8 @@ class BatchDPIPPlanner(DPIPPlanner):
             if not a.size:
                 continue
             la, qa = lanes_q[a], q[a]
-            U[la] = U_new[a]
+            # as the single solve: an ulp outside a bound (rounding) is moved back inside
+            U[la] = _inside(U_new[a], lo, hi)
             active[la], has_active[la] = qps.active[qa], True
             st = step[a]
             nu[la] = nu[la] + st[:, None] * (qps.nu[qa] - nu[la])

@@ -60,6 +60,9 @@ class DPIPOptions(Spec):
                                       description="interior-point iterations per QP")
     multiplier_guess: Literal["auto", "zeros", "least-squares"] = Field(
         "auto", description="first guess of the Lagrange multipliers")
+    first_guess: Literal["auto", "multistart", "thesis", "line"] = Field(
+        "auto", description="where the SQP starts: auto (the manoeuvre library's warm "
+        "starts, then the multistart guesses), multistart, thesis or line")
     qp_solver: Literal["banded", "riccati"] = Field("banded", description="QP solver")
     second_order_correction: bool = Field(True, description="second-order correction step")
     active_set_tries: int = Field(4, ge=0, le=100, description="active-set retries")
@@ -84,6 +87,9 @@ class ShootingOptions(Spec):
     p_max: float = Field(50.0, gt=0, le=1e6, description="costate bound")
     max_iterations: int | None = Field(None, ge=1, le=10_000_000,
                                        description="another name for max_evaluations")
+    u3_max: float | None = Field(
+        2.5, gt=0, le=100, description="top speed (m/s; VehicleSpec.max_speed_mps); null "
+        "drops it (the thesis's own problem)")
 
 
 class GeneticOptions(Spec):
@@ -106,6 +112,9 @@ class GeneticOptions(Spec):
     R: _Weight = Field(None, description="control weights (3x3 or diagonal)")
     max_iterations: int | None = Field(None, ge=0, le=10_000_000,
                                        description="another name for max_generations")
+    u3_max: float | None = Field(
+        2.5, gt=0, le=100, description="top speed (m/s; VehicleSpec.max_speed_mps); null "
+        "drops it (the thesis's own problem)")
 
 
 def _set_options(options: Spec) -> dict[str, Any]:
