@@ -26,6 +26,7 @@ a notebook, the command line and every executor give the same rows.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from dataclasses import dataclass
@@ -108,19 +109,26 @@ class RunResult:
 
 def run(scenario: Scenario | str | os.PathLike, run: int = 0, *,
         out: str | os.PathLike | None = None,
-        formats: tuple[str, ...] = ("parquet",)) -> RunResult:
+        formats: tuple[str, ...] = ("parquet",), progress: bool = False) -> RunResult:
     """Simulate run ``run`` of ``scenario`` (a scenario, a file or a bundled name).
 
     Returns the events (one long table, ``docs/log_schema.md``) and the summary (the
     contents of ``summary.json``; missing values are ``None``). With ``out`` the run
     folder is written as ``missionsim run`` writes it (whole or not at all); a folder that
     holds something other than an earlier run raises :class:`missionsim.io.OutputError`
-    before anything is simulated.
+    before anything is simulated. ``progress``: a bar on stderr (simulated seconds of a
+    mission, updates of a point-mass run).
     """
     import pandas as pd
 
     from missionsim import io
-    from missionsim.batch.runner import is_run_folder, run_one, summary, write_run
+    from missionsim.batch.runner import (
+        is_run_folder,
+        progress_unit,
+        run_one,
+        summary,
+        write_run,
+    )
 
     if not hasattr(scenario, "model_dump"):
         scenario = load(scenario)
@@ -128,11 +136,33 @@ def run(scenario: Scenario | str | os.PathLike, run: int = 0, *,
         raise ValueError(f"run must be an integer >= 0, got {run!r}")
     if out is not None:  # an unusable folder is refused before the simulation, not after
         io.check_dir(out, replaceable=is_run_folder)
-    row, events = run_one(scenario, run, events=True)
+    total, unit = progress_unit(scenario)
+    with _bar(total, unit, f"{scenario.name} run {run}", progress) as advance:
+        row, events = run_one(scenario, run, events=True,
+                              progress=advance if progress else None)
     if out is not None:
         write_run(out, scenario, row, events, formats)
     return RunResult(scenario, run, events, pd.Series(io.jsonable(summary(scenario, row)),
                                                       dtype=object))
+
+
+@contextlib.contextmanager
+def _bar(total: float, unit: str, desc: str, enabled: bool):
+    """A tqdm bar on stderr; yields ``advance(position)`` (an absolute position)."""
+    if not enabled:
+        yield lambda position: None
+        return
+    import sys
+
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, dynamic_ncols=True,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} {unit} [{elapsed}<{remaining}]"
+              ) as bar:
+        def advance(position: float) -> None:
+            bar.update(min(float(position), total) - bar.n)
+
+        yield advance
 
 
 def sweep(scenario: Scenario | str | os.PathLike, grid: dict[str, Any] | None = None,

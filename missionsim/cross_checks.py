@@ -19,6 +19,7 @@ def problems(scenario) -> Iterator[FieldError]:
     """Every cross-section rule ``scenario`` breaks, in file order."""
     yield from _start(scenario)
     yield from _source(scenario)
+    yield from _search_model(scenario)
     if scenario.model == "mission":
         yield from _vehicle_ids(scenario)
         yield from _tdma(scenario)
@@ -55,6 +56,14 @@ def _source(s) -> Iterator[FieldError]:
         yield FieldError(("source", "kind"),
                          f"the point-mass model reads a steady source; a {s.source.kind!r} "
                          "source needs model: mission (its readings depend on time)")
+
+
+def _search_model(s) -> Iterator[FieldError]:
+    from missionsim.search.models import search_model
+
+    problem = search_model(s.search).problem(s)
+    if problem is not None:
+        yield FieldError(("search", "model"), problem)
 
 
 def _vehicle_ids(s) -> Iterator[FieldError]:

@@ -3,9 +3,10 @@
 Each writer writes to a temporary file in the destination folder and renames it over the
 target (``os.replace`` is atomic on POSIX and Windows), so an interrupted run never leaves
 a half-written file that looks complete. :func:`atomic_dir` does the same for a whole
-folder of outputs. Files and folders are created with the usual modes (0666 / 0777) less
-the process's umask, exactly as ``open(path, "w")`` and ``mkdir`` would, so colleagues on a
-shared disk can read them when the umask allows it.
+folder of outputs, and :func:`resumable_dir` for the folder of a command that resumes
+(its work folder is kept when interrupted). Files and folders are created with the usual
+modes (0666 / 0777) less the process's umask, exactly as ``open(path, "w")`` and ``mkdir``
+would, so colleagues on a shared disk can read them when the umask allows it.
 
 JSON is strict (RFC 8259): NaN and infinities, which have no JSON spelling, are written as
 ``null`` (:func:`jsonable`).
@@ -80,16 +81,69 @@ def atomic_dir(path: str | os.PathLike, *, replaceable=lambda folder: False
     path = Path(path)
     try:
         yield tmp
-        if path.exists():
-            old = tmp.with_suffix(".old")
-            os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        _move_in(tmp, path)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def resumable_dir(path: str | os.PathLike, *, replaceable=lambda folder: False
+                  ) -> Iterator[Path]:
+    """Yield the work folder ``.NAME.partial`` beside ``path``; on success it becomes
+    ``path``. For commands that resume (a study's sweeps): ``path`` is either complete or
+    absent, as with :func:`atomic_dir`, but an interrupted command keeps its work folder,
+    and the same command run again continues from it. A complete earlier ``path`` that
+    ``replaceable`` accepts is moved back into the work folder first (so a rerun resumes
+    from, and only adds to, the finished work). Raises :class:`OutputError` before
+    anything is written if ``path`` cannot be written.
+    """
+    path = Path(path)
+    work = path.with_name(f".{path.name}.partial")
+    _check_target(path, replaceable)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _remove_abandoned(path)
+    if work.exists() and not work.is_dir():
+        raise OutputError(f"{work}: exists and is not a folder")
+    if not work.exists():
+        if path.is_dir():
+            os.replace(path, work)  # resume from (and rewrite) the earlier outputs
+        else:
+            work.mkdir()  # 0777 less the umask
+    try:
+        yield work
+    except BaseException:
+        with contextlib.suppress(OSError):
+            work.rmdir()  # only if nothing was written: no empty work folder is left
+        raise
+    _move_in(work, path)
+
+
+def _move_in(folder: Path, path: Path) -> None:
+    """Rename ``folder`` to ``path``; a ``path`` there is renamed aside first, then deleted
+    (a kill in between leaves ``path`` absent, never a mixture)."""
+    if path.exists():
+        old = path.with_name(f".{path.name}.{os.getpid()}-{secrets.token_hex(4)}.old")
+        os.replace(path, old)
+        os.replace(folder, path)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(folder, path)
+
+
+def moved(paths, work: str | os.PathLike, out: str | os.PathLike):
+    """``paths`` (a path, or a dict or list of them) written under ``work``, as they are
+    named once ``work`` has become ``out``."""
+    if isinstance(paths, dict):
+        return {k: moved(v, work, out) for k, v in paths.items()}
+    if isinstance(paths, list | tuple):
+        return type(paths)(moved(v, work, out) for v in paths)
+    return Path(out) / Path(paths).relative_to(work)
+
+
+def holds(*names: str):
+    """A ``replaceable`` test: the folder holds one of ``names`` (earlier outputs)."""
+    return lambda folder: any((Path(folder) / n).exists() for n in names)
 
 
 def check_dir(path: str | os.PathLike, *, replaceable=lambda folder: False) -> None:
@@ -101,14 +155,7 @@ def check_dir(path: str | os.PathLike, *, replaceable=lambda folder: False) -> N
 
 def _prepare_dir(path: Path, replaceable) -> Path:
     """Check ``path`` and create the temporary folder that will become it."""
-    if path.exists() and not path.is_dir():
-        raise OutputError(f"{path}: exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not replaceable(path):
-        raise OutputError(f"{path}: folder is not empty and holds no earlier outputs of this "
-                          "command; choose a new or empty folder")
-    for parent in path.parents:
-        if parent.exists() and not parent.is_dir():
-            raise OutputError(f"{path}: {parent} is not a folder")
+    _check_target(path, replaceable)
     path.parent.mkdir(parents=True, exist_ok=True)
     _remove_abandoned(path)
     while True:
@@ -118,6 +165,18 @@ def _prepare_dir(path: Path, replaceable) -> Path:
         except FileExistsError:  # pragma: no cover - 32 random bits collided
             continue
         return tmp
+
+
+def _check_target(path: Path, replaceable) -> None:
+    """:class:`OutputError` if ``path`` is not a folder missionsim may (re)place."""
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{path}: exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()) and not replaceable(path):
+        raise OutputError(f"{path}: folder is not empty and holds no earlier outputs of this "
+                          "command; choose a new or empty folder")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise OutputError(f"{path}: {parent} is not a folder")
 
 
 def _remove_abandoned(path: Path) -> None:

@@ -48,7 +48,14 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Annotated, Any
 
-from pydantic import BaseModel, GetCoreSchemaHandler, GetJsonSchemaHandler
+from pydantic import (
+    BaseModel,
+    GetCoreSchemaHandler,
+    GetJsonSchemaHandler,
+    PlainSerializer,
+    ValidationInfo,
+    field_validator,
+)
 from pydantic_core import PydanticCustomError, core_schema
 
 from missionsim.spec import FieldError
@@ -216,6 +223,22 @@ class Registry:
         entry = self.entry(name if name is not None else self.name_of(options))
         return entry.resolve()(options, **context)
 
+    # -- a name field and its options section (key=None) ------------------------------
+    def check_name(self, name: Any) -> str:
+        """``name`` if it is registered, else a ``ValueError`` listing the known names (for
+        the field validator of a name field such as ``search.model``)."""
+        if not isinstance(name, str) or name not in self:
+            raise ValueError(f"unknown {self.what} {name!r}; known: {', '.join(self.names())}")
+        return name
+
+    def options_field(self, name_field: str) -> Any:
+        """A field type for the options section beside a name field (``key=None``), e.g.
+        ``model_options`` beside ``model``: kept as given when serialised (so a scenario's
+        digest is that of its text), described in the JSON Schema by every entry's
+        options model. Validate it with :func:`named_part`."""
+        return Annotated[Any, PlainSerializer(_dump_options, return_type=dict),
+                         _OptionsSchema(self, name_field)]
+
     # -- the scenario schema ----------------------------------------------------------
     def field(self) -> Any:
         """A field type for a section chosen by its ``key`` (``kind``) among the entries.
@@ -269,6 +292,53 @@ class _Dispatch:
 
     def __get_pydantic_json_schema__(self, schema, handler: GetJsonSchemaHandler) -> dict:
         return self.registry.json_schema(handler)
+
+
+class _OptionsSchema:
+    """``Annotated`` marker: the JSON Schema of an options section (one of the entries')."""
+
+    def __init__(self, registry: Registry, name_field: str):
+        self.registry, self.name_field = registry, name_field
+
+    def __get_pydantic_json_schema__(self, schema, handler: GetJsonSchemaHandler) -> dict:
+        reg = self.registry
+        reg._load()
+        entries = [reg._entries[n] for n in sorted(reg._entries)]
+        models = list(dict.fromkeys(e.options for e in entries))  # one schema per model
+        return {"type": "object", "anyOf": [handler(m.__pydantic_core_schema__)
+                                            for m in models],
+                "description": f"the options of the {reg.what} named by "
+                f"'{self.name_field}', checked by its options model ("
+                + ", ".join(f"{e.name}: {e.options.__name__}" for e in entries) + ")"}
+
+
+def _dump_options(value: Any) -> dict:
+    return value if isinstance(value, dict) else value.model_dump(exclude_unset=True)
+
+
+def named_part(registry: Callable[[], Registry], name_field: str, options_field: str):
+    """The pydantic field validators of a part chosen by name beside its options section:
+    ``name_field`` must be a registered name (a ``FILE:LINE`` error listing the known
+    ones), and ``options_field`` is validated by the options model of the entry it names
+    (the name field is declared first, so its value is known). ``registry`` is a callable
+    returning the registry, so the spec module need not build it at definition time. Use
+    in a model's body (two attributes, one per field)::
+
+        _model, _model_options = named_part(lambda: SEARCH_MODELS, "model", "model_options")
+    """
+
+    def check_name(cls, name: Any) -> str:
+        return registry().check_name(name)
+
+    def check_options(cls, value: Any, info: ValidationInfo) -> Any:
+        reg = registry()
+        name = info.data.get(name_field)
+        if not isinstance(name, str) or name not in reg:
+            return value  # the name field's own error is reported
+        return reg.options(name, value)
+
+    return (field_validator(name_field)(check_name),
+            field_validator(options_field, mode="before")(check_options))
 
 
 def _dump(value: BaseModel, info) -> Any:

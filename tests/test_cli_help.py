@@ -73,8 +73,11 @@ def test_help_shows_every_default(command):
 def test_one_progress_option_on_every_long_command():
     with_progress = {" ".join(p) for p, q in _commands()
                      if any("--progress" in a.option_strings for a in q._actions)}
-    assert with_progress == {"sweep", "timing-map", "study latency", "study channel",
-                             "study dose", "reproduce robustness", "reproduce planning",
+    # every command that can take more than a few seconds: a run (a mission simulates up
+    # to hours), a figure of a long log, one DPIP solve of thousands of nodes, and the rest
+    assert with_progress == {"run", "plot", "plan", "plot-manoeuvre", "sweep", "timing-map",
+                             "study latency", "study channel", "study dose",
+                             "reproduce robustness", "reproduce planning",
                              "reproduce chapter8"}
     for path, parser in _commands():
         flags = {s for a in parser._actions for s in a.option_strings}
@@ -91,7 +94,7 @@ def _required(parser):
     out = []
     for a in parser._actions:
         if a.required and a.option_strings:
-            out += [a.option_strings[0], "x"]
+            out += [a.option_strings[0], "0,0,1,1,0" if a.dest == "final" else "x"]
         elif not a.option_strings and not isinstance(a, argparse._SubParsersAction):
             out += ["x"] * (1 if a.nargs in (None, 1) else 1)
     return out
@@ -101,7 +104,12 @@ def test_one_format_option_on_every_command_writing_tables():
     with_format = {" ".join(p) for p, q in _commands()
                    if any("--format" in a.option_strings for a in q._actions)}
     assert with_format == {"run", "sweep", "study latency", "study channel", "study dose",
-                           "reproduce robustness", "reproduce planning", "reproduce chapter8"}
+                           "reproduce robustness", "reproduce planning", "reproduce chapter8",
+                           "timing-map", "plan"}  # plan: --format text|json, what it prints
+    plan = dict((" ".join(p), q) for p, q in _commands())["plan"]
+    assert plan.parse_args(["--final", "0,0,1,1,0"]).format == "text"
+    assert plan.parse_args(["--final", "0,0,1,1,0", "--json"]).format == "json"
+    assert plan.parse_args(["--final", "0,0,1,1,0", "--format", "json"]).format == "json"
     assert options.formats(argparse.Namespace(format="CSV, parquet,csv")) == ("csv", "parquet")
     for bad in ("", "xlsx", "csv,json"):
         with pytest.raises(options.UsageError, match="--format"):
@@ -135,3 +143,32 @@ def test_the_parsers_light_copies_equal_the_library():
     assert bundled.path(cli_reproduce.CHAPTER8_SCENARIO) == chapter8.SCENARIO
     assert bundled.path(cli_study.LATENCY_SCENARIO) == latency.BASE
     assert options.TABLE_FORMATS == ("parquet", "csv")
+
+
+@pytest.mark.parametrize("scenario,unit", [("thesis/pool_light_round_robin", "s"),
+                                           ("thesis/corner", "update")])
+def test_run_draws_progress_on_stderr_and_the_log_stays_the_same(tmp_path, capsys, scenario,
+                                                                  unit):
+    import pandas as pd
+
+    tables = {}
+    for flag in ("--progress", "--quiet"):
+        out = tmp_path / flag.strip("-")
+        assert cli_main.main(["run", scenario, "--out", str(out), "--set",
+                              "stop.max_time_s=120", flag]) == 0
+        err = capsys.readouterr().err
+        total = 120 if unit == "s" else 500  # simulated seconds, or the update limit
+        assert (f"/{total} {unit}" in err) == (flag == "--progress"), err
+        tables[flag] = pd.read_parquet(out / "events.parquet")
+    pd.testing.assert_frame_equal(tables["--progress"], tables["--quiet"])
+
+
+def test_work_with_nothing_to_count_shows_elapsed_time(capsys):
+    import time
+
+    with options.working("solving", True, interval_s=0.05):
+        time.sleep(0.2)
+    assert "solving: 00:00" in capsys.readouterr().err
+    with options.working("solving", False):
+        pass
+    assert capsys.readouterr().err == ""

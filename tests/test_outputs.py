@@ -142,3 +142,92 @@ def test_run_refuses_an_unusable_out_before_simulating(tmp_path, capsys, case):
     assert cli.main(["run", CORNER, "--out", str(out)]) == 2
     assert "--out" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.rglob("*")) == before
+
+
+def test_a_resumable_folder_is_whole_or_absent_and_an_interrupted_one_resumes(tmp_path,
+                                                                               umask):
+    umask(0o022)
+    out = tmp_path / "study"
+    work = tmp_path / ".study.partial"
+    with pytest.raises(RuntimeError):
+        with io.resumable_dir(out) as folder:
+            assert folder == work
+            io.write_text(folder / "first.txt", "1")
+            raise RuntimeError("killed")
+    assert not out.exists() and (work / "first.txt").read_text() == "1"  # kept to resume
+    with io.resumable_dir(out) as folder:
+        assert (folder / "first.txt").exists()  # the same command continues from it
+        io.write_text(folder / "second.txt", "2")
+    assert sorted(p.name for p in out.iterdir()) == ["first.txt", "second.txt"]
+    assert not work.exists() and _mode(out) == 0o755
+    # a finished folder is resumed from (its work reused), then whole again
+    with io.resumable_dir(out, replaceable=io.holds("second.txt")) as folder:
+        assert not out.exists() and (folder / "second.txt").exists()
+    assert (out / "first.txt").exists()
+    # nothing written: no work folder is left behind
+    with pytest.raises(ValueError):
+        with io.resumable_dir(tmp_path / "bad"):
+            raise ValueError("bad input")
+    assert not (tmp_path / "bad").exists() and not (tmp_path / ".bad.partial").exists()
+    # a folder of something else is refused before anything is written
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    with pytest.raises(io.OutputError, match="not empty"):
+        with io.resumable_dir(tmp_path / "other"):
+            pass
+    assert (tmp_path / "other" / "notes.txt").read_text() == "mine"
+
+
+def _no_temporaries(folder):
+    return [p.name for p in folder.iterdir() if p.name.startswith(".")]
+
+
+def test_a_reproduction_that_fails_midway_leaves_no_folder(tmp_path, monkeypatch, capsys):
+    from missionsim.reproduce import planning_tables
+
+    out = tmp_path / "planning"
+    argv = ["reproduce", "planning", "--out", str(out), "--tables", "XXIV", "--quick",
+            "--max-rows", "1", "--no-figures", "--quiet"]
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the report could not be drawn")
+
+    real = planning_tables.render_report
+    monkeypatch.setattr(planning_tables, "render_report", broken)
+    with pytest.raises(RuntimeError):
+        cli.main(argv)
+    assert not out.exists() and _no_temporaries(tmp_path) == []  # planning.csv not left
+    monkeypatch.setattr(planning_tables, "render_report", real)
+    assert cli.main(argv) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["planning.csv", "report.md"]
+    first = (out / "report.md").read_text()
+    assert cli.main(argv) == 0  # an earlier reproduction is replaced whole
+    assert (out / "report.md").read_text() == first and _no_temporaries(tmp_path) == []
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "data.txt").write_text("keep")
+    assert cli.main([*argv[:2], "--out", str(tmp_path / "mine"), *argv[4:]]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["data.txt"]
+
+
+def test_an_interrupted_study_leaves_no_folder_and_resumes(tmp_path, monkeypatch):
+    from missionsim.studies import dose_response
+
+    out = tmp_path / "dose"
+    argv = ["study", "dose", "--out", str(out), "--runs", "1", "--delays", "0",
+            "--executor", "serial", "--jobs", "1", "--quiet"]
+    real = dose_response.fit_table
+
+    def broken(*args, **kwargs):
+        raise KeyboardInterrupt  # a kill after the runs, before the tables
+
+    monkeypatch.setattr(dose_response, "fit_table", broken)
+    assert cli.main(argv) == 130
+    assert not out.exists()
+    work = tmp_path / ".dose.partial"
+    assert (work / "sweep").is_dir()  # the finished runs are kept
+    monkeypatch.setattr(dose_response, "fit_table", real)
+    assert cli.main(argv) == 0
+    assert not work.exists()
+    assert {"sweep", "runs.csv", "dose_response.csv", "fit.csv",
+            "dose_response.png"} <= {p.name for p in out.iterdir()}

@@ -178,13 +178,20 @@ print("plugin ok")
 '''
 
 
-def test_third_party_plugins_register_through_the_entry_point_group(tmp_path):
-    (tmp_path / "quiet_plugin.py").write_text(PLUGIN)
-    info = tmp_path / "quiet_plugin-0.1.dist-info"
+def _plugin_package(folder, module: str, source: str, entry: str) -> None:
+    """A plug-in package made in ``folder``: ``module.py`` and its dist-info, whose entry
+    point ``entry`` in the ``missionsim.plugins`` group names ``module:register``."""
+    (folder / f"{module}.py").write_text(source)
+    info = folder / f"{module}-0.1.dist-info"
     info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: quiet-plugin\nVersion: 0.1\n")
+    name = module.replace("_", "-")
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text(
-        "[missionsim.plugins]\nquiet = quiet_plugin:register\n")
+        f"[missionsim.plugins]\n{entry} = {module}:register\n")
+
+
+def test_third_party_plugins_register_through_the_entry_point_group(tmp_path):
+    _plugin_package(tmp_path, "quiet_plugin", PLUGIN, "quiet")
     env_path = f"{tmp_path}:{sys.path[0] if sys.path[0] else '.'}"
     import os
 
@@ -226,3 +233,142 @@ def test_search_methods_are_a_registry_used_by_the_step():
     with pytest.raises(ScenarioError, match=r"s.yaml:2: search.method: unknown search method "
                        r"'histroy'; known: history, thesis, trust_region"):
         loads("search:\n  method: histroy\n", "s.yaml")
+
+
+PARTS_PLUGIN = '''
+from typing import Literal
+
+from pydantic import Field
+
+from missionsim.spec import Spec
+
+
+class GainOptions(Spec):
+    gain: float = Field(1.0, gt=0, le=10)
+
+
+class DeafOptions(Spec):
+    margin_db: float = Field(3.0, ge=0, le=60)
+
+
+class SlowModemOptions(Spec):
+    bitrate_bps: float = Field(40.0, gt=0, le=100)
+
+
+def register():
+    from missionsim.comms.modem.modes import ModemMode
+    from missionsim.comms.modem.registry import MODEMS
+    from missionsim.comms.reception_rules import ReceptionRule
+    from missionsim.comms.reception_spec import RECEPTION
+    from missionsim.search.fit_models import Quadratic
+    from missionsim.search.models import SEARCH_MODELS
+
+    class Deaf(ReceptionRule):  # physical, and every packet is lost
+        name = "deaf"
+
+        def __init__(self, margin_db):
+            self.margin_db = margin_db
+
+        def decide(self, budget, signal, own, durations_s, interference, n_bits, rng):
+            return False, 1.0, -self.margin_db
+
+    SEARCH_MODELS.add("iso_plugin", GainOptions,
+                      lambda options, *, search: Quadratic("isotropic"))
+    RECEPTION.add("deaf", DeafOptions, lambda options, *, channel: Deaf(options.margin_db))
+    MODEMS.add("slow_modem", SlowModemOptions, lambda options: {
+        0: ModemMode(0, "fsk", options.bitrate_bps, 16, 1, 2000.0, "ncfsk"),
+        1: ModemMode(1, "fsk", 2 * options.bitrate_bps, 16, 1, 2000.0, "ncfsk")})
+'''
+
+PARTS_CHECK = '''
+import json, sys
+import missionsim.api as ms
+from missionsim.errors import ScenarioError
+from missionsim.scenario import loads, schema
+
+bad = {
+    "search:\\n  model: iso_plugin\\n  model_options: {gain: 20}\\n":
+        "s.yaml:3: search.model_options.gain: ",
+    "search:\\n  model: iso_plugin\\n  model_options: {gian: 2}\\n":
+        "s.yaml:3: search.model_options.gian: unknown key",
+    "model: mission\\nmission:\\n  comms:\\n    channel:\\n      reception: deaf\\n"
+    "      reception_options: {margin_db: -1}\\n":
+        "s.yaml:6: mission.comms.channel.reception_options.margin_db: ",
+    "model: mission\\nmission:\\n  comms:\\n    channel:\\n      modem: slow_modem\\n"
+    "      modem_rate: 2\\n":
+        "s.yaml:6: mission.comms.channel.modem_rate: modem 'slow_modem' has no rate 2",
+    "model: mission\\nmission:\\n  comms:\\n    channel:\\n      modem: slow_modem\\n"
+    "      modem_options: {bitrate_bps: 1000}\\n":
+        "s.yaml:6: mission.comms.channel.modem_options.bitrate_bps: ",
+}
+for text, where in bad.items():
+    try:
+        loads(text, "s.yaml")
+    except ScenarioError as exc:
+        assert str(exc).startswith(where), (str(exc), where)
+    else:
+        sys.exit(f"plug-in options not validated: {text!r}")
+# the plug-in search model is the one the point-mass fitter uses
+corner = ms.variant(ms.load("thesis/corner"), {"stop.max_updates": 40})
+plug = ms.run(ms.variant(corner, {"search.model": "iso_plugin",
+                                  "search.model_options": {"gain": 2}}), 0).events
+iso = ms.run(ms.variant(corner, {"search.model": "isotropic"}), 0).events
+full = ms.run(corner, 0).events
+assert plug.equals(iso) and not plug.equals(full)
+# the plug-in modem's mode table sets the framing; its reception rule decides
+pool = ms.load("thesis/pool_light_round_robin")
+s = ms.variant(pool, {"stop.max_time_s": 60, "mission.comms.channel": {
+    "modem": "slow_modem", "modem_options": {"bitrate_bps": 50}, "modem_rate": 1,
+    "reception": "deaf"}})
+channel = s.mission.comms.channel
+assert (channel.bitrate_bps, channel.frame_bytes, channel.mode.bandwidth_hz) == \\
+    (100.0, 16, 2000.0)
+ev = ms.run(s, 0).events
+kinds = ev["event"].astype(str)
+assert (kinds == "broadcast_start").sum() > 0 and (kinds == "reception").sum() == 0
+assert (ev.loc[kinds == "loss", "reason"].astype(str) == "sinr").all()
+assert ((kinds == "loss").sum() > 0)
+text = json.dumps(schema())
+for name in ("GainOptions", "DeafOptions", "SlowModemOptions", "margin_db"):
+    assert name in text, name
+print("parts ok")
+'''
+
+
+def test_plugin_search_models_reception_rules_and_modems_validate_and_run(tmp_path):
+    import os
+
+    _plugin_package(tmp_path, "parts_plugin", PARTS_PLUGIN, "parts")
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}:{os.getcwd()}:"
+           + os.environ.get("PYTHONPATH", "")}
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(PARTS_CHECK)], env=env,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "parts ok" in proc.stdout
+
+
+@pytest.mark.parametrize("registry,names", [
+    ("missionsim.search.models:SEARCH_MODELS", ["full", "isotropic", "range"]),
+    ("missionsim.comms.reception_spec:RECEPTION", ["collision", "sinr", "threshold"]),
+    ("missionsim.comms.modem.registry:MODEMS", ["micro_modem"]),
+])
+def test_the_new_registries_list_their_builtins_and_check_names(registry, names):
+    import importlib
+
+    module, _, attr = registry.partition(":")
+    reg = getattr(importlib.import_module(module), attr)
+    assert reg.names() == names
+    with pytest.raises(ValueError, match=f"unknown {reg.what} 'nope'; known: {names[0]}"):
+        reg.check_name("nope")
+
+
+def test_search_model_rules_are_checked_at_load_at_the_models_line():
+    with pytest.raises(ScenarioError, match=r"s.yaml:3: search.model: 'range' runs in the "
+                       "point-mass model only"):
+        loads("model: mission\nsearch:\n  model: range\n", "s.yaml")
+    with pytest.raises(ScenarioError, match=r"s.yaml:2: search.model: 'range' needs the "
+                       "light's objective 'inverse'"):
+        loads("source: {objective: negative}\nsearch: {model: range}\n", "s.yaml")
+    with pytest.raises(ScenarioError, match=r"s.yaml:1: search.model: unknown search model "
+                       "'ful'; known: full, isotropic, range"):
+        loads("search: {model: ful}\n", "s.yaml")

@@ -24,17 +24,19 @@ RUN_FILES = ("events.parquet", "events.csv", "summary.json", "scenario.resolved.
 TABLE_FORMATS = ("parquet", "csv")
 
 
-def run_one(scenario, run: int = 0, *, events: bool = False) -> tuple[dict, pd.DataFrame | None]:
+def run_one(scenario, run: int = 0, *, events: bool = False,
+            progress=None) -> tuple[dict, pd.DataFrame | None]:
     """Simulate run ``run`` of ``scenario``; returns (summary row, event table or None).
 
     The row always has: ``run``, ``seed``, ``converged``, ``updates``, ``sim_time_s``,
-    ``wall_time_s``; models add their own metrics.
+    ``wall_time_s``; models add their own metrics. ``progress``, if given, is called now
+    and then with how far the run has got, in :func:`progress_unit`'s unit.
     """
     start = time.perf_counter()
     if scenario.model == "pointmass":
-        row, frame = _pointmass(scenario, run, events)
+        row, frame = _pointmass(scenario, run, events, progress)
     elif scenario.model == "mission":
-        row, frame = _mission(scenario, run, events)
+        row, frame = _mission(scenario, run, events, progress)
     else:  # pragma: no cover - the scenario model forbids other values
         raise ValueError(f"unknown model {scenario.model!r}")
     row = {"run": int(run), "seed": int(scenario.seed), **row,
@@ -42,12 +44,22 @@ def run_one(scenario, run: int = 0, *, events: bool = False) -> tuple[dict, pd.D
     return row, frame
 
 
-def _pointmass(scenario, run, events):
+def progress_unit(scenario) -> tuple[float, str]:
+    """(the most a run can take, its unit) of :func:`run_one`'s ``progress``: simulated
+    seconds of a mission, updates of a point-mass run."""
+    if scenario.model == "mission":
+        return float(scenario.stop.max_time_s), "s"
+    return float(scenario.stop.max_updates), "update"
+
+
+def _pointmass(scenario, run, events, progress=None):
     from missionsim import pointmass
 
     err = scenario.errors
     spec = pointmass.RunSpec(run, err.sensor_noise_pct, err.position_m, err.heading_deg)
-    res = pointmass.simulate(scenario, [spec], trace=events)
+    updates = iter(range(1, scenario.stop.max_updates + 1))
+    tick = None if progress is None else (lambda finished: progress(next(updates)))
+    res = pointmass.simulate(scenario, [spec], trace=events, progress=tick)
     updates = int(res.updates[0])
     row = {"converged": bool(res.converged[0]), "updates": updates,
            "sim_time_s": updates * scenario.search.update_period_s,
@@ -83,13 +95,13 @@ def pointmass_events(trace: pd.DataFrame | None, update_period_s: float) -> pd.D
     return typed(frame)
 
 
-def _mission(scenario, run, events):
+def _mission(scenario, run, events, progress=None):
     from missionsim.log import Recorder
     from missionsim.mission.run import simulate_mission
 
     skip = frozenset() if events else frozenset({"sample", "buffer_insert", "buffer_evict"})
     recorder = Recorder(run, skip=skip)
-    row = dict(simulate_mission(scenario, run, recorder))
+    row = dict(simulate_mission(scenario, run, recorder, progress=progress))
     row.setdefault("sim_time_s", row.get("t_end_s"))
     return row, (recorder.frame() if events else None)
 

@@ -50,11 +50,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     from missionsim.errors import ScenarioError  # after parsing: --help never imports it
+    from missionsim.io import OutputError
 
     try:
         return int(args.func(args) or 0)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)
+        return 2
+    except OutputError as exc:  # an --out folder that cannot be written, found up front
+        print(f"missionsim {args.command}: --out: {exc}", file=sys.stderr)
         return 2
     except UsageError as exc:
         print(f"missionsim {args.command}: {exc}", file=sys.stderr)

@@ -1,7 +1,8 @@
 """The options every command spells the same way, and the help formatter.
 
 - ``--progress`` / ``--no-progress`` (``--quiet`` is ``--no-progress``): a progress bar on
-  stderr; by default on when stderr is a terminal, off when it is piped to a file.
+  stderr (or, for work with nothing to count, an elapsed-time line: :func:`working`); by
+  default on when stderr is a terminal, off when it is piped to a file.
 - ``--format parquet,csv``: the table formats a command writes.
 - ``--help`` shows every option's default (:class:`HelpFormatter`).
 
@@ -12,6 +13,7 @@ stays fast: commands import the simulator inside their functions.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
 #: the table formats any command can write
@@ -41,6 +43,32 @@ def add_progress(parser: argparse.ArgumentParser) -> None:
                        "stderr is a terminal)")
     group.add_argument("--quiet", dest="progress", action="store_false", default=None,
                        help="same as --no-progress")
+
+
+@contextlib.contextmanager
+def working(desc: str, enabled: bool, interval_s: float = 0.5):
+    """The progress convention for work with nothing to count (one solve, one figure): an
+    elapsed-time line on stderr, refreshed every ``interval_s`` while the block runs."""
+    if not enabled:
+        yield
+        return
+    import threading
+
+    from tqdm import tqdm
+
+    done = threading.Event()
+    with tqdm(desc=desc, total=None, file=sys.stderr, bar_format="{desc}: {elapsed}") as bar:
+        def tick():
+            while not done.wait(interval_s):
+                bar.refresh()
+
+        ticker = threading.Thread(target=tick, daemon=True)
+        ticker.start()
+        try:
+            yield
+        finally:
+            done.set()
+            ticker.join()
 
 
 def show_progress(args) -> bool:

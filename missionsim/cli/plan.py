@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from missionsim.cli import argtypes
-from missionsim.cli.options import add_progress, show_progress
+from missionsim.cli.options import add_format, add_progress, formats, show_progress, working
 
 
 def _add_problem_arguments(p):
@@ -27,12 +27,18 @@ def _add_problem_arguments(p):
 def register(subparsers) -> None:
     p = subparsers.add_parser("plan", help="plan one manoeuvre and print it")
     _add_problem_arguments(p)
-    p.add_argument("--json", action="store_true", help="print JSON")
+    add_progress(p)
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--format", choices=("text", "json"), default="text",
+                     help="what is printed: the table of states and controls, or JSON")
+    fmt.add_argument("--json", dest="format", action="store_const", const="json",
+                     help="same as --format json")
     p.set_defaults(func=_cmd_plan)
 
     p = subparsers.add_parser("plot-manoeuvre", help="draw a manoeuvre like Figs. 34-36 (PNG)")
     _add_problem_arguments(p)
     p.add_argument("--out", required=True, type=argtypes.output_file, help="PNG path")
+    add_progress(p)
     p.set_defaults(func=_cmd_plot)
 
     p = subparsers.add_parser("timing-map", help="Fig. 37 from DPIP solves (PNG + CSV)")
@@ -43,6 +49,7 @@ def register(subparsers) -> None:
                    help="number of nodes N of each DPIP solve (3-5,000)")
     p.add_argument("--max-iterations", type=argtypes.iterations, default=10,
                    help="a tf counts as enough if DPIP converges within this many iterations")
+    add_format(p, "csv", "formats of timing_map.*")
     add_progress(p)
     p.set_defaults(func=_cmd_timing_map)
 
@@ -72,7 +79,8 @@ def _solve(args):
 def _solve_or_report(args, command: str):
     """The manoeuvre, or None after printing why it could not be planned."""
     try:
-        return _solve(args)
+        with working(f"{command}: {args.method}", show_progress(args)):
+            return _solve(args)
     except (ValueError, ImportError) as exc:
         print(f"{command}: {exc}", file=sys.stderr)
         return None
@@ -82,7 +90,7 @@ def _cmd_plan(args) -> int:
     m = _solve_or_report(args, "plan")
     if m is None:
         return 2
-    if args.json:
+    if args.format == "json":
         from missionsim import io
 
         print(io.dumps(m.to_dict()))  # strict JSON: null for NaN/inf
@@ -119,12 +127,16 @@ def _cmd_timing_map(args) -> int:
     from missionsim.planning.plot import plot_timing_map
     from missionsim.reproduce.timing_map import timing_map_frame
 
+    kinds = formats(args)
+    out = Path(args.out)
+    replaceable = io.holds("timing_map.png")
+    io.check_dir(out, replaceable=replaceable)  # refuse a bad --out before the solves
     frame = timing_map_frame(args.spacing, args.nodes, args.max_iterations,
                              progress=show_progress(args))
-    out = Path(args.out)
-    io.write_csv(out / "timing_map.csv", frame)
-    plot_timing_map(frame, out / "timing_map.png")
+    with io.atomic_dir(out, replaceable=replaceable) as work:  # whole or absent
+        io.write_tables(work / "timing_map", frame, kinds)
+        plot_timing_map(frame, work / "timing_map.png")
     agree = float((frame["tf_rule"] == frame["tf_needed"]).mean())
-    print(f"wrote {out / 'timing_map.csv'} and {out / 'timing_map.png'}: {len(frame)} points, "
-          f"rule agrees with the solves at {agree:.0%}")
+    print(f"wrote {out / 'timing_map'}.{{{','.join(kinds)}}} and {out / 'timing_map.png'}: "
+          f"{len(frame)} points, rule agrees with the solves at {agree:.0%}")
     return 0

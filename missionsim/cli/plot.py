@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from missionsim.cli import argtypes
-from missionsim.cli.options import UsageError
+from missionsim.cli.options import UsageError, add_progress, show_progress, working
 
 
 def register(sub) -> None:
@@ -22,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--window", default=None, metavar="T0:T1",
                    help="time window of the timeline in s (default: 12 cycles from one "
                    "cycle before the first broadcast)")
+    add_progress(p)
     p.set_defaults(func=cmd_plot)
 
 
@@ -67,18 +68,19 @@ def cmd_plot(args) -> int:
     if out.is_dir():
         raise UsageError(f"--out {out}: a folder; give the PNG file's path")
     try:
-        if args.timeline:
-            from missionsim.analysis.timeline import plot_timeline
+        with working(f"drawing {out.name}", show_progress(args)):
+            if args.timeline:
+                from missionsim.analysis.timeline import plot_timeline
 
-            try:
-                plot_timeline(run_dir, out, _window(args.window))
-            except ValueError as exc:
-                print(f"missionsim plot: {exc}", file=sys.stderr)
-                return 2
-        else:
-            from missionsim.analysis.plots import plot_trajectories
+                try:
+                    plot_timeline(run_dir, out, _window(args.window))
+                except ValueError as exc:
+                    print(f"missionsim plot: {exc}", file=sys.stderr)
+                    return 2
+            else:
+                from missionsim.analysis.plots import plot_trajectories
 
-            plot_trajectories(run_dir, out)
+                plot_trajectories(run_dir, out)
     except OSError as exc:
         raise UsageError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
     print(f"wrote {out}")

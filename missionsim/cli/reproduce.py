@@ -11,7 +11,13 @@ import time
 from pathlib import Path
 
 from missionsim.cli import argtypes
-from missionsim.cli.options import add_format, add_progress, formats, show_progress
+from missionsim.cli.options import (
+    UsageError,
+    add_format,
+    add_progress,
+    formats,
+    show_progress,
+)
 
 # Light copies of the reproductions' choices and defaults, so that building the parser
 # imports nothing heavy; tests/test_cli_help.py checks that they equal the library's.
@@ -28,6 +34,12 @@ AXES = ("xy", "xyz")
 TABLES = ("XXIV", "GUESS", "XXVI", "XXVII", "DPIP")
 #: the bundled base scenario of ``reproduce chapter8``
 CHAPTER8_SCENARIO = "thesis/chapter8_surround_dpip.yaml"
+
+
+def REPLACEABLE(folder) -> bool:  # noqa: N802 - a constant predicate
+    """An existing ``--out`` folder a reproduction may replace: one holding an earlier
+    reproduction's report."""
+    return (Path(folder) / "report.md").is_file()
 
 
 def register(sub) -> None:
@@ -75,33 +87,37 @@ def cmd_robustness(args) -> int:
     from missionsim.reproduce.robustness import (
         BAND,
         LIMIT,
-        Reading,
+        RobustnessOptions,
         against_bounds,
         contrast,
-        reproduce,
         with_thesis_method,
     )
 
     kinds = formats(args)
-    if args.runs < 2:
-        raise SystemExit("--runs must be at least 2 (a standard deviation needs two runs)")
     if args.confine and args.reading == "printed":
-        raise SystemExit("--confine cannot be used with --reading printed: its starts are "
+        raise UsageError("--confine cannot be used with --reading printed: its starts are "
                          "6 m above the surface, outside the pool")
-    reading = Reading(args.reading, args.team_size, args.position_model, args.position_axes,
-                      args.confine)
-    res = reproduce(args.runs, method=args.method, reading=reading, seed=args.seed,
-                    max_updates=args.max_updates, alternate=not args.no_alternate,
-                    quiet=not show_progress(args))
+    try:
+        options = RobustnessOptions(
+            args.runs, args.method, args.reading, args.seed, args.max_updates,
+            args.team_size, args.position_model, args.position_axes, args.confine,
+            alternate=not args.no_alternate)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    reading = options.reading
     out = Path(args.out)
+    io.check_dir(out, replaceable=REPLACEABLE)  # refuse a bad --out before the runs
+    res = options.reproduce(quiet=not show_progress(args))
     written = []
-    for prefix, stem in (("", "robustness"), ("other_", "robustness_other_reading")):
-        frame = with_thesis_method(res["other" if prefix else "main"],
-                                   res.get(f"{prefix}thesis_method"))
-        written += io.write_tables(out / stem, frame, kinds)
-    if "alternate" in res:
-        io.write_tables(out / "robustness_alternate", res["alternate"], kinds)
-    io.write_text(out / "report.md", robustness_report.report(res, args))
+    with io.atomic_dir(out, replaceable=REPLACEABLE) as work:  # whole or absent
+        for prefix, stem in (("", "robustness"), ("other_", "robustness_other_reading")):
+            frame = with_thesis_method(res["other" if prefix else "main"],
+                                       res.get(f"{prefix}thesis_method"))
+            written += io.write_tables(work / stem, frame, kinds)
+        if "alternate" in res:
+            io.write_tables(work / "robustness_alternate", res["alternate"], kinds)
+        io.write_text(work / "report.md", robustness_report.report(res, options))
+    written = io.moved(written, work, out)
     print(f"wrote {', '.join(str(w) for w in written)} and {out / 'report.md'}")
     for prefix, rd in (("", reading), ("other_", contrast(reading))):
         frame = res["other" if prefix else "main"]
@@ -123,6 +139,7 @@ def cmd_robustness(args) -> int:
 # ----------------------------------------------------------------------------- planning
 
 def cmd_planning(args) -> int:
+    from missionsim import io
     from missionsim.reproduce import planning_tables
 
     kinds = formats(args)
@@ -131,18 +148,22 @@ def cmd_planning(args) -> int:
     if unknown:
         print(f"unknown table(s) {unknown}; choose from {', '.join(TABLES)}")
         return 2
-    parts = planning_tables.reproduce(Path(args.out), seed=args.seed, quick=args.quick,
-                                      tables=tables, repeats=args.repeats,
-                                      random_trials=args.random_trials,
-                                      max_rows=args.max_rows, progress=show_progress(args),
-                                      formats=kinds)
-    print(f"wrote {Path(args.out) / 'planning'}.{{{','.join(kinds)}}} and "
-          f"{Path(args.out) / 'report.md'}")
-    if not args.no_figures and "DPIP" in tables:
-        from missionsim.reproduce.planning_figures import figures
+    out = Path(args.out)
+    io.check_dir(out, replaceable=REPLACEABLE)  # refuse a bad --out before the solves
+    written = []
+    with io.atomic_dir(out, replaceable=REPLACEABLE) as work:  # whole or absent
+        parts = planning_tables.reproduce(work, seed=args.seed, quick=args.quick,
+                                          tables=tables, repeats=args.repeats,
+                                          random_trials=args.random_trials,
+                                          max_rows=args.max_rows, progress=show_progress(args),
+                                          formats=kinds)
+        if not args.no_figures and "DPIP" in tables:
+            from missionsim.reproduce.planning_figures import figures
 
-        written = figures(parts, args.out, timing_spacing=args.timing_spacing,
-                          progress=show_progress(args))
+            written = figures(parts, work, timing_spacing=args.timing_spacing,
+                              progress=show_progress(args))
+    print(f"wrote {out / 'planning'}.{{{','.join(kinds)}}} and {out / 'report.md'}")
+    if written:
         print(f"wrote {len(written)} figure files: "
               + ", ".join(str(Path(w).name) for w in written))
     return 0
@@ -203,6 +224,8 @@ def cmd_chapter8(args) -> int:
     kinds = formats(args)
     t0 = time.perf_counter()
     scenario = api.scenario_file(args.scenario)
+    out = Path(args.out)
+    io.check_dir(out, replaceable=REPLACEABLE)  # refuse a bad --out before the runs
     with tqdm(desc="chapter 8 runs", unit="run", file=sys.stderr,
               disable=not show_progress(args)) as bar:
         def progress(case, run):
@@ -211,13 +234,15 @@ def cmd_chapter8(args) -> int:
 
         res = chapter8.reproduce(args.runs, scenario=scenario, corners=not args.no_corners,
                                  jobs=args.jobs, progress=progress)
-    out = Path(args.out)
-    written = io.write_tables(out / "chapter8", res["surround"], kinds)
-    if len(res["corners"]):
-        written += io.write_tables(out / "chapter8_corners", res["corners"], kinds)
-    if not args.no_figures:
-        written += chapter8_report.figures(res, out)
-    io.write_text(out / "report.md", chapter8_report.report(res, args, time.perf_counter() - t0))
-    written.append(out / "report.md")
+    with io.atomic_dir(out, replaceable=REPLACEABLE) as work:  # whole or absent
+        written = io.write_tables(work / "chapter8", res["surround"], kinds)
+        if len(res["corners"]):
+            written += io.write_tables(work / "chapter8_corners", res["corners"], kinds)
+        if not args.no_figures:
+            written += chapter8_report.figures(res, work)
+        io.write_text(work / "report.md",
+                      chapter8_report.report(res, args, time.perf_counter() - t0))
+        written.append(work / "report.md")
+    written = io.moved(written, work, out)
     print(f"wrote {', '.join(str(p) for p in written)} in {time.perf_counter() - t0:.0f} s")
     return 0

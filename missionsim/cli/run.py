@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from missionsim.cli import argtypes
-from missionsim.cli.options import UsageError, add_format, formats
+from missionsim.cli.options import UsageError, add_format, add_progress, formats, show_progress
 
 
 def register(sub) -> None:
@@ -21,6 +21,7 @@ def register(sub) -> None:
     add_format(p, "parquet", "formats of the event log (events.parquet, events.csv)")
     p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override one scenario value (repeatable)")
+    add_progress(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -60,7 +61,7 @@ def cmd_run(args) -> int:
     except (io.OutputError, OSError) as exc:
         print(f"missionsim run: --out: {exc}", file=sys.stderr)
         return 2
-    result = api.run(scenario, args.run, out=out, formats=kinds)
+    result = api.run(scenario, args.run, out=out, formats=kinds, progress=show_progress(args))
     row, events = result.summary, result.events
     state = "converged" if row.get("converged") else "NOT converged"
     detail = f"after {row.get('updates')} updates" if "updates" in row else ""

@@ -53,6 +53,7 @@ import simpy
 
 from missionsim.comms._timing import NORMAL, URGENT, call_at, timeout
 from missionsim.comms.base import Node, Packet
+from missionsim.comms.reception_spec import reception_rule
 from missionsim.comms.spec import ChannelSpec
 
 _TX, _RX, _IDLE = 0, 1, 2
@@ -128,7 +129,8 @@ class Channel:
         self.stats = dict.fromkeys(("broadcasts", "bytes_on_air", "airtime_s", "receptions",
                                     "losses", "collisions"), 0)
         self._budget = None
-        if spec.reception != "collision":
+        self._rule = reception_rule(spec)
+        if self._rule.physical:
             from missionsim.comms.reception import LinkBudget
 
             self._budget = LinkBudget(spec, spec.mode)
@@ -155,7 +157,7 @@ class Channel:
 
     @property
     def budget(self):
-        """The physical link budget (None under ``reception: collision``)."""
+        """The physical link budget (None under a rule that is not physical: ``collision``)."""
         return self._budget
 
     def energy(self, t_end: float | None = None,
@@ -382,8 +384,8 @@ class Channel:
                 levels.append(level)
         if not durations:  # NOTE: a zero-length packet: judge it by its last level
             durations, levels = [0.0], [rec.segments[-1][1]]
-        return self._budget.outcome(rec.signal, rec.own, durations, levels,
-                                    8.0 * rec.tx.on_air_bytes, self.rng, self.spec.reception)
+        return self._rule.decide(self._budget, rec.signal, rec.own, durations, levels,
+                                 8.0 * rec.tx.on_air_bytes, self.rng)
 
     def _emit_start(self, tx: Transmission) -> None:
         self.stats["broadcasts"] += 1

@@ -28,15 +28,17 @@ from pydantic import Field, model_validator
 
 from missionsim.comms.acoustics_spec import AcousticsSpec, ModemEnergySpec
 from missionsim.comms.feasibility import slot_problem
-from missionsim.comms.modem.modes import MICRO_MODEM, ModemMode, frame_plan
+from missionsim.comms.modem.modes import ModemMode, frame_plan
+from missionsim.comms.modem.registry import MODEMS, modem_table
+from missionsim.comms.reception_spec import RECEPTION
 from missionsim.quantities import (
     MAX_EXTENT_M,
     MAX_SOUND_SPEED_MPS,
     MAX_TIME_S,
     MIN_SOUND_SPEED_MPS,
 )
-from missionsim.registry import Registry, declare
-from missionsim.spec import Spec
+from missionsim.registry import Registry, declare, named_part
+from missionsim.spec import FieldError, Spec
 
 
 class ConstantLoss(Spec):
@@ -82,14 +84,24 @@ class ChannelSpec(Spec):
     (``missionsim.comms.reception``, with ``acoustics``).
     """
 
-    modem_rate: Literal[0, 1, 2, 3, 4, 5] = Field(
-        0, description="WHOI Micro-Modem rate: 0 = 80 bps FH-FSK 1x32 B ... 5 = 5,400 bps "
-        "PSK 8x256 B (GobySoft goby3 mm_driver.cpp frames); sets bitrate_bps, frame_bytes "
-        "and frames_per_packet unless those are given")
-    reception: Literal["collision", "threshold", "sinr"] = Field(
-        "collision", description="reception rule: 'collision' (range cut-off + loss model "
-        "+ overlap loses both), 'threshold' (SINR >= acoustics.threshold_db throughout) or "
-        "'sinr' (packet error from the mode's bit-error curve)")
+    modem: str = Field(
+        "micro_modem", description="the modem, a name in the modem registry (micro_modem: "
+        "the WHOI Micro-Modem, or a plug-in's); its table of modes is what modem_rate picks")
+    modem_options: MODEMS.options_field("modem") = Field(
+        default_factory=dict, description="options of the modem, checked by its options "
+        "model (micro_modem has none)")
+    modem_rate: int = Field(
+        0, ge=0, le=255, description="the modem's rate; micro_modem: 0 = 80 bps FH-FSK "
+        "1x32 B ... 5 = 5,400 bps PSK 8x256 B (GobySoft goby3 mm_driver.cpp frames); sets "
+        "bitrate_bps, frame_bytes and frames_per_packet unless those are given")
+    reception: str = Field(
+        "collision", description="reception rule, a name in the reception-rule registry: "
+        "'collision' (range cut-off + loss model + overlap loses both), 'threshold' (SINR "
+        ">= acoustics.threshold_db throughout), 'sinr' (packet error from the mode's "
+        "bit-error curve), or a plug-in's")
+    reception_options: RECEPTION.options_field("reception") = Field(
+        default_factory=dict, description="options of the reception rule, checked by its "
+        "options model (the built-ins have none: they use acoustics)")
     acoustics: AcousticsSpec = Field(
         default_factory=AcousticsSpec, description="physical channel (threshold, sinr)")
     energy: ModemEnergySpec = Field(
@@ -127,25 +139,42 @@ class ChannelSpec(Spec):
     collisions: bool = Field(
         True, description="two receptions overlapping at one receiver are both lost")
 
+    _modem, _modem_options = named_part(lambda: MODEMS, "modem", "modem_options")
+    _reception, _reception_options = named_part(lambda: RECEPTION, "reception",
+                                                "reception_options")
+
+    @model_validator(mode="after")
+    def _a_rate_of_the_modem(self) -> ChannelSpec:
+        table = self.modes
+        if self.modem_rate not in table:
+            raise FieldError("modem_rate", f"modem {self.modem!r} has no rate "
+                             f"{self.modem_rate}; its rates: "
+                             f"{', '.join(str(r) for r in sorted(table))}")
+        return self
+
     @model_validator(mode="before")
     @classmethod
     def _mode_fills_the_frame_fields(cls, data):
         """``modem_rate`` fills bit rate and framing; without it, a ``bitrate_bps`` equal to
-        a Micro-Modem rate's selects that rate (so a bit-rate axis changes the frame size
+        a rate's of the modem selects that rate (so a bit-rate axis changes the frame size
         and the packet count with it); any other bit rate is a custom modem."""
         if not isinstance(data, dict):
             return data
+        try:
+            modes = modem_table(data.get("modem", "micro_modem"), data.get("modem_options"))
+        except (KeyError, ValueError, TypeError):
+            return data  # the modem's own error is reported
         rate = data.get("modem_rate")
         if rate is None and "bitrate_bps" in data:
             try:
                 bps = float(data["bitrate_bps"])
             except (TypeError, ValueError):
                 return data
-            rate = next((r for r, m in sorted(MICRO_MODEM.items()) if m.bitrate_bps == bps),
+            rate = next((r for r, m in sorted(modes.items()) if m.bitrate_bps == bps),
                         None)
             if rate is None:
                 return data
-        mode = MICRO_MODEM.get(rate) if isinstance(rate, int) else None
+        mode = modes.get(rate) if isinstance(rate, int) else None
         if mode is not None:
             data = dict(data)
             data["modem_rate"] = rate
@@ -155,9 +184,14 @@ class ChannelSpec(Spec):
         return data
 
     @property
+    def modes(self) -> dict[int, ModemMode]:
+        """The modem's table of modes, ``{rate: ModemMode}``."""
+        return modem_table(self.modem, self.modem_options)
+
+    @property
     def mode(self) -> ModemMode:
         """The modem mode in use: ``modem_rate``'s band and curve, this spec's framing."""
-        base = MICRO_MODEM[self.modem_rate]
+        base = self.modes[self.modem_rate]
         return ModemMode(base.rate, base.modulation, self.bitrate_bps, self.frame_bytes,
                          self.frames_per_packet, base.bandwidth_hz, base.ber_curve,
                          base.coding_gain_db)

@@ -13,7 +13,8 @@ from missionsim.mission.build import build_mission
 from missionsim.mission.vehicle import COOPERATIVE
 
 
-def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> dict:
+def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
+                     progress=None) -> dict:
     """Simulate run ``run`` of ``scenario`` (``model: mission``); returns the summary.
 
     Summary keys: ``converged``, ``reason`` (why not, else ""), ``t_first_detection_s``,
@@ -29,6 +30,9 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> 
     ``refused_fits`` and ``reacquisitions`` (``mission.recovery``),
     ``failed_vehicles``, ``cooperative_vehicles``, ``t_end_s``, ``team_size``,
     ``modem_energy_j``, ``modem_tx_energy_j`` and ``propulsion_energy_j`` (team totals, J).
+
+    ``progress``, if given, is called now and then with the simulated time (s); it only
+    watches the event loop (the events and their order are the same with and without it).
     """
     if recorder is None:
         from missionsim.log import Recorder
@@ -37,6 +41,8 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> 
     ctx = build_mission(scenario, run, recorder, planner)
     t_max = float(scenario.stop.max_time_s)
     stop = ctx.env.timeout(t_max)
+    if progress is not None:
+        _report_time(ctx.env, progress)
     ctx.env.run(until=ctx.done | stop)
     for v in ctx.vehicles:  # samples queued up to the end instant
         v.advance(ctx.env.now)
@@ -82,6 +88,22 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None) -> 
         "run": int(run),
         "seed": int(scenario.seed),
     }
+
+
+def _report_time(env, progress, every: int = 2000) -> None:
+    """Call ``progress(env.now)`` every ``every`` events that ``env.run`` processes (by
+    wrapping this environment's ``step``; nothing is scheduled)."""
+    step = env.step
+    count = 0
+
+    def counted():
+        nonlocal count
+        step()
+        count += 1
+        if count % every == 0:
+            progress(env.now)
+
+    env.step = counted
 
 
 def _account_energy(ctx) -> dict[int, dict[str, float]]:

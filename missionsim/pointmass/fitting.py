@@ -7,12 +7,13 @@ from __future__ import annotations
 import numpy as np
 
 from missionsim.search import cooperative as coop
-from missionsim.search.trilateration import RunningTrilateration, trilaterate
+from missionsim.search.models import search_model
 
 
 class Fitter:
-    """The fits of one batch (``search`` of ``scenario``); keeps each run's source
-    estimate for the range model, the warm start of its next fit.
+    """The fits of one batch (``search`` of ``scenario``): the shared state the search
+    model (``search.model``, a ``missionsim.search.fit_models.FitModel``) fits with, and
+    each run's source estimate for the range model, the warm start of its next fit.
 
     NOTE: the condition estimate costs more than the fit; the min_norm fallback steps on
     the same solution whatever it is, so the dynamics compute it only where it matters.
@@ -24,12 +25,13 @@ class Fitter:
                  trace: bool):
         search, source = scenario.search, scenario.source
         self.search, self.source = search, source
+        self.model = search_model(search)
+        problem = self.model.problem(scenario)
+        if problem is not None:
+            raise ValueError(f"search.model: {problem}")
         self.need_cond = search.fallback != "min_norm"
-        self.record_cond = trace and not self.need_cond and search.model != "range"
-        if search.model == "range" and getattr(source, "objective", None) != "inverse":
-            raise ValueError("search.model 'range' needs the light's objective 'inverse' "
-                             "(F = 1/G = r^2 / power, zero at the source)")
-        # model "range": the robots know their instruments' error levels (radial variance
+        self.record_cond = trace and not self.need_cond and self.model.records_condition
+        # the range model: the robots know their instruments' error levels (radial variance
         # of a uniform +-a position error per axis: a^2 / 3, 2/3 of it when only x and y
         # are off).
         xy_only = scenario.errors.position_axes == "xy"
@@ -41,35 +43,16 @@ class Fitter:
                      if search.source_in_pool else None)
 
     @property
-    def _trilateration(self) -> bool:
-        return self.search.model == "range" and self.search.source_power_known
-
-    @property
     def incremental(self) -> bool:
         """Whether the sequential update keeps one fit per update up to date reading by
         reading (a ``RunningFit``, or a ``RunningTrilateration``): no condition estimate,
-        a quadratic model or the trilateration."""
+        and a model that can."""
         return (not self.need_cond and self.search.update_order == "sequential"
-                and (self.search.model != "range" or self._trilateration))
+                and self.model.incremental(self))
 
     def fit(self, pts, val, fil, idx):
         """The fit of the runs ``idx`` to their readings (pts (R, M, d), val, fil (R, M))."""
-        search = self.search
-        if self._trilateration:
-            fit, self.estimate[idx] = trilaterate(*self._trilateration_args(pts, val, fil, idx))
-            return fit
-        if search.model == "range":
-            fit, self.estimate[idx] = coop.range_fit(
-                pts, val, fil, self.radial_var[idx], self.noise[idx], self.estimate[idx],
-                bounds=self.pool)
-            return fit
-        return coop.fit_quadratic(pts, val, fil, search.max_condition,
-                                  coop.row_weights(val, search), search.model, self.need_cond)
-
-    def _trilateration_args(self, pts, val, fil, idx):
-        scale = np.full(idx.size, np.sqrt(self.source.power))
-        return (pts, val, fil, scale, self.radial_var[idx], self.noise[idx],
-                self.estimate[idx], True, self.pool)
+        return self.model.fit(self, pts, val, fil, idx)
 
     def cond(self, fit, pts, val, fil):
         """The condition estimate to record for a fit (NaN when nothing records it)."""
@@ -77,23 +60,19 @@ class Fitter:
             return fit.cond
         search = self.search
         return coop.fit_quadratic(pts, val, fil, search.max_condition,
-                                  coop.row_weights(val, search), search.model, True).cond
+                                  coop.row_weights(val, search), self.model.quadratic_form,
+                                  True).cond
 
     def running(self, pts, val, fil, idx):
         """The fit of one update kept up to date as its readings are replaced, or None
         when the fits are not incremental."""
         if not self.incremental:
             return None
-        if self._trilateration:
-            running = RunningTrilateration(*self._trilateration_args(pts, val, fil, idx))
-            self.estimate[idx] = running.estimate()
-            return _Tracked(running, self.estimate, idx)
-        return coop.RunningFit(pts, val, fil, coop.row_weights(val, self.search),
-                               self.search.model)
+        return self.model.running(self, pts, val, fil, idx)
 
     def replace(self, running, slot, pts, val, fil):
         """Replace row ``slot`` of ``running`` by the new reading; refit the stale runs."""
-        if isinstance(running, _Tracked):
+        if not isinstance(running, coop.RunningFit):
             running.replace(slot, pts[:, slot], val[:, slot])
             return
         stale = running.replace(slot, pts[:, slot], val[:, slot],
@@ -111,21 +90,6 @@ class Fitter:
         else:
             step = coop.steps_for_centers(fit, centres, search)[0]
         return _fallback(step, fit, pts, val, fil, search)
-
-
-class _Tracked:
-    """A ``RunningTrilateration`` that writes its estimate back to the fitter's (the next
-    update's warm start) after every change."""
-
-    def __init__(self, running, estimate, idx):
-        self.running, self.estimate, self.idx = running, estimate, idx
-
-    def fit(self):
-        return self.running.fit()
-
-    def replace(self, slot, point, value):
-        self.running.replace(slot, point, value)
-        self.estimate[self.idx] = self.running.estimate()
 
 
 def _new_weight(values, slot, search):

@@ -161,6 +161,72 @@ def run_cells(cells: list[dict], runs: int, *, reading: Reading = Reading(),
     return frame.sort_values("_o").drop(columns="_o").reset_index(drop=True)
 
 
+@dataclass(frozen=True)
+class RobustnessOptions:
+    """The options of a Tables I-XX reproduction, shared by the API and
+    ``missionsim reproduce robustness`` (checked on construction: ``ValueError``).
+
+    ``runs`` per cell (at least 2: a standard deviation), the cooperative ``method``
+    (``METHODS``), the geometry reading (``READINGS``), the root ``seed``, the update
+    limit ``max_updates``, ``team_size`` robots, where position error enters
+    (``position_model``, on ``position_axes``), ``confine`` to the pool, and whether
+    out-of-band cells are re-run under the other reading (``alternate``).
+    """
+
+    runs: int = 20
+    method: str = "thesis"
+    geometry: str = "consistent"
+    seed: int = 2003
+    max_updates: int = 500
+    team_size: int = TEAM_SIZE
+    position_model: str = POSITION_MODEL
+    position_axes: str = POSITION_AXES
+    confine: bool = False
+    alternate: bool = True
+
+    def __post_init__(self):
+        problems = []
+        if not 2 <= self.runs <= 10**6:
+            problems.append(f"runs {self.runs}: at least 2 (a standard deviation needs two "
+                            "runs), at most 1,000,000")
+        if self.method not in METHODS:
+            problems.append(f"method {self.method!r}: one of {', '.join(sorted(METHODS))}")
+        if self.geometry not in READINGS:
+            problems.append(f"geometry {self.geometry!r}: one of {', '.join(READINGS)}")
+        if not 0 <= self.seed < 2**63:
+            problems.append(f"seed {self.seed}: must be >= 0 and < 2**63")
+        if not 1 <= self.max_updates <= 1_000_000:
+            problems.append(f"max_updates {self.max_updates}: must be in 1-1,000,000")
+        if not 1 <= self.team_size <= 1000:
+            problems.append(f"team_size {self.team_size}: must be in 1-1,000")
+        if self.confine and self.geometry == "printed":
+            problems.append("confine cannot be used with the printed geometry: its starts "
+                            "are 6 m above the surface, outside the pool")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    @property
+    def reading(self) -> Reading:
+        """The reading of II.C these options choose."""
+        return Reading(self.geometry, self.team_size, self.position_model,
+                       self.position_axes, self.confine)
+
+    def command(self) -> str:
+        """The ``missionsim reproduce robustness`` command line of these options."""
+        return (f"missionsim reproduce robustness --runs {self.runs} --method {self.method} "
+                f"--reading {self.geometry} --seed {self.seed} --max-updates "
+                f"{self.max_updates} --team-size {self.team_size} --position-model "
+                f"{self.position_model} --position-axes {self.position_axes}"
+                + (" --confine" if self.confine else "")
+                + ("" if self.alternate else " --no-alternate"))
+
+    def reproduce(self, quiet: bool = True) -> dict[str, pd.DataFrame]:
+        """:func:`reproduce` with these options."""
+        return reproduce(self.runs, method=self.method, reading=self.reading,
+                         seed=self.seed, max_updates=self.max_updates,
+                         alternate=self.alternate, quiet=quiet)
+
+
 def all_cells() -> list[dict]:
     return [{**c, "index": i} for i, c in enumerate(robustness_cells())]
 

@@ -15,6 +15,7 @@ from missionsim.reproduce.robustness import (
     LIMIT,
     METHODS,
     Reading,
+    RobustnessOptions,
     against_bounds,
     contrast,
     is_oracle_variant,
@@ -105,27 +106,19 @@ def table_markdown(table: str, spec: dict, frames: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _reading(args) -> Reading:
-    return Reading(args.reading, args.team_size, args.position_model, args.position_axes,
-                   getattr(args, "confine", False))
-
-
-def report(res: dict, args) -> str:
-    reading = _reading(args)
+def report(res: dict, options: RobustnessOptions) -> str:
+    """The Markdown report of a reproduction ``res`` made with ``options``."""
+    reading = options.reading
     second = contrast(reading)
-    methods = [(args.method, "main", "other")]
+    methods = [(options.method, "main", "other")]
     if "thesis_method" in res:
         methods.append(("thesis", "thesis_method", "other_thesis_method"))
     lines = [
         "# Tables I-XX reproduced", "",
-        f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
-        f"--reading {args.reading} --seed {args.seed} "
-        f"--team-size {args.team_size} --position-model {args.position_model} "
-        f"--position-axes {args.position_axes}"
-        + (" --confine" if getattr(args, "confine", False) else "") + "`.", "",
-        f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
-        f"{args.runs} runs a cell, update limit {args.max_updates}. Two readings of II.C "
-        "(docs/interpretation.md):", "",
+        f"Command: `{options.command()}`.", "",
+        f"Method `{options.method}` ({METHODS[options.method] or THESIS_METHOD}), "
+        f"{options.runs} runs a cell, update limit {options.max_updates}. Two readings of "
+        "II.C (docs/interpretation.md):", "",
         f"- **default**: {reading.label()}"
         + (" -- the reading chosen from the thesis's text and the physics, then weighed "
            "against the thesis's findings" if reading == Reading() else ""),

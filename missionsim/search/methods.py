@@ -60,5 +60,5 @@ SEARCH_METHODS = Registry("search method", key=None, builtins=_builtins)
 @lru_cache(maxsize=128)
 def search_method(search) -> SearchMethod:
     """The :class:`SearchMethod` of a validated (frozen) ``search`` section."""
-    return SEARCH_METHODS.build(SEARCH_METHODS.options(search.method), search.method,
-                                search=search)
+    return SEARCH_METHODS.build(SEARCH_METHODS.options(search.method, search.method_options),
+                                search.method, search=search)

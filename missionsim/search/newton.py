@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from missionsim.search.methods import search_method
+from missionsim.search.models import quadratic_form
 from missionsim.search.quadfit import (
     FALLBACK_GRADIENT,
     FALLBACK_MIN_NORM,
@@ -197,11 +198,12 @@ def newton_step(points: np.ndarray, values: np.ndarray, center: np.ndarray,
     values = np.asarray(values, float)
     center = np.asarray(center, float)
     mask = np.ones(values.shape, bool) if mask is None else np.asarray(mask, bool)
+    form = quadratic_form(spec)
     fit = fit_quadratic(points, values, mask, spec.max_condition, row_weights(values, spec),
-                        spec.model)
+                        form)
     step, repaired = step_from_fit(fit, center, spec)
     ok = fit.well_posed & np.isfinite(step).all(-1)
-    status = np.where(ok, OK, np.where(fit.count < n_coefficients(points.shape[-1], spec.model),
+    status = np.where(ok, OK, np.where(fit.count < n_coefficients(points.shape[-1], form),
                                        TOO_FEW, ILL_CONDITIONED))
     raw = np.where(np.isfinite(step), step, 0.0)
     step = np.where(ok[:, None], step, 0.0)

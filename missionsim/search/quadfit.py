@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from missionsim.search.models import quadratic_form
 from missionsim.search.spec import SearchSpec
 
 # Status codes of a step.
@@ -173,7 +174,8 @@ def fit_linear(points: np.ndarray, values: np.ndarray, mask: np.ndarray,
 def well_posed(points: np.ndarray, mask: np.ndarray, spec: SearchSpec) -> np.ndarray:
     """Whether the readings at ``points`` determine the quadratic (count and conditioning)."""
     dummy = np.zeros(np.asarray(mask).shape)
-    return fit_quadratic(points, dummy, mask, spec.max_condition, model=spec.model).well_posed
+    return fit_quadratic(points, dummy, mask, spec.max_condition,
+                         model=quadratic_form(spec)).well_posed
 
 
 def row_weights(values: np.ndarray, spec: SearchSpec, of: np.ndarray | None = None

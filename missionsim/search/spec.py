@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from missionsim.quantities import MAX_EXTENT_M, MAX_TIME_S
+from missionsim.registry import named_part
+from missionsim.search.methods import SEARCH_METHODS
+from missionsim.search.models import SEARCH_MODELS
 from missionsim.spec import Spec
 
 Repair = Literal["flip", "clip", "shift", "gradient"]
@@ -28,13 +31,20 @@ class SearchSpec(Spec):
 
     method: Method = Field("thesis", description="thesis | history | trust_region (the "
                            "search-method registry, plus any plug-in)")
-    model: Literal["full", "isotropic", "range"] = Field(
-        "full", description="full: the general quadratic of eqs. 2.1/2.7 (6 / 10 "
-        "coefficients); isotropic: a + g.(p-c) + c2/2 |p-c|^2 (D + 2 coefficients), the "
-        "exact form of 1/G = r^2 for a point source in a homogeneous medium; range: "
-        "|p - s|^2 / k^2 fitted by geometric least squares on the ranges k sqrt(F), with "
-        "the residuals weighted by the known error levels (needs F(source) = 0: the "
-        "objective 1/G; see cooperative.range_fit)")
+    method_options: SEARCH_METHODS.options_field("method") = Field(
+        default_factory=dict, description="options of the search method, checked by its "
+        "options model (the built-ins have none: they use this section's shared fields)")
+    model: str = Field(
+        "full", description="the search-model registry, plus any plug-in: full: the "
+        "general quadratic of eqs. 2.1/2.7 (6 / 10 coefficients); isotropic: a + g.(p-c) "
+        "+ c2/2 |p-c|^2 (D + 2 coefficients), the exact form of 1/G = r^2 for a point "
+        "source in a homogeneous medium; range (point-mass model only): |p - s|^2 / k^2 "
+        "fitted by geometric least squares on the ranges k sqrt(F), with the residuals "
+        "weighted by the known error levels (needs F(source) = 0: the objective 1/G; see "
+        "cooperative.range_fit)")
+    model_options: SEARCH_MODELS.options_field("model") = Field(
+        default_factory=dict, description="options of the search model, checked by its "
+        "options model (the built-ins have none)")
     source_power_known: bool = Field(
         False, description="model range: the source's power (its reading at 1 m, e.g. a "
         "beacon's specified source level) is known, so each reading is an absolute range "
@@ -79,12 +89,5 @@ class SearchSpec(Spec):
         "update, each using the latest readings (II.A: 'move robot i ... then the next "
         "robot'); simultaneous: all robots fit the same readings, then all move")
 
-    @field_validator("method")
-    @classmethod
-    def _known_method(cls, name: str) -> str:
-        from missionsim.search.methods import SEARCH_METHODS
-
-        if name not in SEARCH_METHODS:
-            raise ValueError(f"unknown search method {name!r}; known: "
-                             f"{', '.join(SEARCH_METHODS.names())}")
-        return name
+    _method, _method_options = named_part(lambda: SEARCH_METHODS, "method", "method_options")
+    _model, _model_options = named_part(lambda: SEARCH_MODELS, "model", "model_options")

@@ -262,10 +262,11 @@ def run_study(out, grid: str = "default", *, jobs: int = 1, n_nodes: int = 50, s
         rows = [_run_one(item) for item in tqdm(items, **bar)]
     table = pd.DataFrame(rows)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"table": io.write_tables(out / "channel_study", table, formats)[0]}
-    paths.update(plot_study(table, out))
-    return table, paths
+    with io.atomic_dir(out, replaceable=io.holds("channel_study.csv",
+                                                 "channel_study.parquet")) as work:
+        paths = {"table": io.write_tables(work / "channel_study", table, formats)[0]}
+        paths.update(plot_study(table, work))
+    return table, io.moved(paths, work, out)
 
 
 def plot_study(table, out) -> dict:

@@ -53,7 +53,8 @@ def run_study(out, runs: int = 20, delays=DELAYS_S, ttls=TTLS, *, executor: str 
               jobs: int = 2, scheduler: str | None = None, scenario=BASE, quiet: bool = True,
               seed: int = 0, formats: tuple[str, ...] = ("csv",)):
     """Run (or resume) the sweep into ``out/sweep``; write the tables and the figure
-    (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay CSV)."""
+    (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay CSV).
+    ``out`` appears whole when the study is done (:func:`missionsim.io.resumable_dir`)."""
     import pandas as pd
 
     from missionsim import io
@@ -61,25 +62,28 @@ def run_study(out, runs: int = 20, delays=DELAYS_S, ttls=TTLS, *, executor: str 
     from missionsim.batch.executors import make_executor
 
     out = Path(out)
-    sweep = sw.build(scenario, sets(delays, ttls), runs)
-    frame = sw.run_sweep(sweep, out / "sweep", make_executor(executor, jobs, scheduler),
-                         quiet=quiet, extra_meta={"study": "dose_response"})
-    table = pd.DataFrame({
-        "delay_s": frame["mission.comms.protocol"].map(_delay),
-        "ttl_s": pd.to_numeric(frame["mission.memory.ttl_s"], errors="coerce"),
-        "run": frame["run"], "converged": frame["converged"].astype(bool),
-        "t_converged_s": frame["t_converged_s"], "t_end_s": frame["t_end_s"],
-        "info_age_mean_s": frame["info_age_mean_s"],
-        "modem_energy_j": frame.get("modem_energy_j"),
-        "propulsion_energy_j": frame.get("propulsion_energy_j"),
-    })
-    paths = {"runs": io.write_tables(out / "runs", table, formats)[0]}
-    points = point_table(table, seed=seed)
-    paths["points"] = io.write_csv(out / "dose_response.csv", points)
-    fits = fit_table(table, seed=seed)
-    paths["fit"] = io.write_csv(out / "fit.csv", fits)
-    paths["figure"] = plot(table, points, fits, out / "dose_response.png")
-    return table, points, fits, paths
+    sweep = sw.build(scenario, sets(delays, ttls), runs)  # checked before anything is written
+    # ``out`` is complete or absent; an interrupted study resumes from its work folder
+    with io.resumable_dir(out, replaceable=io.holds("sweep", "runs.csv",
+                                                    "runs.parquet")) as work:
+        frame = sw.run_sweep(sweep, work / "sweep", make_executor(executor, jobs, scheduler),
+                             quiet=quiet, extra_meta={"study": "dose_response"})
+        table = pd.DataFrame({
+            "delay_s": frame["mission.comms.protocol"].map(_delay),
+            "ttl_s": pd.to_numeric(frame["mission.memory.ttl_s"], errors="coerce"),
+            "run": frame["run"], "converged": frame["converged"].astype(bool),
+            "t_converged_s": frame["t_converged_s"], "t_end_s": frame["t_end_s"],
+            "info_age_mean_s": frame["info_age_mean_s"],
+            "modem_energy_j": frame.get("modem_energy_j"),
+            "propulsion_energy_j": frame.get("propulsion_energy_j"),
+        })
+        paths = {"runs": io.write_tables(work / "runs", table, formats)[0]}
+        points = point_table(table, seed=seed)
+        paths["points"] = io.write_csv(work / "dose_response.csv", points)
+        fits = fit_table(table, seed=seed)
+        paths["fit"] = io.write_csv(work / "fit.csv", fits)
+        paths["figure"] = plot(table, points, fits, work / "dose_response.png")
+    return table, points, fits, io.moved(paths, work, out)
 
 
 def censored_times(table) -> np.ndarray:

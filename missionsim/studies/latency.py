@@ -90,7 +90,9 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
               formats: tuple[str, ...] = ("parquet", "csv")):
     """Run (or resume) the study into ``out``; returns (tidy result frame, written paths).
 
-    Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
+    ``out`` appears whole when the study is done (:func:`missionsim.io.resumable_dir`:
+    the work goes on in ``.NAME.partial`` beside it, from which an interrupted study
+    resumes). Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
     ``out/results.{parquet,csv}`` (``formats``; tidy columns, the ideal rows repeated for
     each bit rate and loss) and the tables and plots of ``missionsim.analysis.latency``.
     """
@@ -104,12 +106,17 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     out = Path(out)
     n_runs = runs or GRIDS[grid][4]
     frames = []
-    for sub, sets in _sweeps(grid).items():
-        sweep = sw.build(scenario, sets, n_runs)
-        frame = sw.run_sweep(sweep, out / sub, make_executor(executor, jobs, scheduler),
-                             quiet=quiet, extra_meta={"study": "latency", "grid": grid,
-                                                      "executor": executor, "jobs": jobs})
-        frames.append(tidy(frame).drop(columns="point"))
-    table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
-    io.write_tables(out / "results", table, formats)
-    return table, write_report_tables(table, out)
+    sweeps = _sweeps(grid)
+    built = {sub: sw.build(scenario, sets, n_runs) for sub, sets in sweeps.items()}  # checked
+    # ``out`` is complete or absent; an interrupted study resumes from its work folder
+    with io.resumable_dir(out, replaceable=io.holds(*sweeps, "results.csv",
+                                                    "results.parquet")) as work:
+        for sub, sweep in built.items():
+            frame = sw.run_sweep(sweep, work / sub, make_executor(executor, jobs, scheduler),
+                                 quiet=quiet, extra_meta={"study": "latency", "grid": grid,
+                                                          "executor": executor, "jobs": jobs})
+            frames.append(tidy(frame).drop(columns="point"))
+        table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
+        io.write_tables(work / "results", table, formats)
+        paths = write_report_tables(table, work)
+    return table, io.moved(paths, work, out)
