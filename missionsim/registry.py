@@ -302,8 +302,7 @@ class _OptionsSchema:
 
     def __get_pydantic_json_schema__(self, schema, handler: GetJsonSchemaHandler) -> dict:
         reg = self.registry
-        reg._load()
-        entries = [reg._entries[n] for n in sorted(reg._entries)]
+        entries = [reg.entry(n) for n in reg.names()]
         models = list(dict.fromkeys(e.options for e in entries))  # one schema per model
         return {"type": "object", "anyOf": [handler(m.__pydantic_core_schema__)
                                             for m in models],
