@@ -25,7 +25,8 @@ It prints, and writes to ``DIR/convergence.md`` and ``DIR/convergence.csv``, one
 row: the runs, the converged fraction with its 95 % Wilson interval, the median and
 quartiles of the convergence time of the converged runs (the others are counted in the
 rate, never dropped), the runs that ended pinned (some vehicle's last 10 steps all clipped
-at a boundary: tested on every run, converged or not), the classifier's cause of every
+at a boundary: tested on every run, converged or not; in brackets those where the wall took
+more than half of each of those steps, the rest slid along it), the classifier's cause of every
 failure (``missionsim.analysis.failures``), the paired medians against the thesis's rules
 (runs that converged under both), and the command that reproduces the row; then which of
 the targets hold (>= 99 % converged over >= 100 runs; the ideal channel 100 %; paired
@@ -175,6 +176,8 @@ def row_table(row: Row, folder: Path, scenario, reclassify: bool) -> dict:
     out.update(rate_row(rec.converged.astype(bool), rec.t_converged_s))
     out["run_ids"] = _span(rec.run.tolist())
     out["pinned_runs"] = int((rec.pinned_vehicles > 0).sum())
+    out["blocked_runs"] = (int((rec.blocked_vehicles > 0).sum())
+                           if "blocked_vehicles" in rec else None)
     fails = rec.loc[~rec.converged.astype(bool)]
     out["causes"] = ", ".join(f"{c} {k}" for c, k in fails.cause.value_counts().items()) or "-"
     out["failed_runs"] = " ".join(str(r) for r in fails.run) or "-"
@@ -204,7 +207,7 @@ def add_paired(table: list[dict]) -> None:
 
 
 COLUMNS = ("scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
-           "median (IQR) time, converged runs", "pinned runs", "causes of failures",
+           "median (IQR) time, converged runs", "pinned runs (blocked)", "causes of failures",
            "paired medians (thesis -> own rules)")
 
 
@@ -217,9 +220,16 @@ def markdown(table: list[dict]) -> str:
                   if t["converged"] else "no run converged")
         loss = t["loss"] if t["loss"] == "-" else f"{t['loss']:g}"
         cells = [f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
-                 format_rate(t), time_s, t["pinned_runs"], t["causes"], t.get("paired", "")]
+                 format_rate(t), time_s, _pinned(t), t["causes"], t.get("paired", "")]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+def _pinned(t: dict) -> str:
+    """Pinned runs, and in brackets those in which the wall took more than half of every
+    one of the last 10 steps (the rest of the pinned vehicles were sliding along it)."""
+    b = t.get("blocked_runs")
+    return f"{t['pinned_runs']}" + ("" if b is None or not t["pinned_runs"] else f" ({b})")
 
 
 def targets(table: list[dict]) -> list[str]:

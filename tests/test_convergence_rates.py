@@ -63,14 +63,17 @@ def test_overrides_select_the_rules_reception_protocol_and_loss():
     assert own.mission.recovery.progress_cycles == 20
 
 
-def _hand_log(clipped_last: int) -> pd.DataFrame:
-    """Vehicle 0 makes 12 updates; the last ``clipped_last`` of them are clipped."""
+def _hand_log(clipped_last: int, flown: float = 0.1) -> pd.DataFrame:
+    """Vehicle 0 makes 12 updates of 1 m steps; the last ``clipped_last`` of them are
+    clipped to ``flown`` m."""
     rows = []
     for u in range(12):
         rows.append({"t": 10.0 * u, "vehicle": 0, "event": "update", "update": u,
-                     "status": 0, "age_mean_s": 5.0})
+                     "status": 0, "age_mean_s": 5.0, "step_x": 0.6, "step_y": 0.8,
+                     "step_z": 0.0})
         if u >= 12 - clipped_last:
-            rows.append({"t": 10.0 * u, "vehicle": 0, "event": "step_clipped", "update": u})
+            rows.append({"t": 10.0 * u, "vehicle": 0, "event": "step_clipped", "update": u,
+                         "step_x": flown, "step_y": 0.0, "step_z": 0.0})
         rows.append({"t": 10.0 * u, "vehicle": 0, "event": "fix", "true_x": 0.0,
                      "true_y": 0.0, "true_z": -3.0})
     return pd.DataFrame(rows)
@@ -83,6 +86,11 @@ def test_the_pinned_test_is_made_on_converged_runs_too():
     assert rate_store.evidence(summary, _hand_log(9), sc)["pinned_vehicles"] == 0
     failed = rate_store.evidence({**summary, "converged": False}, _hand_log(10), sc)
     assert failed["pinned_vehicles"] == 1 and "pinned" in failed["flags"]
+    # blocked: the wall took more than half of each of the last 10 steps (0.1 of 1 m);
+    # a vehicle sliding along it (0.6 of 1 m flown) is pinned but not blocked
+    assert rate_store.evidence(summary, _hand_log(10), sc)["blocked_vehicles"] == 1
+    assert rate_store.evidence(summary, _hand_log(10, 0.6), sc)["blocked_vehicles"] == 0
+    assert rate_store.evidence(summary, _hand_log(10, 0.6), sc)["pinned_vehicles"] == 1
 
 
 def test_measure_stores_each_run_resumes_and_reports_the_rate(tmp_path, capsys):

@@ -27,6 +27,8 @@ from missionsim.analysis import failures
 
 #: rows kept per run: what the classifier reads, and the convergence row
 KEPT_EVENTS = (*failures.EVENTS, "convergence")
+#: columns kept: the classifier's, and the steps asked (update) and flown (step_clipped)
+KEPT_COLUMNS = (*failures.COLUMNS, "step_x", "step_y", "step_z")
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,7 @@ def measure(task: RunTask) -> dict:
     wall_s = time.perf_counter() - start
     events = recorder.frame()
     events = events[events.event.isin(KEPT_EVENTS)]
-    events = events[[c for c in failures.COLUMNS if c in events.columns]]
+    events = events[[c for c in KEPT_COLUMNS if c in events.columns]]
     io.write_parquet(run_path(task.folder, task.run, ".events.parquet"),
                      events.reset_index(drop=True))
     record = {"run": int(task.run), "summary": summary, "wall_time_s": wall_s,
@@ -70,10 +72,32 @@ def evidence(summary: dict, events: pd.DataFrame, scenario) -> dict:
                               scenario.stop.radius_m, scenario.mission.cycle.cycle_s)
     return {"converged": bool(summary.get("converged")),
             "t_converged_s": summary.get("t_converged_s"),
-            "pinned_vehicles": len(pinned), "cause": e.cause, "flags": list(e.flags),
+            "pinned_vehicles": len(pinned), "blocked_vehicles": len(blocked(events, pinned)),
+            "cause": e.cause, "flags": list(e.flags),
             "end_distance_m": e.end_distance_m, "best_distance_m": e.best_distance_m,
             "end_age_s": e.end_age_s, "fit_failed_share": e.fit_failed_share,
             "delivery_ratio": e.delivery_ratio, "never_cooperative": e.never_cooperative}
+
+
+def blocked(events: pd.DataFrame, pinned: list[int],
+            steps: int = failures.PINNED_STEPS) -> list[int]:
+    """The pinned vehicles for which the wall took more than half of each of the last
+    ``steps`` steps (``|flown| < |asked| / 2``; the others were sliding along it). Needs
+    the ``step_*`` columns of the ``update`` and ``step_clipped`` rows."""
+    if not pinned or "step_x" not in events.columns:
+        return []
+    xyz = [c for c in ("step_x", "step_y", "step_z") if c in events.columns]
+    out = []
+    for vid in pinned:
+        mine = events[events.vehicle == vid]
+        asked = mine[mine.event == "update"].set_index("update")[xyz]
+        flown = mine[mine.event == "step_clipped"].set_index("update")[xyz]
+        last = asked.index.sort_values()[-steps:]
+        a2 = (asked.loc[last].fillna(0.0) ** 2).sum(axis=1).to_numpy()
+        f2 = (flown.reindex(last).fillna(0.0) ** 2).sum(axis=1).to_numpy()
+        if (f2 < 0.25 * a2).all():
+            out.append(int(vid))
+    return out
 
 
 def open_row(folder: str | Path, identity: dict) -> None:
