@@ -31,7 +31,8 @@ class AcousticsSpec(Spec):
     propagation: str = Field(
         "straight", description="propagation model, a name in PROPAGATION: 'straight' (one "
         "path, spreading + absorption), 'image' (isovelocity image model: direct, surface "
-        "and bottom paths), or a plug-in's")
+        "and bottom paths), 'bellhop' (BELLHOP ray arrivals through the optional pelagic, "
+        "sound_speed_profile), or a plug-in's")
     spreading: Literal["spherical", "practical", "cylindrical"] = Field(
         "spherical", description="spreading law of the straight path (k = 2, 1.5, 1)")
     absorption: Literal["thorp", "francois_garrison"] = Field(
@@ -70,7 +71,42 @@ class AcousticsSpec(Spec):
         if name not in PROPAGATION:
             raise ValueError(f"unknown propagation model {name!r}; known: "
                              f"{', '.join(PROPAGATION.names())}")
+        if name == "bellhop":
+            from missionsim.comms import bellhop
+
+            if not bellhop.available():
+                raise ValueError(f"'bellhop' needs pelagic, which is not installed: "
+                                 f"{bellhop.EXTRA}")
         return name
+
+    sound_speed_profile: list[tuple[float, float]] | None = Field(
+        None, description="the ray model's sound speed: (depth m, speed m/s) rows with "
+        "increasing depth from 0; None = isovelocity at the channel's sound_speed_mps "
+        "(Mackenzie 1981 or TEOS-10 give a profile from temperature, salinity and depth)")
+    ray_depth_step_m: float = Field(
+        200.0, gt=0, le=12000, description="'bellhop': depth step of the arrivals table "
+        "(sources and receivers), m")
+    ray_range_step_m: float = Field(
+        100.0, gt=0, le=100_000, description="'bellhop': range step of the table, m")
+    ray_max_range_m: float = Field(
+        5000.0, gt=0, le=1_000_000, description="'bellhop': the table's last range, m "
+        "(longer links use its last column with a spreading correction)")
+    ray_max_paths: int = Field(
+        8, ge=1, le=200, description="'bellhop': strongest arrivals kept per link")
+
+    @field_validator("sound_speed_profile")
+    @classmethod
+    def _profile(cls, rows):
+        if rows is None:
+            return rows
+        depths = [z for z, _ in rows]
+        if len(rows) < 2 or depths[0] != 0 or any(b <= a for a, b in zip(depths, depths[1:],
+                                                                          strict=False)):
+            raise ValueError("needs at least two (depth, speed) rows, the first at depth 0, "
+                             "depths increasing")
+        if any(not 1400.0 <= c <= 1600.0 for _, c in rows):
+            raise ValueError("sound speeds must lie in 1,400-1,600 m/s")
+        return rows
 
     hearing_floor_db: float = Field(
         30.0, ge=0, le=100, description="arrivals weaker than noise minus this (dB) are "
@@ -81,6 +117,7 @@ def _builtin_propagation() -> None:
     declare(PROPAGATION, [
         ("straight", AcousticsSpec, "missionsim.comms.propagation:StraightPath"),
         ("image", AcousticsSpec, "missionsim.comms.propagation:ImageModel"),
+        ("bellhop", AcousticsSpec, "missionsim.comms.bellhop:BellhopModel"),
     ])
 
 
