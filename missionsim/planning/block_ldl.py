@@ -44,6 +44,7 @@ class Factor:
     bad: np.ndarray       # (K,) bool
     negative: np.ndarray  # (K,) int
     positive: np.ndarray  # (K,) int
+    positive_definite: np.ndarray  # (K,) bool: H itself (every pivot)
 
     @property
     def convex(self) -> np.ndarray:
@@ -52,7 +53,8 @@ class Factor:
 
     def take(self, keep: np.ndarray) -> Factor:
         return Factor(*(getattr(self, f)[keep] for f in (
-            "Pinv", "G", "J", "YJ", "S_inv", "bad", "negative", "positive")))
+            "Pinv", "G", "J", "YJ", "S_inv", "bad", "negative", "positive",
+            "positive_definite")))
 
 
 def blocks(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -65,13 +67,24 @@ def blocks(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return D, O
 
 
+def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x for stacks of 3x3 blocks and 3-vectors (broadcast products: for many tiny
+    matrices this is far cheaper than stacked ``@``)."""
+    return (A * x[..., None, :]).sum(axis=-1)
+
+
+def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B for stacks of small matrices (broadcast products, as :func:`_mv`)."""
+    return (A[..., :, :, None] * B[..., None, :, :]).sum(axis=-2)
+
+
 def matvec(D: np.ndarray, O: np.ndarray, x: np.ndarray) -> np.ndarray:
     """H x for x (K, 3M) (no loop: y_j = D_j x_j + O_j' x_{j-1} + O_{j+1} x_{j+1})."""
     K, M = D.shape[:2]
-    X = x.reshape(K, M, 3, 1)
-    y = D @ X
-    y[:, 1:] += np.swapaxes(O[:, 1:], -1, -2) @ X[:, :-1]
-    y[:, :-1] += O[:, 1:] @ X[:, 1:]
+    X = x.reshape(K, M, 3)
+    y = _mv(D, X)
+    y[:, 1:] += _mv(np.swapaxes(O[:, 1:], -1, -2), X[:, :-1])
+    y[:, :-1] += _mv(O[:, 1:], X[:, 1:])
     return y.reshape(K, 3 * M)
 
 
@@ -88,22 +101,33 @@ def factor(D: np.ndarray, O: np.ndarray, J: np.ndarray) -> Factor:
     Pinv = np.empty_like(D)
     G = np.zeros_like(D)
     bad = np.zeros(K, bool)
+    Ot = np.swapaxes(O, -1, -2)
     for j in range(M):
         if j == 0:
             pj = D[:, 0]
         else:
-            gj = Pinv[:, j - 1] @ O[:, j]
+            gj = _mm(Pinv[:, j - 1], O[:, j])
             G[:, j] = gj
-            pj = D[:, j] - np.swapaxes(O[:, j], -1, -2) @ gj
-        det = np.linalg.det(pj)
-        ok = _hadamard_ok(pj, det)
-        if not ok.all():
-            bad |= ~ok
-            pj = np.where(ok[:, None, None], pj, eye)
+            pj = D[:, j] - _mm(Ot[:, j], gj)
         P[:, j] = pj
-        Pinv[:, j] = np.linalg.inv(pj)
-    negative = np.sum(np.linalg.eigvalsh(0.5 * (P + np.swapaxes(P, -1, -2))) <= 0.0,
-                      axis=(1, 2))
+        try:
+            Pinv[:, j] = np.linalg.inv(pj)
+        except np.linalg.LinAlgError:   # an exactly singular pivot: flag it, go on
+            ok = np.abs(np.linalg.det(pj)) > 0.0
+            bad |= ~ok
+            Pinv[:, j] = np.linalg.inv(np.where(ok[:, None, None], pj, eye))
+    det_all = np.linalg.det(P)
+    bad |= ~_hadamard_ok(P, det_all).all(axis=1)
+    negative = np.zeros(K, int)
+    # a pivot with positive leading minors is positive definite (Sylvester's criterion):
+    # only the problems with another pivot need its eigenvalues counted
+    a, b, e = P[..., 0, 0], P[..., 0, 1], P[..., 1, 1]
+    pd = (a > 0.0) & (a * e - b * b > 0.0) & (det_all > 0.0)
+    odd = ~pd.all(axis=1)
+    if odd.any():
+        Po = P[odd]
+        negative[odd] = np.sum(np.linalg.eigvalsh(0.5 * (Po + np.swapaxes(Po, -1, -2)))
+                               <= 0.0, axis=(1, 2))
     YJ = _h_solve(Pinv, G, np.swapaxes(J, -1, -2))
     S = J @ YJ
     S = 0.5 * (S + np.swapaxes(S, -1, -2))
@@ -114,7 +138,7 @@ def factor(D: np.ndarray, O: np.ndarray, J: np.ndarray) -> Factor:
                                                  <= SINGULAR * scale)
     bad |= singular | ~np.isfinite(YJ).all(axis=(1, 2))
     S = np.where(bad[:, None, None], np.eye(S.shape[-1]), S)
-    return Factor(Pinv, G, J, YJ, np.linalg.inv(S), bad, negative, positive)
+    return Factor(Pinv, G, J, YJ, np.linalg.inv(S), bad, negative, positive, ~odd)
 
 
 def _h_solve(Pinv: np.ndarray, G: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -124,10 +148,10 @@ def _h_solve(Pinv: np.ndarray, G: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     y = rhs.reshape(K, M, 3, R).copy()
     Gt = np.swapaxes(G, -1, -2)
     for j in range(1, M):
-        y[:, j] -= Gt[:, j] @ y[:, j - 1]
-    x = Pinv @ y
+        y[:, j] -= _mm(Gt[:, j], y[:, j - 1])
+    x = _mm(Pinv, y)
     for j in range(M - 2, -1, -1):
-        x[:, j] -= G[:, j + 1] @ x[:, j + 1]
+        x[:, j] -= _mm(G[:, j + 1], x[:, j + 1])
     return x.reshape(K, 3 * M, R)
 
 

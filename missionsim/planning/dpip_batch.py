@@ -153,15 +153,16 @@ class _QPs:
         self.iterations = np.zeros(n, int)
         self.shift = np.zeros(n)
         self.reason = [""] * n
-        self.batched = np.zeros(n, bool)     # settled by the batched active-set solve
+        self.batched = np.zeros(n, bool)     # settled by a batched solve
         self.single: dict = {}               # lane -> dpip._QPResult
-        self.factor = None                   # block_ldl.Factor of the batched lanes
-        self.factor_rows = np.zeros(n, int)  # lane -> row of ``factor``
+        self.facs: dict = {}                 # lane -> (block_ldl.Factor, row) of its QP
 
 
 def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
                 mu_target, qps: _QPs) -> None:
     """``dpip._active_set_qp`` for all lanes at once; settled lanes are filled in ``qps``.
+    Returns the verdict (0) per lane: 1 convex on J's null space, -1 not, 0 unknown (a
+    singular pivot: the lane's QP is left to the single-problem routine).
 
     (0) the whole QP convex on J's null space (KKT inertia at a zero barrier); then up to
     ``active_set_tries`` working sets, each one batched factorisation of the QP with the
@@ -171,15 +172,15 @@ def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_
     """
     bounds = lb.b
     fac0 = block_ldl.factor(D, O, J)
+    verdict = np.where(fac0.bad, 0, np.where(fac0.convex, 1, -1))
     pending = fac0.convex.copy()
     if not pending.any():
-        return
+        return verdict
     g0 = layout.gradient(grad)                                   # (n, 3M)
     slack0 = lb.slack(U)
     work = guess.copy()
     z_prev = np.where(has_z[:, None], z, 0.0)
     sgn = bounds.sgn
-    facs, rows = [], {}
     for _ in range(planner.active_set_tries):
         lanes = np.flatnonzero(pending)
         if not lanes.size:
@@ -226,34 +227,32 @@ def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_
                     qps.d[lane], qps.nu[lane], qps.z[lane] = d[k], nu[k], z_full
                     qps.active[lane], qps.ok[lane], qps.iterations[lane] = w[k], True, 1
                     qps.reason[lane], qps.batched[lane] = "active set", True
-                    rows[lane] = (len(facs), k)
+                    qps.facs[lane] = (fac, k)
                     pending[lane] = False
             else:   # verified: once more with the central-path slacks mu / z
                 delta = np.where(w, np.clip(mu_target / np.where(w, zw_new, 1.0), 1e-13,
                                             1e-6), delta)
             alive &= ~fails
-        facs.append(fac)
         work[lanes] = new_work
-    if rows:
-        lanes_done = sorted(rows)
-        parts = [facs[k].take(np.array([r])) for k, r in (rows[ln] for ln in lanes_done)]
-        qps.factor = block_ldl.Factor(*(np.concatenate([getattr(p, f) for p in parts])
-                                        for f in ("Pinv", "G", "J", "YJ", "S_inv", "bad",
-                                                  "negative", "positive")))
-        for row, lane in enumerate(lanes_done):
-            qps.factor_rows[lane] = row
+    return verdict
 
 
 def _corrections(disc, layout, qps: _QPs, rows, psi_try):
     """Second-order correction steps e (len(rows), M, 3) of the lanes ``rows`` (NaN
-    where none can be solved), as ``DPIPPlanner._correction`` solves them."""
+    where none can be solved), as ``DPIPPlanner._correction`` solves them: the step's
+    QP once more with its last factorisation and the rollout's terminal residual."""
     e = np.full((len(rows), disc.intervals, 3), np.nan)
-    batched = [k for k, r in enumerate(rows) if qps.batched[r]]
-    if batched:
-        fac = qps.factor.take(qps.factor_rows[np.asarray(rows)[batched]])
-        v, _ = block_ldl.solve(fac, np.zeros((len(batched), 3 * disc.intervals)),
-                               psi_try[batched])
-        e[batched] = layout.controls(v)
+    by_factor: dict = {}
+    for k, r in enumerate(rows):
+        if r in qps.facs:
+            fac, row = qps.facs[r]
+            entry = by_factor.setdefault(id(fac), (fac, [], []))
+            entry[1].append(row)
+            entry[2].append(k)
+    for fac, fac_rows, ks in by_factor.values():
+        v, _ = block_ldl.solve(fac.take(np.array(fac_rows)),
+                               np.zeros((len(ks), 3 * disc.intervals)), psi_try[ks])
+        e[ks] = layout.controls(v)
     for k, r in enumerate(rows):
         qp = qps.single.get(r)
         if qp is None or qp.kkt is None or qp.factor is None:
@@ -498,8 +497,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         for r in np.flatnonzero(~qps.batched):
             lane = qps_lanes[r]
             qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b, psi[r],
-                                           z[r] if has_z[r] else None, memory[lane],
-                                           guess[r] if has_guess[r] else None)
+                                        z[r] if has_z[r] else None, memory[lane],
+                                        guess[r] if has_guess[r] else None)
             qps.single[r] = qp
             qps.d[r], qps.nu[r], qps.ok[r] = qp.d, qp.nu, qp.ok
             qps.iterations[r], qps.shift[r], qps.reason[r] = qp.iterations, shift, qp.reason
