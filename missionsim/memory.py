@@ -142,6 +142,20 @@ class _Buffer:
         self._worst_value = max(self._values)
         return Offer(True, old, old_t)
 
+    def remeasure(self, row: Row, t: float, key: tuple | None = None) -> Offer:
+        """Insert a re-measurement: a row that enters even when it is no better than the
+        worst (which it then replaces). The repeat rule still holds: a row in an occupied
+        cell replaces that cell's row only when better. Used for the readings a vehicle
+        takes to make an unobservable direction of its fit observable
+        (``mission.recovery.excitation_m``), which the best-k rule would refuse."""
+        if not math.isfinite(row[0]):
+            return _REJECTED
+        if key is None:
+            key = self.key(row)
+        if key in self._index or len(self.rows) < self.capacity:
+            return self.offer(row, t, key)
+        return self._replace(self._worst(), row, t, key)
+
     def offer(self, row: Row, t: float, key: tuple | None = None) -> Offer:
         """Offer one row sampled at ``t``; the III.E.3 rule decides whether it enters.
 

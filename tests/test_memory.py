@@ -116,3 +116,20 @@ def test_mylightdata_holds_the_best_distinct_places(offers, capacity):
     expect = sorted(best_at.values())[:capacity]
     got, _ = my.drain()
     assert got[:, 0].tolist() == expect
+
+
+def test_a_remeasurement_replaces_the_worst_row_but_keeps_the_repeat_rule():
+    from missionsim.memory import Optdata
+
+    buf = Optdata(3, 0.25)
+    for k in range(3):
+        buf.offer((1.0 + k, float(k), 0.0, 0.0), t=k)
+    assert not buf.offer((9.0, 5.0, 0.0, 0.0), t=5.0).inserted  # best-k: refused
+    got = buf.remeasure((9.0, 5.0, 0.0, 0.0), t=5.0)
+    assert got.inserted and got.evicted == (3.0, 2.0, 0.0, 0.0)  # the worst made room
+    buf.check()
+    assert sorted(r[0] for r in buf.rows) == [1.0, 2.0, 9.0]
+    assert not buf.remeasure((9.5, 5.01, 0.0, 0.0), t=6.0).inserted  # same cell, worse
+    assert buf.remeasure((8.0, 5.01, 0.0, 0.0), t=6.0).inserted  # same cell, better
+    buf.check()
+    assert len(buf) == 3 and not buf.remeasure((float("nan"), 7.0, 0.0, 0.0), 7.0).inserted

@@ -89,7 +89,8 @@ def test_optdata_time_to_live_drops_by_the_measured_time():
 
 
 # -- the failures the classifier found, and their fix -----------------------------------
-DETECTOR = {"mission.recovery.progress_cycles": 15}
+THESIS = {"mission.recovery": {}}  # every recovery option at its default: the thesis's
+DETECTOR = {"mission.recovery": {"progress_cycles": 15}}
 IMPROVED = IMPROVED_RULES
 
 
@@ -106,7 +107,7 @@ def mission(path, run, max_time_s, **overrides):
     ("scenarios/thesis/pool_light_round_robin.yaml", 8, 900.0),
 ])
 def test_regression_runs_converge_with_the_improved_rules(path, run, bound_s):
-    thesis = mission(path, run, bound_s, **{"mission.recovery.progress_cycles": None})
+    thesis = mission(path, run, bound_s, **THESIS)
     assert not thesis["converged"]  # the thesis's rules: the failure this test is about
     fixed = mission(path, run, bound_s, **DETECTOR)  # the detector alone fixes it ...
     assert fixed["converged"] and fixed["t_converged_s"] <= bound_s
@@ -129,3 +130,36 @@ def test_never_cooperative_coplanar_lanes_converge_with_the_subspace_fit():
     fixed = mission(path, 1, 600.0, **ideal, **{"mission.recovery.subspace_fit": True})
     assert fixed["converged"] and fixed["t_converged_s"] <= 400.0
     assert fixed["cooperative_vehicles"] == fixed["team_size"]
+
+
+def test_the_wall_rule_holds_at_the_best_place_and_reacquires_away_from_it():
+    spec = RecoverySpec(boundary_steps=3, boundary_ratio=2.0)
+    p = Progress(spec, 1.0)
+    for _ in range(2):
+        p.step_outcome(False, False, walled=True)
+    p.observe(10.0)
+    assert p.at_wall(9.0) == ""  # two clipped steps: not yet
+    p.step_outcome(False, False, walled=True)
+    assert p.at_wall(9.0) == "hold"  # 10 <= 2 x 9: at the best place known
+    assert p.at_wall(4.0) == "reacquire"  # 10 > 2 x 4: against a wall far from it
+    p.observe(math.inf)
+    assert p.at_wall(9.0) == "reacquire"  # no reading at all
+    p.step_outcome(False, False, walled=False)  # one free step ends the streak
+    assert p.walled == 0 and p.at_wall(4.0) == ""
+    assert Progress(RecoverySpec(), 1.0).at_wall(1.0) == ""  # off: never
+    neg = Progress(RecoverySpec(boundary_steps=1), 1.0)  # objective -G: lower is better
+    neg.step_outcome(False, False, walled=True)
+    neg.observe(-6.0)
+    assert neg.at_wall(-10.0) == "hold" and neg.at_wall(-20.0) == "hold"  # 14 <= 20
+    neg.observe(1.0)
+    assert neg.at_wall(-0.4) == "reacquire"
+
+
+def test_a_subspace_fit_is_not_frozen_by_the_best_k_rule():
+    """The ideal pool, run 0: the team's best readings span a plane, the subspace step takes
+    every vehicle to the plane's minimiser and the excitation probes across it; when the
+    probing readings had to beat Optdata's worst row to enter (the best-k rule), none did,
+    the fit never changed and the run ended at its update limit 9.4 m away. Entered as
+    re-measurements, they make the direction observable."""
+    fixed = mission("scenarios/protocols/pool_ideal.yaml", 0, 600.0, **IMPROVED)
+    assert fixed["converged"] and fixed["t_converged_s"] <= 400.0

@@ -94,7 +94,8 @@ class MissionContext:
             planner_of=self.planner_of, fallback_planner=fallback_planner)
         rec = self.mission.recovery
         self.vehicle_view.tracks_progress = (rec.progress_cycles is not None
-                                             or rec.trust_radius)
+                                             or rec.trust_radius
+                                             or rec.boundary_steps is not None)
         self.vehicle_view.depth_band = band
 
     def planner_of(self, vid: int):

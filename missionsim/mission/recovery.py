@@ -42,9 +42,23 @@ vehicle knows: its believed positions, its own readings, and its fit's status.
   vehicle switches back to the cooperative phase by the same rule as from the exhaustive
   search (the first insertion after which the fit is well posed).
 
+- **The wall** (``boundary_steps`` = B): a vehicle whose last B steps were all clipped at
+  the water box, by any amount, stops pushing into it. If the window after its last step
+  was far from the best reading it holds (worse than ``boundary_ratio`` times it, or no
+  positive reading at all), it is against a wall away from the best place known: a stale
+  fit's constant step, or a fit whose minimiser lies outside the water; it re-acquires
+  (reason ``boundary``), and the expanding square starts at that best reading. Otherwise
+  it is at the best place known, with the source beyond the wall (a beacon on the seabed
+  below the clearance): it holds station for one update (a zero step) and resumes. Either
+  way no vehicle takes more than B clipped steps in a row without leaving the wall, so
+  with B <= 9 no run can end with a vehicle's last 10 steps all clipped and no
+  re-acquisition among them (the classifier's ``pinned``). Why "any amount" here when the
+  detector's ``clipped`` needs more than half: sliding along the floor is progress, and
+  is stopped only when it goes on for B steps far from the best reading.
+
 All off by default (``progress_cycles: null``, ``refuse_ill_posed: false``,
-``trust_radius: false``): the thesis's rules, with events identical to the code before
-these measures existed.
+``trust_radius: false``, ``boundary_steps: null``, ``subspace_fit: false``): the thesis's
+rules, with events identical to the code before these measures existed.
 """
 
 from __future__ import annotations
@@ -60,7 +74,8 @@ from missionsim.spec import Spec
 MIN_RADIUS_FRACTION = 1.0 / 16.0
 #: the improved rules of the bundled pool scenarios, as ``--set`` overrides: what to add to a
 #: scenario that keeps the thesis's rules (``scenarios/thesis/*``) to compare like with like
-IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.subspace_fit": True}
+IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.boundary_steps": 8,
+                  "mission.recovery.subspace_fit": True}
 
 
 class RecoverySpec(Spec):
@@ -87,6 +102,17 @@ class RecoverySpec(Spec):
     spiral_spacing_m: float | None = Field(
         None, gt=0, le=1e6, description="leg spacing of the expanding square (m); null = "
         "mission.exhaustive.spacing_m")
+    boundary_steps: int | None = Field(
+        None, ge=1, le=1_000_000, description="after this many updates in a row whose step "
+        "was clipped at the water box (by any amount) the vehicle stops pushing: it "
+        "re-acquires when the window after the last step was worse than boundary_ratio x "
+        "the best reading it holds (or had no reading), else holds station for one update; "
+        "null = never (the thesis). At most 9 means no vehicle's last 10 steps are all "
+        "clipped without a re-acquisition")
+    boundary_ratio: float = Field(
+        2.0, ge=1, le=1e12, description="boundary_steps: 'far from the best place known' "
+        "means a window best worse than the best held reading by more than (ratio - 1) "
+        "times its magnitude (objective values: 2 = twice the best 1/G, 1.41x its range)")
     subspace_fit: bool = Field(
         False, description="where the fit of Optdata is not well posed, fit it on the span "
         "its readings determine (missionsim.search.subspace) and step parallel to it; the "
@@ -102,7 +128,7 @@ class Progress:
     """One vehicle's detector state (see the module docstring)."""
 
     __slots__ = ("spec", "max_step_m", "radius_m", "best", "last", "worse", "clipped",
-                 "refused")
+                 "refused", "walled", "window")
 
     def __init__(self, spec: RecoverySpec, max_step_m: float):
         self.spec = spec
@@ -114,11 +140,13 @@ class Progress:
         self.radius_m = self.max_step_m
         self.best = math.inf
         self.last = math.nan
-        self.worse = self.clipped = self.refused = 0
+        self.window = math.inf
+        self.worse = self.clipped = self.refused = self.walled = 0
 
     def observe(self, window_best: float) -> None:
         """The best own objective value of the window that just ended (inf: none)."""
         tol = self.spec.progress_tol
+        self.window = window_best
         if math.isfinite(window_best):
             if math.isfinite(self.last) and window_best > self.last * (1.0 + tol):
                 self.worse += 1
@@ -136,9 +164,28 @@ class Progress:
             self.worse += 1
             self.last = math.nan
 
-    def step_outcome(self, clipped: bool, refused: bool) -> None:
+    def step_outcome(self, clipped: bool, refused: bool, walled: bool = False) -> None:
+        """The step just taken: ``clipped`` = the wall took more than half of it,
+        ``walled`` = it was clipped at all, ``refused`` = its fit was refused."""
         self.clipped = self.clipped + 1 if clipped else 0
         self.refused = self.refused + 1 if refused else 0
+        self.walled = self.walled + 1 if walled else 0
+
+    def at_wall(self, held_best: float | None) -> str:
+        """What a vehicle whose last ``boundary_steps`` steps were all clipped does now:
+        'reacquire' when its last window was far from the best reading it holds
+        (``held_best``, objective value; or had no reading), else 'hold'; '' when the
+        rule is off or the streak is shorter."""
+        b = self.spec.boundary_steps
+        if b is None or self.walled < b:
+            return ""
+        w = self.window
+        if not math.isfinite(w):
+            return "reacquire"
+        if held_best is not None and w - held_best > (self.spec.boundary_ratio - 1.0) \
+                * abs(held_best):
+            return "reacquire"
+        return "hold"
 
     def give_up(self) -> str:
         """Why the vehicle should re-acquire now ('' = it should not)."""

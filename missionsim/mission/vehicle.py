@@ -92,6 +92,8 @@ class Vehicle:
         self.progress = Progress(ctx.mission.recovery, ctx.search.max_step_m)
         self._window_best = math.inf
         self._excited = 0  # excitation steps taken (mission.recovery.excitation_m)
+        # the window after an excitation step: own readings enter Optdata as re-measurements
+        self._remeasuring = False
         self.rng_sensor = rngs["sensor"]
         self.rng_position = rngs["position"]
         self.rng_heading = rngs["heading"]
@@ -265,6 +267,7 @@ class Vehicle:
             return stp
         along = min((1.0, -2.0, 1.0)[self._excited % 3] * e, cap)
         self._excited += 1
+        self._remeasuring = True
         room = math.sqrt(max(cap * cap - along * along, 0.0))
         norm = math.sqrt(sum(c * c for c in stp))
         scale = room / norm if norm > room else 1.0
@@ -284,6 +287,7 @@ class Vehicle:
             age_mean = age_max = math.nan
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
+        self._remeasuring = False
         refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
         if refused:
             stp = [0.0] * len(stp)
@@ -294,6 +298,12 @@ class Vehicle:
             r = self.progress.radius_m
             if norm > r:
                 stp = [c * (r / norm) for c in stp]
+        wall = ""
+        if rec_spec.boundary_steps is not None:
+            best = self.optdata.best()
+            wall = self.progress.at_wall(None if best is None else best[0])
+            if wall:  # stop pushing into the wall: hold, or re-acquire below
+                stp = [0.0] * len(stp)
         self.updates += 1
         ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
                           cond=float(cond), n_readings=n,
@@ -311,8 +321,13 @@ class Vehicle:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
                                   step_x=stp[0], step_y=stp[1], step_z=_z(stp))
-        if rec_spec.progress_cycles is not None or refused:
-            self.progress.step_outcome(pinned, refused)
+        if wall == "reacquire":
+            self.progress.step_outcome(False, refused)
+            self._reacquire(t, p_true, p_bel, rot, "boundary")
+            return
+        if rec_spec.progress_cycles is not None or refused or wall \
+                or rec_spec.boundary_steps is not None:
+            self.progress.step_outcome(pinned, refused, clipped)
             if refused:
                 ctx.monitor.refused_fits += 1
             why = self.progress.give_up()
@@ -463,7 +478,7 @@ class Vehicle:
             # NOTE: both buffers' fast reject (memory._Buffer.offer) inlined: most rows
             # are no better than either buffer's worst.
             ml_in = ml.worst_value > val or len(ml.rows) < ml_cap
-            opt_in = opt.worst_value > val or len(opt.rows) < opt_cap
+            opt_in = opt.worst_value > val or len(opt.rows) < opt_cap or self._remeasuring
             if ml_in or opt_in:
                 self._offer_direct(row, t_k, ml_in, opt_in)
 
@@ -482,7 +497,8 @@ class Vehicle:
                 if ctx.notify is not None:
                     ctx.notify(self.id, t)
         if opt_in:
-            got = self.optdata.offer(row, t, key)
+            got = (self.optdata.remeasure(row, t, key) if self._remeasuring
+                   else self.optdata.offer(row, t, key))
             if got.inserted and ctx.mission.log_buffers:
                 self._emit_offer(self.optdata, got, row, t, self.id)
 
