@@ -34,10 +34,7 @@ import numpy as np
 
 from missionsim import rng as rngmod
 from missionsim.field.light import light_reading, objective
-from missionsim.pointmass import RunSpec, simulate
-from missionsim.pointmass.draws import BLOCK as _BLOCK
-from missionsim.pointmass.draws import Draws as _Draws
-from missionsim.pointmass.geometry import rotate as _rotate
+from missionsim.pointmass import RunSpec, rotate, run_uniforms, simulate
 from missionsim.reproduce.robustness import all_cells, run_cells, scenario_for
 from missionsim.starts import start_positions
 
@@ -68,7 +65,7 @@ def baseline_run(scenario, spec: RunSpec) -> int:
     """Updates to convergence of one run (the point-mass model of II.C, plainly)."""
     n, dims, source = scenario.team.size, scenario.dims, scenario.source
     src = np.asarray(source.position_m[:dims])
-    draws = _Draws(scenario.seed, spec.run, n, dims)
+    draws = run_uniforms(scenario.seed, spec.run, n, dims)  # the engine's numbers
     true = start_positions(scenario.team.start, n, dims, source.position_m,
                            rngmod.stream(scenario.seed, spec.run, "start"))
     noise, pos_err, heading = spec.noise_pct / 100, spec.position_m, np.deg2rad(spec.heading_deg)
@@ -85,28 +82,26 @@ def baseline_run(scenario, spec: RunSpec) -> int:
     mask = np.ones(dims)
     if scenario.errors.position_axes == "xy" and dims == 3:
         mask[2] = 0.0  # depth is measured
-    us, up, uh = draws.block()
-    values = np.array([read(true[i], us[0, i]) for i in range(n)])
+    us, up, uh = next(draws)
+    values = np.array([read(true[i], us[i]) for i in range(n)])
     # arrival: the first readings are where the robots are; fresh: misplaced from the start
-    points = true.copy() if model == "arrival" else true + pos_err * up[0] * mask
+    points = true.copy() if model == "arrival" else true + pos_err * up * mask
     for k in range(1, scenario.stop.max_updates + 1):
-        if k % _BLOCK == 0:
-            us, up, uh = draws.block()
-        j = k % _BLOCK
+        us, up, uh = next(draws)
         for i in range(n):
-            err = pos_err * up[j, i] * mask
+            err = pos_err * up[i] * mask
             # both: the robot's fit is centred at where it believes it is, the position
             # it last reported; arrival: its move starts from that update point too
             step = baseline_step(points, values, points[i], scenario.search.repair_tol,
                                  scenario.search.max_step_m)
             base = points[i].copy() if model == "arrival" else true[i]
-            true[i] = base + _rotate(step[None], np.array([heading * uh[j, i]]))[0]
+            true[i] = base + rotate(step[None], np.array([heading * uh[i]]))[0]
             if model == "arrival":  # arrives off by the error, reports the aimed point
                 true[i] = true[i] + err
                 points[i] = base + step
             else:
                 points[i] = true[i] + err
-            values[i] = read(true[i], us[j, i])
+            values[i] = read(true[i], us[i])
         if (np.linalg.norm(true - src, axis=1) <= scenario.stop.radius_m).all():
             return k
     return scenario.stop.max_updates

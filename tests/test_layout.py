@@ -158,3 +158,37 @@ def test_the_wheel_installs_only_the_package():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert project["tool"]["hatch"]["build"]["targets"]["wheel"]["packages"] == ["missionsim"]
     assert not (ROOT / "analysis" / "__init__.py").exists()
+
+
+def _imported(path: Path):
+    """(module, name) of every ``from X import name`` and (module, None) of ``import X``."""
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            for alias in node.names:
+                yield node.module, alias.name
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, None
+
+
+def test_no_private_module_or_name_imported_from_another_package():
+    """A module ``missionsim.a._b`` (or a name ``_x``) is private to package ``a``: other
+    packages, the benchmarks and the analysis scripts use its public interface."""
+    files = {**{name: path for name, path in MODULES.items()},
+             **{f"benchmarks.{p.stem}": p for p in (ROOT / "benchmarks").glob("*.py")},
+             **{f"analysis.{p.stem}": p for p in (ROOT / "analysis").rglob("*.py")}}
+    bad = []
+    for importer, path in files.items():
+        home = importer.rsplit(".", 1)[0] if path.name != "__init__.py" else importer
+        for module, name in _imported(path):
+            if not module.startswith("missionsim"):
+                continue
+            parts = module.split(".")
+            private = [i for i, p in enumerate(parts) if p.startswith("_")]
+            owner = ".".join(parts[:private[0]]) if private else module
+            if private and not (home + ".").startswith(owner + "."):
+                bad.append(f"{importer}: {module}")
+            if name and name.startswith("_") and not (home + ".").startswith(module + ".") \
+                    and home != module.rsplit(".", 1)[0]:
+                bad.append(f"{importer}: {module}.{name}")
+    assert bad == []

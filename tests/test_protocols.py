@@ -13,8 +13,8 @@ from missionsim.comms import (
     kinds,
     make_protocol,
 )
-from missionsim.comms._protocol import ProtocolBase
 from missionsim.comms.checker import FakeNode, check_protocol, run_team
+from missionsim.comms.protocol_base import ProtocolBase
 from missionsim.comms.tdma import TdmaSchedule
 from missionsim.log import Recorder
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import simpy
 
-from missionsim.comms._timing import LATE, NORMAL, URGENT, call_at, timeout
+from missionsim.comms.timing import LATE, NORMAL, URGENT, call_at, timeout
 
 
 def test_a_normal_priority_event_is_indistinguishable_from_a_timeout():

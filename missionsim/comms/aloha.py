@@ -22,9 +22,9 @@ the fixed mean alone).
 
 from __future__ import annotations
 
-from missionsim.comms._protocol import ProtocolBase
-from missionsim.comms._timing import LATE, timeout
+from missionsim.comms.protocol_base import ProtocolBase
 from missionsim.comms.registry import register
+from missionsim.comms.timing import LATE, timeout
 
 
 @register("aloha")

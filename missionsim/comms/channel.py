@@ -51,10 +51,10 @@ from collections.abc import Iterable
 import numpy as np
 import simpy
 
-from missionsim.comms._timing import NORMAL, URGENT, call_at, timeout
 from missionsim.comms.base import Node, Packet
 from missionsim.comms.reception_spec import reception_rule
 from missionsim.comms.spec import ChannelSpec
+from missionsim.comms.timing import NORMAL, URGENT, call_at, timeout
 
 _TX, _RX, _IDLE = 0, 1, 2
 

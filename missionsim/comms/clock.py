@@ -74,7 +74,7 @@ def wait_until_local(env, clock: DriftingClock, target: float, node, recorder, p
     resync on the way (recorded as ``clock_sync`` with ``error_s`` just before and
     ``offset_s`` just after). Returns False if ``node`` died at a resync, else True. A
     resync that makes the clock jump past ``target`` ends the wait at the resync."""
-    from missionsim.comms._timing import timeout
+    from missionsim.comms.timing import timeout
 
     while clock.t_next <= env.now:  # resyncs missed while the node's process slept
         t_sync = clock.t_next

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from missionsim.comms._protocol import ProtocolBase
-from missionsim.comms._timing import LATE, timeout
+from missionsim.comms.protocol_base import ProtocolBase
 from missionsim.comms.registry import register
+from missionsim.comms.timing import LATE, timeout
 
 
 @register("event_triggered")

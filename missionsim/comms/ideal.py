@@ -19,9 +19,9 @@ Parameters (``IdealSpec``): ``delay_s`` (s, 0).
 
 from __future__ import annotations
 
-from missionsim.comms._protocol import ProtocolBase
-from missionsim.comms._timing import LATE, call_at, timeout
+from missionsim.comms.protocol_base import ProtocolBase
 from missionsim.comms.registry import register
+from missionsim.comms.timing import LATE, call_at, timeout
 
 
 @register("ideal")

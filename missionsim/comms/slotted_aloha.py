@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import math
 
-from missionsim.comms._protocol import ProtocolBase
-from missionsim.comms._timing import LATE, timeout
 from missionsim.comms.clock import node_clocks, wait_until_local
+from missionsim.comms.protocol_base import ProtocolBase
 from missionsim.comms.registry import register
+from missionsim.comms.timing import LATE, timeout
 
 
 @register("slotted_aloha")

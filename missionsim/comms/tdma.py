@@ -32,10 +32,10 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from missionsim.comms._protocol import ProtocolBase
-from missionsim.comms._timing import LATE
 from missionsim.comms.clock import node_clocks, wait_until_local
+from missionsim.comms.protocol_base import ProtocolBase
 from missionsim.comms.registry import register
+from missionsim.comms.timing import LATE
 
 
 class TdmaSchedule:

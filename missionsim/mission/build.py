@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from missionsim.comms._protocol import ProtocolBase
 from missionsim.comms.channel import Channel
+from missionsim.comms.protocol_base import listens_to_data
 from missionsim.comms.registry import make_protocol
 from missionsim.mission.context import MissionContext
 from missionsim.mission.vehicle import (
@@ -72,18 +72,12 @@ def build_mission(scenario, run: int, recorder, planner=None) -> MissionContext:
     ctx.protocol = make_protocol(mission.comms.protocol, env=ctx.env, nodes=ctx.vehicles,
                                  channel=ctx.channel, rng=streams.protocol, recorder=recorder,
                                  cycle_s=mission.cycle.cycle_s)
-    if _listens(ctx.protocol):
+    if listens_to_data(ctx.protocol):
         ctx.vehicle_view.notify = ctx.protocol.notify_new_data
     ctx.protocol.start()
     ctx.env.process(ctx.monitor.run())
     _schedule_faults(ctx)
     return ctx
-
-
-def _listens(protocol) -> bool:
-    """Does the protocol act on ``notify_new_data``? (The base class ignores it.)"""
-    mine = getattr(type(protocol), "notify_new_data", None)
-    return not (isinstance(protocol, ProtocolBase) and mine is ProtocolBase.notify_new_data)
 
 
 def _schedule_faults(ctx: MissionContext) -> None:

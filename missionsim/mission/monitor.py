@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from missionsim.comms._timing import LATE, timeout
+from missionsim.comms.timing import LATE, timeout
 from missionsim.mission.vehicle import COOPERATIVE
 
 if TYPE_CHECKING:

@@ -25,6 +25,24 @@ class Draws:
                 self.heading.uniform(-1, 1, (BLOCK, n)))
 
 
+def run_uniforms(root_seed: int, run: int, n: int, dims: int):
+    """Update k's uniforms in [-1, 1] of one run, for k = 0, 1, 2, ...: (sensor (n,),
+    position (n, dims), heading (n,)), the very numbers the engine draws for that run.
+
+    Public: a reference implementation of the point-mass model (e.g. the plain baseline of
+    ``benchmarks/bench_robustness.py``) draws the same errors with it, without knowing
+    how the engine blocks its draws.
+    """
+    draws = Draws(root_seed, run, n, dims)
+    k = 0
+    while True:
+        j = k % BLOCK
+        if j == 0:
+            sensor, position, heading = draws.block()
+        yield sensor[j], position[j], heading[j]
+        k += 1
+
+
 class BatchDraws:
     """The draws of every run of a batch, one block of ``BLOCK`` updates at a time.
 

@@ -1,4 +1,8 @@
-"""What every built-in protocol shares: its inputs and the one way to send a packet."""
+"""What every built-in protocol shares: its inputs and the one way to send a packet.
+
+Public: a plug-in protocol may subclass :class:`ProtocolBase`; the mission asks
+:func:`listens_to_data` whether to pass it the new-data hint.
+"""
 
 from __future__ import annotations
 
@@ -85,3 +89,13 @@ class ProtocolBase(ABC):
             return False
         yield done
         return node.pending() > 0
+
+
+def listens_to_data(protocol) -> bool:
+    """Does ``protocol`` act on ``notify_new_data``? A subclass of :class:`ProtocolBase`
+    listens if it overrides the method (the base ignores the hint); any other protocol
+    says so with a ``listens_to_data`` attribute, and is assumed to listen without one
+    (``missionsim.comms.base``)."""
+    if isinstance(protocol, ProtocolBase):
+        return type(protocol).notify_new_data is not ProtocolBase.notify_new_data
+    return bool(getattr(protocol, "listens_to_data", True))
