@@ -15,6 +15,7 @@ from missionsim.reproduce.robustness import (
     LIMIT,
     METHODS,
     Reading,
+    RobustnessOptions,
     against_bounds,
     contrast,
     is_oracle_variant,
@@ -102,30 +103,38 @@ def table_markdown(table: str, spec: dict, frames: list[dict]) -> str:
             cells = [cell(_levels(fixed, rows["axis"], rv, cols["axis"], cv))
                      for cv in cols["values"]]
             lines.append(f"| {rv:g} | " + " | ".join(cells) + " |")
+    names = ["default", "other", "thesis's method, default", "thesis's method, other"]
+    lines += ["", "Converged runs over this table's cells (95 % Wilson): "
+              + "; ".join(f"{name} {converged_text(f.values())}"
+                          for name, f in zip(names, frames, strict=False)) + "."]
     return "\n".join(lines) + "\n"
 
 
-def _reading(args) -> Reading:
-    return Reading(args.reading, args.team_size, args.position_model, args.position_axes,
-                   getattr(args, "confine", False))
+def converged_text(rows) -> str:
+    """``'k / n (lo-hi)'``: the converged runs of the cells ``rows`` (each with ``runs`` and
+    ``unconverged``) and their 95 % Wilson interval; failed runs are counted, not dropped."""
+    from missionsim.analysis.convergence import format_rate, wilson
+
+    rows = list(rows)
+    n = int(sum(r["runs"] for r in rows))
+    k = n - int(sum(r["unconverged"] for r in rows))
+    lo, hi = wilson(k, n)
+    return format_rate({"converged": k, "runs": n, "rate_lo": lo, "rate_hi": hi})
 
 
-def report(res: dict, args) -> str:
-    reading = _reading(args)
+def report(res: dict, options: RobustnessOptions) -> str:
+    """The Markdown report of a reproduction ``res`` made with ``options``."""
+    reading = options.reading
     second = contrast(reading)
-    methods = [(args.method, "main", "other")]
+    methods = [(options.method, "main", "other")]
     if "thesis_method" in res:
         methods.append(("thesis", "thesis_method", "other_thesis_method"))
     lines = [
         "# Tables I-XX reproduced", "",
-        f"Command: `missionsim reproduce robustness --runs {args.runs} --method {args.method} "
-        f"--reading {args.reading} --seed {args.seed} "
-        f"--team-size {args.team_size} --position-model {args.position_model} "
-        f"--position-axes {args.position_axes}"
-        + (" --confine" if getattr(args, "confine", False) else "") + "`.", "",
-        f"Method `{args.method}` ({METHODS[args.method] or THESIS_METHOD}), "
-        f"{args.runs} runs a cell, update limit {args.max_updates}. Two readings of II.C "
-        "(docs/interpretation.md):", "",
+        f"Command: `{options.command()}`.", "",
+        f"Method `{options.method}` ({METHODS[options.method] or THESIS_METHOD}), "
+        f"{options.runs} runs a cell, update limit {options.max_updates}. Two readings of "
+        "II.C (docs/interpretation.md):", "",
         f"- **default**: {reading.label()}"
         + (" -- the reading chosen from the thesis's text and the physics, then weighed "
            "against the thesis's findings" if reading == Reading() else ""),
@@ -173,7 +182,9 @@ def summary(res: dict, methods: list[tuple[str, str, str]]) -> list[str]:
 
     lines += [f"| cells within {BAND[0]}-{BAND[1]}x of the thesis " + both(band),
               "| ratio to the thesis " + both(spread),
-              "| unconverged runs " + both(lambda f: str(int(f["unconverged"].sum()))), ""]
+              "| unconverged runs " + both(lambda f: str(int(f["unconverged"].sum()))),
+              "| converged runs (95 % Wilson) "
+              + both(lambda f: converged_text(f.to_dict("records"))), ""]
     lines += [f"Against the bounds, cells with position error <= 1 m: how many have a mean "
               f"within {LIMIT}x of the bound (max, median ratio there; max over all 244 "
               "cells). The perfect-information bound (`lower_bound`) is a team that knows "
