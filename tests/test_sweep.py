@@ -242,3 +242,13 @@ def test_scheduler_needs_dask(scenario_file, tmp_path):
     code = cli.main(["sweep", str(scenario_file), "--out", str(tmp_path / "o"), "--scheduler",
                          "tcp://127.0.0.1:1", "--quiet"])
     assert code == 2 and not (tmp_path / "o").exists()
+
+
+def test_dask_workers_with_another_environment_are_refused():
+    from missionsim.batch.executors import environment, version_problems
+
+    here = environment()
+    assert version_problems(here, {"tcp://a": dict(here)}) == []
+    other = dict(here, missionsim="0.0.1")
+    lines = version_problems(here, {"tcp://a": dict(here), "tcp://b": other})
+    assert len(lines) == 1 and lines[0].startswith("tcp://b: missionsim 0.0.1 (here ")

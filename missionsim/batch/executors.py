@@ -149,6 +149,11 @@ class DaskExecutor:
                                          processes=self.processes, dashboard_address=None,
                                          silence_logs=logging.ERROR, **where)
             self._client = Client(self._cluster)
+        problems = version_problems(environment(), self._client.run(environment))
+        if problems:
+            self.__exit__()
+            raise RuntimeError("the Dask workers do not run this missionsim: "
+                               + "; ".join(problems))
         return self
 
     def __exit__(self, *exc) -> None:
@@ -184,6 +189,31 @@ class DaskExecutor:
         finally:
             for fut in pending:
                 fut.cancel()
+
+
+def environment() -> dict[str, str]:
+    """What a worker must share with the client for the same seed to give the same rows:
+    missionsim's version and the versions of the numerical packages it computes with."""
+    import platform
+
+    import numpy
+    import scipy
+    import simpy
+
+    from missionsim import __version__
+
+    return {"missionsim": __version__, "python": ".".join(platform.python_version_tuple()[:2]),
+            "numpy": numpy.__version__, "scipy": scipy.__version__, "simpy": simpy.__version__}
+
+
+def version_problems(local: dict, workers: dict) -> list[str]:
+    """One line per worker whose :func:`environment` differs from ``local``."""
+    out = []
+    for address, env in sorted(workers.items()):
+        diff = [f"{k} {env.get(k)} (here {v})" for k, v in local.items() if env.get(k) != v]
+        if diff:
+            out.append(f"{address}: " + ", ".join(diff))
+    return out
 
 
 def make_executor(name: str, jobs: int, scheduler: str | None = None, **options):
