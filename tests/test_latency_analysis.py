@@ -149,3 +149,31 @@ def test_age_panels_and_energy_figure_are_written(tmp_path):
     for name in ("age_panels", "energy_time"):
         data = paths[name].read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_the_docs_tables_script_numbers_every_row(tmp_path):
+    import importlib.util
+
+    from missionsim import io
+    from missionsim.studies import dose_response as dr
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", __import__("pathlib").Path(__file__).parents[1] / "analysis" /
+        "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    la.write_report_tables(_censored_frame(), tmp_path)
+    rows = mod.latency_rows(tmp_path, "S")
+    assert rows[2].startswith("| S1 | ideal | 10 | 80 | 0 | 20 / 20 (")
+    assert rows[3].startswith("| S2 | round_robin | 10 | 80 | 0 | 15 / 20 (0.53-0.89)")
+    dose = pd.DataFrame({"delay_s": [0.0, 0.0, 70.0], "ttl_s": [np.nan, 140.0, np.nan],
+                         "run": [0, 0, 0], "converged": [True, False, True],
+                         "t_converged_s": [300.0, np.nan, 400.0], "t_end_s": [300.0, 2400, 400],
+                         "info_age_mean_s": [40.0, 50.0, 100.0], "modem_energy_j": [1.0] * 3,
+                         "propulsion_energy_j": [2.0] * 3})
+    io.write_csv(tmp_path / "dose_response.csv", dr.point_table(dose))
+    io.write_csv(tmp_path / "fit.csv", dr.fit_table(pd.concat([dose, dose.assign(
+        info_age_mean_s=dose.info_age_mean_s + 5, t_converged_s=dose.t_converged_s + 9)])))
+    lines = mod.dose_rows(tmp_path, "D")
+    assert lines[2].startswith("| D1 | off | 0 | 1 / 1 (")
+    assert any(line.startswith("| DF1 | off |") for line in lines)

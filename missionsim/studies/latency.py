@@ -74,7 +74,7 @@ GRIDS = {
     "team": Grid(tuple(PROTOCOLS), (4, 6, 10, 16), (80,), (0.0,), 20, SAME_COVERAGE),
     "scale": Grid(tuple(PROTOCOLS), (4, 6, 8), (80, 5400), (0.0, 0.2), 100,
                   (*SAME_COVERAGE, "stop.max_time_s=1800")),
-    "ocean": Grid(("round_robin", "event_triggered", "aloha"), (6,), (80,), (0.0,), 20,
+    "ocean": Grid(("round_robin", "aloha"), (6,), (80,), (0.0,), 20,
                   (*OCEAN_PHYSICS, *CONSTANT_LOSS), bundled.path("ocean/pinger_search.yaml")),
 }
 
