@@ -206,20 +206,18 @@ def add_paired(table: list[dict]) -> None:
         t["paired_ok"] = bool(pm["pairs"]) and pm["t_median_after_s"] <= pm["t_median_before_s"]
 
 
-COLUMNS = ("scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
+COLUMNS = ("#", "scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
            "median (IQR) time, converged runs", "pinned runs (blocked)", "causes of failures",
            "paired medians (thesis -> own rules)")
 
 
 def markdown(table: list[dict]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    for t in table:
-        if not t["runs"]:
-            continue
+    for i, t in enumerate((t for t in table if t["runs"]), 1):
         time_s = (f"{t['t_median_s']:g} s ({t['t_q1_s']:g}-{t['t_q3_s']:g})"
                   if t["converged"] else "no run converged")
         loss = t["loss"] if t["loss"] == "-" else f"{t['loss']:g}"
-        cells = [f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
+        cells = [i, f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
                  format_rate(t), time_s, _pinned(t), t["causes"], t.get("paired", "")]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
@@ -294,7 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     for t, (row, _) in zip(table, todo, strict=True):
         t["command"] = command(row, args.runs, args.reception)
     text = "\n".join([markdown(table), "", "Targets:", *targets(table), "",
-                      "Commands:", *(f"- {t['command']}" for t in table if t["runs"]), ""])
+                      "Commands (row: command; DIR any folder, rerun to resume):",
+                      *(f"{i}. `{t['command']}`"
+                        for i, t in enumerate((t for t in table if t["runs"]), 1)), ""])
     csv = pd.DataFrame([{k: v for k, v in t.items() if not k.startswith("_")} for t in table])
     args.out.mkdir(parents=True, exist_ok=True)
     io.write_text(args.out / "convergence.md", text)
