@@ -98,7 +98,8 @@ class MissionContext:
             plans=PlanBatch(self))
         rec = self.mission.recovery
         self.vehicle_view.tracks_progress = (rec.progress_cycles is not None
-                                             or rec.trust_radius)
+                                             or rec.trust_radius
+                                             or rec.boundary_steps is not None)
         self.vehicle_view.depth_band = band
 
     def planner_of(self, vid: int):
