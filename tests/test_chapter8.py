@@ -153,9 +153,10 @@ def test_reproduce_chapter8_writes_its_files(tmp_path, monkeypatch):
     assert (dpip.plans > 0).all() and dpip.agreement_pairs.gt(0).all()
     corners = pd.read_csv(out / "chapter8_corners.csv")
     assert len(corners) == 2 * len(chapter8.CORNERS)
-    robot = corners[corners.planner == "dpip"]
-    assert (robot.plans <= robot.manoeuvres).all()
+    team = corners[corners.planner == "dpip"]
+    assert (team.plans == team.manoeuvres).all()  # the whole team flies DPIP
     for name in [*chapter8.CONDITIONS, *(f"corner_{c}" for c in chapter8.CORNERS)]:
         assert (out / f"{name}.png").stat().st_size > 1000
     report = (out / "report.md").read_text()
     assert "heading_30deg" in report and "agree max" in report
+    assert "converged (95 % CI)" in report and "Against the thesis" in report

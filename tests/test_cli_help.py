@@ -141,6 +141,7 @@ def test_the_parsers_light_copies_equal_the_library():
     assert cli_reproduce.AXES == get_args(fields["position_axes"].annotation)
     assert cli_reproduce.TABLES == planning_tables.TABLES
     assert bundled.path(cli_reproduce.CHAPTER8_SCENARIO) == chapter8.SCENARIO
+    assert cli_reproduce.CHAPTER8_RUNS == chapter8.RUNS
     assert bundled.path(cli_study.LATENCY_SCENARIO) == latency.BASE
     assert options.TABLE_FORMATS == ("parquet", "csv")
 

@@ -34,6 +34,8 @@ AXES = ("xy", "xyz")
 TABLES = ("XXIV", "GUESS", "XXVI", "XXVII", "DPIP")
 #: the bundled base scenario of ``reproduce chapter8``
 CHAPTER8_SCENARIO = "thesis/chapter8_surround_dpip.yaml"
+#: ``missionsim.reproduce.chapter8.RUNS``
+CHAPTER8_RUNS = 20
 
 
 def REPLACEABLE(folder) -> bool:  # noqa: N802 - a constant predicate
@@ -201,8 +203,8 @@ def _chapter8(targets) -> None:
     p = targets.add_parser("chapter8", help="Ch. VIII: DPIP manoeuvres in the cooperative "
                            "search, beside the straight-line (particle) planner")
     p.add_argument("--out", required=True, type=argtypes.output_dir, help="output folder")
-    p.add_argument("--runs", type=argtypes.count, default=3, help="runs per case and planner "
-                   "(the thesis ran 10)")
+    p.add_argument("--runs", type=argtypes.count, default=CHAPTER8_RUNS,
+                   help="runs per case and planner (the thesis ran 10)")
     p.add_argument("--scenario", default=CHAPTER8_SCENARIO,
                    help="base scenario: a YAML file or a bundled name")
     p.add_argument("--jobs", type=argtypes.jobs, default=2, help="worker processes")

@@ -21,9 +21,10 @@ agreement is the distance between the DPIP run's and the straight run's position
 parts.
 
 The "from each corner" check (Figs. 39-42) starts the team of 10 within 1 m of a point
-1 m inside each pool corner at the light's depth; only vehicle 0 flies DPIP
-(``mission.planner_vehicles: [0]``: one robot among the particles, as the thesis
-simulated it), and its path is compared with vehicle 0 of the all-straight run.
+1 m inside each pool corner at the light's depth. The whole team flies DPIP in every
+case, the corners included (the thesis simulated one robot among the particles "to
+reduce computational time"; ``mission.planner_vehicles: [0]`` would do that here), and
+every vehicle is compared with its straight-line twin. :data:`RUNS` runs a case.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ CORNERS: dict[str, tuple[float, float]] = {
 
 PLANNERS = ("dpip", "straight")
 THESIS_RADIUS_M = 5.0
+#: runs per case and planner (the thesis ran 10 "for consistency")
+RUNS = 20
 
 COLUMNS = ["case", "planner", "run", "converged", "t_converged_s", "t_within_5m_s",
            "updates", "manoeuvres", "plans", "plan_failures", "planner_failures", "fallbacks",
@@ -82,8 +85,7 @@ def case_scenario(raw: dict, overrides: dict, planner: str):
 
 def corner_overrides(corner: str, depth_m: float) -> dict:
     x, y = CORNERS[corner]
-    return {"team.start": {"kind": "corner", "center_m": [x, y, depth_m], "radius_m": 1.0},
-            "mission.planner_vehicles": [0]}
+    return {"team.start": {"kind": "corner", "center_m": [x, y, depth_m], "radius_m": 1.0}}
 
 
 def run_mission(scenario, run: int) -> tuple[dict, pd.DataFrame, float]:
@@ -203,7 +205,7 @@ def _task(raw: dict, case: str, overrides: dict, run: int, vehicles):
     return case, run, rows, events if run == 0 else None
 
 
-def reproduce(runs: int = 3, *, scenario: str | Path = SCENARIO, corners: bool = True,
+def reproduce(runs: int = RUNS, *, scenario: str | Path = SCENARIO, corners: bool = True,
               jobs: int = 1, progress=None) -> dict:
     """All cases: {'surround': DataFrame, 'corners': DataFrame, 'events': {(case, planner):
     events of run 0}, 'source_m': the light}. ``jobs`` > 1 runs the (case, run) pairs in
@@ -212,7 +214,7 @@ def reproduce(runs: int = 3, *, scenario: str | Path = SCENARIO, corners: bool =
     source = tuple(scenarios.validate(raw).source.position_m)
     cases = [(c, o, None) for c, o in CONDITIONS.items()]
     if corners:
-        cases += [(f"corner_{c}", corner_overrides(c, source[-1]), [0]) for c in CORNERS]
+        cases += [(f"corner_{c}", corner_overrides(c, source[-1]), None) for c in CORNERS]
     tasks = [(raw, c, o, run, v) for c, o, v in cases for run in range(runs)]
     done = {}
     for case, run, rows, events in _map(tasks, jobs):

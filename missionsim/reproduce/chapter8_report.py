@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from missionsim import io
+from missionsim.analysis.convergence import format_rate, paired_medians, rate_row, wilson
 
 #: What the thesis says about each case (VIII.B-C), quoted.
 THESIS = {
@@ -81,13 +83,8 @@ def figures(res: dict, out: Path) -> list[Path]:
         if planner != "dpip":
             continue
         straight = res["events"][(case, "straight")]
-        corner = case.startswith("corner_")
-        vehicles = [0] if corner else None
-        title = (f"{case}: DPIP (red) over the straight-line particles (grey), run 0"
-                 if not corner else f"{case}: robot 0 flies DPIP (red); the particles "
-                 "(grey) fly straight, run 0")
-        written.append(figure_case(ev, straight, out / f"{case}.png", title, source,
-                                   vehicles))
+        title = f"{case}: DPIP (red) over the straight-line particles (grey), run 0"
+        written.append(figure_case(ev, straight, out / f"{case}.png", title, source))
     return written
 
 
@@ -105,44 +102,125 @@ def _tf_counts(d: pd.DataFrame) -> str:
     return f"{int(d.tf_1s.sum())}/{int(d.tf_2s.sum())}/{int(d.tf_3s.sum())}"
 
 
+def _quartiles(values) -> str:
+    v = pd.to_numeric(pd.Series(values), errors="coerce").dropna()
+    if not len(v):
+        return "-"
+    q1, q2, q3 = np.percentile(v, [25, 50, 75])
+    return f"{q2:.3g} ({q1:.3g}-{q3:.3g})"
+
+
+def _spread(values) -> str:
+    """median / 90th percentile / max over the runs."""
+    v = pd.to_numeric(pd.Series(values), errors="coerce").dropna()
+    if not len(v):
+        return "-"
+    return f"{v.median():.2g} / {np.percentile(v, 90):.2g} / {v.max():.2g}"
+
+
 def summary_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per case and planner, over the runs."""
-    g = frame.groupby(["case", "planner"], sort=False)
-    return pd.DataFrame({
-        "runs": g.size(), "converged": g.converged.sum(),
-        "t_converged_s (mean)": g.t_converged_s.mean(),
-        "t_within_5m_s (mean)": g.t_within_5m_s.mean(),
-        "updates (mean)": g.updates.mean(), "manoeuvres": g.manoeuvres.sum(),
-        "plans": g.plans.sum(), "plan failures": g.plan_failures.sum(),
-        "fallbacks": g.fallbacks.sum(), "clipped": g.clipped_steps.sum(),
-        "iter median": g.iterations_median.median(), "iter max": g.iterations_max.max(),
-        "max constraint err": g.constraint_error_max.max(), "min u3": g.min_u3_mps.min(),
-        "tf 1/2/3 s": g.apply(_tf_counts, include_groups=False),
-        "agree max (m)": g.agreement_max_m.max(), "agree mean (m)": g.agreement_mean_m.mean(),
-        "agree xy max": g.agreement_xy_max_m.max(), "agree z max": g.agreement_z_max_m.max(),
-    }).reset_index()
+    """Per case and planner, the distributions over the runs: the convergence rate with
+    its 95 % Wilson interval and the time to 1 m (median and quartiles over the runs that
+    converged), the thesis's 5 m time, the plan failures (with their rate per plan and
+    its interval), the SQP iterations, and the path agreement (each run's largest
+    distance: median / 90th percentile / max over the runs; the mean distance averaged
+    over the runs)."""
+    rows = []
+    for (case, planner), g in frame.groupby(["case", "planner"], sort=False):
+        conv = g.converged.astype(bool)
+        rate = rate_row(conv, g.t_converged_s)
+        plans, fails = int(g.plans.sum()), int(g.plan_failures.sum())
+        lo, hi = wilson(fails, plans)
+        rows.append({
+            "case": case, "planner": planner, "converged (95 % CI)": format_rate(rate),
+            "t 1 m s median (IQR)": _quartiles(g.t_converged_s[conv]),
+            "t 5 m s median (IQR)": _quartiles(g.t_within_5m_s),
+            "updates median": float(g.updates.median()), "plans": plans,
+            "plan failures": fails,
+            "failure rate (95 % CI)": "-" if not plans else
+            f"{fails / plans:.3g} ({lo:.3g}-{hi:.3g})",
+            "runs with a failure": int((g.plan_failures > 0).sum()),
+            "fallbacks": int(g.fallbacks.sum()), "clipped": int(g.clipped_steps.sum()),
+            "iter median": float(g.iterations_median.median()),
+            "iter max": g.iterations_max.max(),
+            "max constraint err": g.constraint_error_max.max(),
+            "min u3": g.min_u3_mps.min(), "tf 1/2/3 s": _tf_counts(g),
+            "agree max (m) med/p90/max": _spread(g.agreement_max_m),
+            "agree mean (m)": g.agreement_mean_m.mean(),
+            "agree xy max": g.agreement_xy_max_m.max(), "agree z max": g.agreement_z_max_m.max(),
+            "_agree_max": g.agreement_max_m.max(),
+        })
+    return pd.DataFrame(rows)
 
 
 def _markdown(table: pd.DataFrame) -> str:
-    cols = list(table.columns)
+    cols = [c for c in table.columns if not c.startswith("_")]
+    table = table[cols]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in table.itertuples(index=False):
         lines.append("| " + " | ".join(_fmt(v) for v in r) + " |")
     return "\n".join(lines)
 
 
-def _claims(table: pd.DataFrame) -> list[str]:
+def _claims(table: pd.DataFrame, frame: pd.DataFrame) -> list[str]:
     out = []
     for r in table[table.planner == "dpip"].to_dict("records"):
         key = "corner" if r["case"].startswith("corner_") else r["case"]
-        out.append(f"- **{r['case']}**: thesis {THESIS.get(key, '')}. Ours: the DPIP "
-                   f"vehicles ended each update at most {_fmt(r['agree max (m)'])} m (mean "
+        runs = frame[frame.case == r["case"]]
+        paired = paired_medians(runs[runs.planner == "straight"], runs[runs.planner == "dpip"])
+        timing = (f"over the {paired['pairs']} runs that converged under both planners the "
+                  f"median time to 1 m was {_fmt(paired['t_median_after_s'])} s with DPIP "
+                  f"and {_fmt(paired['t_median_before_s'])} s with the straight planner"
+                  if paired["pairs"] else "no run converged under both planners")
+        out.append(f"- **{r['case']}**: thesis {THESIS.get(key, '')}. Ours: converged "
+                   f"{r['converged (95 % CI)']}; {timing}. After each update the DPIP "
+                   f"vehicles were at most {_fmt(r['_agree_max'])} m (each run's largest: "
+                   f"median / p90 / max {r['agree max (m) med/p90/max']} m; mean "
                    f"{_fmt(r['agree mean (m)'])} m; horizontal {_fmt(r['agree xy max'])}, "
-                   f"vertical {_fmt(r['agree z max'])}) from where the straight-line "
-                   f"vehicles ended it; {r['converged']}/{r['runs']} runs converged; "
+                   f"vertical {_fmt(r['agree z max'])}) from their straight-line twins; "
                    f"{r['plan failures']} of {r['plans']} DPIP plans did not converge "
-                   f"({r['fallbacks']} fallbacks to the straight planner); DPIP SQP "
-                   f"iterations median {_fmt(r['iter median'])}, max {r['iter max']}.")
+                   f"(in {r['runs with a failure']} runs; {r['fallbacks']} fallbacks to the "
+                   f"straight planner); SQP iterations median {_fmt(r['iter median'])}, max "
+                   f"{r['iter max']}.")
+    return out
+
+
+#: Why the paths of a case can differ from the particles' although every plan reaches
+#: its target (docs/chapter8.md): keyed by the error the case adds.
+WHY = {
+    "heading": "dead reckoning believes the planned path while the true one is rotated, so "
+               "each sample is filed at a wrong believed position, and which wrong "
+               "positions depends on the path's shape (DPIP's curve against turn-then-"
+               "straight); the fits then differ and the runs drift apart",
+    "position": "the misplaced fixes enter the fit through samples taken along different "
+                "paths, so the fitted quadratics differ (mostly in their z curvature)",
+    "noise": "noisy readings taken at different points along the two paths give "
+             "different fits",
+    "none": "without errors the fit of 1/G = r^2 is exact, so the step does not depend on "
+            "where along the path the samples were taken",
+}
+
+
+def _against(table: pd.DataFrame) -> list[str]:
+    """Where our numbers and the thesis's differ, and why, case by case."""
+    out = []
+    for r in table[table.planner == "dpip"].to_dict("records"):
+        case = r["case"]
+        kind = next((k for k in ("heading", "position", "noise") if k in case), "none")
+        exact = r["_agree_max"] <= 1e-6
+        verdict = ("the paths coincide, as the thesis found" if exact else
+                   f"the paths do not coincide exactly (up to {_fmt(r['_agree_max'])} m)")
+        fails = (f"; {r['plan failures']} DPIP plans did not converge and were flown by the "
+                 "straight fallback (the thesis reports none)" if r["plan failures"] else "")
+        out.append(f"- {case}: {verdict}: {WHY[kind]}{fails}.")
+    out.append("- Iterations: the thesis reports that every point is reached within 6 SQP "
+               "iterations (VII.E); the table gives our median and maximum per case.")
+    out.append("- u3: DPIP keeps u3 >= 0.01 m/s (the forward-motion bound) and crawls through "
+               "its turns; the straight particle turns on the spot (u3 = 0), which the "
+               "thesis's vehicle cannot do.")
+    out.append("- The thesis simulated one robot among the particles (Matlab, \"to reduce "
+               "computational time\"); here every vehicle flies DPIP, so the team's own "
+               "samples come from DPIP paths.")
     return out
 
 
@@ -150,17 +228,20 @@ def report(res: dict, args, wall_s: float) -> str:
     parts = ["# Chapter VIII: DPIP manoeuvres in the cooperative search", "",
              f"Command: `missionsim reproduce chapter8 --out {args.out} --runs {args.runs}`"
              f" (scenario `{args.scenario}`); {wall_s:.0f} s wall.", "",
-             "Each case is run with the DPIP planner and with the straight-line (particle) "
-             "planner on the same seed and run index. *agree* = distance between where a "
+             "Each case is run with the DPIP planner (the whole team) and with the "
+             "straight-line (particle) planner on the same seed and run index. Convergence "
+             "is reported as a rate with its 95 % Wilson interval, times over the runs "
+             "that converged. *agree* = distance between where a "
              "DPIP vehicle and its straight-line twin are (true positions) after each "
              "update (docs/chapter8.md). *manoeuvres* counts every vehicle's steps; *plans*, "
              "iterations, constraint error (converged plans) and min u3 are over the plans "
              "of the row's planner by the vehicles that fly it (the straight planner: "
              "closed form, 0 iterations, u3 = 0 while it turns on the spot).", ""]
-    for name, frame in (("Surround, 8 m (VIII.C)", res["surround"]),
-                        ("From each corner (VIII.B)", res["corners"])):
+    for name, frame in (("Surround, 8 m (VIII.C, Figs. 43-46)", res["surround"]),
+                        ("From each corner (VIII.B, Figs. 39-42)", res["corners"])):
         if not len(frame):
             continue
         table = summary_table(frame)
-        parts += [f"## {name}", "", _markdown(table), "", *_claims(table), ""]
+        parts += [f"## {name}", "", _markdown(table), "", *_claims(table, frame), "",
+                  "Against the thesis:", "", *_against(table), ""]
     return "\n".join(parts)
