@@ -25,10 +25,13 @@
 The machine's load (``os.getloadavg``) is printed before and after: on a shared machine
 the wall time is longer than the CPU time by roughly the competition for the cores.
 
-5. Planners side by side (``--planners-s S``): the 10-AUV pool mission of part 1 (sample
-   rows off) over S simulated s flown by the straight planner and by DPIP (every
-   cooperative step a DPIP manoeuvre, tf by the integration-time rule): wall and CPU
-   real-time factors, planner time, plans, ms a plan and planner failures.
+5. Planners side by side (``--planners-s S``): the pool mission of part 1 (sample rows
+   off, the default round-robin protocol, never converging) with 10 and with 40 AUVs
+   (``--planner-sizes``) over S simulated s, flown by the straight planner, by DPIP with
+   the plans of each instant solved together (``plan_many``, the default) and by DPIP one
+   plan at a time (``mission.batch_plans: false``): wall and CPU real-time factors, the
+   ratio of each DPIP run's wall time to the straight run's (same process, same size),
+   planner time, plans, ms a plan, mean plans an instant and planner failures.
 
 Run: ``python benchmarks/bench_mission.py [--hours H] [--repeat R] [--scale-s S]
 [--reception] [--planners-s S]`` (``--reception`` runs parts 3 and 4 only,
@@ -60,9 +63,10 @@ SINR_POOL = {"reception": "sinr", "acoustics": {"propagation": "image", "water_d
 
 
 def pool_scenario(size: int, t_s: float, samples: bool, buffers: bool | None = None,
-                  seed: int = 1, comms: dict | None = None):
+                  seed: int = 1, comms: dict | None = None, batch_plans: bool = True):
     """The pool light, surround start, never converging (radius 1 mm)."""
-    mission = {"log_samples": samples, "log_buffers": samples if buffers is None else buffers}
+    mission = {"log_samples": samples, "log_buffers": samples if buffers is None else buffers,
+               "batch_plans": batch_plans}
     if comms:
         mission["comms"] = comms
     return scenarios.validate({
@@ -73,10 +77,13 @@ def pool_scenario(size: int, t_s: float, samples: bool, buffers: bool | None = N
 
 
 class TimedPlanner:
-    """The real planner, with the wall time spent inside ``plan`` accumulated."""
+    """The real planner, with the wall time spent inside ``plan`` and ``plan_many``
+    accumulated (and how many batches ``plan_many`` was handed)."""
 
     def __init__(self, planner):
-        self.planner, self.name, self.seconds = planner, planner.name, 0.0
+        self.planner, self.name, self.seconds, self.batches = planner, planner.name, 0.0, 0
+        if hasattr(planner, "plan_many"):
+            self.plan_many = self._plan_many
 
     def plan(self, start, target, tf):
         t0 = time.perf_counter()
@@ -85,11 +92,20 @@ class TimedPlanner:
         finally:
             self.seconds += time.perf_counter() - t0
 
+    def _plan_many(self, problems):
+        t0 = time.perf_counter()
+        try:
+            self.batches += 1
+            return self.planner.plan_many(problems)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
 
 def measure(size: int, t_s: float, samples: bool, buffers: bool | None = None,
-            comms: dict | None = None, planner_name: str = "straight") -> dict:
+            comms: dict | None = None, planner_name: str = "straight",
+            batch_plans: bool = True) -> dict:
     """One run: wall s, CPU s, wall s inside the planner, summary, event rows."""
-    sc = pool_scenario(size, t_s, samples, buffers, comms=comms)
+    sc = pool_scenario(size, t_s, samples, buffers, comms=comms, batch_plans=batch_plans)
     rec = Recorder()
     planner = TimedPlanner(get_planner(planner_name))
     c0, t0 = time.process_time(), time.perf_counter()
@@ -98,7 +114,7 @@ def measure(size: int, t_s: float, samples: bool, buffers: bool | None = None,
     t1 = time.perf_counter()
     rec.frame()
     return dict(wall=wall, cpu=cpu, plan=planner.seconds, summary=summary, rows=len(rec),
-                frame=time.perf_counter() - t1)
+                frame=time.perf_counter() - t1, batches=planner.batches)
 
 
 def _load() -> str:
@@ -179,18 +195,26 @@ def sinr_scaling_table(t_s: float) -> None:
                   f"{s['receptions'] + s['losses']:>12}")
 
 
-def planner_table(t_s: float) -> None:
-    """Straight and DPIP side by side: same 10-AUV pool mission, sample rows off."""
-    print(f"\n5. planners side by side, 10 AUVs, {t_s:g} simulated s, sample rows off")
-    print(f"{'planner':<10}{'wall s':>9}{'CPU s':>8}{'x real time':>13}{'x CPU':>8}"
-          f"{'plan s':>9}{'plans':>7}{'ms / plan':>11}{'failures':>10}")
-    for name in ("straight", "dpip"):
-        r = measure(10, t_s, False, True, planner_name=name)
-        s = r["summary"]
-        plans = max(int(s["manoeuvres"]), 1)
-        print(f"{name:<10}{r['wall']:>9.2f}{r['cpu']:>8.2f}{t_s / r['wall']:>13.1f}"
-              f"{t_s / r['cpu']:>8.1f}{r['plan']:>9.2f}{s['manoeuvres']:>7}"
-              f"{1e3 * r['plan'] / plans:>11.1f}{s['planner_failures']:>10}", flush=True)
+def planner_table(t_s: float, sizes=(10, 40)) -> None:
+    """Straight and DPIP (batched, one at a time) side by side: same pool mission."""
+    print(f"\n5. planners side by side, {t_s:g} simulated s, sample rows off, round robin")
+    print(f"{'AUVs':>5} {'planner':<20}{'wall s':>9}{'CPU s':>8}{'x real time':>13}"
+          f"{'x CPU':>8}{'wall / straight':>17}{'plan s':>9}{'plans':>7}{'ms / plan':>11}"
+          f"{'plans / instant':>17}{'failures':>10}")
+    for n in sizes:
+        base = None
+        for label, name, batch in (("straight", "straight", True),
+                                   ("dpip (plan_many)", "dpip", True),
+                                   ("dpip (one at a time)", "dpip", False)):
+            r = measure(n, t_s, False, True, planner_name=name, batch_plans=batch)
+            base = base or r["wall"]
+            s = r["summary"]
+            plans = max(int(s["manoeuvres"]), 1)
+            per = f"{plans / r['batches']:.1f}" if r["batches"] else "-"
+            print(f"{n:>5} {label:<20}{r['wall']:>9.2f}{r['cpu']:>8.2f}"
+                  f"{t_s / r['wall']:>13.1f}{t_s / r['cpu']:>8.1f}{r['wall'] / base:>17.2f}"
+                  f"{r['plan']:>9.2f}{s['manoeuvres']:>7}{1e3 * r['plan'] / plans:>11.1f}"
+                  f"{per:>17}{s['planner_failures']:>10}", flush=True)
 
 
 def main(argv=None) -> int:
@@ -203,10 +227,12 @@ def main(argv=None) -> int:
     ap.add_argument("--planners-s", type=float, default=None,
                     help="only part 5: straight and DPIP side by side over this many "
                          "simulated s")
+    ap.add_argument("--planner-sizes", type=int, nargs="+", default=[10, 40],
+                    help="team sizes of part 5")
     args = ap.parse_args(argv)
     if args.planners_s is not None:
         print(_load())
-        planner_table(args.planners_s)
+        planner_table(args.planners_s, args.planner_sizes)
         print(_load())
         return 0
     measure(4, 30.0, True)  # warm-up: imports, first calls
