@@ -8,7 +8,7 @@ import pytest
 from missionsim import scenario as scenarios
 from missionsim.log import Recorder
 from missionsim.mission import simulate_mission
-from missionsim.planning import banded, block_ldl
+from missionsim.planning import band_stack, banded
 from missionsim.planning.dpip_batch import BatchDPIPPlanner as DPIPPlanner
 from missionsim.planning.steps import random_steps, step_from
 
@@ -23,47 +23,43 @@ def _random_qp(rng, K, M, indefinite=()):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_block_ldl_solves_and_certifies_like_the_banded_factorisation(seed):
+def test_stacked_bands_solve_each_problem_with_the_same_bits(seed):
+    """K QPs end to end in one band: each problem's factor, solve and product are the
+    single-problem routine's, bit for bit; an indefinite H is flagged, not solved."""
     rng = np.random.default_rng(seed)
     K, M = 6, 7
     layout = banded.Layout(M, 0.1)
     E, J = _random_qp(rng, K, M, indefinite=(1, 4))
     g, psi = rng.normal(size=(K, 3 * M)), rng.normal(size=(K, 4))
-    D, O = block_ldl.blocks(E)
-    fac = block_ldl.factor(D, O, J)
-    v, nu = block_ldl.solve(fac, g, psi)
+    ab = band_stack.bands(layout, E)
+    fac = band_stack.factor(ab, J)
+    v, nu = band_stack.solve(fac, g, psi)
+    Hg = band_stack.matvec(ab, g)
+    assert list(np.flatnonzero(~fac.pd)) == [1, 4]
     for k in range(K):
-        ab = layout.hessian_band(E[k])
-        dense = np.zeros((3 * M, 3 * M))
-        for i in range(3 * M):
-            e = np.zeros(3 * M)
-            e[i] = 1.0
-            dense[:, i] = banded.matvec(ab, e)
-        assert np.allclose(block_ldl.matvec(D, O, g)[k], dense @ g[k], atol=1e-12)
-        assert fac.negative[k] == int(np.sum(np.linalg.eigvalsh(dense) <= 0))
-        try:
-            ref = banded.factor(ab, J[k], M, check_inertia=True)
-        except banded.InertiaError:
-            assert not fac.convex[k]
+        assert np.array_equal(ab[k], layout.hessian_band(E[k]))
+        assert np.array_equal(Hg[k], banded.matvec(ab[k], g[k]))
+        if not fac.pd[k]:
             continue
-        assert fac.convex[k]
+        ref = banded.factor(ab[k], J[k], M)
         v_ref, nu_ref = banded.solve(ref, g[k], psi[k])
-        assert np.allclose(v[k], v_ref, atol=1e-10) and np.allclose(nu[k], nu_ref, atol=1e-10)
+        assert np.array_equal(v[k], v_ref) and np.array_equal(nu[k], nu_ref)
+    sub = fac.take(np.array([3, 0]))
+    v2, _ = band_stack.solve(sub, g[[3, 0]], psi[[3, 0]])
+    assert np.array_equal(v2, v[[3, 0]])
 
 
 def test_fixed_variables_match_the_banded_fix():
     rng = np.random.default_rng(3)
     K, M = 3, 6
     layout = banded.Layout(M, 0.2)
-    E, J = _random_qp(rng, K, M)
-    D, O = block_ldl.blocks(E)
+    E, _ = _random_qp(rng, K, M)
     fixed = np.zeros((K, 3 * M), bool)
     fixed[:, 2::3] = rng.random((K, M)) < 0.5
-    Df, Of = block_ldl.fix(D, O, fixed)
-    x = rng.normal(size=(K, 3 * M))
+    ab = band_stack.fix(band_stack.bands(layout, E), fixed)
     for k in range(K):
-        ab = banded.fix_variables(layout.hessian_band(E[k]), np.flatnonzero(fixed[k]))
-        assert np.allclose(block_ldl.matvec(Df, Of, x)[k], banded.matvec(ab, x[k]), atol=1e-12)
+        ref = banded.fix_variables(layout.hessian_band(E[k]), np.flatnonzero(fixed[k]))
+        assert np.array_equal(ab[k], ref)
 
 
 def _problems(seed, n, aimed=0.0):
@@ -99,9 +95,9 @@ def test_plan_many_equals_single_solves(seed, n, aimed):
                 assert m.converged == one.converged and m.iterations == one.iterations
                 assert m.info["start"] == one.info["start"]
                 assert m.info["starts"] == one.info["starts"]
-                assert np.allclose(m.controls, one.controls, rtol=0, atol=1e-8)
-                assert np.allclose(m.states, one.states, rtol=0, atol=1e-9)
-                assert abs(m.cost - one.cost) <= 1e-9 * max(1.0, one.cost)
+                # the same LAPACK arithmetic per lane: the same bits
+                assert np.array_equal(m.controls, one.controls)
+                assert np.array_equal(m.states, one.states) and m.cost == one.cost
                 assert m.info["batch_size"] == len(group)
 
 

@@ -8,24 +8,25 @@ solve (``Discretisation.rollout``/``jacobians``/``lagrangian_hessians`` and the
 
 * the rollout, the Jacobians, the costates, the exact Lagrangian Hessians and the KKT
   errors of all lanes at once;
-* the QP by the single solve's active-set method (its working-set guess, the convexity
-  certificate on J's null space, block principal pivoting, the central-path
-  refinement; ``dpip._active_set_qp``), with every factorisation and solve a batched
-  block LDL^T of all lanes (:mod:`missionsim.planning.block_ldl`: the forward DP
-  recursion, a loop over the stages, each step for all lanes);
+* the QP by the single solve's active-set method (its working-set guess, block principal
+  pivoting, the central-path refinement; ``dpip._active_set_qp``), every factorisation
+  and solve of all lanes one LAPACK call on their band Hessians laid end to end
+  (:mod:`missionsim.planning.band_stack`: the same bits per lane as alone);
 * the line search on the l1 merit with the second-order correction: each backtracking
   round one batched rollout of the lanes still searching.
 
-A lane whose QP the active-set method does not settle (a QP not convex on J's null
-space, a working set not verified within ``active_set_tries``, a singular pivot) has that
+A lane whose QP the batched active-set method does not settle (a Hessian that is not
+positive definite, whose convexity on J's null space the single solve decides by an LU
+and an inertia count; a working set not verified within ``active_set_tries``) has that
 QP solved by the single solve's own QP routine (``DPIPPlanner._qp_banded``: the interior
 point with inertia control), lane by lane, and rejoins the batch. First guesses are the
 single solve's (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then
 the multi-start tiers) and are tried in the same order with the same rules (tiers,
 exploring tiers, ``explore_cut``): the next first guess of every problem that still needs
 one is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on
-both. So every lane follows the single solve's iterates up to round-off (tested: plan_many
-on K problems equals K single solves).
+both. Every lane performs the single solve's arithmetic (the batched steps are elementwise
+or per-lane LAPACK), so plan_many on K problems returns K single solves' manoeuvres bit
+for bit (tested on random steps of the whole distribution and on the mission's).
 
 The registry's ``dpip`` planner is :class:`BatchDPIPPlanner` (``plan`` as before, plus
 ``plan_many``), which the mission calls for the plans of one instant. For
@@ -43,7 +44,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from missionsim.planning import banded, block_ldl
+from missionsim.planning import band_stack, banded
 from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
     N_STATES,
@@ -155,14 +156,14 @@ class _QPs:
         self.reason = [""] * n
         self.batched = np.zeros(n, bool)     # settled by a batched solve
         self.single: dict = {}               # lane -> dpip._QPResult
-        self.facs: dict = {}                 # lane -> (block_ldl.Factor, row) of its QP
+        self.facs: dict = {}                 # lane -> (band_stack.Factor, row) of its QP
 
 
-def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
+def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
                 mu_target, qps: _QPs) -> None:
     """``dpip._active_set_qp`` for all lanes at once; settled lanes are filled in ``qps``.
-    Returns the verdict (0) per lane: 1 convex on J's null space, -1 not, 0 unknown (a
-    singular pivot: the lane's QP is left to the single-problem routine).
+    Lanes whose H is not positive definite (the single solve's LU and inertia check)
+    are left unsettled, for the single-problem routine.
 
     (0) the whole QP convex on J's null space (KKT inertia at a zero barrier); then up to
     ``active_set_tries`` working sets, each one batched factorisation of the QP with the
@@ -171,11 +172,10 @@ def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_
     re-solved once with the refined slacks.
     """
     bounds = lb.b
-    fac0 = block_ldl.factor(D, O, J)
-    verdict = np.where(fac0.bad, 0, np.where(fac0.convex, 1, -1))
-    pending = fac0.convex.copy()
-    if not pending.any():
-        return verdict
+    fac0 = band_stack.factor(ab, J)
+    pending = fac0.ok.copy()     # H positive definite: the QP is convex; the others are
+    if not pending.any():        # left to the single-problem routine (LU, inertia check)
+        return
     g0 = layout.gradient(grad)                                   # (n, 3M)
     slack0 = lb.slack(U)
     work = guess.copy()
@@ -195,18 +195,17 @@ def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_
         fixed = count > 0.0
         zw = z_prev[lanes]
         delta = np.clip(mu_target / np.where(zw > 0, zw, mu_target), 1e-13, 1e-6)
-        Dl, Ol, Jl = D[lanes], O[lanes], J[lanes]
-        Df, Of = block_ldl.fix(Dl, Ol, fixed)
-        fac = block_ldl.factor(Df, Of, np.where(fixed[:, None, :], 0.0, Jl))
-        alive = ~fac.bad
-        pending[lanes[fac.bad]] = False
+        abl, Jl = ab[lanes], J[lanes]
+        fac = band_stack.factor(band_stack.fix(abl, fixed), np.where(fixed[:, None, :], 0.0, Jl))
+        alive = fac.ok
+        pending[lanes[~fac.ok]] = False
         new_work = w.copy()
         for refined in (False, True):
             values = lb.scatter(np.where(w, sgn * (delta - slack0[lanes]), 0.0))
-            gl = g0[lanes] + block_ldl.matvec(Dl, Ol, values)
+            gl = g0[lanes] + band_stack.matvec(abl, values)
             psil = psi[lanes] + (Jl @ values[..., None])[..., 0]
-            v, nu = block_ldl.solve(fac, np.where(fixed, -values, gl), psil)
-            full = block_ldl.matvec(Dl, Ol, v) + g0[lanes] \
+            v, nu = band_stack.solve(fac, np.where(fixed, -values, gl), psil)
+            full = band_stack.matvec(abl, v) + g0[lanes] \
                 + (np.swapaxes(Jl, -1, -2) @ nu[..., None])[..., 0]
             finite = np.isfinite(v).all(axis=1)
             pending[lanes[alive & ~finite]] = False
@@ -234,7 +233,6 @@ def _active_set(planner, layout, D, O, J, grad, U, lb: _LaneBounds, psi, z, has_
                                             1e-6), delta)
             alive &= ~fails
         work[lanes] = new_work
-    return verdict
 
 
 def _corrections(disc, layout, qps: _QPs, rows, psi_try):
@@ -250,7 +248,7 @@ def _corrections(disc, layout, qps: _QPs, rows, psi_try):
             entry[1].append(row)
             entry[2].append(k)
     for fac, fac_rows, ks in by_factor.values():
-        v, _ = block_ldl.solve(fac.take(np.array(fac_rows)),
+        v, _ = band_stack.solve(fac.take(np.array(fac_rows)),
                                np.zeros((len(ks), 3 * disc.intervals)), psi_try[ks])
         e[ks] = layout.controls(v)
     for k, r in enumerate(rows):
@@ -272,7 +270,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         """Plan every (start, target, tf) of ``problems`` at once.
 
         Returns the manoeuvres in the order of ``problems``; each is what
-        ``self.plan(start, target, tf)`` returns, up to round-off.
+        ``self.plan(start, target, tf)`` returns (the same controls and states, bit for
+        bit; ``seconds`` is the batch's wall time over K).
         """
         problems = list(problems)
         if not problems:
@@ -489,9 +488,9 @@ class BatchDPIPPlanner(DPIPPlanner):
         qps = _QPs(n, M, lb.b.size)
         if not lb.b.size or lb.b.u3_only:
             E = layout.stage_blocks(Hst[:, :, list(banded.REDUCED)][:, :, :, list(banded.REDUCED)])
-            D, O = block_ldl.blocks(E)
             J = layout.constraint_rows(A, B)
-            _active_set(self, layout, D, O, J, grad, U, lb, psi, z, has_z,
+            _active_set(self, layout, band_stack.bands(layout, E), J, grad, U, lb, psi, z,
+                        has_z,
                         np.where(has_guess[:, None], guess, False),
                         0.1 * self.constraint_tol * disc.h, qps)
         for r in np.flatnonzero(~qps.batched):
