@@ -3,10 +3,12 @@
 Draws ``--n`` steps from :mod:`missionsim.planning.steps` (seed ``--seed``), takes the
 multi-start CasADi + IPOPT reference optimum of each (:mod:`optimality`; steps it
 cannot solve are infeasible under the speed bound and counted apart), and solves each
-with DPIP (defaults: speed bound on, ``first_guess="auto"``) and with CasADi + FATROP
+with DPIP (defaults: speed bound on, ``first_guess="auto"``: the manoeuvre library's
+warm starts) and with CasADi + FATROP
 from DPIP's line guess, one at a time, interleaved in the same process. Prints the
 rates (converged; at the reference optimum within 1e-4 relative), every miss, and the
-median and p90 solve times of both, with the load average before and after.
+median and p90 solve times of both and their ratio, how many starts DPIP ran, with the
+load average before and after.
 
 Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217]``.
 """
@@ -34,6 +36,7 @@ def main(argv=None) -> int:
     print("# load average before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     planners: dict = {}
     rows, t_dpip, t_fatrop, infeasible = [], [], [], 0
+    starts, iterations = [], []
     for step in random_steps(np.random.default_rng(args.seed), args.n):
         ref = reference_optimum(step)
         planner = planners.setdefault(step.nodes, DPIPPlanner(nodes=step.nodes))
@@ -44,6 +47,8 @@ def main(argv=None) -> int:
                   f"converged={m.converged}: {m.reason[:90]}")
             continue
         t_dpip.append(m.seconds)
+        starts.append(m.info.get("starts", 1))
+        iterations.append(m.info.get("total_iterations", m.iterations))
         lo, hi = planner._bounds()
         U = guesses.line_guess(step.start, step.target, step.nodes - 1, step.tf, lo, hi)
         X = Discretisation(step.nodes, step.tf).rollout(step.start, U)
@@ -65,6 +70,12 @@ def main(argv=None) -> int:
     for name, t in (("dpip", t_dpip), ("fatrop (line guess)", t_fatrop)):
         print(f"{name}: median {1e3 * np.median(t):.1f} ms, "
               f"p90 {1e3 * np.percentile(t, 90):.1f} ms")
+    print(f"fatrop/dpip: median {np.median(t_fatrop) / np.median(t_dpip):.2f}, "
+          f"p90 {np.percentile(t_fatrop, 90) / np.percentile(t_dpip, 90):.2f}")
+    counts = np.bincount(starts)
+    print("DPIP starts run: " + ", ".join(f"{k}: {c}" for k, c in enumerate(counts) if c)
+          + f"; SQP iterations (all starts) median {np.median(iterations):.0f}, "
+          f"p90 {np.percentile(iterations, 90):.0f}")
     print("# load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 

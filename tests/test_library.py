@@ -95,3 +95,27 @@ def test_library_file_matches_the_code_grid():
     L = lib.load()
     assert L.controls.shape == tuple(len(a) for a in lib.AXES) + (lib.LIBRARY_NODES - 1, 3)
     assert np.all(np.isfinite(L.controls)) and np.all(L.cost > 0)
+
+
+casadi = pytest.importorskip  # the reference optimum needs casadi (dev dependency)
+
+
+@needs_library
+@pytest.mark.parametrize("target", [
+    [0, 0, 0, 0, 0],            # zero move: the vehicle cannot stop (u3 >= 0.01)
+    [0, 0.3, 0, 0, 0],          # a pure pitch change
+    [0, 0, 1e-3, 0, 1],         # nearly vertical
+    [0, 0, 0, 1e-3, 1],
+    [0, 0, -1, 0, 0],           # behind
+], ids=str)
+def test_degenerate_targets_reach_the_reference_optimum(target):
+    casadi("casadi", reason="casadi (dev dependency) not installed")
+    from missionsim.planning.optimality import reference_optimum
+    from missionsim.planning.steps import Step
+
+    step = Step(np.zeros(5), np.array(target, float), 1.0, 25)
+    ref = reference_optimum(step)
+    m = DPIPPlanner().plan(step.start, step.target, 1.0)
+    assert m.converged, m.reason
+    assert m.cost <= ref["cost"] * (1 + 1e-4), (m.cost, ref["cost"])
+    assert m.constraint_error <= 1e-8

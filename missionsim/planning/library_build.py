@@ -189,6 +189,7 @@ def build(out: Path, workers: int = 2, sweeps: int = 3) -> dict:
                         cost=cost.astype(np.float32), azimuth=lib.AZIMUTH_DEG,
                         elevation=lib.ELEVATION_DEG, radius=lib.RADIUS_M,
                         start_pitch=lib.START_PITCH_RAD, final_pitch=lib.FINAL_PITCH_RAD)
+    os.chmod(tmp, 0o644)
     os.replace(tmp, out)
     return {"points": len(points), "unconfirmed": len(set(unconfirmed)),
             "seconds": time.perf_counter() - t0}
