@@ -252,7 +252,9 @@ def test_bad_options_are_clear_errors(option, value, message):
 
 
 def test_iteration_limit_is_respected():
-    m = DPIPPlanner(max_iterations=2).plan(np.zeros(5), np.array([0, 0, -1, 0, 0.0]), 3.0)
+    # from the thesis's guess this needs 5 SQP iterations (the library's start needs 2)
+    m = DPIPPlanner(max_iterations=2, first_guess="thesis").plan(
+        np.zeros(5), np.array([0, 0, -1, 0, 0.0]), 3.0)
     assert m.iterations <= 2 and not m.converged and "iteration limit" in m.reason
 
 
