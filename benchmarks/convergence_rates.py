@@ -25,7 +25,8 @@ It prints, and writes to ``DIR/convergence.md`` and ``DIR/convergence.csv``, one
 row: the runs, the converged fraction with its 95 % Wilson interval, the median and
 quartiles of the convergence time of the converged runs (the others are counted in the
 rate, never dropped), the runs that ended pinned (some vehicle's last 10 steps all clipped
-at a boundary: tested on every run, converged or not), the classifier's cause of every
+at a boundary: tested on every run, converged or not; in brackets those where the wall took
+more than half of each of those steps, the rest slid along it), the classifier's cause of every
 failure (``missionsim.analysis.failures``), the paired medians against the thesis's rules
 (runs that converged under both), and the command that reproduces the row; then which of
 the targets hold (>= 99 % converged over >= 100 runs; the ideal channel 100 %; paired
@@ -175,6 +176,8 @@ def row_table(row: Row, folder: Path, scenario, reclassify: bool) -> dict:
     out.update(rate_row(rec.converged.astype(bool), rec.t_converged_s))
     out["run_ids"] = _span(rec.run.tolist())
     out["pinned_runs"] = int((rec.pinned_vehicles > 0).sum())
+    out["blocked_runs"] = (int((rec.blocked_vehicles > 0).sum())
+                           if "blocked_vehicles" in rec else None)
     fails = rec.loc[~rec.converged.astype(bool)]
     out["causes"] = ", ".join(f"{c} {k}" for c, k in fails.cause.value_counts().items()) or "-"
     out["failed_runs"] = " ".join(str(r) for r in fails.run) or "-"
@@ -203,23 +206,28 @@ def add_paired(table: list[dict]) -> None:
         t["paired_ok"] = bool(pm["pairs"]) and pm["t_median_after_s"] <= pm["t_median_before_s"]
 
 
-COLUMNS = ("scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
-           "median (IQR) time, converged runs", "pinned runs", "causes of failures",
+COLUMNS = ("#", "scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
+           "median (IQR) time, converged runs", "pinned runs (blocked)", "causes of failures",
            "paired medians (thesis -> own rules)")
 
 
 def markdown(table: list[dict]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    for t in table:
-        if not t["runs"]:
-            continue
+    for i, t in enumerate((t for t in table if t["runs"]), 1):
         time_s = (f"{t['t_median_s']:g} s ({t['t_q1_s']:g}-{t['t_q3_s']:g})"
                   if t["converged"] else "no run converged")
         loss = t["loss"] if t["loss"] == "-" else f"{t['loss']:g}"
-        cells = [f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
-                 format_rate(t), time_s, t["pinned_runs"], t["causes"], t.get("paired", "")]
+        cells = [i, f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
+                 format_rate(t), time_s, _pinned(t), t["causes"], t.get("paired", "")]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+def _pinned(t: dict) -> str:
+    """Pinned runs, and in brackets those in which the wall took more than half of every
+    one of the last 10 steps (the rest of the pinned vehicles were sliding along it)."""
+    b = t.get("blocked_runs")
+    return f"{t['pinned_runs']}" + ("" if b is None or not t["pinned_runs"] else f" ({b})")
 
 
 def targets(table: list[dict]) -> list[str]:
@@ -284,7 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     for t, (row, _) in zip(table, todo, strict=True):
         t["command"] = command(row, args.runs, args.reception)
     text = "\n".join([markdown(table), "", "Targets:", *targets(table), "",
-                      "Commands:", *(f"- {t['command']}" for t in table if t["runs"]), ""])
+                      "Commands (row: command; DIR any folder, rerun to resume):",
+                      *(f"{i}. `{t['command']}`"
+                        for i, t in enumerate((t for t in table if t["runs"]), 1)), ""])
     csv = pd.DataFrame([{k: v for k, v in t.items() if not k.startswith("_")} for t in table])
     args.out.mkdir(parents=True, exist_ok=True)
     io.write_text(args.out / "convergence.md", text)

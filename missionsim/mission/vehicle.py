@@ -51,7 +51,7 @@ import simpy
 from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
 from missionsim.memory import Mylightdata, Optdata, Scratch
-from missionsim.mission.manoeuvre import clip_target, plan_step
+from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import Progress, expanding_square
 from missionsim.search.cooperative import OK, SUBSPACE, n_coefficients, well_posed
@@ -92,6 +92,8 @@ class Vehicle:
         self.progress = Progress(ctx.mission.recovery, ctx.search.max_step_m)
         self._window_best = math.inf
         self._excited = 0  # excitation steps taken (mission.recovery.excitation_m)
+        # the window after an excitation step: own readings enter Optdata as re-measurements
+        self._remeasuring = False
         self.rng_sensor = rngs["sensor"]
         self.rng_position = rngs["position"]
         self.rng_heading = rngs["heading"]
@@ -202,7 +204,10 @@ class Vehicle:
                 else:
                     self.progress.observe(window_best)
                     result = yield self.ctx.batch.request(self, p_bel)
-                    self._cooperative_update(t_fix, p_true, p_bel, rot, *result)
+                    step = self._cooperative_update(t_fix, p_true, p_bel, rot, *result)
+                    if step is not None:  # the team's plans of this instant, together
+                        plan = yield self._plan(*step)
+                        self._fly(t_fix, p_true, p_bel, rot, step[2], plan)
                 self._queue_samples(t_fix)
                 c += 1
         except simpy.Interrupt:
@@ -265,13 +270,16 @@ class Vehicle:
             return stp
         along = min((1.0, -2.0, 1.0)[self._excited % 3] * e, cap)
         self._excited += 1
+        self._remeasuring = True
         room = math.sqrt(max(cap * cap - along * along, 0.0))
         norm = math.sqrt(sum(c * c for c in stp))
         scale = room / norm if norm > room else 1.0
         return [c * scale + along * n for c, n in zip(stp, unobserved.tolist(), strict=True)]
 
     def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times,
-                            unobserved=None) -> None:
+                            unobserved=None):
+        """Record the update and decide the step; (belief, step, target, length) of a
+        step to plan and fly, or None (no move, or the fit given up)."""
         ctx = self.ctx
         # NOTE (speed): the 3-vectors of one update as plain floats (the same IEEE
         # arithmetic as the numpy elementwise operations); the age reductions once, shared
@@ -284,6 +292,7 @@ class Vehicle:
             age_mean = age_max = math.nan
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
+        self._remeasuring = False
         refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
         if refused:
             stp = [0.0] * len(stp)
@@ -294,6 +303,12 @@ class Vehicle:
             r = self.progress.radius_m
             if norm > r:
                 stp = [c * (r / norm) for c in stp]
+        wall = ""
+        if rec_spec.boundary_steps is not None:
+            best = self.optdata.best()
+            wall = self.progress.at_wall(None if best is None else best[0])
+            if wall:  # stop pushing into the wall: hold, or re-acquire below
+                stp = [0.0] * len(stp)
         self.updates += 1
         ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
                           cond=float(cond), n_readings=n,
@@ -311,8 +326,13 @@ class Vehicle:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
                                   step_x=stp[0], step_y=stp[1], step_z=_z(stp))
-        if rec_spec.progress_cycles is not None or refused:
-            self.progress.step_outcome(pinned, refused)
+        if wall == "reacquire":
+            self.progress.step_outcome(False, refused)
+            self._reacquire(t, p_true, p_bel, rot, "boundary")
+            return
+        if rec_spec.progress_cycles is not None or refused or wall \
+                or rec_spec.boundary_steps is not None:
+            self.progress.step_outcome(pinned, refused, clipped)
             if refused:
                 ctx.monitor.refused_fits += 1
             why = self.progress.give_up()
@@ -324,8 +344,11 @@ class Vehicle:
         if length <= 1e-12:
             self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
             return
-        target = [b + s for b, s in zip(bel, stp, strict=True)]
-        plan = self._plan(bel, stp, target, length)
+        return bel, stp, [b + s for b, s in zip(bel, stp, strict=True)], length
+
+    def _fly(self, t, p_true, p_bel, rot, target, plan) -> None:
+        """Start flying the planned step (``plan``: a ``manoeuvre.StepPlan``)."""
+        ctx = self.ctx
         ctx.monitor.on_plan(plan)
         man = plan.flown
         if man is None:  # fallback "hold": station keeping until the next fix
@@ -370,12 +393,13 @@ class Vehicle:
         self._exhaustive_leg(t, p_true, p_bel, rot)
 
     def _plan(self, bel: list[float], stp: list[float], target: list[float], length: float):
-        """Plan the step ``stp`` (floats, ``length`` m) from the belief ``bel`` to ``target``."""
+        """Request the plan of the step ``stp`` (floats, ``length`` m) from the belief
+        ``bel`` to ``target``: an event whose value is the ``manoeuvre.StepPlan``."""
         heading = math.atan2(stp[1], stp[0]) if abs(stp[0]) + abs(stp[1]) > 0 \
             else self._heading
         start = np.array([self._heading, 0.0, *_xyz(bel)])
         goal = np.array([heading, 0.0, *_xyz(target)])
-        return plan_step(self.ctx, self.ctx.planner_of(self.id), start, goal, length)
+        return self.ctx.plans.request(self.ctx.planner_of(self.id), start, goal, length)
 
     def _manoeuvre_end(self, update: int) -> None:
         if not self._alive:
@@ -463,7 +487,7 @@ class Vehicle:
             # NOTE: both buffers' fast reject (memory._Buffer.offer) inlined: most rows
             # are no better than either buffer's worst.
             ml_in = ml.worst_value > val or len(ml.rows) < ml_cap
-            opt_in = opt.worst_value > val or len(opt.rows) < opt_cap
+            opt_in = opt.worst_value > val or len(opt.rows) < opt_cap or self._remeasuring
             if ml_in or opt_in:
                 self._offer_direct(row, t_k, ml_in, opt_in)
 
@@ -482,7 +506,8 @@ class Vehicle:
                 if ctx.notify is not None:
                     ctx.notify(self.id, t)
         if opt_in:
-            got = self.optdata.offer(row, t, key)
+            got = (self.optdata.remeasure(row, t, key) if self._remeasuring
+                   else self.optdata.offer(row, t, key))
             if got.inserted and ctx.mission.log_buffers:
                 self._emit_offer(self.optdata, got, row, t, self.id)
 

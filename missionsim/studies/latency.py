@@ -72,9 +72,9 @@ GRIDS = {
     "full": Grid(tuple(PROTOCOLS), (4, 6, 10, 15, 20, 30, 40), (80, 506, 5400),
                  (0.0, 0.1, 0.3), 20),
     "team": Grid(tuple(PROTOCOLS), (4, 6, 10, 16), (80,), (0.0,), 20, SAME_COVERAGE),
-    "scale": Grid(tuple(PROTOCOLS), (4, 6, 10), (80, 5400), (0.0, 0.2), 100,
+    "scale": Grid(tuple(PROTOCOLS), (4, 6, 8), (80, 5400), (0.0, 0.2), 100,
                   (*SAME_COVERAGE, "stop.max_time_s=1800")),
-    "ocean": Grid(("round_robin", "event_triggered", "aloha"), (6,), (80,), (0.0,), 20,
+    "ocean": Grid(("round_robin", "aloha"), (6,), (80,), (0.0,), 20,
                   (*OCEAN_PHYSICS, *CONSTANT_LOSS), bundled.path("ocean/pinger_search.yaml")),
 }
 
@@ -128,7 +128,9 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     ``reference``: a ``missionsim study dose`` output folder whose fit (staleness rule off,
     as in the latency base) is drawn in ``age_panels.png``.
 
-    Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
+    ``out`` appears whole when the study is done (:func:`missionsim.io.resumable_dir`:
+    the work goes on in ``.NAME.partial`` beside it, from which an interrupted study
+    resumes). Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
     ``out/results.{parquet,csv}`` (``formats``; tidy columns, the ideal rows repeated for
     each bit rate and loss) and the tables and plots of ``missionsim.analysis.latency``.
     """
@@ -143,15 +145,21 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     n_runs = runs or GRIDS[grid].runs
     scenario = scenario or GRIDS[grid].scenario
     frames = []
-    for sub, sets in _sweeps(grid).items():
-        sweep = sw.build(scenario, sets, n_runs)
-        frame = sw.run_sweep(sweep, out / sub, make_executor(executor, jobs, scheduler),
-                             quiet=quiet, extra_meta={"study": "latency", "grid": grid,
-                                                      "executor": executor, "jobs": jobs})
-        frames.append(tidy(frame).drop(columns="point"))
-    table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
-    io.write_tables(out / "results", table, formats)
-    return table, write_report_tables(table, out, reference_fit(reference))
+    sweeps = _sweeps(grid)
+    built = {sub: sw.build(scenario, sets, n_runs) for sub, sets in sweeps.items()}  # checked
+    reference_row = reference_fit(reference)  # a bad --reference before anything runs
+    # ``out`` is complete or absent; an interrupted study resumes from its work folder
+    with io.resumable_dir(out, replaceable=io.holds(*sweeps, "results.csv",
+                                                    "results.parquet")) as work:
+        for sub, sweep in built.items():
+            frame = sw.run_sweep(sweep, work / sub, make_executor(executor, jobs, scheduler),
+                                 quiet=quiet, extra_meta={"study": "latency", "grid": grid,
+                                                          "executor": executor, "jobs": jobs})
+            frames.append(tidy(frame).drop(columns="point"))
+        table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
+        io.write_tables(work / "results", table, formats)
+        paths = write_report_tables(table, work, reference_row)
+    return table, io.moved(paths, work, out)
 
 
 def reference_fit(folder: str | Path | None, ttl_s: float | None = None):
