@@ -107,6 +107,7 @@ casadi = pytest.importorskip  # the reference optimum needs casadi (dev dependen
     [0, 0, 1e-3, 0, 1],         # nearly vertical
     [0, 0, 0, 1e-3, 1],
     [0, 0, -1, 0, 0],           # behind
+    [0, 0, -2.4, 0, 0],         # behind at the edge of reach (2.5 m/s x 1 s)
 ], ids=str)
 def test_degenerate_targets_reach_the_reference_optimum(target):
     casadi("casadi", reason="casadi (dev dependency) not installed")

@@ -168,7 +168,8 @@ class DPIPPlanner:
     none converges, the "multistart" guesses; ``max_iterations`` holds for each start;
     see ``_first_guesses``); ``explore_cut``: a start run after one
     has converged is stopped once, after ``explore_cut_after`` SQP iterations, its cost
-    exceeds ``explore_cut`` times the cheapest converged one's (None: never stopped).
+    exceeds ``explore_cut`` times the cheapest converged one's (None: never stopped),
+    and as soon as it is converging to that same minimum (``_solve``).
     """
 
     tol: float = 1e-4
@@ -247,9 +248,10 @@ class DPIPPlanner:
             for name, guess, nu0 in tier:
                 if tier_converged and not explore:
                     break
-                costs = [r.cost for _, r in tried if r.converged]
+                done = [r for _, r in tried if r.converged]
+                best_so_far = min(done, key=lambda r: r.cost) if done else None
                 m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi, t0,
-                                min(costs) if costs else None, nu0)
+                                best_so_far, nu0)
                 tried.append((name, m))
                 tier_converged |= m.converged
             if tier_converged:
@@ -324,6 +326,15 @@ class DPIPPlanner:
     # ---- the SQP loop ---------------------------------------------------------------
     def _solve(self, disc, start, target, U, lo, hi, t0, incumbent=None,
                nu0=None) -> Manoeuvre:
+        """One SQP run from controls ``U`` (and terminal multipliers ``nu0``).
+
+        ``incumbent``: the cheapest manoeuvre another start has converged to, or None.
+        Against it this run is stopped early (not converged) once, after
+        ``explore_cut_after`` iterations, its cost exceeds ``explore_cut`` times the
+        incumbent's, or as soon as it is feasible and its controls are within
+        :data:`SAME_MINIMUM` of the incumbent's (it is then converging to the same
+        minimum, which is already known).
+        """
         R = self._weight()
         h = disc.h
         Psi = np.zeros((N_TERMINAL, N_STATES))
@@ -407,13 +418,19 @@ class DPIPPlanner:
                           f"final-constraint error {kkt['feasibility']:.1e} <= "
                           f"{self.constraint_tol:g}")
                 break
-            if (incumbent is not None and self.explore_cut is not None
-                    and it >= self.explore_cut_after and history[-1]["cost"]
-                    > self.explore_cut * incumbent):
-                reason = (f"stopped at SQP iteration {it}: cost {history[-1]['cost']:.4g} "
-                          f"> {self.explore_cut:g} x the cheapest converged start's "
-                          f"{incumbent:.4g}")
-                break
+            if incumbent is not None:
+                if (self.explore_cut is not None and it >= self.explore_cut_after
+                        and history[-1]["cost"] > self.explore_cut * incumbent.cost):
+                    reason = (f"stopped at SQP iteration {it}: cost "
+                              f"{history[-1]['cost']:.4g} > {self.explore_cut:g} x the "
+                              f"cheapest converged start's {incumbent.cost:.4g}")
+                    break
+                gap = float(np.max(np.abs(U - incumbent.controls)))
+                if kkt["feasibility"] <= 1e-3 and gap <= SAME_MINIMUM * max(
+                        1.0, float(np.max(np.abs(incumbent.controls)))):
+                    reason = (f"stopped at SQP iteration {it}: converging to the minimum "
+                              f"already found (controls within {gap:.1e})")
+                    break
         else:
             reason = (f"iteration limit {self.max_iterations} reached: KKT error "
                       f"{max(kkt.values()) if kkt else float('nan'):.2e}")
@@ -599,6 +616,10 @@ class DPIPPlanner:
 
 
 # ---- helpers ----------------------------------------------------------------------
+#: A start whose feasible iterate's controls are this close (relative to the largest
+#: control) to an already converged start's is converging to the same minimum.
+SAME_MINIMUM = 1e-2
+
 
 def _off_axis(start, target, cos_limit: float = np.cos(np.pi / 4)) -> bool:
     """Whether the target lies more than 45 degrees off the start's nose direction.

@@ -12,7 +12,8 @@ closer to the optimum, because they already point the nose at the target:
 * ``turn_fly_turn_guess``: the optimum's shape for a target behind or nearly vertical
   (Fig. 36's S): turn onto the line while crawling (first third, u3 = twice u3_min),
   fly it (middle third, u3 = distance / (tf/3)), pitch to the final pitch while
-  crawling (last third).
+  crawling (last third); under a top speed the straight is lengthened to the time it
+  needs at 90 % of it (a target near the edge of reach: the turns get shorter).
 
 * ``circle_guess``: one full horizontal circle (u1 = 2 pi / tf) at a crawl, changing
   the pitch at a constant rate: it ends where it started, the shape of the optimum for
@@ -61,9 +62,14 @@ def line_guess(start, target, intervals: int, tf: float, lo, hi) -> np.ndarray:
 def turn_fly_turn_guess(start, target, intervals: int, tf: float, lo, hi) -> np.ndarray:
     """Turn onto the line while crawling, fly it, pitch to the final pitch crawling."""
     turn, climb, dist = _aim(start, target)
-    a = max(1, intervals // 3)
-    b = max(a + 1, intervals - a) if intervals >= 3 else intervals
     h = tf / intervals
+    a = max(1, intervals // 3)
+    if np.isfinite(hi[2]) and intervals >= 3:
+        # under a top speed the straight needs dist / (0.9 u_max) s: lengthen it (down
+        # to one turning interval either side) when a third of tf is too short
+        need = int(np.ceil(dist / (0.9 * hi[2] * h)))
+        a = max(1, min(a, (intervals - need) // 2))
+    b = max(a + 1, intervals - a) if intervals >= 3 else intervals
     U = np.zeros((intervals, 3))
     U[:a, 0] = turn / (a * h)
     U[:a, 1] = (climb - start[1]) / (a * h)

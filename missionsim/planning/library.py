@@ -50,7 +50,7 @@ LIBRARY_TF_S = 2.0
 #: differ by more than this (rad).
 SHAPE_TOL_RAD = 0.75
 #: Starts of a shape lighter than this share of the cell's weight are not returned.
-MIN_WEIGHT = 0.05
+MIN_WEIGHT = 0.1
 
 PATH = Path(__file__).with_name("data") / "manoeuvres.npz"
 
