@@ -8,27 +8,22 @@ of sampling at ``sample_hz`` (2 s + 5 s at 5 Hz = 25 samples, a 7 s cycle). See
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
-from pydantic import Field, PlainSerializer, ValidationInfo, field_validator, model_validator
-from pydantic.json_schema import WithJsonSchema
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from missionsim.comms.spec import CommsSpec
 from missionsim.memory import MemorySpec
 from missionsim.mission.recovery import RecoverySpec
+from missionsim.planning import PLANNERS
 from missionsim.quantities import MAX_EXTENT_M, MAX_TIME_S, Current3_mps
 from missionsim.search.exhaustive import ExhaustiveSpec
 from missionsim.spec import FieldError, Spec
 
 #: ``planner_options``: an options model of the planner registry (what the scenario set is
-#: what is serialised, so a scenario's digest is that of its text).
-PlannerOptions = Annotated[
-    Any,
-    PlainSerializer(lambda v: v if isinstance(v, dict) else v.model_dump(exclude_unset=True),
-                    return_type=dict),
-    WithJsonSchema({"type": "object", "description": "the options of mission.planner "
-                    "(see missionsim.planning.options)"}),
-]
+#: what is serialised, so a scenario's digest is that of its text; the JSON Schema lists
+#: every planner's options model).
+PlannerOptions = PLANNERS.options_field("planner")
 
 
 class CycleSpec(Spec):
