@@ -109,7 +109,7 @@ def resumable_dir(path: str | os.PathLike, *, replaceable=lambda folder: False
         if path.is_dir():
             os.replace(path, work)  # resume from (and rewrite) the earlier outputs
         else:
-            work.mkdir()  # 0777 less the umask
+            work.mkdir(exist_ok=True)  # 0777 less the umask
     try:
         yield work
     except BaseException:

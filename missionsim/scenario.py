@@ -240,10 +240,15 @@ def with_overrides(data: dict, overrides: dict[str, Any], file: str = "<scenario
 def parse_value(text: str, path: str = "") -> Any:
     """A ``--set`` value: YAML flow syntax (``3``, ``0.5``, ``true``, ``[1, 2]``, ``flip``).
 
-    Parsed as strictly as a scenario file; a bad value is a :class:`ScenarioError` naming
-    ``--set`` and ``path``.
+    Parsed as strictly as a scenario file; a bad value is a :class:`ScenarioError`
+    located at ``--set PATH=TEXT``.
     """
-    return _parse_value(text, "--set", path)
+    try:
+        return _parse_value(text, "--set", path)
+    except ScenarioError as exc:
+        where = f"--set {path}={text}" if path else "--set"
+        raise ScenarioError([Problem(where, None, p.path, p.message)
+                             for p in exc.problems]) from None
 
 
 def schema() -> dict:

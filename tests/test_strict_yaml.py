@@ -105,8 +105,8 @@ def test_the_file_size_is_bounded(tmp_path, monkeypatch):
 def test_set_values_are_parsed_as_strictly(text, fragment):
     with pytest.raises(ScenarioError) as info:
         parse_value(text, "team.size")
-    assert str(info.value).startswith("--set"), str(info.value)
-    assert "team.size" in str(info.value) and fragment in str(info.value)
+    assert str(info.value).startswith(f"--set team.size={text}: team.size: "), str(info.value)
+    assert fragment in str(info.value)
 
 
 def test_set_values_parse_flow_yaml():
