@@ -78,19 +78,20 @@ def parse_assignment(text: str, file: str = "<scenario>") -> Assignment:
     """``PATH=V1,V2,...`` -> an :class:`Assignment` (values in YAML scalar syntax)."""
     path, eq, rhs = text.partition("=")
     path = path.strip()
+    where = f"--set {text}"
     if not eq or not path:
-        raise ScenarioError([Problem(file, None, path or "--set",
-                                     f"--set {text!r}: expected PATH=V1,V2,...")])
+        raise ScenarioError([Problem(where, None, path or "--set",
+                                     "expected PATH=V1,V2,...")])
     texts = split_values(rhs)
     if any(t == "" for t in texts):
-        raise ScenarioError([Problem(file, None, path, f"--set {text!r}: empty value")])
+        raise ScenarioError([Problem(where, None, path, "empty value")])
     values = tuple(scen.parse_value(t, path) for t in texts)
     seen: dict[str, str] = {}
     for t, v in zip(texts, values, strict=True):
         key = json.dumps(v, sort_keys=True, default=repr)
         if key in seen:
-            raise ScenarioError([Problem(file, None, path, f"--set {text!r}: the value "
-                                         f"{t!r} is given twice (as {seen[key]!r} before)")])
+            raise ScenarioError([Problem(where, None, path, f"the value {t!r} is given "
+                                         f"twice (as {seen[key]!r} before)")])
         seen[key] = t
     return Assignment(path, tuple(texts), values)
 
