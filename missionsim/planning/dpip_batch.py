@@ -49,6 +49,7 @@ from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
     N_STATES,
     N_TERMINAL,
+    SAME_MINIMUM,
     DPIPPlanner,
     _Bounds,
     _converged,
@@ -300,9 +301,10 @@ class BatchDPIPPlanner(DPIPPlanner):
                 if nxt is None:
                     continue
                 name, guess, nu0 = nxt
-                costs = [r.cost for _, r in it.tried if r.converged]
+                done = [r for _, r in it.tried if r.converged]
+                best_so_far = min(done, key=lambda r: r.cost) if done else None
                 groups.setdefault((it.disc.nodes, it.disc.tf), []).append(
-                    (it, name, _interior(guess, lo, hi), min(costs) if costs else None, nu0))
+                    (it, name, _interior(guess, lo, hi), best_so_far, nu0))
             if not groups:
                 break
             for lanes in groups.values():
@@ -456,14 +458,22 @@ class BatchDPIPPlanner(DPIPPlanner):
                         f"complementarity {kk['complementarity']:.1e} <= tol {self.tol:g}; "
                         f"final-constraint error {kk['feasibility']:.1e} <= "
                         f"{self.constraint_tol:g}")
-                elif (incumbent[lane] is not None and self.explore_cut is not None
-                      and it >= self.explore_cut_after
-                      and history[lane][-1]["cost"] > self.explore_cut * incumbent[lane]):
-                    stopped[lane] = True
-                    reason[lane] = (
-                        f"stopped at SQP iteration {it}: cost {history[lane][-1]['cost']:.4g} "
-                        f"> {self.explore_cut:g} x the cheapest converged start's "
-                        f"{incumbent[lane]:.4g}")
+                elif incumbent[lane] is not None:
+                    inc = incumbent[lane]
+                    if (self.explore_cut is not None and it >= self.explore_cut_after
+                            and history[lane][-1]["cost"] > self.explore_cut * inc.cost):
+                        stopped[lane] = True
+                        reason[lane] = (
+                            f"stopped at SQP iteration {it}: cost "
+                            f"{history[lane][-1]['cost']:.4g} > {self.explore_cut:g} x the "
+                            f"cheapest converged start's {inc.cost:.4g}")
+                        continue
+                    gap = float(np.max(np.abs(U[lane] - inc.controls)))
+                    if kk["feasibility"] <= 1e-3 and gap <= SAME_MINIMUM * max(
+                            1.0, float(np.max(np.abs(inc.controls)))):
+                        stopped[lane] = True
+                        reason[lane] = (f"stopped at SQP iteration {it}: converging to the "
+                                        f"minimum already found (controls within {gap:.1e})")
         out = []
         for k in range(L):
             if not stopped[k]:
