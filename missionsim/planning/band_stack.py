@@ -92,20 +92,24 @@ class Factor:
 def factor(ab: np.ndarray, J: np.ndarray) -> Factor:
     """Factorise K problems (bands ``ab`` (K, BAND+1, n), rows ``J`` (K, c, n))."""
     K, _, n = ab.shape
-    work = ab
     pd = np.ones(K, bool)
-    while True:
-        chol, info = lapack.dpbtrf(stacked(work), lower=0)
-        if info == 0:
-            break
+    parts, first = [], 0
+    while first < K:   # the problems before a failed one are factorised: go on after it
+        chol, info = lapack.dpbtrf(stacked(ab[first:]), lower=0)
         if info < 0:  # pragma: no cover - LAPACK argument error
             raise np.linalg.LinAlgError(f"dpbtrf: LAPACK info {info}")
-        bad = (info - 1) // n
+        if info == 0:
+            parts.append(chol)
+            break
+        bad = first + (info - 1) // n
         pd[bad] = False
-        if work is ab:
-            work = ab.copy()
-        work[bad] = 0.0
-        work[bad, BAND] = 1.0
+        if bad > first:
+            parts.append(chol[:, : (bad - first) * n])
+        eye = np.zeros((BAND + 1, n))
+        eye[BAND] = 1.0
+        parts.append(eye)
+        first = bad + 1
+    chol = np.ascontiguousarray(np.concatenate(parts, axis=1))
     YJ = _h_solve(chol, np.swapaxes(J, 1, 2))
     S = J @ YJ
     singular = ~np.isfinite(S).all(axis=(1, 2))
