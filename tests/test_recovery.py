@@ -163,3 +163,60 @@ def test_a_subspace_fit_is_not_frozen_by_the_best_k_rule():
     re-measurements, they make the direction observable."""
     fixed = mission("scenarios/protocols/pool_ideal.yaml", 0, 600.0, **IMPROVED)
     assert fixed["converged"] and fixed["t_converged_s"] <= 400.0
+
+
+def test_recovery_policies_are_a_registry_and_old_sections_still_load():
+    from missionsim.errors import ScenarioError
+    from missionsim.mission.recovery import RECOVERY_POLICIES, ThesisRecoverySpec
+
+    assert RECOVERY_POLICIES.names() == ["reacquire", "thesis"]
+    old = scenarios.validate({"model": "mission", "mission": {"recovery": {
+        "progress_cycles": 15}}})  # written before the registry: no kind
+    assert old.mission.recovery.kind == "reacquire"
+    assert old.mission.recovery.progress_cycles == 15
+    thesis = scenarios.validate({"model": "mission", "mission": {"recovery": {
+        "kind": "thesis"}}})
+    assert isinstance(thesis.mission.recovery, ThesisRecoverySpec)
+    with pytest.raises(ScenarioError, match="progress_cycles: unknown key"):
+        scenarios.validate({"model": "mission", "mission": {"recovery": {
+            "kind": "thesis", "progress_cycles": 3}}})
+    with pytest.raises(ScenarioError, match="unknown recovery policy kind"):
+        scenarios.validate({"model": "mission", "mission": {"recovery": {"kind": "x"}}})
+
+
+def test_the_thesis_policy_gives_the_events_of_the_defaults():
+    path = ROOT / "scenarios/thesis/pool_light_round_robin.yaml"
+    frames = []
+    for rules in ({}, {"kind": "thesis"}):
+        sc = scenarios.load(path, {"mission.recovery": rules, "stop.max_time_s": 300.0,
+                                   "mission.log_samples": False})
+        rec = Recorder(0)
+        simulate_mission(sc, 0, rec)
+        frames.append(rec.frame())
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(frames[0], frames[1], check_exact=True)
+
+
+OCEAN = {"mission.comms.channel.reception": "sinr",
+         "mission.comms.channel.loss": {"kind": "constant", "probability": 0.2}}
+
+
+def test_a_fit_without_a_minimum_does_not_lead_away_from_the_best_reading():
+    """The ocean search, run 8 (SINR reception at the modem's own source level, 20 % loss):
+    the team reaches the beacon's clearance 20 m above it, Optdata fills with 20 readings
+    within 5 m of each other, all r^2 = 392-405 m^2 (the 3 % noise is as large as their
+    spread), and the isotropic fit there has negative curvature: with the repaired model
+    every vehicle climbs away 14 m a cycle while its Optdata stays the same (stale fit;
+    40 re-acquisitions, not converged in 14,400 s). Kept within one step of the best
+    reading held, the team converges."""
+    path = "scenarios/ocean/pinger_search.yaml"
+    fixed = mission(path, 8, 9000.0, **OCEAN)
+    assert fixed["converged"] and fixed["t_converged_s"] <= 9000.0
+
+
+@pytest.mark.slow
+def test_a_fit_without_a_minimum_led_the_ocean_team_away():
+    before = mission("scenarios/ocean/pinger_search.yaml", 8, 14400.0,
+                     **OCEAN, **{"mission.recovery.indefinite_fit": "repair"})
+    assert not before["converged"] and before["reacquisitions"] >= 10

@@ -64,23 +64,29 @@ rules, with events identical to the code before these measures existed.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
 
+from missionsim.registry import Registry, declare
 from missionsim.spec import Spec
 
 MIN_RADIUS_FRACTION = 1.0 / 16.0
 #: the improved rules of the bundled pool scenarios, as ``--set`` overrides: what to add to a
 #: scenario that keeps the thesis's rules (``scenarios/thesis/*``) to compare like with like
 IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.boundary_steps": 8,
-                  "mission.recovery.subspace_fit": True}
+                  "mission.recovery.subspace_fit": True,
+                  "mission.recovery.indefinite_fit": "best_reading"}
 
 
 class RecoverySpec(Spec):
     """When a cooperative vehicle gives up its fit and re-acquires the source."""
 
+    kind: Literal["reacquire"] = Field(
+        "reacquire", description="the recovery policy (registry RECOVERY_POLICIES): "
+        "'reacquire' = the measures below, each off by default (then the thesis's rules); "
+        "'thesis' = the thesis's rules with no options")
     refuse_ill_posed: bool = Field(
         False, description="an update whose fit is not well posed takes no step (instead of "
         "search.fallback's step); counts towards the detector")
@@ -113,6 +119,11 @@ class RecoverySpec(Spec):
         2.0, ge=1, le=1e12, description="boundary_steps: 'far from the best place known' "
         "means a window best worse than the best held reading by more than (ratio - 1) "
         "times its magnitude (objective values: 2 = twice the best 1/G, 1.41x its range)")
+    indefinite_fit: Literal["repair", "best_reading"] = Field(
+        "repair", description="a fit with no minimum (its Hessian needed search."
+        "hessian_repair): 'repair' steps on the repaired model (the thesis); "
+        "'best_reading' steps towards the best reading held when the vehicle is more than "
+        "search.max_step_m from it, so a stale fit cannot lead it away")
     subspace_fit: bool = Field(
         False, description="where the fit of Optdata is not well posed, fit it on the span "
         "its readings determine (missionsim.search.subspace) and step parallel to it; the "
@@ -122,6 +133,24 @@ class RecoverySpec(Spec):
         "the least observable direction, in the pattern +e, -2e, +e (three levels, so "
         "the vehicle's own readings make it observable); null = search.max_step_m / 4, "
         "0 = none")
+
+
+class ThesisRecoverySpec(Spec):
+    """The thesis's rules (III.E): every step the fit gives is taken, for the whole run."""
+
+    kind: Literal["thesis"] = Field("thesis", description="the recovery policy")
+    # every measure of ``RecoverySpec`` off, fixed (not scenario options)
+    refuse_ill_posed: ClassVar[bool] = False
+    trust_radius: ClassVar[bool] = False
+    progress_cycles: ClassVar[None] = None
+    progress_tol: ClassVar[float] = 0.0
+    pattern: ClassVar[str] = "spiral"
+    spiral_spacing_m: ClassVar[None] = None
+    boundary_steps: ClassVar[None] = None
+    boundary_ratio: ClassVar[float] = 2.0
+    indefinite_fit: ClassVar[str] = "repair"
+    subspace_fit: ClassVar[bool] = False
+    excitation_m: ClassVar[None] = None
 
 
 class Progress:
@@ -227,3 +256,27 @@ def expanding_square(center, spacing_m: float, low_xy, high_xy) -> np.ndarray:
             points.append(q)
         k += 1
     return np.array(points).reshape(-1, len(c))
+
+
+def _progress(spec, *, max_step_m: float) -> Progress:
+    return Progress(spec, max_step_m)
+
+
+def _builtins() -> None:
+    declare(RECOVERY_POLICIES, [("reacquire", RecoverySpec, _progress),
+                                ("thesis", ThesisRecoverySpec, _progress)])
+
+
+#: The recovery-policy registry (``mission.recovery``, chosen by ``kind``; a section
+#: without one is ``reacquire``, whose defaults are the thesis's rules, so scenarios
+#: written before the registry load unchanged). A factory
+#: ``factory(options, max_step_m=...)`` builds one vehicle's policy state, a
+#: :class:`Progress` (or a subclass): the vehicle calls its ``observe``,
+#: ``step_outcome``, ``give_up``, ``at_wall`` and ``radius_m``, and reads the options'
+#: fields named in ``RecoverySpec`` (a policy without some of them gives them as class
+#: attributes, as ``ThesisRecoverySpec`` does). A plug-in::
+#:
+#:     RECOVERY_POLICIES.add("mine", MySpec, lambda spec, *, max_step_m: MyProgress(...))
+RECOVERY_POLICIES = Registry("recovery policy", key="kind", builtins=_builtins,
+                             default="reacquire")
+RecoveryPolicy = RECOVERY_POLICIES.field()

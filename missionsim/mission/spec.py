@@ -15,7 +15,7 @@ from pydantic.json_schema import WithJsonSchema
 
 from missionsim.comms.spec import CommsSpec
 from missionsim.memory import MemorySpec
-from missionsim.mission.recovery import RecoverySpec
+from missionsim.mission.recovery import RecoveryPolicy, RecoverySpec
 from missionsim.quantities import MAX_EXTENT_M, MAX_TIME_S, Current3_mps
 from missionsim.search.exhaustive import ExhaustiveSpec
 from missionsim.spec import FieldError, Spec
@@ -111,7 +111,10 @@ class MissionSpec(Spec):
 
     cycle: CycleSpec = Field(default_factory=CycleSpec)
     memory: MemorySpec = Field(default_factory=MemorySpec)
-    recovery: RecoverySpec = Field(default_factory=RecoverySpec)
+    recovery: RecoveryPolicy = Field(
+        default_factory=RecoverySpec, description="the recovery policy by kind (registry "
+        "missionsim.mission.recovery.RECOVERY_POLICIES): 'reacquire' (default; its options "
+        "default to the thesis's rules) or 'thesis'")
     exhaustive: ExhaustiveSpec = Field(default_factory=ExhaustiveSpec)
     comms: CommsSpec = Field(default_factory=CommsSpec)
     current_mps: Current3_mps = Field(

@@ -29,9 +29,10 @@ class UpdateBatch:
         self._waiting: list[tuple] = []
 
     def request(self, vehicle, center: np.ndarray) -> simpy.Event:
-        """An event whose value is ``(step, status, cond, reading_times, unobserved)`` for
-        ``vehicle`` (``unobserved``: the least observable unit direction of a subspace fit,
-        or None)."""
+        """An event whose value is ``(step, status, cond, reading_times, unobserved,
+        repaired)`` for ``vehicle`` (``unobserved``: the least observable unit direction of
+        a subspace fit, or None; ``repaired``: the fit had no minimum, its Hessian was
+        repaired)."""
         ev = self.ctx.env.event()
         if not self._waiting:
             solve = self.ctx.env.timeout(0.0)
@@ -60,4 +61,4 @@ class UpdateBatch:
             unobserved = (res.unobserved[b] if dims_used is not None and dims_used[b] < dims
                           else None)
             ev.succeed((res.step[b], int(res.status[b]), float(res.cond[b]), inputs[b][2],
-                        unobserved))
+                        unobserved, bool(res.repaired[b])))

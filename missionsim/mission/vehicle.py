@@ -53,7 +53,7 @@ from missionsim.field import objective, reading
 from missionsim.memory import Mylightdata, Optdata, Scratch
 from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
-from missionsim.mission.recovery import Progress, expanding_square
+from missionsim.mission.recovery import RECOVERY_POLICIES, expanding_square
 from missionsim.search.cooperative import OK, SUBSPACE, n_coefficients, well_posed
 from missionsim.search.exhaustive import TrackFollower
 from missionsim.search.subspace import subspace_well_posed
@@ -89,7 +89,8 @@ class Vehicle:
         self.follower = TrackFollower(start, waypoints)
         self.lawnmower = self.follower
         self.ttl_s = mem.ttl_s
-        self.progress = Progress(ctx.mission.recovery, ctx.search.max_step_m)
+        self.progress = RECOVERY_POLICIES.build(ctx.mission.recovery,
+                                                max_step_m=ctx.search.max_step_m)
         self._window_best = math.inf
         self._excited = 0  # excitation steps taken (mission.recovery.excitation_m)
         # the window after an excitation step: own readings enter Optdata as re-measurements
@@ -276,8 +277,23 @@ class Vehicle:
         scale = room / norm if norm > room else 1.0
         return [c * scale + along * n for c, n in zip(stp, unobserved.tolist(), strict=True)]
 
+    def _leash(self, bel: list[float], stp: list[float]) -> list[float]:
+        """``mission.recovery.indefinite_fit: best_reading``: a fit with no minimum (its
+        Hessian needed repair) does not lead the vehicle more than one step away from the
+        best reading it holds: farther than ``search.max_step_m`` from that reading's
+        believed position, the step goes towards it (capped) instead."""
+        best = self.optdata.best()
+        if best is None:
+            return stp
+        to = [b - p for b, p in zip(best[1:1 + self.dims], bel, strict=True)]
+        dist = math.sqrt(sum(c * c for c in to))
+        cap = self.ctx.search.max_step_m
+        if dist <= cap:
+            return stp
+        return [c * (cap / dist) for c in to]
+
     def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times,
-                            unobserved=None):
+                            unobserved=None, repaired=False):
         """Record the update and decide the step; (belief, step, target, length) of a
         step to plan and fly, or None (no move, or the fit given up)."""
         ctx = self.ctx
@@ -296,6 +312,8 @@ class Vehicle:
         refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
         if refused:
             stp = [0.0] * len(stp)
+        elif repaired and rec_spec.indefinite_fit == "best_reading":
+            stp = self._leash(bel, stp)
         elif unobserved is not None:
             stp = self._excite(stp, unobserved)
         if not refused and rec_spec.trust_radius:

@@ -52,6 +52,7 @@ class SubspaceStep:
     count: np.ndarray  # (B,) readings used
     rank: np.ndarray  # (B,) dimensions of the fit used (D: the full fit)
     unobserved: np.ndarray  # (B, D) unit axis v_{rank+1} (zeros when rank == D)
+    repaired: np.ndarray  # (B,) bool: the fit used had no minimum (its Hessian was repaired)
 
 
 def principal_frame(points: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +107,7 @@ def subspace_steps(points: np.ndarray, values: np.ndarray, center: np.ndarray,
     full = newton_step(points, values, center, spec, mask)
     step, status = full.step.copy(), full.status.copy()
     cond, count = full.cond.copy(), full.rank.copy()
+    repaired = full.repaired.copy()
     rank = np.full(bsz, dims)
     unobserved = np.zeros((bsz, dims))
     todo = status != OK
@@ -128,7 +130,8 @@ def subspace_steps(points: np.ndarray, values: np.ndarray, center: np.ndarray,
                 status[at], cond[at], count[at], rank[at] = SUBSPACE, res.cond[got], \
                     res.rank[got], r
                 unobserved[at] = axes[got, :, r]
+                repaired[at] = res.repaired[got]
             keep = ~got
             idx, origin, axes, rel, rel_c = idx[keep], origin[keep], axes[keep], \
                 rel[keep], rel_c[keep]
-    return SubspaceStep(step, status, cond, count, rank, unobserved)
+    return SubspaceStep(step, status, cond, count, rank, unobserved, repaired)
