@@ -159,3 +159,31 @@ def test_plot_to_a_read_only_folder_is_a_usage_error(tmp_path, capsys):
     ro.chmod(0o500)
     code, err = _code(["plot", str(run), "--out", str(ro / "t.png")], capsys)
     assert code == 2 and "cannot write" in err
+
+
+@pytest.mark.parametrize("argv,draws", [
+    (["study", "latency", "--quick", "--out", "OUT"], True),
+    (["study", "dose", "--out", "OUT"], True),
+    (["reproduce", "chapter8", "--out", "OUT"], True),
+    (["reproduce", "planning", "--out", "OUT"], True),
+    (["timing-map", "--out", "OUT"], True),
+    (["plot", "OUT"], True),
+    (["reproduce", "chapter8", "--out", "OUT", "--no-figures", "--runs", "0"], False),
+    (["run", CORNER, "--out", "OUT", "--set", "team.size=0"], False),
+])
+def test_without_matplotlib_a_drawing_command_says_so_before_it_runs(tmp_path, capsys,
+                                                                       monkeypatch, argv,
+                                                                       draws):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    code, err = _code([str(tmp_path / "out") if a == "OUT" else a for a in argv], capsys)
+    assert code == 2
+    assert ("needs Matplotlib, which is not installed: pip install 'missionsim[plot]'"
+            in err) == draws, err
+    if draws:
+        words = 2 if argv[0] in ("study", "reproduce") else 1
+        assert err.startswith(f"missionsim {' '.join(argv[:words])}: "), err
+    assert not (tmp_path / "out").exists()

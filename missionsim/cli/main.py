@@ -16,7 +16,7 @@ import argparse
 import sys
 
 from missionsim import __version__
-from missionsim.cli import plan, plot, reproduce, run, scenario, study, sweep
+from missionsim.cli import options, plan, plot, reproduce, run, scenario, study, sweep
 from missionsim.cli.options import HelpFormatter, UsageError
 
 #: the command modules, in the order their subcommands are listed by ``--help``
@@ -48,6 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
+        return 2
+    if (problem := options.plotting_problem(args)) is not None:
+        name = " ".join(n for n in (args.command, getattr(args, "study", None),
+                                    getattr(args, "target", None)) if n)
+        print(f"missionsim {name}: {problem}", file=sys.stderr)
         return 2
     from missionsim.errors import ScenarioError  # after parsing: --help never imports it
     from missionsim.io import OutputError

@@ -93,6 +93,21 @@ def formats(args) -> tuple[str, ...]:
     return out
 
 
+def plotting_problem(args) -> str | None:
+    """Why a command that draws figures (``draws=True`` in its parser's defaults; not with
+    ``--no-figures``) cannot: Matplotlib, the ``plot`` extra, is not installed. Checked
+    before anything runs, so a long study does not fail at its first figure."""
+    import importlib.util
+
+    if not getattr(args, "draws", False) or getattr(args, "no_figures", False):
+        return None
+    if importlib.util.find_spec("matplotlib") is None:
+        return ("this command draws figures and needs Matplotlib, which is not installed: "
+                "pip install 'missionsim[plot]'"
+                + (" (or pass --no-figures)" if hasattr(args, "no_figures") else ""))
+    return None
+
+
 class UsageError(Exception):
     """A command-line value the parser could not check; reported as ``missionsim
     COMMAND: message`` with exit code 2."""

@@ -39,7 +39,7 @@ def register(subparsers) -> None:
     _add_problem_arguments(p)
     p.add_argument("--out", required=True, type=argtypes.output_file, help="PNG path")
     add_progress(p)
-    p.set_defaults(func=_cmd_plot)
+    p.set_defaults(func=_cmd_plot, draws=True)
 
     p = subparsers.add_parser("timing-map", help="Fig. 37 from DPIP solves (PNG + CSV)")
     p.add_argument("--out", required=True, type=argtypes.output_dir, help="output folder")
@@ -51,7 +51,7 @@ def register(subparsers) -> None:
                    help="a tf counts as enough if DPIP converges within this many iterations")
     add_format(p, "csv", "formats of timing_map.*")
     add_progress(p)
-    p.set_defaults(func=_cmd_timing_map)
+    p.set_defaults(func=_cmd_timing_map, draws=True)
 
 
 def _planner(args):

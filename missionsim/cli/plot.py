@@ -23,7 +23,7 @@ def register(sub) -> None:
                    help="time window of the timeline in s (default: 12 cycles from one "
                    "cycle before the first broadcast)")
     add_progress(p)
-    p.set_defaults(func=cmd_plot)
+    p.set_defaults(func=cmd_plot, draws=True)
 
 
 def _window(text: str | None) -> tuple[float, float] | None:

@@ -192,7 +192,7 @@ def _planning(targets) -> None:
                    help="first N rows of each table (default: every row)")
     add_format(p, "csv", "formats of planning.*")
     add_progress(p)
-    p.set_defaults(func=cmd_planning)
+    p.set_defaults(func=cmd_planning, draws=True)
 
 
 # ----------------------------------------------------------------------------- chapter 8
@@ -210,7 +210,7 @@ def _chapter8(targets) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     add_format(p, "csv", "formats of chapter8.* and chapter8_corners.*")
     add_progress(p)
-    p.set_defaults(func=cmd_chapter8)
+    p.set_defaults(func=cmd_chapter8, draws=True)
 
 
 def cmd_chapter8(args) -> int:

@@ -42,7 +42,7 @@ def register(subparsers) -> None:
                    "off) is drawn as the reference line in age_panels.png")
     add_format(p, "parquet,csv", "formats of results.* (the summary tables stay CSV)")
     add_progress(p)
-    p.set_defaults(func=cmd_latency)
+    p.set_defaults(func=cmd_latency, draws=True)
     c = kinds.add_parser(
         "channel", help="N Poisson sources and a sink: throughput, delivery and delay "
         "against offered load (pure and slotted ALOHA; collision rule and SINR)")
@@ -55,7 +55,7 @@ def register(subparsers) -> None:
     c.add_argument("--jobs", type=argtypes.jobs, default=2, metavar="J", help="workers")
     add_format(c, "csv", "formats of channel_study.*")
     add_progress(c)
-    c.set_defaults(func=cmd_channel)
+    c.set_defaults(func=cmd_channel, draws=True)
     d = kinds.add_parser(
         "dose", help="latency dose-response: the ideal channel with an injected delay, "
         "staleness rule off and on, paired runs, bootstrap CIs")
@@ -72,7 +72,7 @@ def register(subparsers) -> None:
     _add_executor(d)
     add_format(d, "csv", "formats of runs.* (the summary tables stay CSV)")
     add_progress(d)
-    d.set_defaults(func=cmd_dose)
+    d.set_defaults(func=cmd_dose, draws=True)
     study.set_defaults(func=lambda args: (study.print_help(sys.stderr), 2)[1])
 
 
