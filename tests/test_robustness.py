@@ -211,3 +211,21 @@ def test_scenario_for_carries_the_whole_reading():
     s = rb.scenario_for("corner", reading=rb.Reading("printed", 10, "common", "xyz"))
     assert s.team.size == 10 and s.team.start.center_m[2] == 6.0
     assert (s.errors.position_model, s.errors.position_axes) == ("common", "xyz")
+
+
+def test_robustness_options_are_typed_checked_and_shared_by_the_cli():
+    from missionsim.reproduce.robustness import Reading, RobustnessOptions
+
+    opts = RobustnessOptions(runs=5, method="history", team_size=10, confine=True,
+                             alternate=False)
+    assert opts.reading == Reading("consistent", 10, "fresh", "xy", True)
+    assert opts.command() == ("missionsim reproduce robustness --runs 5 --method history "
+                              "--reading consistent --seed 2003 --max-updates 500 "
+                              "--team-size 10 --position-model fresh --position-axes xy "
+                              "--confine --no-alternate")
+    for bad, fragment in (({"runs": 1}, "at least 2"), ({"method": "magic"}, "method"),
+                          ({"max_updates": 0}, "max_updates 0"),
+                          ({"team_size": 0}, "team_size 0"), ({"seed": -1}, "seed -1"),
+                          ({"geometry": "printed", "confine": True}, "confine")):
+        with pytest.raises(ValueError, match=fragment):
+            RobustnessOptions(**bad)
