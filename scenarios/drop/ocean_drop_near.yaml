@@ -3,7 +3,8 @@
 # depth controller; round robin over a Micro-Modem at 80 bps) with eight AUVs dropped at
 # random into a 1 x 1 km zone, 3,600-3,850 m deep, whose centre is 1.4 km from the beacon
 # (0.7-2.1 km to its corners): most drops hear the beacon at once.
-# Measured convergence: 3 / 3 runs (95 % Wilson 0.439-1.000), median
+# Measured convergence under the collision rule and the rules of an earlier commit (not
+#   yet re-measured under SINR with the current rules): 3 / 3 runs (95 % Wilson 0.439-1.000), median
 #   1,610 s (runs 0-2, no loss):
 #   python benchmarks/convergence_rates.py --out DIR --runs 3 --losses 0 --scenarios drop/ocean_drop_near.yaml
 name: ocean-drop-near

@@ -4,7 +4,8 @@
 # stream. The lanes are dealt by vehicle index, so who
 # sweeps past the light changes from run to run. Event-triggered broadcasts (a round robin
 # of 40 would give each vehicle one turn in 280 s), the re-acquisition rules on.
-# Measured convergence: 5 / 5 runs (95 % Wilson 0.566-1.000), median
+# Measured convergence under the collision rule and the rules of an earlier commit (not
+#   yet re-measured under SINR with the current rules): 5 / 5 runs (95 % Wilson 0.566-1.000), median
 #   742 s (runs 0-4, no loss): python benchmarks/convergence_rates.py --out DIR --runs 5 --losses 0 --scenarios drop/pool_drop_zone_40.yaml
 name: pool-drop-zone-40
 description: thesis pool, 40 AUVs dropped at random in a corner zone, event-triggered
