@@ -138,7 +138,7 @@ def summary_table(frame: pd.DataFrame) -> pd.DataFrame:
             "updates median": float(g.updates.median()), "plans": plans,
             "plan failures": fails,
             "failure rate (95 % CI)": "-" if not plans else
-            f"{fails / plans:.3g} ({lo:.3g}-{hi:.3g})",
+            f"{fails / plans:.3g} ({lo:.3f}-{hi:.3f})",
             "runs with a failure": int((g.plan_failures > 0).sum()),
             "fallbacks": int(g.fallbacks.sum()), "clipped": int(g.clipped_steps.sum()),
             "iter median": float(g.iterations_median.median()),
@@ -210,9 +210,14 @@ def _against(table: pd.DataFrame) -> list[str]:
         exact = r["_agree_max"] <= 1e-6
         verdict = ("the paths coincide, as the thesis found" if exact else
                    f"the paths do not coincide exactly (up to {_fmt(r['_agree_max'])} m)")
+        why = WHY[kind]
+        if kind == "none" and not exact:
+            why = ("without errors the fit of 1/G = r^2 is exact in exact arithmetic; what "
+                   "is left was not traced here (the likely source: the fit's round-off on "
+                   "samples taken along different paths, amplified by its conditioning)")
         fails = (f"; {r['plan failures']} DPIP plans did not converge and were flown by the "
                  "straight fallback (the thesis reports none)" if r["plan failures"] else "")
-        out.append(f"- {case}: {verdict}: {WHY[kind]}{fails}.")
+        out.append(f"- {case}: {verdict}: {why}{fails}.")
     out.append("- Iterations: the thesis reports that every point is reached within 6 SQP "
                "iterations (VII.E); the table gives our median and maximum per case.")
     out.append("- u3: DPIP keeps u3 >= 0.01 m/s (the forward-motion bound) and crawls through "
