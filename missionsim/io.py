@@ -95,8 +95,10 @@ def resumable_dir(path: str | os.PathLike, *, replaceable=lambda folder: False
     absent, as with :func:`atomic_dir`, but an interrupted command keeps its work folder,
     and the same command run again continues from it. A complete earlier ``path`` that
     ``replaceable`` accepts is moved back into the work folder first (so a rerun resumes
-    from, and only adds to, the finished work). Raises :class:`OutputError` before
-    anything is written if ``path`` cannot be written.
+    from, and only adds to, the finished work; if the command then fails before changing
+    anything, for example because the earlier work was of another study, ``path`` is put
+    back as it was). Raises :class:`OutputError` before anything is written if ``path``
+    cannot be written.
     """
     path = Path(path)
     work = path.with_name(f".{path.name}.partial")
@@ -105,18 +107,36 @@ def resumable_dir(path: str | os.PathLike, *, replaceable=lambda folder: False
     _remove_abandoned(path)
     if work.exists() and not work.is_dir():
         raise OutputError(f"{work}: exists and is not a folder")
+    earlier = None
     if not work.exists():
         if path.is_dir():
             os.replace(path, work)  # resume from (and rewrite) the earlier outputs
+            earlier = _listing(work)
         else:
             work.mkdir(exist_ok=True)  # 0777 less the umask
     try:
         yield work
-    except BaseException:
+    except BaseException as exc:
+        if earlier is not None and _listing(work) == earlier:
+            os.replace(work, path)  # nothing changed: the earlier outputs stay where they were
+            if isinstance(exc, OutputError):  # name the folder as the user knows it
+                raise type(exc)(str(exc).replace(str(work), str(path))) from exc
         with contextlib.suppress(OSError):
             work.rmdir()  # only if nothing was written: no empty work folder is left
         raise
     _move_in(work, path)
+
+
+def _listing(folder: Path) -> set:
+    """(relative path, size, mtime) of every file under ``folder``; an empty file (a lock
+    file, reopened by every command) counts by its name only."""
+    out = set()
+    for entry in folder.rglob("*"):
+        with contextlib.suppress(OSError):
+            st = entry.stat()
+            out.add((str(entry.relative_to(folder)), st.st_size,
+                     st.st_mtime_ns if st.st_size else 0))
+    return out
 
 
 def _move_in(folder: Path, path: Path) -> None:

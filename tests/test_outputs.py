@@ -164,6 +164,12 @@ def test_a_resumable_folder_is_whole_or_absent_and_an_interrupted_one_resumes(tm
     with io.resumable_dir(out, replaceable=io.holds("second.txt")) as folder:
         assert not out.exists() and (folder / "second.txt").exists()
     assert (out / "first.txt").exists()
+    # a rerun that fails before changing anything leaves the finished folder where it was
+    with pytest.raises(RuntimeError):
+        with io.resumable_dir(out, replaceable=io.holds("second.txt")):
+            raise RuntimeError("another study's sweep: refused")
+    assert sorted(p.name for p in out.iterdir()) == ["first.txt", "second.txt"]
+    assert not work.exists()
     # nothing written: no work folder is left behind
     with pytest.raises(ValueError):
         with io.resumable_dir(tmp_path / "bad"):
@@ -210,7 +216,7 @@ def test_a_reproduction_that_fails_midway_leaves_no_folder(tmp_path, monkeypatch
     assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["data.txt"]
 
 
-def test_an_interrupted_study_leaves_no_folder_and_resumes(tmp_path, monkeypatch):
+def test_an_interrupted_study_leaves_no_folder_and_resumes(tmp_path, monkeypatch, capsys):
     from missionsim.studies import dose_response
 
     out = tmp_path / "dose"
@@ -229,5 +235,13 @@ def test_an_interrupted_study_leaves_no_folder_and_resumes(tmp_path, monkeypatch
     monkeypatch.setattr(dose_response, "fit_table", real)
     assert cli.main(argv) == 0
     assert not work.exists()
-    assert {"sweep", "runs.csv", "dose_response.csv", "fit.csv",
-            "dose_response.png"} <= {p.name for p in out.iterdir()}
+    done = {"sweep", "runs.csv", "dose_response.csv", "fit.csv", "dose_response.png"}
+    assert done <= {p.name for p in out.iterdir()}
+    capsys.readouterr()
+    # another study into the same folder is refused, and the finished one stays as it was
+    other = [*argv[:7], "70", *argv[8:]]
+    assert cli.main(other) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"missionsim study dose: --out: {out / 'sweep'}: holds a "
+                          "different sweep"), err
+    assert done <= {p.name for p in out.iterdir()} and not work.exists()

@@ -29,8 +29,9 @@ from missionsim import io
 IDENTITY = ("scenario_hash", "sets", "runs", "events", "point_hashes")
 
 
-class SweepError(Exception):
-    """A sweep cannot start (wrong output folder, locked, bad options); exit code 2."""
+class SweepError(io.OutputError):
+    """A sweep cannot start (wrong output folder, locked, bad options); exit code 2 (an
+    :class:`missionsim.io.OutputError`, so every command that runs sweeps reports it)."""
 
 
 def _canon(obj) -> str:

@@ -49,9 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
+    name = " ".join(n for n in (args.command, getattr(args, "study", None),
+                                getattr(args, "target", None)) if n)
     if (problem := options.plotting_problem(args)) is not None:
-        name = " ".join(n for n in (args.command, getattr(args, "study", None),
-                                    getattr(args, "target", None)) if n)
         print(f"missionsim {name}: {problem}", file=sys.stderr)
         return 2
     from missionsim.errors import ScenarioError  # after parsing: --help never imports it
@@ -63,10 +63,10 @@ def main(argv: list[str] | None = None) -> int:
         print(str(exc), file=sys.stderr)
         return 2
     except OutputError as exc:  # an --out folder that cannot be written, found up front
-        print(f"missionsim {args.command}: --out: {exc}", file=sys.stderr)
+        print(f"missionsim {name}: --out: {exc}", file=sys.stderr)
         return 2
     except UsageError as exc:
-        print(f"missionsim {args.command}: {exc}", file=sys.stderr)
+        print(f"missionsim {name}: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # `missionsim schema | head`: the reader left; no traceback
         import os
