@@ -7,8 +7,9 @@ with DPIP (defaults: speed bound on, ``first_guess="auto"``: the manoeuvre libra
 warm starts) and with CasADi + FATROP
 from DPIP's line guess, one at a time, interleaved in the same process. Prints the
 rates (converged; at the reference optimum within 1e-4 relative), every miss, and the
-median and p90 solve times of both and their ratio, how many starts DPIP ran, with the
-load average before and after.
+median and p90 solve times of both and their ratio (each solver built for the step's N
+and tf before its solve is timed: FATROP's nlpsol, DPIP's discretisation and layout),
+how many starts DPIP ran, with the load average before and after.
 
 Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217]``.
 """
@@ -40,6 +41,7 @@ def main(argv=None) -> int:
     for step in random_steps(np.random.default_rng(args.seed), args.n):
         ref = reference_optimum(step)
         planner = planners.setdefault(step.nodes, DPIPPlanner(nodes=step.nodes))
+        planner.prepare(step.tf)  # set-up per (N, tf) not timed, as FATROP's build is not
         m = planner.plan(step.start, step.target, step.tf)
         if ref is None:
             infeasible += 1

@@ -337,7 +337,11 @@ def test_block_inertia_count_matches_dense_eigenvalues(seed):
     ab = np.zeros((banded.BAND + 1, n))
     for off in range(banded.BAND + 1):
         ab[banded.BAND - off, off:] = np.diag(H, off)
-    assert banded.negative_eigenvalues(ab, M) == int(np.sum(np.linalg.eigvalsh(H) <= 0))
+    true = int(np.sum(np.linalg.eigvalsh(H) <= 0))
+    assert banded.negative_eigenvalues(ab, M) == true
+    # with a limit the count stops early, but stays a true verdict on "more than limit"
+    capped = banded.negative_eigenvalues(ab, M, limit=1)
+    assert (capped > 1) == (true > 1) and (true > 1 or capped == true)
 
 
 def _bounded_qp(seed=3):

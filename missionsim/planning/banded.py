@@ -182,15 +182,12 @@ def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
-    """The 3x3 block pivots P_j (M, 3, 3) of H's block LDL^T factorisation, or None.
-
-    H is block tridiagonal in the stage ordering (diagonal blocks D_j, coupling blocks
-    O_j = H[v_{j-1}, v_j]); eliminating v_0, v_1, ... in turn is the forward DP (Riccati)
-    recursion P_0 = D_0, P_j = D_j - O_j' P_{j-1}^-1 O_j, whose P_j is the Hessian of
-    the cost-to-come in v_j (the stage's reduced Hessian). O(M): one 3x3 inverse and two
-    3x3 products a stage. None when a pivot is numerically singular (|det P_j| below
-    1e-12 of its Hadamard bound), where the recursion breaks down.
+def _pivot_recursion(ab: np.ndarray, M: int, limit: float):
+    """The block recursion of :func:`block_pivots` with the pivots' negative eigenvalues
+    counted on the way (Jacobi's rule on each 3x3 pivot's leading minors: as many
+    negative eigenvalues as sign changes in 1, m1, m2, m3; eigvalsh where a minor is
+    zero). Returns (pivots as 9-tuples, count); (None, count) once the count exceeds
+    ``limit`` (the caller's verdict is then known), (None, 3M) at a singular pivot.
     """
     n = 3 * M
     full = np.zeros((3 * BAND + 1, n))
@@ -209,6 +206,7 @@ def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
     Dl, Ol = D.reshape(M, 9).tolist(), O.reshape(M, 9).tolist()
     out = []
     inv = None
+    neg = 0
     sqrt = math.sqrt
     for j in range(M):
         d = Dl[j]
@@ -237,28 +235,45 @@ def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
         bound = (sqrt(a * a + b * b + c * c) * sqrt(b * b + e * e + f * f)
                  * sqrt(c * c + f * f + i * i))
         if not (abs(det) > 1e-12 * bound and math.isfinite(det)):
-            return None
+            return None, n
+        m2 = a * e - b * b
+        if a != 0.0 and m2 != 0.0:  # Jacobi: sign changes of 1, m1, m2, m3
+            neg += (a < 0.0) + ((a < 0.0) != (m2 < 0.0)) + ((m2 < 0.0) != (det < 0.0))
+        else:
+            neg += int(np.sum(np.linalg.eigvalsh(np.array(out[-1]).reshape(3, 3)) <= 0.0))
+        if neg > limit:
+            return None, neg
         r = 1.0 / det
         inv = (c00 * r, c01 * r, c02 * r, (a * i - c * c) * r, (b * c - a * f) * r,
                (a * e - b * b) * r)   # upper triangle of P_j^-1: 00 01 02 11 12 22
-    P = np.array(out).reshape(M, 3, 3)
-    return P
+    return out, neg
 
 
-def negative_eigenvalues(ab: np.ndarray, M: int) -> int:
+def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
+    """The 3x3 block pivots P_j (M, 3, 3) of H's block LDL^T factorisation, or None.
+
+    H is block tridiagonal in the stage ordering (diagonal blocks D_j, coupling blocks
+    O_j = H[v_{j-1}, v_j]); eliminating v_0, v_1, ... in turn is the forward DP (Riccati)
+    recursion P_0 = D_0, P_j = D_j - O_j' P_{j-1}^-1 O_j, whose P_j is the Hessian of
+    the cost-to-come in v_j (the stage's reduced Hessian). O(M): one 3x3 inverse and two
+    3x3 products a stage. None when a pivot is numerically singular (|det P_j| below
+    1e-12 of its Hadamard bound), where the recursion breaks down.
+    """
+    out, _ = _pivot_recursion(ab, M, math.inf)
+    return None if out is None else np.array(out).reshape(M, 3, 3)
+
+
+def negative_eigenvalues(ab: np.ndarray, M: int, limit: float = math.inf) -> int:
     """How many eigenvalues of the symmetric band matrix H are <= 0, from its block
     pivots (Sylvester's law of inertia: H = L diag(P_j) L' is congruent to the block
     diagonal of the pivots, so it has as many negative eigenvalues as they have).
 
-    O(M): the block recursion of :func:`block_pivots` and one batched 3x3 symmetric
-    eigenvalue count. When the recursion breaks down (a singular pivot) every
-    eigenvalue is counted (fail safe: the caller's inertia check then rejects and
-    regularises).
+    O(M): the block recursion of :func:`block_pivots`, counting as it goes; it stops
+    once the count exceeds ``limit`` (then some count > limit is returned). When the
+    recursion breaks down (a singular pivot) every eigenvalue is counted (fail safe: the
+    caller's inertia check then rejects and regularises).
     """
-    P = block_pivots(ab, M)
-    if P is None:
-        return ab.shape[1]
-    return int(np.sum(np.linalg.eigvalsh(P) <= 0.0))
+    return _pivot_recursion(ab, M, limit)[1]
 
 
 def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) -> Factor:
@@ -277,7 +292,7 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
         fac.S = J @ fac.YJ
         return fac
     c = J.shape[0]
-    neg = negative_eigenvalues(ab, M) if check_inertia else 0
+    neg = negative_eigenvalues(ab, M, limit=c) if check_inertia else 0
     if neg > c:  # S has only c eigenvalues: the inertia cannot be right (cheap reject)
         raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H > {c}")
     g = np.zeros((3 * BAND + 1, ab.shape[1]))

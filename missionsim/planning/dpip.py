@@ -190,6 +190,7 @@ class DPIPPlanner:
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
+    local_active_set: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -298,9 +299,22 @@ class DPIPPlanner:
         lib_tier = [(f"library {i + 1}", w["controls"],
                      library.world_multipliers(w["nu"], float(start[0])))
                     for i, w in enumerate(warm)]
+        if lib_tier and _steep(start, target):
+            # the library's coarsest cells (30 deg below the vertical) can miss the
+            # minimum of a steep step that pitches straight towards it (measured:
+            # docs/planning.md): explore that pitch loop too
+            down = float(target[4] - start[4]) > 0
+            lib_tier.append(tiers[0][0][3 if down else 2])
         return ([(lib_tier, True)] if lib_tier else []) + tiers
 
     # ---- set-up -------------------------------------------------------------------
+    def prepare(self, tf: float) -> None:
+        """Build (and cache) what every plan over ``tf`` s reuses: the discretisation's
+        interval maps and the QP's banded layout. A first plan at a new tf does this
+        itself; a benchmark calls it first so that the solve alone is timed (as a
+        reference solver's construction is not)."""
+        self._layout(self._discretisation(float(tf)))
+
     def _discretisation(self, tf: float) -> Discretisation:
         key = (int(self.nodes), float(tf), int(self.substeps))
         disc = self._cache.get(key)
@@ -533,6 +547,12 @@ class DPIPPlanner:
                                         self.active_set_tries)
             if qp is not None:
                 return qp, 0.0
+            if convex is False and self.local_active_set:
+                qp, _ = _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess,
+                                       0.1 * self.constraint_tol * disc.h,
+                                       self.active_set_tries, local=True)
+                if qp is not None:
+                    return qp, 0.0
         shifts = [0.0] + [1e-3 * 4.0**i for i in range(12)]
         reason = "Hessian could not be convexified"
         i = 0
@@ -621,6 +641,13 @@ class DPIPPlanner:
 SAME_MINIMUM = 1e-2
 
 
+def _steep(start, target, sin_limit: float = np.sin(np.radians(60.0))) -> bool:
+    """Whether the offset is more than 60 degrees above or below the horizontal."""
+    d = np.asarray(target[2:5], float) - np.asarray(start[2:5], float)
+    dist = float(np.linalg.norm(d))
+    return dist > 0.0 and abs(float(d[2])) > sin_limit * dist
+
+
 def _off_axis(start, target, cos_limit: float = np.cos(np.pi / 4)) -> bool:
     """Whether the target lies more than 45 degrees off the start's nose direction.
 
@@ -692,7 +719,7 @@ def _inside(U, lo, hi) -> np.ndarray:
 
 
 def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
-                   tries) -> _QPResult | None:
+                   tries, local=False) -> _QPResult | None:
     """The QP's solution by guessing which bounds are active and verifying the guess.
 
     Hold the bound entries of the working set W at their bounds (plus a central-path
@@ -712,10 +739,11 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
     """
     if bounds.size and not bounds.u3_only:
         return None, None
-    try:  # (0) the whole QP convex on J's null space: a KKT point is its minimiser
-        banded.factor(ab, J, layout.M, check_inertia=True)
-    except (banded.InertiaError, np.linalg.LinAlgError):
-        return None, False
+    if not local:
+        try:  # (0) the whole QP convex on J's null space: a KKT point is its minimiser
+            banded.factor(ab, J, layout.M, check_inertia=True)
+        except (banded.InertiaError, np.linalg.LinAlgError):
+            return None, False
     slack0 = bounds.slack(U)
     work = np.zeros(bounds.size, bool) if guess is None else guess.copy()
     z_prev = np.zeros(bounds.size) if z is None else z
@@ -726,8 +754,9 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
         z_w = z_prev[work]
         delta = np.clip(mu_target / np.where(z_w > 0, z_w, mu_target), 1e-13, 1e-6)
         kkt = _FixedKKT(layout, ab, J, cols)
-        try:  # no inertia check: the fixed QP's null space lies in J's, where H > 0 (0)
-            fac = banded.factor(kkt.ab_fixed, kkt.J_fixed, layout.M, check_inertia=False)
+        try:  # no inertia check: the fixed QP's null space lies in J's, where H > 0 (0);
+            # local: checked, so the point is a strict local minimiser of the QP
+            fac = banded.factor(kkt.ab_fixed, kkt.J_fixed, layout.M, check_inertia=local)
         except banded.InertiaError:
             return None, True
         sgn_w, slack_w = bounds.sgn[work], slack0[work]
