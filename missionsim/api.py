@@ -140,6 +140,7 @@ def run(scenario: Scenario | str | os.PathLike, run: int = 0, *,
     with _bar(total, unit, f"{scenario.name} run {run}", progress) as advance:
         row, events = run_one(scenario, run, events=True,
                               progress=advance if progress else None)
+        advance((row.get("sim_time_s") if unit == "s" else row.get("updates")) or 0)  # the end
     if out is not None:
         write_run(out, scenario, row, events, formats)
     return RunResult(scenario, run, events, pd.Series(io.jsonable(summary(scenario, row)),
