@@ -220,3 +220,26 @@ def test_a_fit_without_a_minimum_led_the_ocean_team_away():
     before = mission("scenarios/ocean/pinger_search.yaml", 8, 14400.0,
                      **OCEAN, **{"mission.recovery.indefinite_fit": "repair"})
     assert not before["converged"] and before["reacquisitions"] >= 10
+
+
+def test_the_wall_rule_alone_frees_the_pinned_vehicles():
+    """The thesis pool, run 8, thesis's rules: three vehicles end with their last 10 steps
+    clipped at the water box (pinned). With only the wall rule (B = 8) they leave the
+    wall (re-acquisitions with reason 'boundary') and the team converges."""
+    from missionsim.analysis.failures import pinned_vehicles
+
+    path = ROOT / "scenarios/thesis/pool_light_round_robin.yaml"
+    frames = {}
+    for name, rules in (("thesis", {}), ("wall", {"boundary_steps": 8})):
+        sc = scenarios.load(path, {"mission.recovery": rules, "stop.max_time_s": 900.0,
+                                   "mission.log_samples": False,
+                                   "mission.log_buffers": False})
+        rec = Recorder(8)
+        frames[name] = (simulate_mission(sc, 8, rec), rec.frame())
+    summary, events = frames["thesis"]
+    assert not summary["converged"] and len(pinned_vehicles(events)) >= 1
+    summary, events = frames["wall"]
+    assert summary["converged"] and summary["t_converged_s"] <= 900.0
+    left = events[(events.event == "phase_switch") & (events.phase == "reacquire")]
+    assert (left.reason.astype(str) == "boundary").sum() >= 1
+    assert pinned_vehicles(events) == []
