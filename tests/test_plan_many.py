@@ -148,3 +148,39 @@ def test_event_log_is_identical_batched_and_unbatched():
             logs.append(rec.frame())
     assert summaries[0]["manoeuvres"] >= 5
     assert logs[0].equals(logs[1])
+
+
+class _Spy:
+    """The straight planner with a plan_many that records the batch sizes."""
+
+    name = "straight"
+
+    def __init__(self):
+        from missionsim.planning import get_planner
+
+        self.inner, self.sizes = get_planner("straight"), []
+
+    def plan(self, start, target, tf):
+        return self.inner.plan(start, target, tf)
+
+    def plan_many(self, problems):
+        self.sizes.append(len(problems))
+        return [self.inner.plan(*p) for p in problems]
+
+
+@pytest.mark.parametrize("batch", [True, False])
+def test_the_mission_hands_the_plans_of_one_instant_together(batch):
+    sc = scenarios.validate({
+        "model": "mission", "seed": 3, "mission": {"batch_plans": batch, "log_samples": False},
+        "team": {"size": 6, "start": {"kind": "surround"}},
+        "stop": {"radius_m": 0.001, "max_time_s": 200.0, "max_updates": 10**6}})
+    spy = _Spy()
+    rec = Recorder()
+    summary = simulate_mission(sc, 0, rec, planner=spy)
+    assert sum(spy.sizes) == summary["manoeuvres"] > 0
+    starts = rec.frame()
+    starts = starts[starts.event == "manoeuvre_start"]
+    if batch:   # one batch per instant with a plan: the team's steps of that cycle
+        assert spy.sizes == starts.groupby("t").size().tolist() and max(spy.sizes) > 1
+    else:
+        assert set(spy.sizes) == {1}
