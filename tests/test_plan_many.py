@@ -184,3 +184,22 @@ def test_the_mission_hands_the_plans_of_one_instant_together(batch):
         assert spy.sizes == starts.groupby("t").size().tolist() and max(spy.sizes) > 1
     else:
         assert set(spy.sizes) == {1}
+
+
+def test_auto_tf_is_the_rule_for_pool_steps_and_never_too_fast_for_long_ones():
+    from missionsim.mission.manoeuvre import step_time
+    from missionsim.planning import get_planner
+    from missionsim.planning.timing import integration_time
+
+    mission = _pool(True).mission
+    dpip = get_planner("dpip")
+    start = np.array([0.3, 0.0, 0.0, 0.0, -5.0])
+    for offset in ([1.0, 0.0, 0.0], [-0.6, -0.79, 0.1], [0.0, 0.3, 0.2]):
+        target = np.array([0.0, 0.0, *(start[2:] + offset)])
+        length = float(np.linalg.norm(offset)) * (1.0 + 1e-15)
+        assert step_time(mission, dpip, start, target, length) == integration_time(
+            start, target, times=mission.integration_times_s)
+    far = np.array([0.0, 0.0, 14.0, 0.0, -5.0])    # a 14 m ocean step: 1-3 s needs 5-14 m/s
+    assert step_time(mission, dpip, start, far, 14.0) == 14.0 / mission.manoeuvre_speed_mps
+    forced = mission.model_copy(update={"manoeuvre_time": "integration_time"})
+    assert step_time(forced, dpip, start, far, 14.0) <= 3.0

@@ -7,10 +7,10 @@ mission's :class:`~missionsim.mission.plan_batch.PlanBatch`, which
    shrunk by ``water_margin_m``, so no step leads above the surface (z > 0) or through a
    wall. The clip is of the *believed* target (the vehicle knows only its belief), per
    axis, so the direction of a clipped step changes but never points out of the water;
-2. chooses tf: the thesis's integration-time rule (eqs. 8.1-8.3,
+2. chooses tf (:func:`step_time`): the thesis's integration-time rule (eqs. 8.1-8.3,
    :func:`missionsim.planning.timing.integration_time`) for ``manoeuvre_time:
-   integration_time`` (the default for the dpip planner via ``auto``), else the step's
-   length over ``manoeuvre_speed_mps``;
+   integration_time``; for the dpip planner under ``auto`` (the default) the rule but
+   at least the step's length over ``manoeuvre_speed_mps``; else that length over speed;
 3. plans with the mission's planner (:func:`plan_all`: all the steps requested at one
    instant at once, see :mod:`missionsim.mission.plan_batch`) and, when the plan does
    not converge, applies
@@ -111,10 +111,24 @@ def uses_integration_time(mission, planner) -> bool:
 
 def step_time(mission, planner, start: np.ndarray, target: np.ndarray,
               length_m: float) -> float:
-    """tf of the step ``start -> target``: the integration-time rule or length / speed."""
-    if uses_integration_time(mission, planner):
-        return integration_time(start, target, times=mission.integration_times_s)
-    return length_m / mission.manoeuvre_speed_mps
+    """tf of the step ``start -> target``.
+
+    ``integration_time``: the thesis's rule (eqs. 8.1-8.3) as printed; ``speed``: length
+    / ``manoeuvre_speed_mps``; ``auto`` for the dpip planner: the rule, but never less
+    than length / ``manoeuvre_speed_mps``. The rule was drawn for the thesis's 1 m steps
+    (its 1/2/3 s regions, VII.E); a 14 m ocean step in 1-3 s would need 5-14 m/s, above
+    any top speed, so DPIP would report every such step unreachable (measured on
+    ``ocean_drop_near.yaml``: 238 of 240 plans). With the default 1 m/s and steps of at
+    most 1 m the bound never binds, so the pool's tf are the rule's.
+    """
+    rule = integration_time(start, target, times=mission.integration_times_s) \
+        if uses_integration_time(mission, planner) else None
+    by_speed = length_m / mission.manoeuvre_speed_mps
+    if rule is None:
+        return by_speed
+    if mission.manoeuvre_time == "integration_time" or by_speed <= rule * (1.0 + 1e-9):
+        return rule      # (a capped 1 m step's length is 1 m up to round-off)
+    return by_speed
 
 
 def plan_all(planner, problems: list) -> list[Manoeuvre]:

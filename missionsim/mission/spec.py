@@ -128,7 +128,8 @@ class MissionSpec(Spec):
         "auto", description="how tf of a cooperative manoeuvre is chosen: 'integration_time' "
         "= the thesis's rule (VII.E, eqs. 8.1-8.3: 1/2/3 s by where the target lies in the "
         "start's body frame, missionsim.planning.timing); 'speed' = length / "
-        "manoeuvre_speed_mps; 'auto' = the rule for the dpip planner, speed otherwise")
+        "manoeuvre_speed_mps; 'auto' = for the dpip planner the rule but at least length / "
+        "manoeuvre_speed_mps (the rule's 1-3 s are for 1 m steps), speed otherwise")
     integration_times_s: tuple[float, float, float] = Field(
         (1.0, 2.0, 3.0), description="tf (s) of the rule's ahead / behind (eq. 8.2) / deep "
         "behind (eq. 8.3) regions")
