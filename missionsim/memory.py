@@ -39,11 +39,12 @@ clipped at ``min_range_m``) and a vehicle still metres away holds still forever.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field
 
+from missionsim.registry import Registry, declare
 from missionsim.spec import Spec
 
 Row = tuple[float, float, float, float]
@@ -52,6 +53,11 @@ Row = tuple[float, float, float, float]
 class MemorySpec(Spec):
     """Sizes of the three memory areas of III.E.3 and the repeat rule."""
 
+    kind: Literal["best_k"] = Field(
+        "best_k", description="the memory policy (registry MEMORY_POLICIES): 'best_k' = "
+        "III.E.3's buffers (Optdata keeps the best rows), sizes, repeat cell and time to "
+        "live below; 'thesis' = the same buffers at the thesis's sizes, no time to live, "
+        "no options")
     mylightdata_rows: int = Field(4, ge=1, le=10_000,
                                   description="Mylightdata rows (the thesis: 4)")
     optdata_rows: int = Field(20, ge=1, le=10_000, description="Optdata rows (the thesis: 20)")
@@ -63,6 +69,17 @@ class MemorySpec(Spec):
         None, gt=0, le=1e8, description="time to live of an Optdata row (s) since its reading "
         "was MEASURED (not received): older rows are dropped at every fix; null = rows never "
         "expire (the thesis)")
+
+
+class ThesisMemorySpec(Spec):
+    """III.E.3's buffers as the thesis sizes them (4 / 20 / 4 rows); rows never expire."""
+
+    kind: Literal["thesis"] = Field("thesis", description="the memory policy")
+    mylightdata_rows: ClassVar[int] = 4
+    optdata_rows: ClassVar[int] = 20
+    scratch_rows: ClassVar[int] = 4
+    repeat_cell_m: ClassVar[float] = 0.25  # the project's repeat rule (see above)
+    ttl_s: ClassVar[None] = None
 
 
 class Offer(NamedTuple):
@@ -274,3 +291,35 @@ class Scratch:
 
     def clear(self) -> None:
         self.rows, self.times = np.empty((0, 4)), np.empty(0)
+
+
+class Buffers(NamedTuple):
+    """One vehicle's memory: what a memory policy's factory builds."""
+
+    mylightdata: Mylightdata
+    optdata: Optdata
+    scratch: Scratch
+
+
+def _buffers(spec) -> Buffers:
+    return Buffers(Mylightdata(spec.mylightdata_rows, spec.repeat_cell_m),
+                   Optdata(spec.optdata_rows, spec.repeat_cell_m),
+                   Scratch(spec.scratch_rows))
+
+
+def _builtins() -> None:
+    declare(MEMORY_POLICIES, [("best_k", MemorySpec, _buffers),
+                              ("thesis", ThesisMemorySpec, _buffers)])
+
+
+#: The memory-policy registry (``mission.memory``, chosen by ``kind``; a section without
+#: one is ``best_k``, so scenarios written before the registry load unchanged). A factory
+#: ``factory(options)`` returns one vehicle's :class:`Buffers`; the vehicle reads the
+#: options' ``ttl_s`` (None: rows never expire) and uses the buffers' methods (``offer``,
+#: ``remeasure``, ``expire``, ``drain``, ``worst_value``: a row no better than a full
+#: buffer's ``worst_value`` is rejected before ``offer`` is called, so a plug-in's Optdata
+#: must keep that meaning). A plug-in::
+#:
+#:     MEMORY_POLICIES.add("mine", MyMemorySpec, lambda spec: Buffers(...))
+MEMORY_POLICIES = Registry("memory policy", key="kind", builtins=_builtins, default="best_k")
+MemoryPolicy = MEMORY_POLICIES.field()

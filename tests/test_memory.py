@@ -133,3 +133,43 @@ def test_a_remeasurement_replaces_the_worst_row_but_keeps_the_repeat_rule():
     assert buf.remeasure((8.0, 5.01, 0.0, 0.0), t=6.0).inserted  # same cell, better
     buf.check()
     assert len(buf) == 3 and not buf.remeasure((float("nan"), 7.0, 0.0, 0.0), 7.0).inserted
+
+
+def test_memory_policies_are_a_registry_and_old_sections_still_load():
+    import pytest
+
+    from missionsim import scenario as scenarios
+    from missionsim.errors import ScenarioError
+    from missionsim.memory import MEMORY_POLICIES, Buffers, ThesisMemorySpec
+
+    assert MEMORY_POLICIES.names() == ["best_k", "thesis"]
+    old = scenarios.validate({"model": "mission", "mission": {"memory": {"ttl_s": 140}}})
+    assert old.mission.memory.kind == "best_k" and old.mission.memory.ttl_s == 140
+    thesis = scenarios.validate({"model": "mission", "mission": {"memory": {"kind": "thesis"}}})
+    assert isinstance(thesis.mission.memory, ThesisMemorySpec)
+    built = MEMORY_POLICIES.build(thesis.mission.memory)
+    assert isinstance(built, Buffers)
+    assert (built.mylightdata.capacity, built.optdata.capacity, built.scratch.capacity) == \
+        (4, 20, 4)
+    with pytest.raises(ScenarioError, match="ttl_s: unknown key"):
+        scenarios.validate({"model": "mission", "mission": {"memory": {
+            "kind": "thesis", "ttl_s": 10}}})
+
+
+def test_the_thesis_memory_gives_the_events_of_the_defaults():
+    from pathlib import Path
+
+    import pandas as pd
+
+    from missionsim import scenario as scenarios
+    from missionsim.log import Recorder
+    from missionsim.mission import simulate_mission
+
+    path = Path(__file__).resolve().parents[1] / "scenarios/thesis/pool_light_round_robin.yaml"
+    frames = []
+    for memory in ({}, {"kind": "thesis"}):
+        sc = scenarios.load(path, {"mission.memory": memory, "stop.max_time_s": 200.0})
+        rec = Recorder(0)
+        simulate_mission(sc, 0, rec)
+        frames.append(rec.frame())
+    pd.testing.assert_frame_equal(frames[0], frames[1], check_exact=True)

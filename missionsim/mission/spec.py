@@ -13,7 +13,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from missionsim.comms.spec import CommsSpec
-from missionsim.memory import MemorySpec
+from missionsim.memory import MemoryPolicy, MemorySpec
 from missionsim.mission.recovery import RecoveryPolicy, RecoverySpec
 from missionsim.planning import PLANNERS
 from missionsim.quantities import MAX_EXTENT_M, MAX_TIME_S, Current3_mps
@@ -105,7 +105,9 @@ class MissionSpec(Spec):
     """The SimPy mission of Ch. III (``model: mission``)."""
 
     cycle: CycleSpec = Field(default_factory=CycleSpec)
-    memory: MemorySpec = Field(default_factory=MemorySpec)
+    memory: MemoryPolicy = Field(
+        default_factory=MemorySpec, description="the memory policy by kind (registry "
+        "missionsim.memory.MEMORY_POLICIES): 'best_k' (default) or 'thesis'")
     recovery: RecoveryPolicy = Field(
         default_factory=RecoverySpec, description="the recovery policy by kind (registry "
         "missionsim.mission.recovery.RECOVERY_POLICIES): 'reacquire' (default; its options "

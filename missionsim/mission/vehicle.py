@@ -50,7 +50,7 @@ import simpy
 
 from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
-from missionsim.memory import Mylightdata, Optdata, Scratch
+from missionsim.memory import MEMORY_POLICIES
 from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import RECOVERY_POLICIES, expanding_square
@@ -83,9 +83,7 @@ class Vehicle:
         self.env: simpy.Environment = ctx.env
         self.dims = ctx.dims
         mem = ctx.mission.memory
-        self.mylightdata = Mylightdata(mem.mylightdata_rows, mem.repeat_cell_m)
-        self.optdata = Optdata(mem.optdata_rows, mem.repeat_cell_m)
-        self.scratch = Scratch(mem.scratch_rows)
+        self.mylightdata, self.optdata, self.scratch = MEMORY_POLICIES.build(mem)
         self.follower = TrackFollower(start, waypoints)
         self.lawnmower = self.follower
         self.ttl_s = mem.ttl_s
