@@ -58,7 +58,7 @@ def test_a_small_team_dropped_anywhere_finds_the_light(seed, corner, run, exact)
 
 
 @pytest.mark.slow
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31), corner=drops, run=st.integers(0, 1000),
        protocol=st.sampled_from(["round_robin", "tdma", "aloha", "event_triggered", "ideal"]),
        exact=st.booleans())

@@ -1,13 +1,14 @@
 # scenarios/ocean/pinger_search.yaml (the 37.5 kHz ULB on a 4,000 m seabed, sea state 4, a
 # detection range of about 2.1 km; the 8 x 8 km box; a 20 m seabed clearance held by the
 # depth controller; round robin over a Micro-Modem at 80 bps) with eight AUVs dropped at
-# random into a 1 x 1 km zone, 3,600-3,850 m deep, whose centre is 1.4 km from the beacon
-# (0.7-2.1 km to its corners): most drops hear the beacon at once.
-# Measured convergence: 3 / 3 runs (95 % Wilson 0.439-1.000), median
-#   1,610 s (runs 0-2, no loss):
-#   python benchmarks/convergence_rates.py --out DIR --runs 3 --losses 0 --scenarios drop/ocean_drop_near.yaml
+# random into a 1 x 1 km zone, 3,600-3,850 m deep, whose centre is 1.7 km from the beacon
+# (1.0-2.4 km to its corners, in 3D): many drops hear the beacon at once, the far ones
+# must swim in first (with ocean_drop_far, 6.4-7.8 km, the drops span 1-8 km).
+# Measured convergence: 10 / 10 runs at 20 % loss under SINR reception (95 % Wilson
+#   0.722-1.000), median 2,545 s (runs 0-9):
+#   python benchmarks/convergence_rates.py --out DIR --runs 10 --losses 0.2 --scenarios drop/ocean_drop_near.yaml
 name: ocean-drop-near
-description: ULB 1-2 km from a random drop of 8 AUVs, round robin at 80 bps
+description: ULB 1-2.4 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025
 model: mission
 dims: 3
@@ -15,8 +16,8 @@ team:
   size: 8
   start:
     kind: random
-    low_m: [-1500.0, -1500.0, -3850.0]
-    high_m: [-500.0, -500.0, -3600.0]
+    low_m: [-1700.0, -1700.0, -3850.0]
+    high_m: [-700.0, -700.0, -3600.0]
 source:
   kind: pinger
   position_m: [0.0, 0.0, -4000.0]
