@@ -245,6 +245,7 @@ from missionsim.spec import Spec
 
 class GainOptions(Spec):
     gain: float = Field(1.0, gt=0, le=10)
+    weights: list[float] = Field(default_factory=lambda: [1.0])  # a list: not hashable
 
 
 class DeafOptions(Spec):
@@ -311,7 +312,8 @@ for text, where in bad.items():
 # the plug-in search model is the one the point-mass fitter uses
 corner = ms.variant(ms.load("thesis/corner"), {"stop.max_updates": 40})
 plug = ms.run(ms.variant(corner, {"search.model": "iso_plugin",
-                                  "search.model_options": {"gain": 2}}), 0).events
+                                  "search.model_options": {"gain": 2,
+                                                           "weights": [1, 2]}}), 0).events
 iso = ms.run(ms.variant(corner, {"search.model": "isotropic"}), 0).events
 full = ms.run(corner, 0).events
 assert plug.equals(iso) and not plug.equals(full)

@@ -57,8 +57,18 @@ def _builtins() -> None:
 SEARCH_METHODS = Registry("search method", key=None, builtins=_builtins)
 
 
-@lru_cache(maxsize=128)
 def search_method(search) -> SearchMethod:
-    """The :class:`SearchMethod` of a validated (frozen) ``search`` section."""
+    """The :class:`SearchMethod` of a validated (frozen) ``search`` section (built once per
+    section; a section whose options hold lists, which cannot be hashed, each time)."""
+    try:
+        return _cached_method(search)
+    except TypeError:  # unhashable options (a plug-in's list field)
+        return _build_method(search)
+
+
+def _build_method(search) -> SearchMethod:
     return SEARCH_METHODS.build(SEARCH_METHODS.options(search.method, search.method_options),
                                 search.method, search=search)
+
+
+_cached_method = lru_cache(maxsize=128)(_build_method)

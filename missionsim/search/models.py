@@ -43,12 +43,22 @@ def _builtins() -> None:
 SEARCH_MODELS = Registry("search model", key=None, builtins=_builtins)
 
 
-@lru_cache(maxsize=128)
 def search_model(search):
     """The :class:`~missionsim.search.fit_models.FitModel` of a validated (frozen)
-    ``search`` section."""
+    ``search`` section (built once per section; a section whose options hold lists, which
+    cannot be hashed, is built each time)."""
+    try:
+        return _cached_model(search)
+    except TypeError:  # unhashable options (a plug-in's list field)
+        return _build_model(search)
+
+
+def _build_model(search):
     return SEARCH_MODELS.build(SEARCH_MODELS.options(search.model, search.model_options),
                                search.model, search=search)
+
+
+_cached_model = lru_cache(maxsize=128)(_build_model)
 
 
 def quadratic_form(search) -> str:
