@@ -148,3 +148,58 @@ def test_event_log_is_identical_batched_and_unbatched():
             logs.append(rec.frame())
     assert summaries[0]["manoeuvres"] >= 5
     assert logs[0].equals(logs[1])
+
+
+class _Spy:
+    """The straight planner with a plan_many that records the batch sizes."""
+
+    name = "straight"
+
+    def __init__(self):
+        from missionsim.planning import get_planner
+
+        self.inner, self.sizes = get_planner("straight"), []
+
+    def plan(self, start, target, tf):
+        return self.inner.plan(start, target, tf)
+
+    def plan_many(self, problems):
+        self.sizes.append(len(problems))
+        return [self.inner.plan(*p) for p in problems]
+
+
+@pytest.mark.parametrize("batch", [True, False])
+def test_the_mission_hands_the_plans_of_one_instant_together(batch):
+    sc = scenarios.validate({
+        "model": "mission", "seed": 3, "mission": {"batch_plans": batch, "log_samples": False},
+        "team": {"size": 6, "start": {"kind": "surround"}},
+        "stop": {"radius_m": 0.001, "max_time_s": 200.0, "max_updates": 10**6}})
+    spy = _Spy()
+    rec = Recorder()
+    summary = simulate_mission(sc, 0, rec, planner=spy)
+    assert sum(spy.sizes) == summary["manoeuvres"] > 0
+    starts = rec.frame()
+    starts = starts[starts.event == "manoeuvre_start"]
+    if batch:   # one batch per instant with a plan: the team's steps of that cycle
+        assert spy.sizes == starts.groupby("t").size().tolist() and max(spy.sizes) > 1
+    else:
+        assert set(spy.sizes) == {1}
+
+
+def test_auto_tf_is_the_rule_for_pool_steps_and_never_too_fast_for_long_ones():
+    from missionsim.mission.manoeuvre import step_time
+    from missionsim.planning import get_planner
+    from missionsim.planning.timing import integration_time
+
+    mission = _pool(True).mission
+    dpip = get_planner("dpip")
+    start = np.array([0.3, 0.0, 0.0, 0.0, -5.0])
+    for offset in ([1.0, 0.0, 0.0], [-0.6, -0.79, 0.1], [0.0, 0.3, 0.2]):
+        target = np.array([0.0, 0.0, *(start[2:] + offset)])
+        length = float(np.linalg.norm(offset)) * (1.0 + 1e-15)
+        assert step_time(mission, dpip, start, target, length) == integration_time(
+            start, target, times=mission.integration_times_s)
+    far = np.array([0.0, 0.0, 14.0, 0.0, -5.0])    # a 14 m ocean step: 1-3 s needs 5-14 m/s
+    assert step_time(mission, dpip, start, far, 14.0) == 14.0 / mission.manoeuvre_speed_mps
+    forced = mission.model_copy(update={"manoeuvre_time": "integration_time"})
+    assert step_time(forced, dpip, start, far, 14.0) <= 3.0
