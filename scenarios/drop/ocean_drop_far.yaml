@@ -4,10 +4,10 @@
 # random into a 1 x 1 km zone in the south-west, 3,600-3,850 m deep, whose centre is
 # 7.1 km from the beacon (6.4-7.8 km to its corners): the lawnmower must bring someone
 # within 2 km first.
-# Measured convergence under the collision rule and the rules of an earlier commit (not
-#   yet re-measured under SINR with the current rules): 3 / 3 runs (95 % Wilson 0.439-1.000), median
-#   11,130 s (runs 0-2, no loss):
-#   python benchmarks/convergence_rates.py --out DIR --runs 3 --losses 0 --scenarios drop/ocean_drop_far.yaml
+# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 99 / 100
+#   (95 % Wilson 0.946-0.998), median 10,090 s; run 81 a stale fit; 2 converged runs pinned at
+#   the seabed clearance (docs/mission.md, Convergence rates):
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml --losses 0.2
 name: ocean-drop-far
 description: ULB 6-8 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025

@@ -4,9 +4,10 @@
 # random into a 1 x 1 km zone, 3,600-3,850 m deep, whose centre is 1.7 km from the beacon
 # (1.0-2.4 km to its corners, in 3D): many drops hear the beacon at once, the far ones
 # must swim in first (with ocean_drop_far, 6.4-7.8 km, the drops span 1-8 km).
-# Measured convergence: 10 / 10 runs at 20 % loss under SINR reception (95 % Wilson
-#   0.722-1.000), median 2,545 s (runs 0-9):
-#   python benchmarks/convergence_rates.py --out DIR --runs 10 --losses 0.2 --scenarios drop/ocean_drop_near.yaml
+# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 100 / 100
+#   (95 % Wilson 0.963-1.000), median 2,410 s; 1 converged run pinned at the seabed clearance
+#   (docs/mission.md, Convergence rates):
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_near.yaml --losses 0.2
 name: ocean-drop-near
 description: ULB 1-2.4 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025

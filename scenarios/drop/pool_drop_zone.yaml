@@ -3,10 +3,9 @@
 # south-west corner (2-7 m deep) instead of lined up at one edge: every run draws new drop
 # positions from the run's start stream. The lanes are dealt by vehicle index, so who
 # sweeps past the light changes from run to run. Round robin, the re-acquisition rules on.
-# Measured convergence under the collision rule and the rules of an earlier commit (not
-#   yet re-measured under SINR with the current rules): 20 / 20 runs at 20 % loss (95 % Wilson
-#   0.839-1.000), median 504 s (runs 0-19):
-#   python benchmarks/convergence_rates.py --out DIR --runs 20 --losses 0.2 --scenarios drop/pool_drop_zone.yaml
+# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 100 / 100
+#   (95 % Wilson 0.963-1.000), median 273 s, no run pinned:
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone.yaml --losses 0.2
 name: pool-drop-zone
 description: thesis pool, 12 AUVs dropped at random in a corner zone, round robin
 seed: 2024

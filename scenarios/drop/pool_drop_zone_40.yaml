@@ -4,9 +4,9 @@
 # stream. The lanes are dealt by vehicle index, so who
 # sweeps past the light changes from run to run. Event-triggered broadcasts (a round robin
 # of 40 would give each vehicle one turn in 280 s), the re-acquisition rules on.
-# Measured convergence under the collision rule and the rules of an earlier commit (not
-#   yet re-measured under SINR with the current rules): 5 / 5 runs (95 % Wilson 0.566-1.000), median
-#   742 s (runs 0-4, no loss): python benchmarks/convergence_rates.py --out DIR --runs 5 --losses 0 --scenarios drop/pool_drop_zone_40.yaml
+# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 100 / 100
+#   (95 % Wilson 0.963-1.000), median 259 s, no run pinned:
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone_40.yaml --losses 0.2
 name: pool-drop-zone-40
 description: thesis pool, 40 AUVs dropped at random in a corner zone, event-triggered
 seed: 2024

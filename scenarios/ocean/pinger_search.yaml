@@ -18,13 +18,11 @@
 # 10 m are logged.
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
 # at 9,100 s simulated (691 team updates).
-# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 26609ee, before the
-#   indefinite-fit repair): 93 / 100 (95 % Wilson 0.863-0.966), median 8,730 s; 7 stale fits
-#   and 1 converged run pinned at the seabed clearance (docs/mission.md, Convergence rates):
+# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 7c92014): 100 / 100
+#   (95 % Wilson 0.963-1.000), median 6,520 s, no run pinned:
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml --losses 0.2
-#   With the repair (main add7c1e): the ideal channel 95 / 100 (0.888-0.978), median 6,400 s
-#   (--protocols ideal); TDMA at 20 % loss 73 / 73 (runs 0-72, 0.950-1.000), median 6,470 s
-#   (--protocols tdma).
+#   The ideal channel (--protocols ideal, main add7c1e): 95 / 100 (0.888-0.978), median 6,400 s,
+#   5 stale fits; TDMA at 20 % loss (--protocols tdma): 73 / 73 (runs 0-72, 0.950-1.000).
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps
 seed: 447

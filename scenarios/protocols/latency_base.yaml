@@ -11,11 +11,10 @@
 # the general 10-coefficient quadratic was never well posed for 4 vehicles and rarely for
 # 10 (quick grid, run 0: no cooperative vehicle for 4 vehicles under any protocol, and
 # for 10 only under the round robin), which would measure the fit, not the channel.
-# Measured convergence (SINR reception, main 26609ee): the ideal channel 100 / 100 runs
-#   (95 % Wilson 0.963-1.000), median 213.5 s (runs 0-99):
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/latency_base.yaml --protocols ideal
-#   The round robin at 20 % loss was last measured under the collision rule and earlier rules
-#   (20 / 20, 0.839-1.000, median 392 s, runs 0-19); not yet under SINR.
+# Measured convergence (SINR reception, 20 % loss, round robin, 10 AUVs, runs 0-99, main
+#   482d908): 100 / 100 (95 % Wilson 0.963-1.000), median 287 s, no run pinned:
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/latency_base.yaml --losses 0.2
+#   The ideal channel (add --protocols ideal; main 26609ee): 100 / 100 (0.963-1.000), median 213.5 s.
 name: latency-study-base
 description: thesis pool, team of any size from a random west-edge strip, for the protocol x team x bit rate x loss sweep
 seed: 2003

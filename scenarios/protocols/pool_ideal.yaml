@@ -3,10 +3,9 @@
 # Everything else is identical, so a run j of each is directly comparable (same starts, same errors),
 # except that these select the re-acquisition rules (mission.recovery); the thesis pool keeps
 # the thesis's rules (add --set mission.recovery.progress_cycles=15 to compare like with like).
-# Measured convergence under the collision rule and the rules of an earlier commit (not
-#   yet re-measured under SINR with the current rules): 100 / 100 runs (95 % Wilson 0.963-1.000), median 406 s
-#   (runs 0-99; the ideal channel is lossless, so the loss axis does not apply):
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --losses 0 --scenarios protocols/pool_ideal.yaml
+# Measured convergence (runs 0-99, main 482d908; the ideal channel is lossless, so the loss
+#   axis does not apply): 100 / 100 (95 % Wilson 0.963-1.000), median 189 s, no run pinned:
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_ideal.yaml
 name: pool-ideal
 description: the thesis pool (Figs. 12-14) with the ideal protocol
 seed: 2003

@@ -3,10 +3,9 @@
 # Everything else is identical, so a run j of each is directly comparable (same starts, same errors),
 # except that these select the re-acquisition rules (mission.recovery); the thesis pool keeps
 # the thesis's rules (add --set mission.recovery.progress_cycles=15 to compare like with like).
-# Measured convergence under the collision rule and the rules of an earlier commit (not
-#   yet re-measured under SINR with the current rules): 100 / 100 runs at 20 % loss (95 % Wilson
-#   0.963-1.000), median 553 s, no run pinned (runs 0-99):
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --losses 0.2 --scenarios protocols/pool_tdma.yaml
+# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 100 / 100
+#   (95 % Wilson 0.963-1.000), median 287 s, no run pinned:
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_tdma.yaml --losses 0.2
 name: pool-tdma
 description: the thesis pool (Figs. 12-14) with the tdma protocol
 seed: 2003

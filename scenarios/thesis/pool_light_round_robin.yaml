@@ -6,6 +6,10 @@
 # fit, and broadcast their best 4 readings when their round-robin turn comes (every 7N s,
 # III.E); the others switch on received readings and follow (Fig. 14) until every vehicle
 # is within 5 m of the light.
+# The file keeps the thesis's rules. With the improved rules selected (mission.recovery's
+#   IMPROVED_RULES, as the benchmark does), SINR reception and 20 % loss, runs 0-99 (main
+#   482d908): 100 / 100 converged (95 % Wilson 0.963-1.000), median 287 s, no run pinned:
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios thesis/pool_light_round_robin.yaml --losses 0.2
 name: thesis-pool-light-round-robin
 description: Savage (2003) III.E, Figs. 12-14 -- exhaustive search, detection, round robin, convergence
 seed: 2003
