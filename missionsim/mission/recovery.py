@@ -5,7 +5,8 @@ When the readings a vehicle fits stop changing (Optdata keeps the best readings 
 heard, so once the team has left the place where they were taken nothing new enters),
 the step is the same every cycle, and it can lead away from the source and into a wall
 (``missionsim.analysis.failures``; docs/mission.md). The measures here use only what the
-vehicle knows: its believed positions, its own readings, and its fit's status.
+vehicle knows: its believed positions, its own readings, what it received, and its fit's
+status.
 
 - **Refusing a degenerate fit** (``refuse_ill_posed``): an update whose fit is not well
   posed (too few readings, or a condition estimate above ``search.max_condition``) takes
@@ -56,9 +57,25 @@ vehicle knows: its believed positions, its own readings, and its fit's status.
   detector's ``clipped`` needs more than half: sliding along the floor is progress, and
   is stopped only when it goes on for B steps far from the best reading.
 
+- **A fit without a minimum** (``indefinite_fit: best_reading``): when the fitted Hessian
+  needed the repair (``search.hessian_repair``), the model has no minimum near the data
+  and its repaired step extrapolates: once a team has found the source its Optdata holds
+  readings within the sensor noise of each other, the fit's curvature is noise (negative
+  in the ocean search's run 8) and the step leads away, where no new reading is good
+  enough to enter. A vehicle more than ``search.max_step_m`` from the best reading it
+  holds steps towards that reading's believed position instead; within one step it takes
+  the repaired step (a local probe whose readings can improve the fit).
+- **The fit on the span of the readings** (``subspace_fit``, ``excitation_m``;
+  ``missionsim.search.subspace``): a fit that is not well posed is made on the span its
+  readings determine and the step goes parallel to it, plus an excitation of +e, -2e,
+  +e along the least observable direction; the readings of the window after an
+  excitation step enter Optdata as re-measurements (``Optdata.remeasure``), since the
+  best-k rule would refuse them.
+
 All off by default (``progress_cycles: null``, ``refuse_ill_posed: false``,
-``trust_radius: false``, ``boundary_steps: null``, ``subspace_fit: false``): the thesis's
-rules, with events identical to the code before these measures existed.
+``trust_radius: false``, ``boundary_steps: null``, ``subspace_fit: false``,
+``indefinite_fit: repair``): the thesis's rules, with events identical to the code before
+these measures existed.
 """
 
 from __future__ import annotations
