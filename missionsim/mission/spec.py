@@ -13,7 +13,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from missionsim.comms.spec import CommsSpec
-from missionsim.memory import MemorySpec
+from missionsim.memory import MemoryPolicy, MemorySpec
 from missionsim.mission.recovery import RecoveryPolicy, RecoverySpec
 from missionsim.planning import PLANNERS
 from missionsim.quantities import MAX_EXTENT_M, MAX_TIME_S, Current3_mps
@@ -105,7 +105,9 @@ class MissionSpec(Spec):
     """The SimPy mission of Ch. III (``model: mission``)."""
 
     cycle: CycleSpec = Field(default_factory=CycleSpec)
-    memory: MemorySpec = Field(default_factory=MemorySpec)
+    memory: MemoryPolicy = Field(
+        default_factory=MemorySpec, description="the memory policy by kind (registry "
+        "missionsim.memory.MEMORY_POLICIES): 'best_k' (default) or 'thesis'")
     recovery: RecoveryPolicy = Field(
         default_factory=RecoverySpec, description="the recovery policy by kind (registry "
         "missionsim.mission.recovery.RECOVERY_POLICIES): 'reacquire' (default; its options "
@@ -128,7 +130,8 @@ class MissionSpec(Spec):
         "auto", description="how tf of a cooperative manoeuvre is chosen: 'integration_time' "
         "= the thesis's rule (VII.E, eqs. 8.1-8.3: 1/2/3 s by where the target lies in the "
         "start's body frame, missionsim.planning.timing); 'speed' = length / "
-        "manoeuvre_speed_mps; 'auto' = the rule for the dpip planner, speed otherwise")
+        "manoeuvre_speed_mps; 'auto' = for the dpip planner the rule but at least length / "
+        "manoeuvre_speed_mps (the rule's 1-3 s are for 1 m steps), speed otherwise")
     integration_times_s: tuple[float, float, float] = Field(
         (1.0, 2.0, 3.0), description="tf (s) of the rule's ahead / behind (eq. 8.2) / deep "
         "behind (eq. 8.3) regions")
