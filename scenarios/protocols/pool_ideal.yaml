@@ -1,8 +1,8 @@
 # The thesis pool of scenarios/thesis/pool_light_round_robin.yaml (Figs. 12-14) with the
 # round robin replaced by the ideal channel (instant, lossless, all-to-all): the bound.
 # Everything else is identical, so a run j of each is directly comparable (same starts, same errors),
-# except that these select the re-acquisition rules (mission.recovery); the thesis pool keeps
-# the thesis's rules (add --set mission.recovery.progress_cycles=15 to compare like with like).
+# except that these select the improved rules (mission.recovery); the thesis pool keeps the
+# thesis's rules (add missionsim.mission.recovery.IMPROVED_RULES to compare like with like).
 # Measured convergence under the collision rule and the rules of an earlier commit (not
 #   yet re-measured under SINR with the current rules): 100 / 100 runs (95 % Wilson 0.963-1.000), median 406 s
 #   (runs 0-99; the ideal channel is lossless, so the loss axis does not apply):
