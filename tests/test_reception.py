@@ -267,24 +267,45 @@ def test_image_model_delays_match_bellhop_when_pelagic_is_installed(tmp_path):
     assert gaps.max() < 1e-4
 
 
-def test_a_plugged_in_propagation_model_is_used_by_the_channel():
-    from missionsim.comms.acoustics_spec import PROPAGATION, AcousticsSpec
+def test_a_plugged_in_propagation_model_is_used_by_the_channel_with_its_own_options():
+    from pydantic import Field, ValidationError
+
+    from missionsim.comms.acoustics_spec import PROPAGATION
     from missionsim.comms.propagation import StraightPath
+    from missionsim.spec import Spec
+
+    class LouderOptions(Spec):
+        gain_db: float = Field(6.0, ge=0, le=40)
 
     class Louder(StraightPath):
-        """The straight path, 6 dB stronger: a stand-in for a plug-in ray model."""
+        """The straight path, gain_db stronger: a stand-in for a plug-in ray model."""
+
+        def __init__(self, options, *, acoustics, sound_speed_mps):
+            super().__init__(acoustics, sound_speed_mps)
+            self.gain_db = options.gain_db
 
         def arrivals(self, src, rcv):
             delay, gain = super().arrivals(src, rcv)
-            return delay, gain + 6.0
+            return delay, gain + self.gain_db
 
     if "louder_test" not in PROPAGATION:
-        PROPAGATION.add("louder_test", AcousticsSpec, Louder)
+        PROPAGATION.add("louder_test", LouderOptions, Louder)
     base = spec_for("sinr", rate=0)
     loud = spec_for("sinr", rate=0, propagation="louder_test")
+    louder = spec_for("sinr", rate=0, propagation="louder_test",
+                      propagation_options={"gain_db": 9.0})
     starts = [(0, 0, -10), (3000, 0, -10)]
     _, a = run(base, starts, [(0.0, 0)])
     _, b = run(loud, starts, [(0.0, 0)])
+    _, c = run(louder, starts, [(0.0, 0)])
     assert b.sinr_db.iloc[0] == pytest.approx(a.sinr_db.iloc[0] + 6.0)
+    assert c.sinr_db.iloc[0] == pytest.approx(a.sinr_db.iloc[0] + 9.0)
+    # the plug-in's options are checked by its own model; the built-ins take none
+    with pytest.raises(ValidationError, match="gain_db"):
+        ChannelSpec(acoustics={"propagation": "louder_test",
+                               "propagation_options": {"gain_db": -1}})
+    with pytest.raises(ValidationError, match="gain"):
+        ChannelSpec(acoustics={"propagation": "straight",
+                               "propagation_options": {"gain_db": 3}})
     with pytest.raises(ValueError, match="unknown propagation model 'ray'"):
         ChannelSpec(acoustics={"propagation": "ray"})

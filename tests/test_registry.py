@@ -256,6 +256,10 @@ class SlowModemOptions(Spec):
     bitrate_bps: float = Field(40.0, gt=0, le=100)
 
 
+class MuffledOptions(Spec):
+    loss_db: float = Field(10.0, ge=0, le=200)
+
+
 def register():
     from missionsim.comms.modem.modes import ModemMode
     from missionsim.comms.modem.registry import MODEMS
@@ -276,6 +280,19 @@ def register():
     SEARCH_MODELS.add("iso_plugin", GainOptions,
                       lambda options, *, search: Quadratic("isotropic"))
     RECEPTION.add("deaf", DeafOptions, lambda options, *, channel: Deaf(options.margin_db))
+    from missionsim.comms.acoustics_spec import PROPAGATION
+    from missionsim.comms.propagation import StraightPath
+
+    class Muffled(StraightPath):  # the straight path, loss_db weaker
+        def __init__(self, options, *, acoustics, sound_speed_mps):
+            super().__init__(acoustics, sound_speed_mps)
+            self.loss_db = options.loss_db
+
+        def arrivals(self, src, rcv):
+            delay, gain = super().arrivals(src, rcv)
+            return delay, gain - self.loss_db
+
+    PROPAGATION.add("muffled", MuffledOptions, Muffled)
     MODEMS.add("slow_modem", SlowModemOptions, lambda options: {
         0: ModemMode(0, "fsk", options.bitrate_bps, 16, 1, 2000.0, "ncfsk"),
         1: ModemMode(1, "fsk", 2 * options.bitrate_bps, 16, 1, 2000.0, "ncfsk")})
@@ -301,6 +318,9 @@ bad = {
     "model: mission\\nmission:\\n  comms:\\n    channel:\\n      modem: slow_modem\\n"
     "      modem_options: {bitrate_bps: 1000}\\n":
         "s.yaml:6: mission.comms.channel.modem_options.bitrate_bps: ",
+    "model: mission\\nmission:\\n  comms:\\n    channel:\\n      acoustics:\\n"
+    "        propagation: muffled\\n        propagation_options: {loss_db: -3}\\n":
+        "s.yaml:7: mission.comms.channel.acoustics.propagation_options.loss_db: ",
 }
 for text, where in bad.items():
     try:
@@ -330,14 +350,27 @@ kinds = ev["event"].astype(str)
 assert (kinds == "broadcast_start").sum() > 0 and (kinds == "reception").sum() == 0
 assert (ev.loc[kinds == "loss", "reason"].astype(str) == "sinr").all()
 assert ((kinds == "loss").sum() > 0)
+# the plug-in propagation model's options reach it: 100 dB muffled, packets are lost to
+# the SINR and fewer are decoded
+sinr = {"stop.max_time_s": 150, "mission.comms.channel.reception": "sinr"}
+heard = ms.run(ms.variant(pool, sinr), 0).events
+deaf = ms.run(ms.variant(pool, {**sinr, "mission.comms.channel.acoustics": {
+    "propagation": "muffled", "propagation_options": {"loss_db": 100}}}), 0).events
+kinds_heard, kinds_deaf = heard["event"].astype(str), deaf["event"].astype(str)
+assert (kinds_heard == "loss").sum() == 0
+assert 0 < (kinds_deaf == "reception").sum() < (kinds_heard == "reception").sum()
+assert (deaf.loc[kinds_deaf == "loss", "reason"].astype(str) == "sinr").all()
+assert (kinds_deaf == "loss").sum() > 0
 text = json.dumps(schema())
-for name in ("GainOptions", "DeafOptions", "SlowModemOptions", "margin_db"):
+for name in ("GainOptions", "DeafOptions", "SlowModemOptions", "MuffledOptions",
+             "margin_db"):
     assert name in text, name
 print("parts ok")
 '''
 
 
-def test_plugin_search_models_reception_rules_and_modems_validate_and_run(tmp_path):
+def test_plugin_search_models_reception_rules_modems_and_propagation_validate_and_run(
+        tmp_path):
     import os
 
     _plugin_package(tmp_path, "parts_plugin", PARTS_PLUGIN, "parts")
@@ -353,6 +386,7 @@ def test_plugin_search_models_reception_rules_and_modems_validate_and_run(tmp_pa
     ("missionsim.search.models:SEARCH_MODELS", ["full", "isotropic", "range"]),
     ("missionsim.comms.reception_spec:RECEPTION", ["collision", "sinr", "threshold"]),
     ("missionsim.comms.modem.registry:MODEMS", ["micro_modem"]),
+    ("missionsim.comms.acoustics_spec:PROPAGATION", ["bellhop", "image", "straight"]),
 ])
 def test_the_new_registries_list_their_builtins_and_check_names(registry, names):
     import importlib

@@ -11,10 +11,33 @@ from typing import Literal
 from pydantic import Field, field_validator
 
 from missionsim.comms.physics.reflection import SEDIMENTS
-from missionsim.registry import Registry, declare
+from missionsim.registry import Registry, declare, named_part
 from missionsim.spec import Spec
 
 Sediment = Literal[tuple(SEDIMENTS)]  # type: ignore[valid-type]
+
+
+class NoPropagationOptions(Spec):
+    """A propagation model without options of its own (the built-ins: their parameters
+    are the ``acoustics`` section's)."""
+
+
+def _builtin_propagation() -> None:
+    declare(PROPAGATION, [
+        ("straight", NoPropagationOptions, "missionsim.comms.propagation:straight_path"),
+        ("image", NoPropagationOptions, "missionsim.comms.propagation:image_model"),
+        ("bellhop", NoPropagationOptions, "missionsim.comms.bellhop:bellhop_model"),
+    ])
+
+
+#: Propagation models: name -> (typed options model, factory
+#: ``factory(options, acoustics=<AcousticsSpec>, sound_speed_mps=c)`` returning a
+#: ``comms.propagation.Propagation``). A scenario names the model in
+#: ``acoustics.propagation`` and gives its options in ``acoustics.propagation_options``,
+#: validated by the entry's model. A plug-in (a ray model, say) adds itself with
+#: ``PROPAGATION.add(name, OptionsModel, factory)`` from a ``missionsim.plugins`` entry
+#: point (``missionsim.registry``).
+PROPAGATION = Registry("propagation model", key=None, builtins=_builtin_propagation)
 
 
 class AcousticsSpec(Spec):
@@ -33,6 +56,24 @@ class AcousticsSpec(Spec):
         "path, spreading + absorption), 'image' (isovelocity image model: direct, surface "
         "and bottom paths), 'bellhop' (BELLHOP ray arrivals through the optional pelagic, "
         "sound_speed_profile), or a plug-in's")
+    propagation_options: PROPAGATION.options_field("propagation") = Field(
+        default_factory=dict, description="options of the propagation model, checked by "
+        "its options model (the built-ins have none: they use this section's fields)")
+
+    @field_validator("propagation")
+    @classmethod
+    def _installed_propagation(cls, name: str) -> str:
+        if name == "bellhop":
+            from missionsim.comms import bellhop
+
+            if not bellhop.available():
+                raise ValueError(f"'bellhop' needs pelagic, which is not installed: "
+                                 f"{bellhop.EXTRA}")
+        return name
+
+    _propagation, _propagation_options = named_part(lambda: PROPAGATION, "propagation",
+                                                    "propagation_options")
+
     spreading: Literal["spherical", "practical", "cylindrical"] = Field(
         "spherical", description="spreading law of the straight path (k = 2, 1.5, 1)")
     absorption: Literal["thorp", "francois_garrison"] = Field(
@@ -65,19 +106,6 @@ class AcousticsSpec(Spec):
     equaliser_window_s: float = Field(
         0.010, ge=0, le=10, description="arrivals up to this long after the first are "
         "combined as signal; later ones interfere with the packet itself (s); an estimate")
-    @field_validator("propagation")
-    @classmethod
-    def _known_propagation(cls, name: str) -> str:
-        if name not in PROPAGATION:
-            raise ValueError(f"unknown propagation model {name!r}; known: "
-                             f"{', '.join(PROPAGATION.names())}")
-        if name == "bellhop":
-            from missionsim.comms import bellhop
-
-            if not bellhop.available():
-                raise ValueError(f"'bellhop' needs pelagic, which is not installed: "
-                                 f"{bellhop.EXTRA}")
-        return name
 
     sound_speed_profile: list[tuple[float, float]] | None = Field(
         None, description="the ray model's sound speed: (depth m, speed m/s) rows with "
@@ -112,20 +140,6 @@ class AcousticsSpec(Spec):
         30.0, ge=0, le=100, description="arrivals weaker than noise minus this (dB) are "
         "ignored altogether (each changes a SINR by < 0.005 dB at 30 dB)")
 
-
-def _builtin_propagation() -> None:
-    declare(PROPAGATION, [
-        ("straight", AcousticsSpec, "missionsim.comms.propagation:StraightPath"),
-        ("image", AcousticsSpec, "missionsim.comms.propagation:ImageModel"),
-        ("bellhop", AcousticsSpec, "missionsim.comms.bellhop:BellhopModel"),
-    ])
-
-
-#: Propagation models: name -> (options: this ``AcousticsSpec``, factory
-#: ``factory(acoustics, sound_speed_mps=c)`` returning a ``comms.propagation.Propagation``).
-#: A plug-in (a ray model, say) adds itself with ``PROPAGATION.add(name, AcousticsSpec,
-#: factory)`` from a ``missionsim.plugins`` entry point (``missionsim.registry``).
-PROPAGATION = Registry("propagation model", key=None, builtins=_builtin_propagation)
 
 
 class ModemEnergySpec(Spec):

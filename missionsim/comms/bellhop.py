@@ -165,3 +165,9 @@ class BellhopModel:
         delay += ((true_r - node_r) / self.c)[:, None]
         gain += (-20.0 * np.log10(true_r / node_r))[:, None]
         return np.where(np.isfinite(gain), delay, 0.0), gain
+
+
+def bellhop_model(options, *, acoustics, sound_speed_mps: float) -> BellhopModel:
+    """The registry's factory of ``bellhop`` (its parameters are the ``acoustics``
+    section's ``ray_*`` fields and ``sound_speed_profile``)."""
+    return BellhopModel(acoustics, sound_speed_mps)

@@ -115,9 +115,22 @@ class ImageModel:
         return length / self.c, gain
 
 
+def straight_path(options, *, acoustics, sound_speed_mps: float) -> StraightPath:
+    """The registry's factory of ``straight`` (no options of its own)."""
+    return StraightPath(acoustics, sound_speed_mps)
+
+
+def image_model(options, *, acoustics, sound_speed_mps: float) -> ImageModel:
+    """The registry's factory of ``image`` (no options of its own)."""
+    return ImageModel(acoustics, sound_speed_mps)
+
+
 def make_propagation(spec, sound_speed_mps: float) -> Propagation:
-    """The propagation model named by ``spec.propagation``, built through the registry
-    (``missionsim.comms.acoustics_spec.PROPAGATION``: the built-ins and any plug-in)."""
+    """The propagation model named by ``spec.propagation`` (an ``AcousticsSpec``), built
+    through the registry (``missionsim.comms.acoustics_spec.PROPAGATION``: the built-ins
+    and any plug-in) from its validated ``propagation_options`` and the section."""
     from missionsim.comms.acoustics_spec import PROPAGATION
 
-    return PROPAGATION.build(spec, spec.propagation, sound_speed_mps=sound_speed_mps)
+    options = PROPAGATION.options(spec.propagation, spec.propagation_options)
+    return PROPAGATION.build(options, spec.propagation, acoustics=spec,
+                             sound_speed_mps=sound_speed_mps)
