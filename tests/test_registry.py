@@ -393,7 +393,9 @@ def test_the_new_registries_list_their_builtins_and_check_names(registry, names)
 
     module, _, attr = registry.partition(":")
     reg = getattr(importlib.import_module(module), attr)
-    assert reg.names() == names
+    # the built-ins (other tests in this process may have added plug-ins beside them)
+    assert [n for n in reg.names() if n in names] == names
+    assert all(n in names or n.endswith("_test") for n in reg.names())
     with pytest.raises(ValueError, match=f"unknown {reg.what} 'nope'; known: {names[0]}"):
         reg.check_name("nope")
 
