@@ -78,7 +78,7 @@ def register(subparsers) -> None:
 
 def cmd_latency(args) -> int:
     from missionsim.api import scenario_file
-    from missionsim.studies.latency import run_study
+    from missionsim.studies.latency import run_study, simulated_runs
 
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler needs --executor dask")
@@ -95,8 +95,12 @@ def cmd_latency(args) -> int:
                              scenario=args.scenario and scenario_file(args.scenario),
                              quiet=not show_progress(args), formats=kinds,
                              reference=args.reference)
-    print(f"latency study ({grid}): {len(table)} runs in {time.perf_counter() - start:.0f} s;"
-          f" wrote {', '.join(str(p) for p in paths.values())}")
+    n_runs = simulated_runs(table, grid)
+    rows = "" if n_runs == len(table) else (f" ({len(table)} result rows: the ideal "
+                                            "channel's at every bit rate and loss)")
+    print(f"latency study ({grid}): {n_runs} runs{rows} in "
+          f"{time.perf_counter() - start:.0f} s; wrote "
+          f"{', '.join(str(p) for p in paths.values())}")
     return 0
 
 

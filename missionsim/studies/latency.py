@@ -119,6 +119,14 @@ def _replicate_ideal(frame, grid: str):
     return pd.concat([*copies, rest], ignore_index=True)
 
 
+def simulated_runs(table, grid: str) -> int:
+    """How many runs were simulated for a study's result ``table``: its rows, each ideal
+    run counted once (the table repeats it at every bit rate and loss of the grid)."""
+    copies = len(GRIDS[grid].bitrates_bps) * len(GRIDS[grid].losses)
+    ideal = int((table["protocol"] == "ideal").sum())
+    return len(table) - ideal + ideal // copies
+
+
 def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *,
               executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
               scenario: str | Path | None = None, quiet: bool = True,
