@@ -17,12 +17,13 @@
 # The vehicles keep 20 m above the seabed (depth controller) and near misses closer than
 # 10 m are logged.
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
-# at 9,100 s simulated (691 team updates).
+# at 6,440 s simulated (425 team updates).
 # Measured convergence (SINR reception, 20 % loss, runs 0-99, main 7c92014): 100 / 100
 #   (95 % Wilson 0.963-1.000), median 6,520 s, no run pinned:
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml --losses 0.2
 #   The ideal channel (--protocols ideal, main add7c1e): 95 / 100 (0.888-0.978), median 6,400 s,
-#   5 stale fits; TDMA at 20 % loss (--protocols tdma): 73 / 73 (runs 0-72, 0.950-1.000).
+#   5 stale fits. At 20 % loss (main 3267318), --protocols tdma: 100 / 100 (0.963-1.000),
+#   median 6,475 s; aloha: 100 / 100, 6,655 s; event_triggered: 100 / 100, 6,415 s.
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps
 seed: 447
