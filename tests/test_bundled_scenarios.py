@@ -4,6 +4,7 @@ The missions are smoke-run with ``stop.max_time_s`` capped so the file stays fas
 thesis pool (Figs. 12-14) is run to its end because its story *is* the convergence.
 """
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -97,3 +98,19 @@ def test_thesis_pool_tells_the_story_of_figs_12_to_14():
     late = [v for v in switches.index if v not in own.index or own[v] > switches[v]]
     assert late, "some vehicle should switch on received readings alone (Fig. 14)"
     assert events[events.event == "reception"].vehicle.nunique() == 10
+
+
+DOCUMENTED_RUN = re.compile(r"#\s*Run 0 \(`missionsim run (?P<file>\S+) --run 0[^`]*`\): "
+                            r"converged\s*\n#\s*at (?P<t>[\d,]+) s simulated \((?P<n>\d+) "
+                            r"team updates\)")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", [p for p in ALL if DOCUMENTED_RUN.search(p.read_text())],
+                         ids=_id)
+def test_a_documented_run_in_a_header_is_what_the_file_gives(path):
+    match = DOCUMENTED_RUN.search(path.read_text())
+    row, _ = run_one(sc.load(path), 0)
+    assert row["converged"]
+    assert row["t_converged_s"] == float(match["t"].replace(",", ""))
+    assert row["updates"] == int(match["n"])
