@@ -6,6 +6,7 @@
 # Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 100 / 100
 #   (95 % Wilson 0.963-1.000), median 273 s, no run pinned:
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone.yaml --losses 0.2
+#   The ideal channel (--protocols ideal, main df3999a): 100 / 100 (0.963-1.000), median 196 s.
 name: pool-drop-zone
 description: thesis pool, 12 AUVs dropped at random in a corner zone, round robin
 seed: 2024
