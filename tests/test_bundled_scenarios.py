@@ -78,6 +78,13 @@ def test_bundled_mission_smoke_runs(path):
         assert row["t_first_detection_s"] < cap
     else:                                         # the pool: near lanes detect at once
         assert row["t_first_detection_s"] < cap
+        # once the first vehicle to detect has had its turn (a whole round of a turn-based
+        # protocol, else the next cycle), its readings are on the air and heard
+        turn_based = scenario.mission.comms.protocol.kind in ("round_robin", "tdma")
+        wait_s = (scenario.team.size if turn_based else 1) * cycle_s + cycle_s
+        if row["t_first_detection_s"] + wait_s > cap:   # run on until that turn has come
+            row, events = run_one(sc.load(path, {
+                "stop.max_time_s": row["t_first_detection_s"] + wait_s}), 0, events=True)
         assert row["broadcasts"] > 0 and (events.event == "reception").any()
 
 
