@@ -11,11 +11,13 @@ loaded (reported at ``search.model``'s line).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 from missionsim.search import cooperative as coop
 from missionsim.search.trilateration import RunningTrilateration, trilaterate
 
 
-class FitModel:
+class FitModel(ABC):
     """A search model: the fit of one update's readings (see the module docstring)."""
 
     name = ""
@@ -31,17 +33,17 @@ class FitModel:
                     "cooperative step fits a quadratic (full or isotropic)")
         return None
 
+    @abstractmethod
     def incremental(self, fitter) -> bool:
         """Whether one fit per update can be kept up to date reading by reading."""
-        raise NotImplementedError
 
+    @abstractmethod
     def fit(self, fitter, pts, val, fil, idx):
         """The fits (a batched ``Fit``) of runs ``idx`` to pts (R, M, d), val, fil (R, M)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def running(self, fitter, pts, val, fil, idx):
         """A running fit of the runs ``idx`` (``fit()``, ``replace(slot, ...)``)."""
-        raise NotImplementedError
 
 
 class Quadratic(FitModel):

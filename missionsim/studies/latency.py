@@ -108,21 +108,26 @@ def _sweeps(grid: str) -> dict[str, list[str]]:
     return out
 
 
+def _ideal_settings(grid: str) -> list[tuple[float, float]]:
+    """The (bit rate, loss) settings at which the ideal channel's runs are reported: the
+    ideal channel ignores both, so each of its runs is repeated once per setting."""
+    return [(float(r), float(p)) for r in GRIDS[grid].bitrates_bps for p in GRIDS[grid].losses]
+
+
 def _replicate_ideal(frame, grid: str):
     """The ideal rows once per (bit rate, loss) setting of the grid (same runs)."""
     import pandas as pd
 
-    rates, losses = GRIDS[grid].bitrates_bps, GRIDS[grid].losses
     ideal = frame[frame["protocol"] == "ideal"]
     rest = frame[frame["protocol"] != "ideal"]
-    copies = [ideal.assign(bitrate_bps=float(r), loss=float(p)) for r in rates for p in losses]
+    copies = [ideal.assign(bitrate_bps=r, loss=p) for r, p in _ideal_settings(grid)]
     return pd.concat([*copies, rest], ignore_index=True)
 
 
 def simulated_runs(table, grid: str) -> int:
     """How many runs were simulated for a study's result ``table``: its rows, each ideal
     run counted once (the table repeats it at every bit rate and loss of the grid)."""
-    copies = len(GRIDS[grid].bitrates_bps) * len(GRIDS[grid].losses)
+    copies = len(_ideal_settings(grid))
     ideal = int((table["protocol"] == "ideal").sum())
     return len(table) - ideal + ideal // copies
 
