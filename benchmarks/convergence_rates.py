@@ -2,16 +2,18 @@
 
     python benchmarks/convergence_rates.py --out DIR [--runs 100] [--jobs 2]
         [--scenarios a.yaml,b.yaml] [--protocols own,ideal] [--losses 0,0.2]
-        [--reception sinr] [--baseline] [--budget-s S] [--report-only] [--reclassify]
+        [--reception sinr] [--baseline | --rules own,thesis] [--budget-s S]
+        [--report-only] [--reclassify]
 
 A *row* is one scenario file under one protocol (``own``: the file's; or a kind such as
 ``tdma``, which replaces the file's protocol section by that kind's defaults), at one
 constant loss per reception (the ideal channel is lossless, so it has one row), under the
 scenario's own rules: the re-acquisition rules each bundled file selects; the thesis pool
 (``scenarios/thesis/``), whose file keeps the thesis's rules, with
-``mission.recovery.progress_cycles: 15`` selected. ``--baseline`` adds each row once more
-under the thesis's rules (``mission.recovery`` and ``mission.memory.ttl_s`` at their
-defaults, which are the thesis's) for the paired medians. Reception is the ``sinr`` rule
+``missionsim.mission.recovery.IMPROVED_RULES`` selected. ``--baseline`` adds each row once
+more under the thesis's rules (``mission.recovery`` and ``mission.memory.ttl_s`` at their
+defaults, which are the thesis's) for the paired medians; ``--rules thesis`` measures only
+those. Reception is the ``sinr`` rule
 by default (``mission.comms.channel.reception``), at the scenario's own modem source level
 and geometry; ``--reception collision`` gives the range cut-off rule.
 
@@ -90,9 +92,13 @@ def scenario_path(name: str) -> Path:
     return Path(name) if Path(name).is_absolute() else ROOT / "scenarios" / name
 
 
-def rows(scenarios, protocols, losses, baseline: bool) -> list[Row]:
-    """Scenarios x protocols x losses (x rules), in that order; one lossless row for the
-    ideal channel (a file whose own protocol is ideal counts as ideal)."""
+def rows(scenarios, protocols, losses, baseline: bool = False,
+         rules: tuple[str, ...] | None = None) -> list[Row]:
+    """Scenarios x protocols x losses x rules, in that order; one lossless row for the
+    ideal channel (a file whose own protocol is ideal counts as ideal). ``rules`` is
+    ``("own",)`` by default, ``("own", "thesis")`` with ``baseline``."""
+    if rules is None:
+        rules = ("own", "thesis") if baseline else ("own",)
     out = []
     for name in scenarios:
         own = sc.load(scenario_path(name)).mission.comms.protocol.kind
@@ -104,8 +110,8 @@ def rows(scenarios, protocols, losses, baseline: bool) -> list[Row]:
             seen.add(kind)
             label = "own" if kind == own else kind
             for loss in ([None] if kind == "ideal" else losses):
-                for rules in ("own", "thesis") if baseline else ("own",):
-                    out.append(Row(name, label, loss, rules))
+                for rule in rules:
+                    out.append(Row(name, label, loss, rule))
     return out
 
 
@@ -132,11 +138,11 @@ def scenario_of(row: Row, reception: str):
 
 
 def command(row: Row, runs: int, reception: str) -> str:
-    """The one command that reproduces ``row`` (with its baseline when it is one)."""
+    """The one command that reproduces ``row`` (a thesis's-rules row alone)."""
     loss = "" if row.loss is None else f" --losses {row.loss:g}"
     proto = "" if row.protocol == "own" else f" --protocols {row.protocol}"
     rec = "" if reception == "sinr" else f" --reception {reception}"
-    base = " --baseline" if row.rules == "thesis" else ""
+    base = " --rules thesis" if row.rules == "thesis" else ""
     return (f"python benchmarks/convergence_rates.py --out DIR --runs {runs} --scenarios "
             f"{row.scenario}{proto}{loss}{rec}{base}")
 
@@ -262,7 +268,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--losses", default="0,0.2", help="constant loss per reception")
     ap.add_argument("--reception", default="sinr", choices=("sinr", "threshold", "collision"))
     ap.add_argument("--baseline", action="store_true",
-                    help="also run every row under the thesis's rules (paired medians)")
+                    help="also run every row under the thesis's rules (paired medians); "
+                         "the same as --rules own,thesis")
+    ap.add_argument("--rules", help="'own' (the scenario's, the default) and/or 'thesis', "
+                                    "comma-separated")
     ap.add_argument("--budget-s", type=float, help="start no run after this wall time (s)")
     ap.add_argument("--report-only", action="store_true", help="only tabulate DIR")
     ap.add_argument("--reclassify", action="store_true",
@@ -273,9 +282,15 @@ def main(argv: list[str] | None = None) -> int:
     losses = [float(x) for x in args.losses.split(",")]
     if any(not 0 <= p <= 1 for p in losses):
         ap.error("--losses: probabilities in [0, 1]")
+    rules = (("own", "thesis") if args.baseline else ("own",)) if args.rules is None \
+        else tuple(args.rules.split(","))
+    if args.baseline and args.rules is not None:
+        ap.error("--baseline is --rules own,thesis: give one of them")
+    if not rules or set(rules) - {"own", "thesis"}:
+        ap.error("--rules: 'own' and/or 'thesis', comma-separated")
     todo = []
     for row in rows(args.scenarios.split(","), args.protocols.split(","), losses,
-                    args.baseline):
+                    rules=rules):
         scenario = scenario_of(row, args.reception)
         if not args.report_only:
             rate_store.open_row(args.out / row.label, {

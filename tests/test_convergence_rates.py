@@ -48,6 +48,17 @@ def test_rows_ideal_is_one_lossless_row_and_baseline_doubles():
         ("tdma", 0.2)]
 
 
+def test_rules_thesis_alone_gives_only_the_twins_and_its_command_reproduces_them():
+    rows = bench.rows(["ocean/pinger_search.yaml"], ["own", "ideal"], [0.2],
+                      rules=("thesis",))
+    assert [(r.protocol, r.loss, r.rules) for r in rows] == [
+        ("own", 0.2, "thesis"), ("ideal", None, "thesis")]
+    cmd = bench.command(rows[0], 100, "sinr")
+    assert cmd.endswith("--scenarios ocean/pinger_search.yaml --losses 0.2 --rules thesis")
+    assert bench.rows(["ocean/pinger_search.yaml"], ["own"], [0.2], baseline=True) == \
+        bench.rows(["ocean/pinger_search.yaml"], ["own"], [0.2], rules=("own", "thesis"))
+
+
 def test_overrides_select_the_rules_reception_protocol_and_loss():
     row = bench.Row("thesis/pool_light_round_robin.yaml", "tdma", 0.2, "own")
     sc = bench.scenario_of(row, "sinr")
