@@ -2,6 +2,11 @@
 
     python analysis/latency_tables.py dose DIR --prefix D       # missionsim study dose
     python analysis/latency_tables.py latency DIR --prefix S    # missionsim study latency
+    python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
+
+``paired``: every protocol against the ideal channel, run by run
+(``missionsim.analysis.paired``), from the study's ``results.csv``; the ideal runs are the
+study's own, or the d = 0 runs of a dose study (``--reference``) when it has none.
 
 Every row gets an id (``D1``, ``D2``, ...) that the claims in the docs cite. Convergence is
 ``converged / runs`` with its 95 % Wilson interval; times are medians over every run, a run
@@ -42,6 +47,11 @@ def dose_rows(folder: Path, prefix: str) -> list[str]:
     return lines
 
 
+def _cells(row, keys) -> str:
+    """The grid keys of a table row as Markdown cells (numbers in %g)."""
+    return " | ".join(v if isinstance(v := getattr(row, c), str) else f"{v:g}" for c in keys)
+
+
 def latency_rows(folder: Path, prefix: str) -> list[str]:
     t = pd.read_csv(folder / "summary.csv")
     keys = [k for k in ("protocol", "team_size", "bitrate_bps", "loss") if k in t]
@@ -52,8 +62,7 @@ def latency_rows(folder: Path, prefix: str) -> list[str]:
              "|---" * (len(keys) + 9) + "|"]
     for i, r in enumerate(t.itertuples(), 1):
         k = round(r.converged_frac * r.runs)
-        vals = " | ".join(f"{getattr(r, c):g}" if not isinstance(getattr(r, c), str)
-                          else getattr(r, c) for c in keys)
+        vals = _cells(r, keys)
         lines.append(
             f"| {prefix}{i} | {vals} | {k} / {r.runs} ({r.converged_lo:.2f}-"
             f"{r.converged_hi:.2f}) | {r.t_censored_median_s:.1f} | {r.t_censored_lo_s:.1f}-"
@@ -64,13 +73,38 @@ def latency_rows(folder: Path, prefix: str) -> list[str]:
     return lines
 
 
+def paired_rows(folder: Path, prefix: str, reference: Path | None = None) -> list[str]:
+    from missionsim.analysis.paired import paired_table
+    from missionsim.studies.latency import dose_reference_runs
+
+    frame = pd.read_csv(folder / "results.csv")
+    t = paired_table(frame, reference_runs=dose_reference_runs(reference))
+    keys = [k for k in ("protocol", "team_size", "bitrate_bps", "loss") if k in t]
+    lines = [f"| row | {' | '.join(keys)} | pairs | median paired difference (s) [95 % CI] | "
+             "ratio of medians [95 % CI] | faster / slower / tied | sign test p | "
+             "pairs with a censored run | verdict |", "|---" * (len(keys) + 8) + "|"]
+    for i, r in enumerate(t.itertuples(), 1):
+        vals = _cells(r, keys)
+        lines.append(
+            f"| {prefix}{i} | {vals} | {r.pairs} | {r.median_diff_s:+.1f} "
+            f"[{r.diff_lo_s:+.1f}, {r.diff_hi_s:+.1f}] | {r.ratio:.3f} [{r.ratio_lo:.3f}-"
+            f"{r.ratio_hi:.3f}] | {r.faster} / {r.slower} / {r.ties} | {r.sign_p:.2g} | "
+            f"{r.censored_pairs} | {r.verdict} |")
+    return lines
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("kind", choices=("dose", "latency"))
+    p.add_argument("kind", choices=("dose", "latency", "paired"))
     p.add_argument("folder", type=Path)
     p.add_argument("--prefix", default="R")
+    p.add_argument("--reference", type=Path, default=None,
+                   help="paired: a dose study's folder whose d = 0 runs are the reference")
     args = p.parse_args(argv)
-    rows = (dose_rows if args.kind == "dose" else latency_rows)(args.folder, args.prefix)
+    if args.kind == "paired":
+        rows = paired_rows(args.folder, args.prefix, args.reference)
+    else:
+        rows = (dose_rows if args.kind == "dose" else latency_rows)(args.folder, args.prefix)
     print("\n".join(rows))
     return 0
 

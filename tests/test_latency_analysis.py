@@ -149,6 +149,11 @@ def test_age_panels_and_energy_figure_are_written(tmp_path):
     for name in ("age_panels", "energy_time"):
         data = paths[name].read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    # the paired comparison: round robin about 200 s slower in every pair but the 5 lost
+    paired = pd.read_csv(paths["paired"])
+    rr = paired.iloc[0]
+    assert rr.protocol == "round_robin" and rr.pairs == 20 and rr.censored_pairs == 5
+    assert rr.verdict == "slower" and rr.slower == 20 and 150 < rr.median_diff_s < 250
 
 
 def test_the_docs_tables_script_numbers_every_row(tmp_path):

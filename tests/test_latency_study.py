@@ -11,3 +11,49 @@ def test_simulated_runs_counts_each_ideal_run_once():
     others = pd.DataFrame({"protocol": ["aloha"] * 5 + ["tdma"] * 2})
     assert simulated_runs(pd.concat([ideal, others], ignore_index=True), "scale") == 3 + 7
     assert simulated_runs(others, "scale") == 7
+
+
+def test_the_ocean_axes_grid_sweeps_loss_for_the_round_robin_only():
+    from missionsim.studies.latency import GRIDS, _ideal_settings, _sweeps
+
+    subs = _sweeps("ocean_axes")
+    assert set(subs) == {"ideal", "protocols", "loss"}
+    axes = {k: dict(s.split("=", 1) for s in v) for k, v in subs.items()}
+    assert axes["protocols"]["mission.comms.channel.loss.probability"] == "0"
+    assert axes["protocols"]["mission.comms.channel.bitrate_bps"] == "80,1350,5400"
+    # the ocean's TDMA slot is its 10 s cycle, not the pool's 7 s
+    assert "{kind: tdma, slot_s: 10.0, guard_s: 0.5}" in axes["protocols"][
+        "mission.comms.protocol"]
+    assert axes["loss"]["mission.comms.protocol"] == "{kind: round_robin}"
+    assert axes["loss"]["mission.comms.channel.loss.probability"] == "0.1,0.2"
+    assert axes["loss"]["mission.comms.channel.bitrate_bps"] == "80"
+    assert "mission.comms.channel.bitrate_bps" not in axes["ideal"]
+    assert axes["ideal"]["mission.comms.channel.reception"] == "sinr"
+    # the ideal rows are repeated only where another protocol ran: 3 modes + 2 losses
+    assert _ideal_settings("ocean_axes") == [(80.0, 0.0), (1350.0, 0.0), (5400.0, 0.0),
+                                             (80.0, 0.1), (80.0, 0.2)]
+    g = GRIDS["ocean_axes"]
+    assert g.runs >= 20 and g.section("aloha") == "{kind: aloha}"
+
+
+def test_the_cli_offers_every_grid():
+    from missionsim.cli.study import GRID_NAMES
+    from missionsim.studies.latency import GRIDS
+
+    assert set(GRID_NAMES) == set(GRIDS)
+
+
+def test_the_dose_reference_runs_are_the_instant_rule_off_runs(tmp_path):
+    import pandas as pd
+    import pytest
+
+    from missionsim.studies.latency import dose_reference_runs
+
+    pd.DataFrame({"delay_s": [0.0, 0.0, 70.0, 0.0], "ttl_s": [None, 140.0, None, None],
+                  "run": [0, 0, 0, 1], "converged": True, "t_converged_s": 1.0,
+                  "t_end_s": 1.0}).to_csv(tmp_path / "runs.csv", index=False)
+    ref = dose_reference_runs(tmp_path)
+    assert list(ref.run) == [0, 1] and set(ref.protocol) == {"ideal"}
+    assert dose_reference_runs(None) is None
+    with pytest.raises(FileNotFoundError, match="runs.csv"):
+        dose_reference_runs(tmp_path / "missing")

@@ -227,15 +227,26 @@ def _setting(sel: pd.DataFrame) -> tuple[float, float]:
     return b, p
 
 
-def write_report_tables(frame: pd.DataFrame, out_dir: str | Path, reference=None
-                        ) -> dict[str, Path]:
-    """Write ``summary.csv``, ``ratios.csv``, one ``latency_<bps>bps_loss<p>.png`` per
-    (bit rate, loss) setting, ``age_panels.png`` (with the dose-response fit row
-    ``reference``, if given) and ``energy_time.png`` into ``out_dir``; returns the paths
-    by name."""
+def write_report_tables(frame: pd.DataFrame, out_dir: str | Path, reference=None,
+                        reference_runs: pd.DataFrame | None = None) -> dict[str, Path]:
+    """Write ``summary.csv``, ``ratios.csv``, ``paired.csv``, one
+    ``latency_<bps>bps_loss<p>.png`` per (bit rate, loss) setting, ``age_panels.png``
+    (with the dose-response fit row ``reference``, if given) and ``energy_time.png`` into
+    ``out_dir``; returns the paths by name.
+
+    ``paired.csv`` (:func:`missionsim.analysis.paired.paired_table`) compares every
+    protocol run by run with the ideal channel's runs of the same index: ``frame``'s own,
+    or ``reference_runs`` (the dose study's d = 0 runs) when ``frame`` has none."""
+    from missionsim.analysis.paired import paired_table
+
     out_dir = Path(out_dir)
     table = summary_table(frame)
     paths = {"summary": io.write_csv(out_dir / "summary.csv", table)}
+    if {"run", "t_end_s"} <= set(frame) and (
+            "ideal" in set(frame["protocol"]) or reference_runs is not None):
+        own = "ideal" in set(frame["protocol"])
+        paths["paired"] = io.write_csv(out_dir / "paired.csv", paired_table(
+            frame, reference_runs=None if own else reference_runs))
     if "t_end_s" in frame and "info_age_mean_s" in frame:
         paths["age_panels"] = plot_age_panels(frame, out_dir / "age_panels.png", reference)
     if {"t_end_s", "modem_energy_j", "propulsion_energy_j"} <= set(frame):

@@ -12,6 +12,9 @@ from missionsim.cli.sweep import EXECUTORS
 
 #: the bundled base scenario of the latency study (``missionsim.studies.latency.BASE``)
 LATENCY_SCENARIO = "protocols/latency_base.yaml"
+#: the latency study's grids (``missionsim.studies.latency.GRIDS``; a test keeps them equal)
+GRID_NAMES = ("quick", "default", "full", "team", "scale", "team_large", "ocean",
+              "ocean_axes")
 
 
 def register(subparsers) -> None:
@@ -25,10 +28,12 @@ def register(subparsers) -> None:
     size.add_argument("--quick", action="store_true", help="a 6-run smoke grid")
     size.add_argument("--full", action="store_true",
                       help="the big grid (259 grid points x 20 runs): a big machine or Dask")
-    size.add_argument("--grid", choices=("quick", "default", "full", "team", "scale", "ocean"),
+    size.add_argument("--grid", choices=GRID_NAMES,
                       default=None, help="a named grid: team = team size at the same "
                       "coverage per vehicle; scale = the 5,100-run grid for a Dask "
-                      "LocalCluster; ocean = the pinger search under SINR + image model")
+                      "LocalCluster; team_large = 8-24 AUVs at the same coverage; ocean = "
+                      "the pinger search under SINR + image model; ocean_axes = the ocean "
+                      "with the ideal reference, all protocols, 3 modem modes, a loss axis")
     p.add_argument("--out", required=True, type=argtypes.output_dir, metavar="DIR",
                    help="output (and resume) folder")
     p.add_argument("--runs", type=argtypes.count, default=None, metavar="N",

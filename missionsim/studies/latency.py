@@ -60,12 +60,29 @@ class Grid:
     runs: int
     fixed: tuple[str, ...] = ()
     scenario: Path = BASE
+    #: protocol sections that replace :data:`PROTOCOLS`' for this grid (name, section)
+    sections: tuple[tuple[str, str], ...] = ()
+    #: when set, only these protocols are swept over the losses beyond the first, at the
+    #: first bit rate; every other protocol runs at the first loss only
+    loss_protocols: tuple[str, ...] | None = None
 
+    def section(self, protocol: str) -> str:
+        """The protocol section this grid sweeps for ``protocol``."""
+        return dict(self.sections).get(protocol, PROTOCOLS[protocol])
+
+
+#: the ocean's TDMA: one 10 s slot per vehicle, the round robin's turn there (5 s fix + 5 s
+#: sampling; a slot holds 3.7 s on air at 80 bps + 3.3 s at 5 km + the 0.5 s guard)
+OCEAN_SECTIONS = (("tdma", "{kind: tdma, slot_s: 10.0, guard_s: 0.5}"),)
 
 #: grid name -> :class:`Grid`. ``team`` removes the lane-coverage confound of the team-size
 #: axis (:data:`SAME_COVERAGE`); ``scale`` is the >= 5,000-run grid sized for a Dask
 #: LocalCluster on 2 cores (small teams, a 1,800 s limit, 100 paired runs a point);
-#: ``ocean`` is the pinger search under SINR reception over the image model.
+#: ``team_large`` continues it beyond 8 vehicles at the same coverage per vehicle;
+#: ``ocean`` is the pinger search under SINR reception over the image model (round robin
+#: and ALOHA); ``ocean_axes`` adds the ideal channel as its reference, TDMA and the
+#: event-triggered protocol, three Micro-Modem modes (rates 0, 3, 5: 80, 1,350 and
+#: 5,400 bps) and, for the round robin, a loss axis.
 GRIDS = {
     "quick": Grid(("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
     "default": Grid(tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
@@ -74,21 +91,31 @@ GRIDS = {
     "team": Grid(tuple(PROTOCOLS), (4, 6, 10, 16), (80,), (0.0,), 20, SAME_COVERAGE),
     "scale": Grid(tuple(PROTOCOLS), (4, 6, 8), (80, 5400), (0.0, 0.2), 100,
                   (*SAME_COVERAGE, "stop.max_time_s=1800")),
+    "team_large": Grid(tuple(PROTOCOLS), (8, 10, 12, 16, 20, 24), (80,), (0.0,), 20,
+                       (*SAME_COVERAGE, "stop.max_time_s=1800")),
     "ocean": Grid(("round_robin", "aloha"), (6,), (80,), (0.0,), 20,
                   (*OCEAN_PHYSICS, *CONSTANT_LOSS), bundled.path("ocean/pinger_search.yaml")),
+    "ocean_axes": Grid(tuple(PROTOCOLS), (6,), (80, 1350, 5400), (0.0, 0.1, 0.2), 20,
+                       (*OCEAN_PHYSICS, *CONSTANT_LOSS),
+                       bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS,
+                       ("round_robin",)),
 }
 
 
-def grid_sets(name: str, protocols=None) -> tuple[list[str], int]:
-    """The sweep's ``--set`` texts of grid ``name`` (optionally only ``protocols``): its
-    fixed settings first, then the four axes; and its default runs per point."""
+def grid_sets(name: str, protocols=None, bitrates_bps=None, losses=None
+              ) -> tuple[list[str], int]:
+    """The sweep's ``--set`` texts of grid ``name`` (optionally only ``protocols``,
+    ``bitrates_bps``, ``losses``): its fixed settings first, then the four axes; and its
+    default runs per point."""
     g = GRIDS[name]
     sets = [
         *g.fixed,
-        "mission.comms.protocol=" + ",".join(PROTOCOLS[p] for p in protocols or g.protocols),
+        "mission.comms.protocol=" + ",".join(g.section(p) for p in protocols or g.protocols),
         "team.size=" + ",".join(str(n) for n in g.team_sizes),
-        "mission.comms.channel.bitrate_bps=" + ",".join(f"{r:g}" for r in g.bitrates_bps),
-        "mission.comms.channel.loss.probability=" + ",".join(f"{p:g}" for p in g.losses),
+        "mission.comms.channel.bitrate_bps=" + ",".join(
+            f"{r:g}" for r in bitrates_bps or g.bitrates_bps),
+        "mission.comms.channel.loss.probability=" + ",".join(
+            f"{p:g}" for p in losses or g.losses),
     ]
     return sets, g.runs
 
@@ -96,22 +123,34 @@ def grid_sets(name: str, protocols=None) -> tuple[list[str], int]:
 def _sweeps(grid: str) -> dict[str, list[str]]:
     """Sub-sweeps of a grid: the ideal channel is instant and lossless, so its runs do not
     depend on the bit rate or the loss: it is swept over the team size alone (``ideal/``)
-    and its rows stand for every (bit rate, loss) setting; the others over everything."""
-    protocols = GRIDS[grid].protocols
-    others = [p for p in protocols if p != "ideal"]
+    and its rows stand for every (bit rate, loss) setting; the others over everything
+    (``protocols/``), or, with ``loss_protocols``, at the first loss, and those protocols
+    over the other losses at the first bit rate (``loss/``)."""
+    g = GRIDS[grid]
+    others = [p for p in g.protocols if p != "ideal"]
     out = {}
-    if "ideal" in protocols:
+    if "ideal" in g.protocols:
         sets = grid_sets(grid, ["ideal"])[0]
         out["ideal"] = sets[:-2]
-    if others:
+    if others and g.loss_protocols is None:
         out["protocols"] = grid_sets(grid, others)[0]
+    elif others:
+        out["protocols"] = grid_sets(grid, others, losses=g.losses[:1])[0]
+        if len(g.losses) > 1:
+            out["loss"] = grid_sets(grid, g.loss_protocols, g.bitrates_bps[:1],
+                                    g.losses[1:])[0]
     return out
 
 
 def _ideal_settings(grid: str) -> list[tuple[float, float]]:
-    """The (bit rate, loss) settings at which the ideal channel's runs are reported: the
-    ideal channel ignores both, so each of its runs is repeated once per setting."""
-    return [(float(r), float(p)) for r in GRIDS[grid].bitrates_bps for p in GRIDS[grid].losses]
+    """The (bit rate, loss) settings at which the ideal channel's runs are reported (every
+    setting another protocol runs at): the ideal channel ignores both, so each of its runs
+    is repeated once per setting."""
+    g = GRIDS[grid]
+    if g.loss_protocols is None:
+        return [(float(r), float(p)) for r in g.bitrates_bps for p in g.losses]
+    return [*((float(r), float(g.losses[0])) for r in g.bitrates_bps),
+            *((float(g.bitrates_bps[0]), float(p)) for p in g.losses[1:])]
 
 
 def _replicate_ideal(frame, grid: str):
@@ -161,6 +200,7 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     sweeps = _sweeps(grid)
     built = {sub: sw.build(scenario, sets, n_runs) for sub, sets in sweeps.items()}  # checked
     reference_row = reference_fit(reference)  # a bad --reference before anything runs
+    reference_runs = dose_reference_runs(reference)
     # ``out`` is complete or absent; an interrupted study resumes from its work folder
     with io.resumable_dir(out, replaceable=io.holds(*sweeps, "results.csv",
                                                     "results.parquet")) as work:
@@ -171,22 +211,40 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
             frames.append(tidy(frame).drop(columns="point"))
         table = _replicate_ideal(pd.concat(frames, ignore_index=True), grid)
         io.write_tables(work / "results", table, formats)
-        paths = write_report_tables(table, work, reference_row)
+        paths = write_report_tables(table, work, reference_row, reference_runs)
     return table, io.moved(paths, work, out)
+
+
+def _dose_table(folder: str | Path, name: str):
+    """(path, table) of the CSV ``name`` in a ``missionsim study dose`` output folder."""
+    import pandas as pd
+
+    path = Path(folder) / name
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no {name} (run missionsim study dose --out "
+                                f"{folder} first)")
+    return path, pd.read_csv(path)
+
+
+def dose_reference_runs(folder: str | Path | None):
+    """The instant ideal channel's runs of a ``missionsim study dose`` folder (d = 0,
+    staleness rule off, as in the latency grids), with ``protocol`` = ideal, to pair a
+    grid's runs with by run index; None without a folder."""
+    if folder is None:
+        return None
+    path, runs = _dose_table(folder, "runs.csv")
+    ref = runs[(runs["delay_s"] == 0) & runs["ttl_s"].isna()]
+    if ref.empty:
+        raise ValueError(f"{path}: no runs at d = 0 with the staleness rule off")
+    return ref.assign(protocol="ideal")
 
 
 def reference_fit(folder: str | Path | None, ttl_s: float | None = None):
     """The dose-response fit row of the rule ``ttl_s`` (None: staleness rule off) from a
     ``missionsim study dose`` output folder's ``fit.csv``; None without a folder."""
-    import pandas as pd
-
     if folder is None:
         return None
-    path = Path(folder) / "fit.csv"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no fit.csv (run missionsim study dose --out "
-                                f"{folder} first)")
-    fits = pd.read_csv(path)
+    path, fits = _dose_table(folder, "fit.csv")
     rows = fits[fits.ttl_s.isna()] if ttl_s is None else fits[fits.ttl_s == ttl_s]
     if rows.empty:
         raise ValueError(f"{path}: no fit for ttl_s={ttl_s}")

@@ -1,0 +1,111 @@
+"""Paired-seed comparison of each protocol with the reference channel.
+
+Run j of every grid point is run index j (the same starts, sensor and navigation draws), so a
+protocol's run j and the reference's run j differ only in the channel. The comparison is
+therefore made on the paired differences ``delta_j = T_j(protocol) - T_j(reference)`` of the
+convergence times, each run that did not converge counted at its end time
+(``missionsim.analysis.censored``: its time is at least that, so a pair with a censored
+member gives a bound, not a value; such pairs are counted).
+
+Per protocol and setting:
+
+- the median paired difference, with a percentile-bootstrap 95 % interval (Efron &
+  Tibshirani 1993, ch. 13) from resampling the *pairs*;
+- the ratio of the two medians, ``median T(protocol) / median T(reference)`` (the study's
+  ratio table), with its bootstrap interval from resampling the pairs jointly;
+- the counts of pairs in which the protocol was faster, slower or equal, and the exact
+  two-sided sign test of "faster and slower equally likely" on the untied pairs
+  (Conover 1999, *Practical Nonparametric Statistics*, sec. 3.4): ``p = min(1, 2 P(X <= k))``
+  with X ~ Binomial(n, 1/2) and k the smaller count;
+- a verdict: ``faster`` when the difference's whole interval lies below zero, ``slower``
+  when above, ``indistinguishable`` when it contains zero.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from missionsim.analysis.censored import BOOTSTRAP, censored_times
+
+#: the grid axes a reference run is matched on, when the reference table has them
+AXES = ("team_size", "bitrate_bps", "loss")
+
+
+def sign_test_p(faster: int, slower: int) -> float:
+    """Exact two-sided sign-test p-value of ``faster`` against ``slower`` untied pairs."""
+    n = faster + slower
+    if n == 0:
+        return 1.0
+    k = min(faster, slower)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * tail)
+
+
+def paired_stats(t_protocol, t_reference, rng: np.random.Generator, n: int = BOOTSTRAP,
+                 level: float = 0.95) -> dict:
+    """The paired statistics of two aligned arrays of (censored) convergence times."""
+    a = np.asarray(t_protocol, dtype=float)
+    b = np.asarray(t_reference, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"unpaired arrays: {a.shape} and {b.shape}")
+    d = a - b
+    out = {"pairs": len(d), "median_diff_s": math.nan, "diff_lo_s": math.nan,
+           "diff_hi_s": math.nan, "mean_diff_s": math.nan, "ratio": math.nan,
+           "ratio_lo": math.nan, "ratio_hi": math.nan,
+           "faster": int((d < 0).sum()), "slower": int((d > 0).sum()),
+           "ties": int((d == 0).sum())}
+    out["sign_p"] = sign_test_p(out["faster"], out["slower"])
+    if len(d) == 0:
+        out["verdict"] = "no pairs"
+        return out
+    idx = rng.integers(0, len(d), (n, len(d)))
+    q = ((1 - level) / 2, (1 + level) / 2)
+    med_d = np.median(d[idx], axis=1)
+    ratios = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
+    out.update(median_diff_s=float(np.median(d)), mean_diff_s=float(d.mean()),
+               ratio=float(np.median(a) / np.median(b)))
+    out["diff_lo_s"], out["diff_hi_s"] = (float(v) for v in np.quantile(med_d, q))
+    out["ratio_lo"], out["ratio_hi"] = (float(v) for v in np.quantile(ratios, q))
+    out["verdict"] = ("faster" if out["diff_hi_s"] < 0 else
+                      "slower" if out["diff_lo_s"] > 0 else "indistinguishable")
+    return out
+
+
+def paired_table(frame: pd.DataFrame, reference: str = "ideal",
+                 reference_runs: pd.DataFrame | None = None, seed: int = 0) -> pd.DataFrame:
+    """One row per (protocol, setting): the paired comparison with the reference.
+
+    ``frame``: a tidy study table (``missionsim.analysis.latency.tidy``: ``protocol``,
+    ``run``, ``converged``, ``t_converged_s``, ``t_end_s`` and the axes present).
+    The reference runs are ``frame``'s rows of protocol ``reference``, or
+    ``reference_runs`` (a table of the same columns, e.g. the dose study's d = 0 runs),
+    matched to a protocol's runs by run index and by those of :data:`AXES` that the
+    reference table has (the instant ideal channel ignores bit rate and loss, so a
+    reference without those columns stands for every setting). Runs without a partner
+    are left out of the pairs; ``unpaired`` counts them. ``censored_pairs`` counts the
+    pairs in which either run did not converge.
+    """
+    ref = frame[frame["protocol"] == reference] if reference_runs is None else reference_runs
+    if ref.empty:
+        raise ValueError(f"no {reference!r} runs to pair with")
+    ref = ref.assign(_t=censored_times(ref), _ok=ref["converged"].astype(bool))
+    match = [k for k in AXES if k in ref and k in frame]
+    ref = ref[[*match, "run", "_t", "_ok"]].drop_duplicates([*match, "run"])
+    others = frame[frame["protocol"] != reference]
+    others = others.assign(_t=censored_times(others), _ok=others["converged"].astype(bool))
+    keys = ["protocol", *[k for k in AXES if k in frame]]
+    rng = np.random.default_rng(seed)
+    rows = []
+    for key, g in others.groupby(keys, sort=True):
+        joined = g.merge(ref, on=[*match, "run"], suffixes=("", "_ref"))
+        stats = paired_stats(joined["_t"], joined["_t_ref"], rng)
+        censored = int((~(joined["_ok"] & joined["_ok_ref"])).sum())
+        rows.append({**dict(zip(keys, key, strict=True)), **stats,
+                     "censored_pairs": censored, "unpaired": len(g) - len(joined),
+                     "median_s": float(np.median(joined["_t"])) if len(joined) else math.nan,
+                     "reference_median_s": float(np.median(joined["_t_ref"]))
+                     if len(joined) else math.nan})
+    return pd.DataFrame(rows)
