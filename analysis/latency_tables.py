@@ -74,11 +74,12 @@ def latency_rows(folder: Path, prefix: str) -> list[str]:
 
 
 def paired_rows(folder: Path, prefix: str, reference: Path | None = None) -> list[str]:
+    from missionsim.analysis.latency import in_study_order
     from missionsim.analysis.paired import paired_table
     from missionsim.studies.latency import dose_reference_runs
 
     frame = pd.read_csv(folder / "results.csv")
-    t = paired_table(frame, reference_runs=dose_reference_runs(reference))
+    t = in_study_order(paired_table(frame, reference_runs=dose_reference_runs(reference)))
     keys = [k for k in ("protocol", "team_size", "bitrate_bps", "loss") if k in t]
     lines = [f"| row | {' | '.join(keys)} | pairs | median paired difference (s) [95 % CI] | "
              "ratio of medians [95 % CI] | faster / slower / tied | sign test p | "

@@ -110,7 +110,7 @@ def summary_table(frame: pd.DataFrame, by=None, seed: int = 0) -> pd.DataFrame:
         parts[f"{m}_q25"] = col.quantile(0.25)
         parts[f"{m}_q75"] = col.quantile(0.75)
     table = pd.DataFrame(parts).reset_index()
-    return _order(_with_intervals(table, frame, keys, seed))
+    return in_study_order(_with_intervals(table, frame, keys, seed))
 
 
 def _with_intervals(table: pd.DataFrame, frame: pd.DataFrame, keys, seed: int) -> pd.DataFrame:
@@ -150,7 +150,8 @@ def ratio_table(table: pd.DataFrame, metric: str = "t_converged_s",
     return ratios[cols].reset_index()
 
 
-def _order(table: pd.DataFrame) -> pd.DataFrame:
+def in_study_order(table: pd.DataFrame) -> pd.DataFrame:
+    """``table``'s rows by protocol (:data:`PROTOCOL_ORDER`), then team size, bit rate, loss."""
     if "protocol" not in table:
         return table
     rank = {p: i for i, p in enumerate(PROTOCOL_ORDER)}
@@ -245,8 +246,8 @@ def write_report_tables(frame: pd.DataFrame, out_dir: str | Path, reference=None
     if {"run", "t_end_s"} <= set(frame) and (
             "ideal" in set(frame["protocol"]) or reference_runs is not None):
         own = "ideal" in set(frame["protocol"])
-        paths["paired"] = io.write_csv(out_dir / "paired.csv", paired_table(
-            frame, reference_runs=None if own else reference_runs))
+        paths["paired"] = io.write_csv(out_dir / "paired.csv", in_study_order(paired_table(
+            frame, reference_runs=None if own else reference_runs)))
     if "t_end_s" in frame and "info_age_mean_s" in frame:
         paths["age_panels"] = plot_age_panels(frame, out_dir / "age_panels.png", reference)
     if {"t_end_s", "modem_energy_j", "propulsion_energy_j"} <= set(frame):
