@@ -24,7 +24,6 @@ first) as a numbered Markdown table.
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
 import numpy as np
@@ -79,21 +78,13 @@ def main(argv=None) -> int:
     p.add_argument("--groups", default="d0,d70")
     p.add_argument("--prefix", default="EP")
     args = p.parse_args(argv)
+    from missionsim.analysis.paired import paired_medians_markdown, run_folders
+
     a, b = args.groups.split(",")
-    rows = []
-    for sub in sorted(args.folder.iterdir()):
-        m = re.fullmatch(r"(.+)_(\d+)", sub.name)
-        if m and m.group(1) in (a, b) and (sub / "events.parquet").is_file():
-            rows.append({"group": m.group(1), "run": int(m.group(2)), **run_energy(sub)})
-    wide = pd.DataFrame(rows).pivot(index="run", columns="group")
-    pairs = wide.dropna(how="any").index
-    print(f"{len(pairs)} paired runs ({b} - {a}): {', '.join(str(r) for r in pairs)}\n")
-    print(f"| row | quantity | {a} (median) | {b} (median) | median paired difference |")
-    print("|---|---|---|---|---|")
-    for i, (m, label) in enumerate(LABELS.items(), 1):
-        x, y = wide[m][a].loc[pairs], wide[m][b].loc[pairs]
-        print(f"| {args.prefix}{i} | {label} | {x.median():.4g} | {y.median():.4g} | "
-              f"{(y - x).median():+.4g} |")
+    rows = pd.DataFrame([{"group": g, "run": r, **run_energy(sub)}
+                         for g, r, sub in run_folders(args.folder, (a, b))])
+    print("\n".join(paired_medians_markdown(rows, (a, b), LABELS, args.prefix,
+                                           minus=(b, a))))
     return 0
 
 

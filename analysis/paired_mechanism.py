@@ -31,7 +31,6 @@ protocol minus second) as a numbered Markdown table.
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
 import numpy as np
@@ -109,14 +108,11 @@ def run_metrics(folder: Path, period_s: float = 10.0) -> dict:
 
 
 def table(folder: Path, protocols: tuple[str, str]) -> pd.DataFrame:
-    """One row per (protocol, run) found in ``folder``."""
-    rows = []
-    for sub in sorted(folder.iterdir()):
-        m = re.fullmatch(r"(.+)_(\d+)", sub.name)
-        if m and m.group(1) in protocols and (sub / "events.parquet").is_file():
-            rows.append({"protocol": m.group(1), "run": int(m.group(2)),
-                         **run_metrics(sub)})
-    return pd.DataFrame(rows)
+    """One row per (protocol, run) found in ``folder`` (column ``group``: the protocol)."""
+    from missionsim.analysis.paired import run_folders
+
+    return pd.DataFrame([{"group": g, "run": r, **run_metrics(sub)}
+                         for g, r, sub in run_folders(folder, protocols)])
 
 
 LABELS = {"t_coop_s": "all cooperative (s)", "t_1000m_s": "team median within 1 km (s)",
@@ -138,19 +134,11 @@ def main(argv=None) -> int:
     p.add_argument("--protocols", default="round_robin,ideal")
     p.add_argument("--prefix", default="M")
     args = p.parse_args(argv)
-    a, b = args.protocols.split(",")
-    t = table(args.folder, (a, b))
-    wide = t.pivot(index="run", columns="protocol")
-    pairs = wide.dropna(how="any").index
-    print(f"{len(pairs)} paired runs ({a} - {b}): {', '.join(str(r) for r in pairs)}\n")
-    print(f"| row | metric | {a} (median) | {b} (median) | median paired difference |")
-    print("|---|---|---|---|---|")
-    for i, m in enumerate(LABELS, 1):
-        if m not in t:
-            continue
-        x, y = wide[m][a].loc[pairs], wide[m][b].loc[pairs]
-        print(f"| {args.prefix}{i} | {LABELS[m]} | {x.median():.4g} | {y.median():.4g} | "
-              f"{(x - y).median():+.4g} |")
+    from missionsim.analysis.paired import paired_medians_markdown
+
+    pair = tuple(args.protocols.split(","))
+    print("\n".join(paired_medians_markdown(table(args.folder, pair), pair, LABELS,
+                                           args.prefix)))
     return 0
 
 

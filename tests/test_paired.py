@@ -81,3 +81,49 @@ def test_a_reference_without_bitrate_or_loss_stands_for_every_setting():
     assert t.loc[t.loss == 0.2, "ties"].item() == 3
     with pytest.raises(ValueError, match="no 'ideal' runs"):
         pa.paired_table(frame)
+
+
+def test_paired_medians_markdown_numbers_rows_and_differences():
+    rows = pd.DataFrame({"group": ["a", "b", "a", "b", "a"], "run": [0, 0, 1, 1, 2],
+                         "t_s": [10.0, 4.0, 20.0, 30.0, 99.0]})
+    lines = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time", "x": "absent"},
+                                       "M")
+    assert lines[0] == "2 paired runs (a - b): 0, 1"         # run 2 has no partner
+    # medians over the pairs only: a 15, b 17; differences +6 and -10 -> median -2
+    assert lines[-1] == "| M1 | time | 15 | 17 | -2 |"
+    flipped = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time"}, "M",
+                                         minus=("b", "a"))
+    assert flipped[-1].endswith("| +2 |") and len(lines) == 5
+
+
+def _script(name):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        name, Path(__file__).parents[1] / "analysis" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_log_scripts_measure_a_real_run_consistently(tmp_path):
+    from missionsim import api
+
+    sc = api.load("protocols/latency_base.yaml", {"team": {"size": 4},
+                                                 "stop": {"max_time_s": 400.0}})
+    api.run(sc, 0, out=tmp_path / "ideal_0")
+    assert [(g, r) for g, r, _ in pa.run_folders(tmp_path, ("ideal",))] == [("ideal", 0)]
+    assert pa.run_folders(tmp_path, ("aloha",)) == []
+    e = _script("energy_phases").run_energy(tmp_path / "ideal_0")
+    summary = __import__("json").loads((tmp_path / "ideal_0" / "summary.json").read_text())
+    # the phases split every vehicle's time and the team's propulsion energy exactly
+    assert e["exhaustive_vs"] + e["coop_vs"] == pytest.approx(4 * summary["t_end_s"])
+    assert e["total_j"] == pytest.approx(summary["propulsion_energy_j"])
+    assert e["exhaustive_j"] + e["coop_j"] == pytest.approx(e["total_j"])
+    assert 0 < e["coop_j"] < e["total_j"] and e["coop_speed_mps"] > 0
+    m = _script("paired_mechanism").run_metrics(tmp_path / "ideal_0", period_s=7.0)
+    assert m["t_conv_s"] == summary["t_converged_s"]
+    assert m["t_coop_s"] <= m["t_conv_s"] and 0 < m["step_m"] <= 1.0 + 1e-9
+    assert -1.0 <= m["aim"] <= 1.0 and -1.0 <= m["parallel"] <= 1.0
+    assert np.isnan(m["short_far"]) and m["updates_far"] == 0   # the pool: all within 1 km

@@ -109,3 +109,42 @@ def paired_table(frame: pd.DataFrame, reference: str = "ideal",
                      "reference_median_s": float(np.median(joined["_t_ref"]))
                      if len(joined) else math.nan})
     return pd.DataFrame(rows)
+
+
+def run_folders(folder, groups) -> list[tuple[str, int, object]]:
+    """``(group, run, path)`` of the run folders in ``folder`` named ``GROUP_RUN`` (e.g.
+    ``round_robin_3``) whose group is one of ``groups`` and that hold an event log."""
+    import re
+    from pathlib import Path
+
+    out = []
+    for sub in sorted(Path(folder).iterdir()):
+        m = re.fullmatch(r"(.+)_(\d+)", sub.name)
+        if m and m.group(1) in groups and (sub / "events.parquet").is_file():
+            out.append((m.group(1), int(m.group(2)), sub))
+    return out
+
+
+def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
+                            labels: dict[str, str], prefix: str,
+                            minus: tuple[str, str] | None = None) -> list[str]:
+    """A numbered Markdown table of per-run metrics of two paired groups.
+
+    ``rows``: one row per (``group``, ``run``) with the metric columns of ``labels``.
+    Each table row gives the metric's median in both ``columns`` (groups) over the runs
+    present in both, and the median paired difference ``minus[0] - minus[1]`` (default:
+    ``columns[0] - columns[1]``). The first line names the pairs.
+    """
+    a, b = columns
+    x_name, y_name = minus or columns
+    wide = rows.pivot(index="run", columns="group")
+    pairs = wide.dropna(how="any").index
+    lines = [f"{len(pairs)} paired runs ({x_name} - {y_name}): "
+             f"{', '.join(str(r) for r in pairs)}", "",
+             f"| row | metric | {a} (median) | {b} (median) | median paired difference |",
+             "|---|---|---|---|---|"]
+    for i, (m, label) in enumerate((k, v) for k, v in labels.items() if k in rows):
+        col = wide[m].loc[pairs]
+        lines.append(f"| {prefix}{i + 1} | {label} | {col[a].median():.4g} | "
+                     f"{col[b].median():.4g} | {(col[x_name] - col[y_name]).median():+.4g} |")
+    return lines
