@@ -13,10 +13,14 @@ nodes, solved, in the same process and interleaved round by round:
 
 Printed: the wall time of each round, ms a plan (median over rounds) and throughput
 ratios, which plans converged, and how far plan_many's costs are from the single solves'
-and from FATROP's where both converged. The load (``os.getloadavg``) before and after.
+and from FATROP's where both converged. Then (unless ``--skip-reference``) each step's
+multi-start reference optimum (``missionsim.planning.optimality``: CasADi + IPOPT from 9
+first guesses on the same discretisation, built after the timed rounds): how many of
+plan_many's plans reach it (converged, cost within 1e-4 relative). The load
+(``os.getloadavg``) before and after.
 
 Run: ``python benchmarks/bench_plan_many.py [--k 40] [--rounds 3] [--seed 0]
-[--nodes 25] [--skip-ipopt]``
+[--nodes 25] [--skip-ipopt] [--skip-reference]``
 """
 
 from __future__ import annotations
@@ -26,10 +30,11 @@ import os
 import statistics
 import time
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
-from missionsim.planning import get_planner, guesses
+from missionsim.planning import get_planner, guesses, optimality
 from missionsim.planning.discretise import Discretisation
 from missionsim.planning.reference import CasadiReference
 from missionsim.planning.steps import random_steps
@@ -40,9 +45,13 @@ def _load() -> str:
         f" ({os.cpu_count()} cores)"
 
 
-def problems(k: int, seed: int, nodes: int) -> list:
-    steps = random_steps(np.random.default_rng(seed), k)
-    return [(s.start, s.target, s.tf) for s in steps], nodes
+def problems(k: int, seed: int, nodes: int) -> tuple[list, int]:
+    """K (start, target, tf) of the step distribution (at ``nodes`` nodes), and N."""
+    return [(s.start, s.target, s.tf) for s in steps_at(k, seed, nodes)], nodes
+
+
+def steps_at(k: int, seed: int, nodes: int) -> list:
+    return [replace(s, nodes=nodes) for s in random_steps(np.random.default_rng(seed), k)]
 
 
 def reference_solves(refs, probs, nodes, lo, hi) -> tuple[float, list]:
@@ -64,6 +73,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--nodes", type=int, default=25)
     ap.add_argument("--skip-ipopt", action="store_true")
+    ap.add_argument("--skip-reference", action="store_true",
+                    help="do not compare with the multi-start reference optimum")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore", RuntimeWarning)
     probs, nodes = problems(args.k, args.seed, args.nodes)
@@ -113,6 +124,18 @@ def main(argv=None) -> int:
         print(f"plan_many vs {name} (one start): {len(gap)} both converged; DPIP cheaper "
               f"by > 1e-4 in {(gap < -1e-4).sum()}, dearer by > 1e-4 in {(gap > 1e-4).sum()}, "
               f"within 1e-4 in {(abs(gap) <= 1e-4).sum()}")
+    if not args.skip_reference:
+        reached, gaps = 0, []
+        for step, m in zip(steps_at(args.k, args.seed, nodes), many, strict=True):
+            out = optimality.compare(m, optimality.reference_optimum(
+                step, u3_min=planner.u3_min, u3_max=planner.u3_max))
+            reached += bool(out.get("reached"))
+            if out["feasible"]:
+                gaps.append(out["relative_gap"])
+        gaps = gaps or [float("nan")]
+        print(f"plan_many vs the multi-start reference optimum: {reached}/{args.k} reached "
+              f"(converged, within {optimality.REL_TOL:g} relative); largest gap "
+              f"{max(gaps):.1e}, smallest {min(gaps):.1e}")
     print(_load())
     return 0
 

@@ -1,4 +1,4 @@
-"""plan_many: K DPIP problems at once, the same plans as K single solves."""
+"""plan_many: K DPIP problems at once, the single solves' optima, the same plan in any batch."""
 
 import warnings
 
@@ -44,9 +44,57 @@ def test_stacked_bands_solve_each_problem_with_the_same_bits(seed):
         ref = banded.factor(ab[k], J[k], M)
         v_ref, nu_ref = banded.solve(ref, g[k], psi[k])
         assert np.array_equal(v[k], v_ref) and np.array_equal(nu[k], nu_ref)
-    sub = fac.take(np.array([3, 0]))
-    v2, _ = band_stack.solve(sub, g[[3, 0]], psi[[3, 0]])
-    assert np.array_equal(v2, v[[3, 0]])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_indefinite_problems_get_the_single_routines_lu_and_inertia_verdict(seed):
+    """With ``indefinite``, a problem whose H is not positive definite is solved by a
+    banded LU of its own (the single routine's bits), and ``inertia_right`` agrees with
+    the single routine's KKT inertia check on every problem, convex or not on J's null
+    space."""
+    rng = np.random.default_rng(10 + seed)
+    K, M = 8, 7
+    layout = banded.Layout(M, 0.1)
+    E, J = _random_qp(rng, K, M)
+    ab = band_stack.bands(layout, E)
+    # problems 1-7: negative curvature along 1-4 coordinates; on 1-4 the constraint
+    # rows span those coordinates (convex on J's null space), on 5-7 they do not
+    for k in range(1, K):
+        cols = rng.choice(3 * M, size=1 + k % 4, replace=False)
+        ab[k, banded.BAND, cols] -= 50.0
+        if k < 5:
+            J[k, : cols.size] = 0.1 * J[k, : cols.size]
+            J[k, np.arange(cols.size), cols] += 10.0
+    g, psi = rng.normal(size=(K, 3 * M)), rng.normal(size=(K, 4))
+    fac = band_stack.factor(ab, J, indefinite=True)
+    right = band_stack.inertia_right(fac, ab)
+    v, nu = band_stack.solve(fac, g, psi)
+    verdicts = []
+    for k in range(K):
+        ref = banded.factor(ab[k], J[k], M, check_inertia=False)
+        v_ref, nu_ref = banded.solve(ref, g[k], psi[k])
+        assert np.array_equal(v[k], v_ref) and np.array_equal(nu[k], nu_ref)
+        try:
+            banded.factor(ab[k], J[k], M, check_inertia=True)
+            verdicts.append(True)
+        except banded.InertiaError:
+            verdicts.append(False)
+    assert right.tolist() == verdicts
+    assert fac.pd.tolist() == [True] + [False] * (K - 1)
+    assert verdicts == [True] * 5 + [False] * 3
+
+
+def test_the_control_shift_is_the_single_routines():
+    rng = np.random.default_rng(4)
+    K, M = 3, 6
+    layout = banded.Layout(M, 0.2)
+    E, _ = _random_qp(rng, K, M)
+    ab = band_stack.bands(layout, E)
+    delta = np.array([0.0, 1e-3, 2.5])
+    shifted = band_stack.add_control_shift(layout, ab, delta)
+    for k in range(K):
+        ref = layout.add_control_diagonal(ab[k], np.full((M, 3), delta[k]))
+        assert np.allclose(shifted[k], ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
 def test_fixed_variables_match_the_banded_fix():
@@ -79,8 +127,12 @@ def _problems(seed, n, aimed=0.0):
 
 @pytest.mark.parametrize("seed, n, aimed", [
     (0, 6, 0.7), pytest.param(1, 24, 0.0, marks=pytest.mark.slow)])
-def test_plan_many_equals_single_solves(seed, n, aimed):
-    """K random cooperative steps (mixed tf and N) at once = K single solves."""
+def test_plan_many_reaches_the_single_solves_optima(seed, n, aimed):
+    """K random cooperative steps (mixed tf and N) at once: every one converges where
+    its single solve does, to the same minimum (cost within 1e-7 relative; the batch
+    settles its non-convex QPs by the active-set method with batched LU and inertia
+    checks, where the single solve runs its interior point, so the SQP paths, and the
+    iteration counts, can differ by round-off and a step)."""
     probs = _problems(seed, n, aimed)
     by_nodes = {}
     for p in probs:
@@ -92,12 +144,11 @@ def test_plan_many_equals_single_solves(seed, n, aimed):
             many = pl.plan_many([p[:3] for p in group])
             for p, m in zip(group, many, strict=True):
                 one = pl.plan(*p[:3])
-                assert m.converged == one.converged and m.iterations == one.iterations
-                assert m.info["start"] == one.info["start"]
-                assert m.info["starts"] == one.info["starts"]
-                # the same LAPACK arithmetic per lane: the same bits
-                assert np.array_equal(m.controls, one.controls)
-                assert np.array_equal(m.states, one.states) and m.cost == one.cost
+                assert m.converged == one.converged
+                if one.converged:
+                    assert abs(m.cost - one.cost) <= 1e-7 * one.cost
+                    assert m.constraint_error <= 1e-8
+                    assert m.info["start"] == one.info["start"]
                 assert m.info["batch_size"] == len(group)
 
 

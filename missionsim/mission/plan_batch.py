@@ -9,8 +9,9 @@ request, which SimPy runs after the events already due at that instant), hands e
 planner its problems at once (``manoeuvre.plan_all``: DPIP's ``plan_many``, vectorised
 over the vehicles). No simulated time passes and nothing waits for a later instant, so
 the timing of the mission is the same as planning one step at a time
-(``mission.batch_plans: false``), and so are the plans: each problem of a batch is solved
-by the same arithmetic as alone (tested: the event logs are identical).
+(``mission.batch_plans: false``, which hands the planner one problem at a time through
+the same ``plan_all``), and so are the plans: each problem of a batch is solved by the
+same arithmetic as alone (tested: the event logs are identical).
 """
 
 from __future__ import annotations

@@ -11,8 +11,13 @@ factor has the same bits as when factorised alone (``banded.factor``).
 
 A problem whose H is not positive definite is found from dpbtrf's ``info`` (the first
 non-positive leading minor lies in that problem's block); its block is replaced by the
-identity and the stack factorised again, and the caller treats the problem by the
-single-problem routine (``banded.factor``: the LU with the inertia check).
+identity and the stack factorised again from the next problem. Those problems (H
+indefinite, as it is wherever the costates bend the path: the KKT matrix may still
+have the inertia of a convex QP) get a banded LU of their own stack (dgbtrf; the
+blocks do not couple, so each problem's pivots are its own), and
+:func:`inertia_right` decides from Haynsworth's inertia formula whether each QP is
+convex on its constraints' null space (as ``banded.factor`` does for one problem).
+``add_control_shift`` adds a Levenberg term to every problem's band at once.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import blas, lapack
 
-from missionsim.planning.banded import BAND
+from missionsim.planning.banded import BAND, negative_eigenvalues
 
 
 def bands(layout, E: np.ndarray) -> np.ndarray:
@@ -66,31 +71,39 @@ def fix(ab: np.ndarray, fixed: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Factor:
-    """The Cholesky factors of the K problems (``chol``, stacked), H^-1 J' (K, n, c) and
-    the Schur complements' inverses; ``pd``: H_k positive definite (else its block is the
-    identity's and the problem must be solved otherwise); ``singular``: S_k singular."""
+    """The factors of the K problems: ``chol`` the stacked Cholesky factors (a problem
+    whose H is not positive definite has the identity's block there), and for those
+    problems (``lu_lanes``, when factorised with ``indefinite``) a stacked banded LU
+    (``lu``, ``piv``); H^-1 J' (K, n, c) and the Schur complements S = J H^-1 J' and
+    their inverses. ``pd``: H_k positive definite; ``singular``: H_k (LU) or S_k
+    singular; ``ok``: solvable."""
 
     chol: np.ndarray
     J: np.ndarray
     YJ: np.ndarray
+    S: np.ndarray
     S_inv: np.ndarray
     pd: np.ndarray
     singular: np.ndarray
+    lu_lanes: np.ndarray
+    lu: np.ndarray | None = None
+    piv: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
-        return self.pd & ~self.singular
-
-    def take(self, keep) -> Factor:
-        """The factors of the problems ``keep`` (indices)."""
-        K = len(self.pd)
-        chol = self.chol.reshape(self.chol.shape[0], K, -1)[:, keep]
-        return Factor(np.ascontiguousarray(chol.reshape(chol.shape[0], -1)), self.J[keep],
-                      self.YJ[keep], self.S_inv[keep], self.pd[keep], self.singular[keep])
+        solvable = self.pd.copy()
+        solvable[self.lu_lanes] = True
+        return solvable & ~self.singular
 
 
-def factor(ab: np.ndarray, J: np.ndarray) -> Factor:
-    """Factorise K problems (bands ``ab`` (K, BAND+1, n), rows ``J`` (K, c, n))."""
+def factor(ab: np.ndarray, J: np.ndarray, indefinite: bool = False) -> Factor:
+    """Factorise K problems (bands ``ab`` (K, BAND+1, n), rows ``J`` (K, c, n)).
+
+    Banded Cholesky (dpbtrf) of the stack; with ``indefinite`` the problems whose H is
+    not positive definite get a banded LU (dgbtrf of their stack), which solves them
+    whatever H's inertia: the caller decides with :func:`inertia_right` whether the
+    solution is a minimiser. Without it they are flagged (``pd`` false, not ``ok``).
+    """
     K, _, n = ab.shape
     pd = np.ones(K, bool)
     parts, first = [], 0
@@ -110,10 +123,19 @@ def factor(ab: np.ndarray, J: np.ndarray) -> Factor:
         parts.append(eye)
         first = bad + 1
     chol = np.ascontiguousarray(np.concatenate(parts, axis=1))
-    YJ = _h_solve(chol, np.swapaxes(J, 1, 2))
-    S = J @ YJ
-    singular = ~np.isfinite(S).all(axis=(1, 2))
-    S = np.where(singular[:, None, None], np.eye(S.shape[-1]), S)
+    singular = np.zeros(K, bool)
+    lu_lanes = np.flatnonzero(~pd) if indefinite else np.zeros(0, int)
+    lu = piv = None
+    if lu_lanes.size:
+        lu, piv, singular_lu = _lu(ab[lu_lanes])
+        singular[lu_lanes] = singular_lu
+    fac = Factor(chol, J, np.empty(0), np.empty(0), np.empty(0), pd, singular, lu_lanes,
+                 lu, piv)
+    fac.YJ = _h_solve(fac, np.swapaxes(J, 1, 2))
+    S = J @ fac.YJ
+    fac.singular |= ~np.isfinite(S).all(axis=(1, 2))
+    S = np.where(fac.singular[:, None, None], np.eye(S.shape[-1]), S)
+    fac.S = S
     try:
         S_inv = np.linalg.inv(S)
     except np.linalg.LinAlgError:   # an exactly singular Schur complement: flag it
@@ -122,23 +144,87 @@ def factor(ab: np.ndarray, J: np.ndarray) -> Factor:
             try:
                 S_inv[k] = np.linalg.inv(S[k])
             except np.linalg.LinAlgError:
-                singular[k], S_inv[k] = True, np.eye(S.shape[-1])
-    return Factor(chol, J, YJ, S_inv, pd, singular)
+                fac.singular[k], S_inv[k] = True, np.eye(S.shape[-1])
+    fac.S_inv = S_inv
+    return fac
 
 
-def _h_solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """H_k^-1 rhs_k for rhs (K, n, R): one dpbtrs of the stack."""
+def _lu(ab: np.ndarray):
+    """Stacked banded LU (dgbtrf, kl = ku = BAND) of the problems ``ab``: (lu, piv,
+    singular (L,)). The blocks do not couple, so a pivot is only ever taken from a
+    problem's own rows (a zero from the next block is taken only when the whole column
+    is zero, and then the problem is singular)."""
+    L, _, n = ab.shape
+    g = np.zeros((L, 3 * BAND + 1, n))
+    g[:, BAND:2 * BAND + 1] = ab
+    for off in range(1, BAND + 1):      # H[i + off, i] = H[i, i + off]
+        g[:, 2 * BAND + off, : n - off] = ab[:, BAND - off, off:]
+    gs = np.ascontiguousarray(np.swapaxes(g, 0, 1).reshape(g.shape[1], -1))
+    lu, piv, info = lapack.dgbtrf(gs, BAND, BAND)
+    if info < 0:  # pragma: no cover - LAPACK argument error
+        raise np.linalg.LinAlgError(f"dgbtrf: LAPACK info {info}")
+    diag = lu[2 * BAND].reshape(L, n)
+    return lu, piv, ~(np.isfinite(diag).all(axis=1) & (diag != 0.0).all(axis=1))
+
+
+def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
+    """H_k^-1 rhs_k for rhs (K, n, R): one dpbtrs of the stack, and one dgbtrs of the
+    LU stack for the problems factorised by LU."""
     K, n, R = rhs.shape
-    x, info = lapack.dpbtrs(chol, rhs.reshape(K * n, R), lower=0)
+    x, info = lapack.dpbtrs(fac.chol, rhs.reshape(K * n, R), lower=0)
     if info != 0:  # pragma: no cover - LAPACK argument error
         raise np.linalg.LinAlgError(f"dpbtrs: LAPACK info {info}")
-    return x.reshape(K, n, R)
+    x = x.reshape(K, n, R)
+    if fac.lu_lanes.size:
+        y, info = lapack.dgbtrs(fac.lu, BAND, BAND, rhs[fac.lu_lanes].reshape(-1, R), fac.piv)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise np.linalg.LinAlgError(f"dgbtrs: LAPACK info {info}")
+        x[fac.lu_lanes] = y.reshape(-1, n, R)
+    return x
 
 
 def solve(fac: Factor, g: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """v (K, n), nu (K, c) of min 1/2 v'H_k v + g_k'v s.t. J_k v + psi_k = 0 for every
     problem (``banded.solve``: nu = S^-1 (psi - J H^-1 g), v = -H^-1 g - H^-1 J' nu)."""
-    yg = _h_solve(fac.chol, g[..., None])[..., 0]
+    yg = _h_solve(fac, g[..., None])[..., 0]
     nu = (fac.S_inv @ (psi - (fac.J @ yg[..., None])[..., 0])[..., None])[..., 0]
     v = -yg - (fac.YJ @ nu[..., None])[..., 0]
     return v, nu
+
+
+def inertia_right(fac: Factor, ab: np.ndarray) -> np.ndarray:
+    """Whether each QP's KKT matrix has the inertia of a strictly convex QP (K,) (H
+    positive definite on J's null space): by Haynsworth, inertia(KKT) = inertia(H) +
+    inertia(-S), and the KKT matrix has n positive and c negative eigenvalues iff
+    H's non-positive eigenvalues and S's positive ones add up to c (``banded.factor``'s
+    check). H's count is the single routine's (``banded.negative_eigenvalues``: the
+    block pivots of the stage-wise LDL^T on Python floats, O(N), stopping once it
+    exceeds c), run per problem, so a verdict never depends on the batch; it is needed
+    only for the problems whose H is not positive definite. A positive definite H
+    passes."""
+    right = fac.pd & ~fac.singular
+    lanes = fac.lu_lanes[~fac.singular[fac.lu_lanes]]
+    if lanes.size:
+        c = fac.J.shape[1]
+        S = fac.S[lanes]
+        pos = np.sum(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, 1, 2))) > 0.0, axis=1)
+        M = ab.shape[2] // 3
+        neg = np.array([negative_eigenvalues(ab[k], M, limit=c) for k in lanes])
+        right[lanes] = (neg + pos == c) & np.isfinite(fac.YJ[lanes]).all(axis=(1, 2))
+    return right
+
+
+def add_control_shift(layout, ab: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """``banded.Layout.add_control_diagonal`` of delta_k I for K problems: the bands of
+    H_k + delta_k (sum_j |du_j|^2) in node-angle variables (du_c,j = (v_j[c] -
+    v_{j-1}[c]) / h for the angles, du3_j = v_j[2])."""
+    ab = ab.copy()
+    M, h2 = layout.M, layout.h * layout.h
+    d = np.asarray(delta, float)[:, None]
+    ab[:, BAND, 2::3] += d
+    s = d / h2
+    for c in (0, 1):
+        ab[:, BAND, c::3] += s
+        ab[:, BAND, c:3 * (M - 1):3] += s
+        ab[:, BAND - 3, 3 + c::3] -= s
+    return ab

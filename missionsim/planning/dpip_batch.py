@@ -1,32 +1,52 @@
 """``plan_many``: K DPIP manoeuvres solved at once, vectorised over K.
 
-The same algorithm as :meth:`missionsim.planning.dpip.DPIPPlanner.plan`, run in lockstep
-on a batch of problems ("lanes"): every SQP iteration of every lane still iterating is one
-pass of batched numpy over a leading lane axis, through the same kernels as the single
-solve (``Discretisation.rollout``/``jacobians``/``lagrangian_hessians`` and the
-``banded.Layout`` maps, which take leading batch axes):
+The SQP of :meth:`missionsim.planning.dpip.DPIPPlanner.plan` (same problem, same exact
+Lagrangian Hessian, same merit function, stopping test and first guesses), run in
+lockstep on a batch of problems ("lanes"): every SQP iteration of every lane still
+iterating is one pass of batched numpy over a leading lane axis, through the same
+kernels as the single solve (``Discretisation.rollout``/``jacobians``/
+``lagrangian_hessians`` and the ``banded.Layout`` maps, which take leading batch axes):
 
 * the rollout, the Jacobians, the costates, the exact Lagrangian Hessians and the KKT
   errors of all lanes at once;
 * the QP by the single solve's active-set method (its working-set guess, block principal
   pivoting, the central-path refinement; ``dpip._active_set_qp``), every factorisation
   and solve of all lanes one LAPACK call on their band Hessians laid end to end
-  (:mod:`missionsim.planning.band_stack`: the same bits per lane as alone);
+  (:mod:`missionsim.planning.band_stack`), in three batched stages:
+
+  1. (0) the QP convex on J's null space: H positive definite (stacked Cholesky), or
+     not, and then a stacked banded LU and the KKT inertia (Haynsworth, H's count from
+     the single routine's block-pivot recursion): the working sets need no further
+     check;
+  2. the others by the local active-set solve (``local_active_set``, the default): every
+     held QP's inertia checked, so an accepted step is a strict local minimiser of the
+     QP, as in the single solve;
+  3. what is left: the smallest Levenberg shift of the single solve's ladder (1e-3 h
+     4^i, in control space) at which the QP with the working-set guess held has the
+     right inertia (what the single solve's interior point certifies at its barrier,
+     where held bounds carry large barrier terms), then stage 2 on the shifted QP;
+
 * the line search on the l1 merit with the second-order correction: each backtracking
   round one batched rollout of the lanes still searching.
 
-A lane whose QP the batched active-set method does not settle (a Hessian that is not
-positive definite, whose convexity on J's null space the single solve decides by an LU
-and an inertia count; a working set not verified within ``active_set_tries``) has that
-QP solved by the single solve's own QP routine (``DPIPPlanner._qp_banded``: the interior
-point with inertia control), lane by lane, and rejoins the batch. First guesses are the
-single solve's (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then
-the multi-start tiers) and are tried in the same order with the same rules (tiers,
-exploring tiers, ``explore_cut``): the next first guess of every problem that still needs
-one is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on
-both. Every lane performs the single solve's arithmetic (the batched steps are elementwise
-or per-lane LAPACK), so plan_many on K problems returns K single solves' manoeuvres bit
-for bit (tested on random steps of the whole distribution and on the mission's).
+A QP none of the stages settles is solved lane by lane: the single solve's interior point
+at the shift found (its own inertia checks), else its whole QP routine
+(``DPIPPlanner._qp_banded``). First guesses are the single solve's
+(``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then the multi-start
+tiers) and are tried in the same order with the same rules (tiers, exploring tiers,
+``explore_cut``): the next first guess of every problem that still needs one is one
+batch. Problems are grouped by (nodes, tf), since the discretisation depends on both.
+
+**What it returns.** The single solve settles a QP the active set does not (the
+non-convex ones, mostly) by its interior point; plan_many does so by stages 1-3, which
+reach the same QP solution where both are exact (stage 1-2) and take a Levenberg-shifted
+step where the single solve's interior point would shift too. So its SQP path can differ
+from ``plan``'s by round-off or a step: tested, it converges where ``plan`` does, to the
+same minimum (costs within 1e-7 relative on random steps; the benchmark also checks it
+against the multi-start reference optimum). It is not bit-identical to ``plan``. Each
+lane's arithmetic is its own (elementwise or per-lane LAPACK, inertia counts per lane), so
+a problem gets the same bits in any batch (tested), which keeps the mission's event log
+the same planned in batches or one at a time.
 
 The registry's ``dpip`` planner is :class:`BatchDPIPPlanner` (``plan`` as before, plus
 ``plan_many``), which the mission calls for the plans of one instant. For
@@ -51,6 +71,7 @@ from missionsim.planning.dpip import (
     N_TERMINAL,
     SAME_MINIMUM,
     DPIPPlanner,
+    _BandedKKT,
     _Bounds,
     _converged,
     _inside,
@@ -62,6 +83,8 @@ from missionsim.planning.dpip import (
 )
 
 TI = list(TERMINAL_INDEX)
+#: working sets tried on a QP shifted to the right inertia
+SHIFTED_TRIES = 4
 
 
 class _Starts:
@@ -161,28 +184,43 @@ class _QPs:
 
 
 def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
-                mu_target, qps: _QPs) -> None:
-    """``dpip._active_set_qp`` for all lanes at once; settled lanes are filled in ``qps``.
-    Lanes whose H is not positive definite (the single solve's LU and inertia check)
-    are left unsettled, for the single-problem routine.
+                mu_target, qps: _QPs, lanes: np.ndarray, local: bool = False,
+                tries: int | None = None) -> np.ndarray:
+    """``dpip._active_set_qp`` for the lanes ``lanes`` (rows of the per-QP arrays) at
+    once; settled lanes are filled in ``qps``. Returns, per lane of ``lanes``, whether
+    its QP is convex on J's null space (the KKT inertia at a zero barrier; all False
+    when ``local``, where it is not checked).
 
-    (0) the whole QP convex on J's null space (KKT inertia at a zero barrier); then up to
-    ``active_set_tries`` working sets, each one batched factorisation of the QP with the
-    working set's u3 held at its bounds plus the central-path slack, verified by strict
-    feasibility of the other bounds and positive multipliers of the held ones, and
-    re-solved once with the refined slacks.
+    (0) unless ``local``: the whole QP convex on J's null space (``band_stack.
+    inertia_right``: H positive definite, or a banded LU and the inertia count); only
+    those lanes go on. Then up to ``active_set_tries`` working sets, each one batched
+    factorisation (Cholesky, or LU where the held QP's H is not positive definite) of
+    the QP with the working set's u3 held at its bounds plus the central-path slack,
+    verified by strict feasibility of the other bounds and positive multipliers of the
+    held ones, and re-solved once with the refined slacks. ``local`` (the QP is not
+    convex on J's null space): every held QP's KKT inertia is checked, so an accepted
+    point is a strict local minimiser of the QP (as the single solve's local mode).
     """
     bounds = lb.b
-    fac0 = band_stack.factor(ab, J)
-    pending = fac0.ok.copy()     # H positive definite: the QP is convex; the others are
-    if not pending.any():        # left to the single-problem routine (LU, inertia check)
-        return
+    lanes = np.asarray(lanes, int)
+    convex = np.zeros(lanes.size, bool)
+    if not lanes.size:
+        return convex
+    pending = np.zeros(len(ab), bool)
+    if local:
+        pending[lanes] = True
+    else:
+        fac0 = band_stack.factor(ab[lanes], J[lanes], indefinite=True)
+        convex = band_stack.inertia_right(fac0, ab[lanes])
+        pending[lanes[convex]] = True
+    if not pending.any():
+        return convex
     g0 = layout.gradient(grad)                                   # (n, 3M)
     slack0 = lb.slack(U)
     work = guess.copy()
     z_prev = np.where(has_z[:, None], z, 0.0)
     sgn = bounds.sgn
-    for _ in range(planner.active_set_tries):
+    for _ in range(planner.active_set_tries if tries is None else tries):
         lanes = np.flatnonzero(pending)
         if not lanes.size:
             break
@@ -197,9 +235,11 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
         zw = z_prev[lanes]
         delta = np.clip(mu_target / np.where(zw > 0, zw, mu_target), 1e-13, 1e-6)
         abl, Jl = ab[lanes], J[lanes]
-        fac = band_stack.factor(band_stack.fix(abl, fixed), np.where(fixed[:, None, :], 0.0, Jl))
-        alive = fac.ok
-        pending[lanes[~fac.ok]] = False
+        ab_fixed = band_stack.fix(abl, fixed)
+        fac = band_stack.factor(ab_fixed, np.where(fixed[:, None, :], 0.0, Jl),
+                                indefinite=True)
+        alive = band_stack.inertia_right(fac, ab_fixed) if local else fac.ok
+        pending[lanes[~alive]] = False
         new_work = w.copy()
         for refined in (False, True):
             values = lb.scatter(np.where(w, sgn * (delta - slack0[lanes]), 0.0))
@@ -227,31 +267,35 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
                     qps.d[lane], qps.nu[lane], qps.z[lane] = d[k], nu[k], z_full
                     qps.active[lane], qps.ok[lane], qps.iterations[lane] = w[k], True, 1
                     qps.reason[lane], qps.batched[lane] = "active set", True
-                    qps.facs[lane] = (fac, k)
+                    qps.facs[lane] = (fac, k, fixed[k])
                     pending[lane] = False
             else:   # verified: once more with the central-path slacks mu / z
                 delta = np.where(w, np.clip(mu_target / np.where(w, zw_new, 1.0), 1e-13,
                                             1e-6), delta)
             alive &= ~fails
         work[lanes] = new_work
+    return convex
 
 
 def _corrections(disc, layout, qps: _QPs, rows, psi_try):
     """Second-order correction steps e (len(rows), M, 3) of the lanes ``rows`` (NaN
     where none can be solved), as ``DPIPPlanner._correction`` solves them: the step's
-    QP once more with its last factorisation and the rollout's terminal residual."""
+    QP once more with its last factorisation (the held variables at zero) and the
+    rollout's terminal residual."""
     e = np.full((len(rows), disc.intervals, 3), np.nan)
     by_factor: dict = {}
     for k, r in enumerate(rows):
         if r in qps.facs:
-            fac, row = qps.facs[r]
-            entry = by_factor.setdefault(id(fac), (fac, [], []))
-            entry[1].append(row)
-            entry[2].append(k)
-    for fac, fac_rows, ks in by_factor.values():
-        v, _ = band_stack.solve(fac.take(np.array(fac_rows)),
-                               np.zeros((len(ks), 3 * disc.intervals)), psi_try[ks])
-        e[ks] = layout.controls(v)
+            fac, row, _ = qps.facs[r]
+            by_factor.setdefault(id(fac), (fac, {}))[1][row] = k
+    for fac, row_to_k in by_factor.values():
+        n = len(fac.pd)
+        psi = np.zeros((n, N_TERMINAL))
+        rows_f = np.array(list(row_to_k))
+        ks = np.array(list(row_to_k.values()))
+        psi[rows_f] = psi_try[ks]
+        v, _ = band_stack.solve(fac, np.zeros((n, 3 * disc.intervals)), psi)
+        e[ks] = layout.controls(v[rows_f])
     for k, r in enumerate(rows):
         qp = qps.single.get(r)
         if qp is None or qp.kkt is None or qp.factor is None:
@@ -496,18 +540,57 @@ class BatchDPIPPlanner(DPIPPlanner):
         layout = self._layout(disc)
         n, M = U.shape[:2]
         qps = _QPs(n, M, lb.b.size)
+        h = disc.h
+        mu_target = 0.1 * self.constraint_tol * h
         if not lb.b.size or lb.b.u3_only:
             E = layout.stage_blocks(Hst[:, :, list(banded.REDUCED)][:, :, :, list(banded.REDUCED)])
             J = layout.constraint_rows(A, B)
-            _active_set(self, layout, band_stack.bands(layout, E), J, grad, U, lb, psi, z,
-                        has_z,
-                        np.where(has_guess[:, None], guess, False),
-                        0.1 * self.constraint_tol * disc.h, qps)
-        for r in np.flatnonzero(~qps.batched):
+            ab = band_stack.bands(layout, E)
+            work = np.where(has_guess[:, None], guess, False)
+            args = (J, grad, U, lb, psi, z, has_z, work, mu_target, qps)
+            convex = _active_set(self, layout, ab, *args, lanes=np.arange(n))
+            rest = np.flatnonzero(~qps.batched & ~convex)
+            found: dict = {}    # row -> the shift with the right inertia (held guess)
+            if rest.size and self.local_active_set:
+                _active_set(self, layout, ab, *args, lanes=rest, local=True)
+                rest = rest[~qps.batched[rest]]
+            if rest.size:
+                # no local minimiser verified: the smallest Levenberg shift of the single
+                # solve's ladder at which the QP with the working set guess held has the
+                # right inertia (what the single solve's interior point certifies at its
+                # barrier, where the held bounds carry large barrier terms), then the
+                # local active-set solve on the shifted QP
+                fixed = (work[rest].astype(float) @ lb.P) > 0.0
+                delta = self._right_inertia_shifts(layout, ab[rest], J[rest], h,
+                                                   [memory[qps_lanes[r]] for r in rest], fixed)
+                ok = np.isfinite(delta)
+                rest, delta = rest[ok], delta[ok]
+                if rest.size:
+                    shifted = ab.copy()
+                    shifted[rest] = band_stack.add_control_shift(layout, ab[rest], delta)
+                    _active_set(self, layout, shifted, *args, lanes=rest, local=True,
+                                tries=SHIFTED_TRIES)
+                    qps.shift[rest[qps.batched[rest]]] = delta[qps.batched[rest]]
+                    for r, dl in zip(rest, delta, strict=True):
+                        if not qps.batched[r]:
+                            found[r] = dl
+        for r in np.flatnonzero(~qps.batched):   # the single solve's QP routine
             lane = qps_lanes[r]
-            qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b, psi[r],
-                                        z[r] if has_z[r] else None, memory[lane],
-                                        guess[r] if has_guess[r] else None)
+            qp = None
+            if r in found:   # its interior point at the shift found, inertia-checked
+                shift = found[r]
+                try:
+                    qp = self._interior_point(
+                        _BandedKKT(layout, ab[r], J[r], shift, memory[lane]), grad[r], U[r],
+                        lb.b, psi[r], z[r] if has_z[r] else None, h)
+                except (banded.InertiaError, np.linalg.LinAlgError):
+                    qp = None
+                if qp is not None and not qp.ok:
+                    qp = None
+            if qp is None:
+                qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b,
+                                            psi[r], z[r] if has_z[r] else None, memory[lane],
+                                            guess[r] if has_guess[r] else None)
             qps.single[r] = qp
             qps.d[r], qps.nu[r], qps.ok[r] = qp.d, qp.nu, qp.ok
             qps.iterations[r], qps.shift[r], qps.reason[r] = qp.iterations, shift, qp.reason
@@ -516,3 +599,28 @@ class BatchDPIPPlanner(DPIPPlanner):
             if qp.active is not None:
                 qps.active[r] = qp.active
         return qps
+
+    def _right_inertia_shifts(self, layout, ab, J, h, memories, fixed) -> np.ndarray:
+        """Per problem the smallest shift of the single solve's ladder delta = 1e-3 h
+        4^i (i = 0 .. 11, in control space) at which the QP's KKT matrix has the inertia
+        of a strictly convex QP (``band_stack.inertia_right``; NaN where none does).
+        Each rung is one batched factorisation and inertia count of the problems still
+        undecided; a problem starts one rung below the rung that worked for it at its
+        previous SQP iteration (``memories``: its dict, ``"rung"``). The variables
+        ``fixed`` (len(ab), 3M) bool are held (``band_stack.fix``)."""
+        delta = np.full(len(ab), np.nan)
+        rung = np.array([max(0, m.get("rung", 0) - 1) for m in memories])
+        undecided = np.ones(len(ab), bool)
+        while undecided.any():
+            k = np.flatnonzero(undecided)
+            trial = 1e-3 * h * 4.0 ** rung[k]
+            ab_t = band_stack.fix(band_stack.add_control_shift(layout, ab[k], trial), fixed[k])
+            J_t = np.where(fixed[k][:, None, :], 0.0, J[k])
+            right = band_stack.inertia_right(band_stack.factor(ab_t, J_t, indefinite=True), ab_t)
+            delta[k[right]] = trial[right]
+            for j in k[right]:
+                memories[j]["rung"] = int(rung[j])
+            undecided[k[right]] = False
+            rung[k[~right]] += 1
+            undecided &= rung < 12
+        return delta
