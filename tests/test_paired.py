@@ -1,0 +1,129 @@
+"""Paired-seed comparison with the reference: hand-worked cases, pairing, censoring."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from missionsim.analysis import paired as pa
+
+
+def test_sign_test_matches_the_binomial_by_hand():
+    # 9 faster, 1 slower: P(X <= 1) = (1 + 10) / 1024, two-sided 22 / 1024
+    assert pa.sign_test_p(9, 1) == pytest.approx(22 / 1024)
+    assert pa.sign_test_p(1, 9) == pytest.approx(22 / 1024)
+    assert pa.sign_test_p(5, 5) == 1.0           # capped at 1
+    assert pa.sign_test_p(0, 0) == 1.0           # no untied pairs: no evidence
+    assert pa.sign_test_p(20, 0) == pytest.approx(2 / 2 ** 20)
+
+
+def test_paired_stats_hand_worked():
+    a = np.array([110.0, 220.0, 330.0, 400.0, 500.0])
+    b = np.array([100.0, 200.0, 300.0, 400.0, 520.0])   # differences 10, 20, 30, 0, -20
+    s = pa.paired_stats(a, b, np.random.default_rng(0))
+    assert s["pairs"] == 5 and s["median_diff_s"] == 10.0
+    assert s["mean_diff_s"] == pytest.approx(8.0)
+    assert (s["faster"], s["slower"], s["ties"]) == (1, 3, 1)
+    assert s["sign_p"] == pytest.approx(2 * 5 / 16)      # P(X <= 1 | n = 4) = 5/16
+    assert s["ratio"] == pytest.approx(330.0 / 300.0)
+    assert s["diff_lo_s"] <= 10.0 <= s["diff_hi_s"]
+    assert s["ratio_lo"] <= s["ratio"] <= s["ratio_hi"]
+    # a resampled median difference is always one of the differences' order statistics
+    assert s["diff_lo_s"] >= -20.0 and s["diff_hi_s"] <= 30.0
+    assert s["verdict"] == "indistinguishable"
+
+
+def test_a_constant_shift_is_found_and_its_sign_named():
+    rng = np.random.default_rng(1)
+    b = rng.uniform(200, 300, 40)
+    slower = pa.paired_stats(b + 25.0, b, np.random.default_rng(2))
+    assert slower["median_diff_s"] == pytest.approx(25.0)
+    assert slower["diff_lo_s"] == pytest.approx(25.0) and slower["verdict"] == "slower"
+    faster = pa.paired_stats(b - 5.0, b, np.random.default_rng(2))
+    assert faster["verdict"] == "faster" and faster["faster"] == 40
+    with pytest.raises(ValueError, match="unpaired"):
+        pa.paired_stats(b[:3], b, np.random.default_rng(0))
+
+
+def _rows(protocol, times, *, team=4, bitrate=80.0, loss=0.0, limit=1800.0):
+    return [{"protocol": protocol, "team_size": team, "bitrate_bps": bitrate, "loss": loss,
+             "run": j, "converged": not math.isnan(t), "t_converged_s": t,
+             "t_end_s": limit if math.isnan(t) else t} for j, t in enumerate(times)]
+
+
+def test_paired_table_pairs_by_run_and_counts_censored_pairs():
+    nan = math.nan
+    frame = pd.DataFrame(
+        _rows("ideal", [100, 110, 120, nan]) + _rows("ideal", [200, 200, 200, 200], team=8)
+        + _rows("round_robin", [130, 100, 150, 160])
+        + _rows("round_robin", [210, 220, 230], team=8))
+    t = pa.paired_table(frame)
+    r4 = t[t.team_size == 4].iloc[0]
+    # differences 30, -10, 30, 160 - 1800 (the ideal run 3 censored at the limit)
+    assert r4.pairs == 4 and r4.censored_pairs == 1 and r4.unpaired == 0
+    assert r4.median_diff_s == pytest.approx(10.0)    # (-10 + 30) / 2
+    assert (r4.faster, r4.slower) == (2, 2)
+    r8 = t[t.team_size == 8].iloc[0]
+    assert r8.pairs == 3 and r8.median_diff_s == 20.0 and r8.slower == 3
+    assert r8.reference_median_s == 200.0
+
+
+def test_a_reference_without_bitrate_or_loss_stands_for_every_setting():
+    ref = pd.DataFrame(_rows("ideal", [100, 100, 100])).drop(columns=["bitrate_bps", "loss"])
+    frame = pd.DataFrame(_rows("aloha", [90, 95, 99]) +
+                         _rows("aloha", [150, 160, 170], bitrate=5400.0) +
+                         _rows("aloha", [100, 100, 100], loss=0.2))
+    t = pa.paired_table(frame, reference_runs=ref)
+    assert len(t) == 3 and set(t.pairs) == {3}
+    assert list(t.sort_values(["bitrate_bps", "loss"]).verdict) == [
+        "faster", "indistinguishable", "slower"]
+    assert t.loc[t.loss == 0.2, "ties"].item() == 3
+    with pytest.raises(ValueError, match="no 'ideal' runs"):
+        pa.paired_table(frame)
+
+
+def test_paired_medians_markdown_numbers_rows_and_differences():
+    rows = pd.DataFrame({"group": ["a", "b", "a", "b", "a"], "run": [0, 0, 1, 1, 2],
+                         "t_s": [10.0, 4.0, 20.0, 30.0, 99.0]})
+    lines = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time", "x": "absent"},
+                                       "M")
+    assert lines[0] == "2 paired runs (a - b): 0, 1"         # run 2 has no partner
+    # medians over the pairs only: a 15, b 17; differences +6 and -10 -> median -2
+    assert lines[-1] == "| M1 | time | 15 | 17 | -2 |"
+    flipped = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time"}, "M",
+                                         minus=("b", "a"))
+    assert flipped[-1].endswith("| +2 |") and len(lines) == 5
+
+
+def _script(name):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        name, Path(__file__).parents[1] / "analysis" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_log_scripts_measure_a_real_run_consistently(tmp_path):
+    from missionsim import api
+
+    sc = api.load("protocols/latency_base.yaml", {"team": {"size": 4},
+                                                 "stop": {"max_time_s": 400.0}})
+    api.run(sc, 0, out=tmp_path / "ideal_0")
+    assert [(g, r) for g, r, _ in pa.run_folders(tmp_path, ("ideal",))] == [("ideal", 0)]
+    assert pa.run_folders(tmp_path, ("aloha",)) == []
+    e = _script("energy_phases").run_energy(tmp_path / "ideal_0")
+    summary = __import__("json").loads((tmp_path / "ideal_0" / "summary.json").read_text())
+    # the phases split every vehicle's time and the team's propulsion energy exactly
+    assert e["exhaustive_vs"] + e["coop_vs"] == pytest.approx(4 * summary["t_end_s"])
+    assert e["total_j"] == pytest.approx(summary["propulsion_energy_j"])
+    assert e["exhaustive_j"] + e["coop_j"] == pytest.approx(e["total_j"])
+    assert 0 < e["coop_j"] < e["total_j"] and e["coop_speed_mps"] > 0
+    m = _script("paired_mechanism").run_metrics(tmp_path / "ideal_0", period_s=7.0)
+    assert m["t_conv_s"] == summary["t_converged_s"]
+    assert m["t_coop_s"] <= m["t_conv_s"] and 0 < m["step_m"] <= 1.0 + 1e-9
+    assert -1.0 <= m["aim"] <= 1.0 and -1.0 <= m["parallel"] <= 1.0
+    assert np.isnan(m["short_far"]) and m["updates_far"] == 0   # the pool: all within 1 km
