@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from missionsim.planning import banded, guesses, library, riccati
+from missionsim.planning import banded, guesses, library, reach, riccati
 from missionsim.planning.base import Manoeuvre
 from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
 from missionsim.planning.timing import body_offset
@@ -232,7 +232,7 @@ class DPIPPlanner:
         start, target, tf = _validated(start, target, tf)
         disc = self._discretisation(tf)
         lo, hi = self._bounds()
-        verdict = _reachability(start, target, tf, lo, hi)
+        verdict = _reachability(start, target, disc, lo, hi)
         if initial_controls is not None:
             nu0 = None if initial_multipliers is None else \
                 np.asarray(initial_multipliers, float).reshape(N_TERMINAL)
@@ -242,7 +242,7 @@ class DPIPPlanner:
             tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
         if verdict:
             return self._result(disc, start, target, _interior(tiers[0][0][0][1], lo, hi),
-                                0, False, verdict, t0, {}, lo, hi)
+                                0, False, verdict, t0, {"infeasible": True}, lo, hi)
         tried = []
         for tier, explore in tiers:
             tier_converged = False
@@ -685,8 +685,15 @@ def _validated(start, target, tf):
     return start, target, tf
 
 
-def _reachability(start, target, tf, lo, hi) -> str:
-    """A reason string if the target is provably out of reach under the bounds, else ''."""
+def _reachability(start, target, disc, lo, hi) -> str:
+    """A reason string if the target is provably out of reach under the bounds, else ''.
+
+    Three certificates: the straight-line distance beyond u3_max tf; a pitch change
+    beyond the pitch-rate bound times tf; and the support bound of :mod:`reach` (the
+    most the discretised vehicle can cover along the target's direction, which counts
+    the turn the first interval must make from the start's nose).
+    """
+    tf = disc.tf
     dist = float(np.linalg.norm(target[2:5] - start[2:5]))
     vmax = hi[2]
     if np.isfinite(vmax) and dist > vmax * tf * (1.0 + 1e-12):
@@ -696,7 +703,7 @@ def _reachability(start, target, tf, lo, hi) -> str:
     rate = hi[1] if dbeta > 0 else -lo[1]
     if np.isfinite(rate) and abs(dbeta) > rate * tf * (1.0 + 1e-12):
         return f"unreachable: pitch change {dbeta:.3g} rad exceeds pitch-rate bound x tf"
-    return ""
+    return reach.infeasible_reason(start, target, tf, disc.nodes, disc.substeps, lo, hi)
 
 
 def _interior(U, lo, hi) -> np.ndarray:

@@ -287,11 +287,11 @@ class BatchDPIPPlanner(DPIPPlanner):
             start, target, tf = _validated(start, target, tf)
             disc = self._discretisation(tf)
             tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
-            verdict = _reachability(start, target, tf, lo, hi)
+            verdict = _reachability(start, target, disc, lo, hi)
             if verdict:
                 out[i] = self._result(disc, start, target,
                                       _interior(tiers[0][0][0][1], lo, hi), 0, False,
-                                      verdict, t0, {}, lo, hi)
+                                      verdict, t0, {"infeasible": True}, lo, hi)
                 continue
             items.append(_Starts(i, start, target, disc, tiers))
         while True:
