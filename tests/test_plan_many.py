@@ -131,8 +131,9 @@ def test_plan_many_reaches_the_single_solves_optima(seed, n, aimed):
     """K random cooperative steps (mixed tf and N) at once: every one converges where
     its single solve does, to the same minimum (cost within 1e-7 relative; the batch
     settles its non-convex QPs by the active-set method with batched LU and inertia
-    checks, where the single solve runs its interior point, so the SQP paths, and the
-    iteration counts, can differ by round-off and a step)."""
+    checks, where the single solve runs its interior point, and runs an exploring
+    tier's starts side by side, so the SQP paths, the iteration counts and which of two
+    starts reaching the same minimum is kept can differ)."""
     probs = _problems(seed, n, aimed)
     by_nodes = {}
     for p in probs:
@@ -148,7 +149,6 @@ def test_plan_many_reaches_the_single_solves_optima(seed, n, aimed):
                 if one.converged:
                     assert abs(m.cost - one.cost) <= 1e-7 * one.cost
                     assert m.constraint_error <= 1e-8
-                    assert m.info["start"] == one.info["start"]
                 assert m.info["batch_size"] == len(group)
 
 

@@ -33,9 +33,12 @@ A QP none of the stages settles is solved lane by lane: the single solve's inter
 at the shift found (its own inertia checks), else its whole QP routine
 (``DPIPPlanner._qp_banded``). First guesses are the single solve's
 (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then the multi-start
-tiers) and are tried in the same order with the same rules (tiers, exploring tiers,
-``explore_cut``): the next first guess of every problem that still needs one is one
-batch. Problems are grouped by (nodes, tf), since the discretisation depends on both.
+tiers) with the same rules (tiers, exploring tiers, ``explore_cut``, the stop on a
+minimum already found): every start of an exploring tier runs anyway, so they run side
+by side as lanes, and a start is compared (cut, same-minimum stop) with the cheapest of
+its problem's starts converged so far, in earlier rounds or in this one as soon as it
+converges; a tier that stops at its first converged start runs its starts one round
+each. One round, the next starts of every problem that still needs one, is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on both.
 
 **What it returns.** The single solve settles a QP the active set does not (the
 non-convex ones, mostly) by its interior point; plan_many does so by stages 1-3, which
@@ -60,7 +63,7 @@ problems (``info["batch_size"]``, ``info["batch_seconds"]``).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -87,6 +90,15 @@ TI = list(TERMINAL_INDEX)
 SHIFTED_TRIES = 4
 
 
+@dataclass(frozen=True)
+class _Incumbent:
+    """The cheapest converged start of a problem so far (what ``explore_cut`` and the
+    same-minimum stop compare with)."""
+
+    cost: float
+    controls: np.ndarray
+
+
 class _Starts:
     """One problem's first guesses, run in the single solve's order: tier by tier;
     within a tier until one converges (all of it, if the tier explores); a later tier
@@ -97,16 +109,19 @@ class _Starts:
         self.tried: list = []
         self.tier, self.pos, self.tier_converged = 0, 0, False
 
-    def next(self):
-        """The next (name, controls, multipliers) to run, or None when done."""
+    def next(self) -> list:
+        """The next (name, controls, multipliers) to run, [] when done: the rest of the
+        tier at once if it explores (every start of it runs anyway; they run side by
+        side as lanes, each stopped early against the cheapest one converged so far,
+        ``_solve_lanes``), else its next start."""
         while self.tier < len(self.tiers):
             starts, explore = self.tiers[self.tier]
             if self.pos < len(starts) and not (self.tier_converged and not explore):
-                return starts[self.pos]
+                return list(starts[self.pos:]) if explore else [starts[self.pos]]
             if self.tier_converged:
-                return None
+                return []
             self.tier, self.pos = self.tier + 1, 0
-        return None
+        return []
 
     def record(self, name, manoeuvre) -> None:
         self.tried.append((name, manoeuvre))
@@ -341,14 +356,11 @@ class BatchDPIPPlanner(DPIPPlanner):
         while True:
             groups: dict = {}
             for it in items:
-                nxt = it.next()
-                if nxt is None:
-                    continue
-                name, guess, nu0 = nxt
                 done = [r for _, r in it.tried if r.converged]
                 best_so_far = min(done, key=lambda r: r.cost) if done else None
-                groups.setdefault((it.disc.nodes, it.disc.tf), []).append(
-                    (it, name, _interior(guess, lo, hi), best_so_far, nu0))
+                for name, guess, nu0 in it.next():
+                    groups.setdefault((it.disc.nodes, it.disc.tf), []).append(
+                        (it, name, _interior(guess, lo, hi), best_so_far, nu0))
             if not groups:
                 break
             for lanes in groups.values():
@@ -379,6 +391,9 @@ class BatchDPIPPlanner(DPIPPlanner):
         target = np.array([ln[0].target for ln in lanes])
         U = np.array([ln[2] for ln in lanes])
         incumbent = [ln[3] for ln in lanes]
+        siblings: dict = {}     # the lanes of one problem (its exploring starts)
+        for k, ln in enumerate(lanes):
+            siblings.setdefault(id(ln[0]), []).append(k)
         goal = target[:, TI]
         lb = _LaneBounds(_Bounds.of(lo, hi, M))
         nb = lb.b.size
@@ -502,6 +517,10 @@ class BatchDPIPPlanner(DPIPPlanner):
                         f"complementarity {kk['complementarity']:.1e} <= tol {self.tol:g}; "
                         f"final-constraint error {kk['feasibility']:.1e} <= "
                         f"{self.constraint_tol:g}")
+                    found = _Incumbent(float(costs[k]), U[lane].copy())
+                    for sib in siblings[id(lanes[lane][0])]:
+                        if incumbent[sib] is None or found.cost < incumbent[sib].cost:
+                            incumbent[sib] = found
                 elif incumbent[lane] is not None:
                     inc = incumbent[lane]
                     if (self.explore_cut is not None and it >= self.explore_cut_after
