@@ -18,12 +18,22 @@
 # 10 m are logged.
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
 # at 6,440 s simulated (425 team updates).
-# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 7c92014): 100 / 100
-#   (95 % Wilson 0.963-1.000), median 6,520 s, no run pinned:
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml --losses 0.2
-#   The ideal channel (--protocols ideal, main add7c1e): 95 / 100 (0.888-0.978), median 6,400 s,
-#   5 stale fits. At 20 % loss (main 3267318), --protocols tdma: 100 / 100 (0.963-1.000),
-#   median 6,475 s; aloha: 100 / 100, 6,655 s; event_triggered: 100 / 100, 6,415 s.
+# Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
+#   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24); each line is a row,
+#   reproduced by
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml FLAGS
+#   - --losses 0.2 (main 7c92014): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
+#   - --protocols ideal (main add7c1e): 95 / 100 (0.888-0.978), median 6,400 s, no run
+#     pinned; failed: 17 68 71 89 95 (stale fit 5)
+#   - --protocols tdma --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000), median 6,475 s,
+#     no run pinned
+#   - --protocols aloha --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000), median 6,655
+#     s, no run pinned
+#   - --protocols event_triggered --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000),
+#     median 6,415 s, no run pinned
+#   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 18 / 100 (0.117-0.267),
+#     median 7,360 s, 87 runs pinned (62 blocked); failed: 82 runs, listed in row 24 (stale
+#     fit 82)
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps
 seed: 447
