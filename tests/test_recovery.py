@@ -66,6 +66,38 @@ def test_trust_radius_halves_on_a_worse_window_and_recovers():
     assert p.radius_m == 1.0
 
 
+def test_a_fit_is_stale_when_its_newest_reading_is_older_than_stale_s():
+    p = Progress(RecoverySpec(stale_s=280.0), 1.0)
+    assert not p.stale(280.0)  # exactly the limit: still fresh
+    assert p.stale(280.5)
+    assert not Progress(RecoverySpec(), 1.0).stale(1e9)  # off: never
+
+
+def test_the_best_k_rule_keeps_the_favourable_noise_and_refuses_the_place_measured_again():
+    """The mechanism of the stale fit, by hand: readings of one place (r^2 = 100, 3 %
+    uniform noise, positions spread over a few metres) offered to Optdata. The 20 rows kept
+    are the lowest draws, all below the place's true value by more than 2 %; measured again
+    there, almost no reading beats the worst row, so the fit of those rows cannot learn
+    that it is wrong."""
+    rng = np.random.default_rng(7)
+    buf = Optdata(20, 0.25)
+    true_value = 100.0
+
+    def readings(n):
+        values = true_value * (1.0 + rng.uniform(-0.03, 0.03, n))
+        pos = rng.uniform(-2.0, 2.0, (n, 3))
+        return [(float(v), *map(float, q)) for v, q in zip(values, pos, strict=True)]
+
+    for k, row in enumerate(readings(1000)):
+        buf.offer(row, t=0.2 * k)
+    held = buf.array()[:, 0]
+    assert held.max() < 0.98 * true_value  # every held row 2 % better than the place
+    entered = sum(buf.offer(row, t=200.0 + 0.2 * k).inserted
+                  for k, row in enumerate(readings(1000)))
+    assert entered <= 60  # ~20 of 1,000 (the chance of beating the 20th best of 1,000)
+    buf.check()
+
+
 def test_expanding_square_legs_and_area():
     wp = expanding_square([0.0, 0.0, -3.0], 2.0, (-100, -100), (100, 100))
     legs = np.linalg.norm(np.diff(np.vstack([[0, 0, -3.0], wp]), axis=0), axis=1)
@@ -220,6 +252,53 @@ def test_a_fit_without_a_minimum_led_the_ocean_team_away():
     before = mission("scenarios/ocean/pinger_search.yaml", 8, 14400.0,
                      **OCEAN, **{"mission.recovery.indefinite_fit": "repair"})
     assert not before["converged"] and before["reacquisitions"] >= 10
+
+
+IDEAL = {"mission.comms.channel.reception": "sinr", "mission.comms.protocol": {"kind": "ideal"}}
+NOT_STALE = {"mission.recovery.stale_s": None}
+
+
+def reacquired(events, reason):
+    left = events[(events.event == "phase_switch") & (events.phase == "reacquire")]
+    return int((left.reason.astype(str) == reason).sum())
+
+
+def test_a_frozen_fit_on_the_ideal_channel_is_given_up():
+    """The 4-AUV drop zone on the ideal channel, run 34: every vehicle holds the same 20
+    rows, measured within 1.3 m of each other 6.2-6.5 m from the light (the radius is
+    5 m) by 250 s but one; the full quadratic fitted to them has no minimum, so the
+    vehicles swing between the best reading and one repaired step beyond it, and none of
+    the readings of the swing (42.6-43.8 against a worst row of 40.3) can enter: the fit
+    never changes again (not converged in 3,600 s). Given up once its newest reading is
+    older than ``stale_s``, it converges."""
+    path = "scenarios/drop/pool_drop_zone_4.yaml"
+    frozen = mission(path, 34, 900.0, **IDEAL, **NOT_STALE)
+    assert not frozen["converged"] and frozen["reacquisitions"] == 0
+    assert frozen["info_age_mean_s"] > 200.0
+    sc = scenarios.load(ROOT / path, {"mission.log_samples": False, "stop.max_time_s": 900.0,
+                                      **IDEAL})
+    rec = Recorder(34)
+    fixed = simulate_mission(sc, 34, rec)
+    assert fixed["converged"] and fixed["t_converged_s"] <= 900.0
+    assert reacquired(rec.frame(), "stale") >= 1
+
+
+def test_a_frozen_fit_in_the_ocean_is_given_up():
+    """The ocean search on the ideal channel, run 17: from about 4,300 s every vehicle's
+    Optdata holds 20 readings taken within 20 m of each other 1,305-1,311 m from the
+    beacon, each 2-3 % below the place's r^2 (the lowest draws of 3 % noise); the isotropic
+    fit's minimiser lies among them, the team gathers there and holds, and no reading it
+    takes there (1.7e6 m^2 against a worst row of 1.676e6) can enter. With ``stale_s``
+    the vehicles re-acquire and the team converges."""
+    fixed = mission("scenarios/ocean/pinger_search.yaml", 17, 9000.0, **IDEAL)
+    assert fixed["converged"] and fixed["t_converged_s"] <= 9000.0
+    assert fixed["reacquisitions"] >= 1
+
+
+@pytest.mark.slow
+def test_a_frozen_fit_held_the_ocean_team_1300_m_away():
+    before = mission("scenarios/ocean/pinger_search.yaml", 17, 14400.0, **IDEAL, **NOT_STALE)
+    assert not before["converged"] and before["reacquisitions"] == 0
 
 
 def test_the_wall_rule_alone_frees_the_pinned_vehicles():

@@ -72,10 +72,24 @@ status.
   excitation step enter Optdata as re-measurements (``Optdata.remeasure``), since the
   best-k rule would refuse them.
 
+- **A stale fit** (``stale_s``): re-acquire (reason ``stale``) at an update whose newest
+  Optdata reading was *measured* more than ``stale_s`` ago: nothing the vehicle measured,
+  nor anything it received, has entered its fit since. Under the best-k rule this is what
+  a fit contradicted by fresh readings looks like: a full Optdata keeps the lowest of all
+  the readings it is offered, so when the team has gathered in one small patch its rows
+  are the patch's most favourable noise draws (a winner's curse: in the ocean's ideal
+  channel, 0.96-0.99 of the place's r^2 under 3 % noise), the fit's minimiser lies among
+  them, and every fresh reading there is worse than the worst row: none can enter and tell
+  the fit it is wrong. The progress detector misses it (a vehicle holding at the frozen
+  minimiser, or swinging between two points, measures exchangeable noise, never K worse
+  windows in a row), and so do the wall rule (no wall) and the indefinite-fit rule (its
+  probe's readings are refused by the same best-k rule). Unlike ``memory.ttl_s`` nothing is
+  forgotten while rows are still entering: only a fit that has stopped learning is given up.
+
 All off by default (``progress_cycles: null``, ``refuse_ill_posed: false``,
 ``trust_radius: false``, ``boundary_steps: null``, ``subspace_fit: false``,
-``indefinite_fit: repair``): the thesis's rules, with events identical to the code before
-these measures existed.
+``indefinite_fit: repair``, ``stale_s: null``): the thesis's rules, with events identical
+to the code before these measures existed.
 """
 
 from __future__ import annotations
@@ -94,7 +108,8 @@ MIN_RADIUS_FRACTION = 1.0 / 16.0
 #: scenario that keeps the thesis's rules (``scenarios/thesis/*``) to compare like with like
 IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.boundary_steps": 8,
                   "mission.recovery.subspace_fit": True,
-                  "mission.recovery.indefinite_fit": "best_reading"}
+                  "mission.recovery.indefinite_fit": "best_reading",
+                  "mission.recovery.stale_s": 280.0}
 
 
 class RecoverySpec(Spec):
@@ -150,6 +165,10 @@ class RecoverySpec(Spec):
         "the least observable direction, in the pattern +e, -2e, +e (three levels, so "
         "the vehicle's own readings make it observable); null = search.max_step_m / 4, "
         "0 = none")
+    stale_s: float | None = Field(
+        None, gt=0, le=1e8, description="re-acquire (reason 'stale') at an update whose "
+        "newest Optdata reading was measured more than this long ago (s): no reading, own "
+        "or received, has entered the fit since; null = never (the thesis)")
 
 
 class ThesisRecoverySpec(Spec):
@@ -168,6 +187,7 @@ class ThesisRecoverySpec(Spec):
     indefinite_fit: ClassVar[str] = "repair"
     subspace_fit: ClassVar[bool] = False
     excitation_m: ClassVar[None] = None
+    stale_s: ClassVar[None] = None
 
 
 class Progress:
@@ -232,6 +252,12 @@ class Progress:
                 * abs(held_best):
             return "reacquire"
         return "hold"
+
+    def stale(self, newest_age_s: float) -> bool:
+        """Whether the fit is stale: its newest reading was measured ``newest_age_s`` ago,
+        more than ``stale_s`` (False when the rule is off or there is no reading)."""
+        s = self.spec.stale_s
+        return s is not None and newest_age_s > s
 
     def give_up(self) -> str:
         """Why the vehicle should re-acquire now ('' = it should not)."""

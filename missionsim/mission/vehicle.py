@@ -304,6 +304,8 @@ class Vehicle:
             age_mean, age_max = float(ages.sum()) / n, float(ages.max())
         else:
             age_mean = age_max = math.nan
+        # a stale fit (mission.recovery.stale_s): its newest reading measured too long ago
+        stale = n > 0 and self.progress.stale(float(ages.min()))
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
         self._remeasuring = False
@@ -325,6 +327,8 @@ class Vehicle:
             wall = self.progress.at_wall(None if best is None else best[0])
             if wall:  # stop pushing into the wall: hold, or re-acquire below
                 stp = [0.0] * len(stp)
+        if stale:  # give the fit up below: no step on it
+            stp = [0.0] * len(stp)
         self.updates += 1
         ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
                           cond=float(cond), n_readings=n,
@@ -342,9 +346,9 @@ class Vehicle:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
                                   step_x=stp[0], step_y=stp[1], step_z=_z(stp))
-        if wall == "reacquire":
+        if wall == "reacquire" or stale:
             self.progress.step_outcome(False, refused)
-            self._reacquire(t, p_true, p_bel, rot, "boundary")
+            self._reacquire(t, p_true, p_bel, rot, "stale" if stale else "boundary")
             return
         if rec_spec.progress_cycles is not None or refused or wall \
                 or rec_spec.boundary_steps is not None:

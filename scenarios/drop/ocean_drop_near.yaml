@@ -51,7 +51,7 @@ pool:
 mission:
   depth_control: true        # pressure sensor + altimeter hold the true depth in the band
   min_separation_m: 10.0     # closer than 10 m at a cycle's end: a near_miss row
-  recovery: {progress_cycles: 20, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading}   # docs/mission.md
+  recovery: {progress_cycles: 20, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 400.0}   # docs/mission.md
   cycle: {positioning_s: 5.0, sampling_s: 5.0, sample_hz: 5.0}
   exhaustive: {spacing_m: 600.0, speed_mps: 1.5, lane_axis: x}
   planner: straight
