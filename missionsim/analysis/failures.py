@@ -13,6 +13,11 @@ Evidence (:class:`Evidence`), computed per run:
   clipped at the water box (``step_clipped`` rows with those update numbers) with no
   re-acquisition among them (a ``phase_switch`` to ``reacquire`` at or after the first of
   them means the vehicle left the wall: its last steps did not all push into it);
+- ``bounded_vehicles``: the same with a bound active in each of the last 10 steps
+  (``step_bounded`` rows, ``mission.step_bounds: solve``: the step solved within the water
+  box, nothing cut). Logged beside ``pinned``, never merged into it: a vehicle holding on
+  the seabed clearance above a beacon is bounded, and so is one a stale fit keeps against
+  a wall, which the classifier then tells apart by the fit's age and the team's distance;
 - ``end_distance_m`` / ``best_distance_m``: the farthest alive vehicle's true distance from
   the source at the last fix, and the smallest such team distance over the run;
 - ``end_age_s``: the mean ``age_mean_s`` of the last ``TAIL`` (10 %) of updates (how old
@@ -67,7 +72,7 @@ WALKED_FACTOR = 2.0
 STALE_CYCLES = 20.0
 #: the rows and columns :func:`classify_sweep` reads (the channel counts come from the
 #: summary's ``broadcasts`` and ``receptions``)
-EVENTS = ("fix", "update", "step_clipped", "phase_switch", "failure")
+EVENTS = ("fix", "update", "step_clipped", "step_bounded", "phase_switch", "failure")
 COLUMNS = ("point", "run", "t", "vehicle", "event", "true_x", "true_y", "true_z", "update",
            "status", "age_mean_s", "phase")
 #: update statuses whose fit was well posed (``search.quadfit``: OK and SUBSPACE)
@@ -88,14 +93,25 @@ class Evidence:
     fit_failed_share: float = math.nan
     delivery_ratio: float = math.nan
     never_cooperative: int = 0
+    bounded_vehicles: int = 0
     extra: dict = field(default_factory=dict)
 
 
 def pinned_vehicles(events: pd.DataFrame, steps: int = PINNED_STEPS) -> list[int]:
     """Alive vehicles whose last ``steps`` updates were all clipped at the water box, with
     no re-acquisition since the first of them."""
+    return _last_steps_all(events, "step_clipped", steps)
+
+
+def bounded_vehicles(events: pd.DataFrame, steps: int = PINNED_STEPS) -> list[int]:
+    """Alive vehicles whose last ``steps`` updates all had a bound active in the step
+    solved within the water box (``step_bounded``), with no re-acquisition since."""
+    return _last_steps_all(events, "step_bounded", steps)
+
+
+def _last_steps_all(events: pd.DataFrame, kind: str, steps: int) -> list[int]:
     upd = events[events.event == "update"]
-    clipped = events[events.event == "step_clipped"]
+    clipped = events[events.event == kind]
     failed = set(events.loc[events.event == "failure", "vehicle"].astype(int))
     switch = events[events.event == "phase_switch"]
     if "phase" in switch.columns:
@@ -174,7 +190,7 @@ def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: flo
         flags.append("slow")
     cause = next(c for c in CAUSES if c in flags)
     return Evidence(False, cause, tuple(flags), len(pinned), end_d, best_d, end_age,
-                    fit_failed, delivery, never_coop)
+                    fit_failed, delivery, never_coop, len(bounded_vehicles(events)))
 
 
 def classify_sweep(sweep_dir: str | Path, scenario) -> pd.DataFrame:
@@ -201,6 +217,7 @@ def classify_sweep(sweep_dir: str | Path, scenario) -> pd.DataFrame:
         rows.append({"point": summ["point"], "run": summ["run"], "converged": e.converged,
                      "cause": e.cause, "flags": ",".join(e.flags),
                      "pinned_vehicles": e.pinned_vehicles,
+                     "bounded_vehicles": e.bounded_vehicles,
                      "end_distance_m": e.end_distance_m, "best_distance_m": e.best_distance_m,
                      "end_age_s": e.end_age_s, "fit_failed_share": e.fit_failed_share,
                      "delivery_ratio": e.delivery_ratio,
@@ -226,6 +243,7 @@ def classify_folder(folder: str | Path, scenario) -> pd.DataFrame:
     return pd.DataFrame([{"point": 0, "run": summary.get("run", 0), "converged": e.converged,
                           "cause": e.cause, "flags": ",".join(e.flags),
                           "pinned_vehicles": e.pinned_vehicles,
+                          "bounded_vehicles": e.bounded_vehicles,
                           "end_distance_m": e.end_distance_m,
                           "best_distance_m": e.best_distance_m, "end_age_s": e.end_age_s,
                           "fit_failed_share": e.fit_failed_share,

@@ -91,6 +91,9 @@ BUILTIN = (
               "mission vehicle; point-mass model"),
     EventKind("step_clipped", "the step's target was clipped into the water box",
               (UPDATE,) + STEP, "mission vehicle"),
+    EventKind("step_bounded", "the step was solved within the water box and a bound is "
+              "active in it (mission.step_bounds: solve): the step flown", (UPDATE,) + STEP,
+              "mission vehicle"),
     EventKind("manoeuvre_start", "the planned manoeuvre of an update begins",
               (Field("duration_s", "float", "s", "time the flown manoeuvre takes"),)
               + TARGET

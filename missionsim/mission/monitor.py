@@ -32,6 +32,7 @@ class Monitor:
     planner_failures: int = 0
     fallbacks: int = 0
     clipped_steps: int = 0
+    bounded_steps: int = 0
     near_misses: int = 0
     min_separation_m: float = math.inf
     refused_fits: int = 0

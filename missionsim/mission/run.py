@@ -25,8 +25,9 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
     used), ``info_age_max_s``, ``manoeuvres`` (steps planned), ``planner_failures``
     (plans that did not converge), ``fallbacks`` (plans replaced under
     ``mission.planner_fallback``), ``clipped_steps`` (step targets clipped into the
-    water), ``near_misses`` (``mission.min_separation_m``) and ``min_separation_m`` (the
-    smallest true distance between two alive vehicles at any cycle's end),
+    water), ``bounded_steps`` (steps solved within the water box with a bound active,
+    ``mission.step_bounds: solve``), ``near_misses`` (``mission.min_separation_m``) and
+    ``min_separation_m`` (the smallest true distance between two alive vehicles at any cycle's end),
     ``refused_fits`` and ``reacquisitions`` (``mission.recovery``),
     ``failed_vehicles``, ``cooperative_vehicles``, ``t_end_s``, ``team_size``,
     ``modem_energy_j``, ``modem_tx_energy_j`` and ``propulsion_energy_j`` (team totals, J).
@@ -77,6 +78,7 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
         "planner_failures": mon.planner_failures,
         "fallbacks": mon.fallbacks,
         "clipped_steps": mon.clipped_steps,
+        "bounded_steps": mon.bounded_steps,
         "near_misses": mon.near_misses,
         "min_separation_m": (mon.min_separation_m if math.isfinite(mon.min_separation_m)
                              else math.nan),

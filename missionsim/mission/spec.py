@@ -150,6 +150,11 @@ class MissionSpec(Spec):
     keep_in_water: bool = Field(
         True, description="clip a cooperative step's target into the pool box (scenario "
         "pool, shrunk by water_margin_m): never above the surface or outside the walls")
+    step_bounds: Literal["clip", "solve"] = Field(
+        "clip", description="with keep_in_water: 'clip' cuts the cooperative step's target "
+        "into the water box (a step_clipped row); 'solve' solves the step within the box "
+        "(missionsim.mission.bounded_step: the model's minimiser in the box, within the step "
+        "cap; a step_bounded row when a bound is active), so nothing is cut")
     depth_control: bool = Field(
         False, description="the vehicle's depth controller (pressure sensor and altimeter) "
         "keeps its true depth between pool.seabed_clearance_m above the floor and the "

@@ -13,6 +13,9 @@ from missionsim.search.subspace import subspace_steps
 if TYPE_CHECKING:
     from missionsim.mission.context import MissionContext
 
+#: the step cap of the uncapped solve (m): the model's own minimiser
+UNCAPPED_M = 1e9
+
 
 class UpdateBatch:
     """The cooperative updates requested at one instant, solved by one ``newton_step`` call.
@@ -30,9 +33,10 @@ class UpdateBatch:
 
     def request(self, vehicle, center: np.ndarray) -> simpy.Event:
         """An event whose value is ``(step, status, cond, reading_times, unobserved,
-        repaired)`` for ``vehicle`` (``unobserved``: the least observable unit direction of
-        a subspace fit, or None; ``repaired``: the fit had no minimum, its Hessian was
-        repaired)."""
+        repaired, minimiser)`` for ``vehicle`` (``unobserved``: the least observable unit
+        direction of a subspace fit, or None; ``repaired``: the fit had no minimum, its
+        Hessian was repaired; ``minimiser``: the uncapped step's target when the step is
+        to be solved within the water box, else None)."""
         ev = self.ctx.env.event()
         if not self._waiting:
             solve = self.ctx.env.timeout(0.0)
@@ -57,8 +61,28 @@ class UpdateBatch:
         else:
             res = newton_step(pts, vals, centers, self.ctx.search, mask)
             dims_used = None
+        minimiser = self._minimisers(pts, vals, centers, mask, res.step)
         for b, (_, _, ev) in enumerate(waiting):
             unobserved = (res.unobserved[b] if dims_used is not None and dims_used[b] < dims
                           else None)
             ev.succeed((res.step[b], int(res.status[b]), float(res.cond[b]), inputs[b][2],
-                        unobserved, bool(res.repaired[b])))
+                        unobserved, bool(res.repaired[b]), minimiser.get(b)))
+
+    def _minimisers(self, pts, vals, centers, mask, steps) -> dict:
+        """``mission.step_bounds: solve``: the model's minimiser (the target of the uncapped
+        step) of each member whose capped step leaves the water box, for the step solved
+        within it (``missionsim.mission.bounded_step``); {} otherwise."""
+        water = self.ctx.vehicle_view.water
+        if self.ctx.mission.step_bounds != "solve" or water is None:
+            return {}
+        target = centers + steps
+        out = (target < np.asarray(water[0])) | (target > np.asarray(water[1]))
+        idx = np.flatnonzero(out.any(axis=1))
+        if not len(idx):
+            return {}
+        spec = self.ctx.search.model_copy(update={"max_step_m": UNCAPPED_M})
+        if self.ctx.mission.recovery.subspace_fit:
+            res = subspace_steps(pts[idx], vals[idx], centers[idx], spec, mask[idx])
+        else:
+            res = newton_step(pts[idx], vals[idx], centers[idx], spec, mask[idx])
+        return {int(b): (centers[b] + res.step[k]).tolist() for k, b in enumerate(idx)}

@@ -51,6 +51,7 @@ import simpy
 from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
 from missionsim.memory import MEMORY_POLICIES
+from missionsim.mission.bounded_step import bounded_step
 from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import RECOVERY_POLICIES, expanding_square
@@ -291,7 +292,7 @@ class Vehicle:
         return [c * (cap / dist) for c in to]
 
     def _cooperative_update(self, t, p_true, p_bel, rot, step, status, cond, times,
-                            unobserved=None, repaired=False):
+                            unobserved=None, repaired=False, minimiser=None):
         """Record the update and decide the step; (belief, step, target, length) of a
         step to plan and fly, or None (no move, or the fit given up)."""
         ctx = self.ctx
@@ -310,6 +311,11 @@ class Vehicle:
         rec_spec = ctx.mission.recovery
         self._remeasuring = False
         refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
+        # the model's own (capped) step, and its cap, for a step solved within the bounds
+        model_step, cap_m = True, ctx.search.max_step_m
+        if refused or (repaired and rec_spec.indefinite_fit == "best_reading") \
+                or unobserved is not None:
+            model_step = False
         if refused:
             stp = [0.0] * len(stp)
         elif repaired and rec_spec.indefinite_fit == "best_reading":
@@ -321,14 +327,17 @@ class Vehicle:
             r = self.progress.radius_m
             if norm > r:
                 stp = [c * (r / norm) for c in stp]
+            cap_m = min(cap_m, r)
         wall = ""
         if rec_spec.boundary_steps is not None:
             best = self.optdata.best()
             wall = self.progress.at_wall(None if best is None else best[0])
             if wall:  # stop pushing into the wall: hold, or re-acquire below
                 stp = [0.0] * len(stp)
+                model_step = False
         if stale:  # give the fit up below: no step on it
             stp = [0.0] * len(stp)
+            model_step = False
         self.updates += 1
         ctx.recorder.emit(t, self.id, "update", update=self.updates, status=int(status),
                           cond=float(cond), n_readings=n,
@@ -336,12 +345,16 @@ class Vehicle:
                           x=bel[0], y=bel[1], z=_z(bel),
                           age_mean_s=age_mean, age_max_s=age_max)
         ctx.monitor.on_update(self, t, n, age_mean, age_max)
-        clipped = pinned = False
+        clipped = pinned = bounded = False
         if ctx.water is not None:
             asked = stp
+            if ctx.mission.step_bounds == "solve":
+                stp, bounded = self._bounded(t, bel, stp,
+                                             minimiser if model_step else None, cap_m)
             stp, clipped = clip_target(bel, stp, ctx.water)
             # pinned: the wall took more than half the step (sliding along it is progress)
-            pinned = clipped and sum(c * c for c in stp) < 0.25 * sum(c * c for c in asked)
+            pinned = (clipped or bounded) and \
+                sum(c * c for c in stp) < 0.25 * sum(c * c for c in asked)
             if clipped:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
@@ -352,7 +365,7 @@ class Vehicle:
             return
         if rec_spec.progress_cycles is not None or refused or wall \
                 or rec_spec.boundary_steps is not None:
-            self.progress.step_outcome(pinned, refused, clipped)
+            self.progress.step_outcome(pinned, refused, clipped or bounded)
             if refused:
                 ctx.monitor.refused_fits += 1
             why = self.progress.give_up()
@@ -365,6 +378,21 @@ class Vehicle:
             self.leg = Leg(t, p_true, p_bel, rot, ctx.current)
             return
         return bel, stp, [b + s for b, s in zip(bel, stp, strict=True)], length
+
+    def _bounded(self, t, bel, stp, minimiser, cap_m):
+        """``mission.step_bounds: solve``: the step solved within the water box
+        (``missionsim.mission.bounded_step``): the model's minimiser in the box within the
+        cap, or, for a step a rule made (a hold, the leash, an excitation), its own target
+        in the box within its length. A ``step_bounded`` row when a bound is active."""
+        if minimiser is None:
+            minimiser = [b + s for b, s in zip(bel, stp, strict=True)]
+            cap_m = math.sqrt(sum(c * c for c in stp))
+        stp, bounded = bounded_step(bel, stp, minimiser, self.ctx.water, cap_m)
+        if bounded:
+            self.ctx.monitor.bounded_steps += 1
+            self.ctx.recorder.emit(t, self.id, "step_bounded", update=self.updates,
+                                   step_x=stp[0], step_y=stp[1], step_z=_z(stp))
+        return stp, bounded
 
     def _fly(self, t, p_true, p_bel, rot, target, plan) -> None:
         """Start flying the planned step (``plan``: a ``manoeuvre.StepPlan``)."""
