@@ -171,7 +171,11 @@ def _trust_region(hess, grad, radius, tol):
         return np.linalg.norm(gt / (lam + mu[..., None]), axis=-1)
 
     lo = np.broadcast_to(np.maximum(0.0, tol - lam[..., 0]), gt.shape[:2]).copy()
-    newton_ok = (lam[..., 0] >= tol) & (norm_at(np.zeros_like(lo)) <= radius)
+    # the Newton step's length is needed only where H is positive definite (min eig >=
+    # tol); elsewhere it is evaluated at mu = lo, where lam + mu >= tol > 0, instead of at
+    # 0, where a singular H (an empty fit: H = 0, g = 0) gave 0 / 0
+    posdef = lam[..., 0] >= tol
+    newton_ok = posdef & (norm_at(np.where(posdef, 0.0, lo)) <= radius)
     hi = lo + np.linalg.norm(grad, axis=-1) / radius + 1.0
     for _ in range(50):
         mid = 0.5 * (lo + hi)

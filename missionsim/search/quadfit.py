@@ -190,7 +190,11 @@ def row_weights(values: np.ndarray, spec: SearchSpec, of: np.ndarray | None = No
     """
     if spec.weighting == "relative":
         mag = np.abs(values)
-        floor = 1e-12 * np.maximum(mag.max(axis=-1, keepdims=True), 1e-300)
+        # NOTE: the floor itself is floored at 1e-300: a member with no readings (its
+        # padded values all 0, e.g. an Optdata emptied by memory.ttl_s) had a floor of
+        # 1e-312, whose reciprocal overflows; any member with a value above 1e-288 gets
+        # the same floor, bit for bit, as before
+        floor = np.maximum(1e-12 * mag.max(axis=-1, keepdims=True), 1e-300)
         return 1.0 / np.maximum(mag if of is None else np.abs(of), floor)
     return None
 
