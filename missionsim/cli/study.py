@@ -14,7 +14,7 @@ from missionsim.cli.sweep import EXECUTORS
 LATENCY_SCENARIO = "protocols/latency_base.yaml"
 #: the latency study's grids (``missionsim.studies.latency.GRIDS``; a test keeps them equal)
 GRID_NAMES = ("quick", "default", "full", "team", "scale", "team_large", "ocean",
-              "ocean_axes")
+              "ocean_axes", "ocean_pair")
 
 
 def register(subparsers) -> None:
@@ -33,7 +33,8 @@ def register(subparsers) -> None:
                       "coverage per vehicle; scale = the 5,100-run grid for a Dask "
                       "LocalCluster; team_large = 8-24 AUVs at the same coverage; ocean = "
                       "the pinger search under SINR + image model; ocean_axes = the ocean "
-                      "with the ideal reference, all protocols, 3 modem modes, a loss axis")
+                      "with the ideal reference, all protocols, 3 modem modes, a loss axis; "
+                      "ocean_pair = round robin against ideal, 40 paired runs")
     p.add_argument("--out", required=True, type=argtypes.output_dir, metavar="DIR",
                    help="output (and resume) folder")
     p.add_argument("--runs", type=argtypes.count, default=None, metavar="N",

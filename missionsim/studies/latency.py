@@ -82,7 +82,8 @@ OCEAN_SECTIONS = (("tdma", "{kind: tdma, slot_s: 10.0, guard_s: 0.5}"),)
 #: ``ocean`` is the pinger search under SINR reception over the image model (round robin
 #: and ALOHA); ``ocean_axes`` adds the ideal channel as its reference, TDMA and the
 #: event-triggered protocol, three Micro-Modem modes (rates 0, 3, 5: 80, 1,350 and
-#: 5,400 bps) and, for the round robin, a loss axis.
+#: 5,400 bps) and, for the round robin, a loss axis; ``ocean_pair`` is the round robin
+#: against the ideal channel alone, 40 paired runs (the ocean's closest pair).
 GRIDS = {
     "quick": Grid(("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
     "default": Grid(tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
@@ -99,6 +100,9 @@ GRIDS = {
                        (*OCEAN_PHYSICS, *CONSTANT_LOSS),
                        bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS,
                        ("round_robin",)),
+    "ocean_pair": Grid(("ideal", "round_robin"), (6,), (80,), (0.0,), 40,
+                       (*OCEAN_PHYSICS, *CONSTANT_LOSS),
+                       bundled.path("ocean/pinger_search.yaml")),
 }
 
 
