@@ -14,17 +14,18 @@ kernels as the single solve (``Discretisation.rollout``/``jacobians``/
   and solve of all lanes one LAPACK call on their band Hessians laid end to end
   (:mod:`missionsim.planning.band_stack`), in three batched stages:
 
-  1. (0) the QP convex on J's null space: H positive definite (stacked Cholesky), or
-     not, and then a stacked banded LU and the KKT inertia (Haynsworth, H's count from
-     the single routine's block-pivot recursion): the working sets need no further
-     check;
+  1. H positive definite (stacked Cholesky): the QP is convex, its working sets need no
+     further check;
   2. the others by the local active-set solve (``local_active_set``, the default): every
-     held QP's inertia checked, so an accepted step is a strict local minimiser of the
-     QP, as in the single solve;
+     held QP factorised by Cholesky or, where its H is not positive definite, by a
+     stacked banded LU, and its KKT inertia checked (Haynsworth; H's count from the
+     single routine's block-pivot recursion, per lane), so an accepted step is a strict
+     local minimiser of the QP, as in the single solve's local mode;
   3. what is left: the smallest Levenberg shift of the single solve's ladder (1e-3 h
      4^i, in control space) at which the QP with the working-set guess held has the
      right inertia (what the single solve's interior point certifies at its barrier,
-     where held bounds carry large barrier terms), then stage 2 on the shifted QP;
+     where held bounds carry large barrier terms), then stage 2 on the shifted QP (its
+     first working set, the guess, already certified by the ladder);
 
 * the line search on the l1 merit with the second-order correction: each backtracking
   round one batched rollout of the lanes still searching.
@@ -42,7 +43,8 @@ each. One round, the next starts of every problem that still needs one, is one b
 
 **What it returns.** The single solve settles a QP the active set does not (the
 non-convex ones, mostly) by its interior point; plan_many does so by stages 1-3, which
-reach the same QP solution where both are exact (stage 1-2) and take a Levenberg-shifted
+reach the same QP solution where both are exact (a convex QP; a strict local minimiser
+of a non-convex one may be another of its local solutions) and take a Levenberg-shifted
 step where the single solve's interior point would shift too. So its SQP path can differ
 from ``plan``'s by round-off or a step: tested, it converges where ``plan`` does, to the
 same minimum (costs within 1e-7 relative on random steps; the benchmark also checks it
@@ -200,7 +202,7 @@ class _QPs:
 
 def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
                 mu_target, qps: _QPs, lanes: np.ndarray, local: bool = False,
-                tries: int | None = None) -> np.ndarray:
+                tries: int | None = None, trusted: bool = False) -> np.ndarray:
     """``dpip._active_set_qp`` for the lanes ``lanes`` (rows of the per-QP arrays) at
     once; settled lanes are filled in ``qps``. Returns, per lane of ``lanes``, whether
     its QP is convex on J's null space (the KKT inertia at a zero barrier; all False
@@ -225,8 +227,8 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
     if local:
         pending[lanes] = True
     else:
-        fac0 = band_stack.factor(ab[lanes], J[lanes], indefinite=True)
-        convex = band_stack.inertia_right(fac0, ab[lanes])
+        fac0 = band_stack.factor(ab[lanes], J[lanes])
+        convex = fac0.ok
         pending[lanes[convex]] = True
     if not pending.any():
         return convex
@@ -235,6 +237,7 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
     work = guess.copy()
     z_prev = np.where(has_z[:, None], z, 0.0)
     sgn = bounds.sgn
+    first = True
     for _ in range(planner.active_set_tries if tries is None else tries):
         lanes = np.flatnonzero(pending)
         if not lanes.size:
@@ -253,7 +256,11 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
         ab_fixed = band_stack.fix(abl, fixed)
         fac = band_stack.factor(ab_fixed, np.where(fixed[:, None, :], 0.0, Jl),
                                 indefinite=True)
-        alive = band_stack.inertia_right(fac, ab_fixed) if local else fac.ok
+        if local and not (trusted and first):
+            alive = band_stack.inertia_right(fac, ab_fixed)
+        else:
+            alive = fac.ok
+        first = False
         pending[lanes[~alive]] = False
         new_work = w.copy()
         for refined in (False, True):
@@ -588,7 +595,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                     shifted = ab.copy()
                     shifted[rest] = band_stack.add_control_shift(layout, ab[rest], delta)
                     _active_set(self, layout, shifted, *args, lanes=rest, local=True,
-                                tries=SHIFTED_TRIES)
+                                tries=SHIFTED_TRIES, trusted=True)
                     qps.shift[rest[qps.batched[rest]]] = delta[qps.batched[rest]]
                     for r, dl in zip(rest, delta, strict=True):
                         if not qps.batched[r]:
