@@ -31,7 +31,8 @@ the wall time is longer than the CPU time by roughly the competition for the cor
    the plans of each instant solved together (``plan_many``, the default) and by DPIP one
    plan at a time (``mission.batch_plans: false``): wall and CPU real-time factors, the
    ratio of each DPIP run's wall time to the straight run's (same process, same size),
-   planner time, plans, ms a plan, mean plans an instant and planner failures.
+   planner time, plans, ms a plan, mean plans an instant and planner failures
+   (``--skip-unbatched`` leaves the one-at-a-time run out).
 
 Run: ``python benchmarks/bench_mission.py [--hours H] [--repeat R] [--scale-s S]
 [--reception] [--planners-s S]`` (``--reception`` runs parts 3 and 4 only,
@@ -195,7 +196,7 @@ def sinr_scaling_table(t_s: float) -> None:
                   f"{s['receptions'] + s['losses']:>12}")
 
 
-def planner_table(t_s: float, sizes=(10, 40)) -> None:
+def planner_table(t_s: float, sizes=(10, 40), unbatched: bool = True) -> None:
     """Straight and DPIP (batched, one at a time) side by side: same pool mission."""
     print(f"\n5. planners side by side, {t_s:g} simulated s, sample rows off, round robin")
     print(f"{'AUVs':>5} {'planner':<20}{'wall s':>9}{'CPU s':>8}{'x real time':>13}"
@@ -203,9 +204,10 @@ def planner_table(t_s: float, sizes=(10, 40)) -> None:
           f"{'plans / instant':>17}{'failures':>10}")
     for n in sizes:
         base = None
-        for label, name, batch in (("straight", "straight", True),
-                                   ("dpip (plan_many)", "dpip", True),
-                                   ("dpip (one at a time)", "dpip", False)):
+        runs = [("straight", "straight", True), ("dpip (plan_many)", "dpip", True)]
+        if unbatched:
+            runs.append(("dpip (one at a time)", "dpip", False))
+        for label, name, batch in runs:
             r = measure(n, t_s, False, True, planner_name=name, batch_plans=batch)
             base = base or r["wall"]
             s = r["summary"]
@@ -229,10 +231,12 @@ def main(argv=None) -> int:
                          "simulated s")
     ap.add_argument("--planner-sizes", type=int, nargs="+", default=[10, 40],
                     help="team sizes of part 5")
+    ap.add_argument("--skip-unbatched", action="store_true",
+                    help="part 5 without the one-plan-at-a-time DPIP run")
     args = ap.parse_args(argv)
     if args.planners_s is not None:
         print(_load())
-        planner_table(args.planners_s, args.planner_sizes)
+        planner_table(args.planners_s, args.planner_sizes, not args.skip_unbatched)
         print(_load())
         return 0
     measure(4, 30.0, True)  # warm-up: imports, first calls

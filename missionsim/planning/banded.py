@@ -33,6 +33,7 @@ when it is wrong does the caller need to regularise.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -182,6 +183,25 @@ def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
+@functools.lru_cache(maxsize=16)
+def _block_index(M: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where H's stage blocks lie in its upper band storage: (rows, cols) (M, 18), per
+    stage j the diagonal block D_j = H[v_j, v_j] (9 entries, row-major, the lower
+    triangle read from the upper one) then O_j = H[v_{j-1}, v_j] (9; zeros for j = 0,
+    read from a zero entry of the band's first columns)."""
+    rows, cols = np.empty((M, 18), int), np.empty((M, 18), int)
+    for j in range(M):
+        for p in range(3):
+            for q in range(3):
+                lo, hi = min(p, q), max(p, q)
+                rows[j, 3 * p + q], cols[j, 3 * p + q] = BAND + lo - hi, 3 * j + hi
+                if j:   # O_j[p, q] = H[3(j-1) + p, 3j + q], offset 3 + q - p <= BAND
+                    rows[j, 9 + 3 * p + q], cols[j, 9 + 3 * p + q] = BAND + p - q - 3, 3 * j + q
+                else:   # the band's entry above row 0: zero in band storage
+                    rows[j, 9 + 3 * p + q], cols[j, 9 + 3 * p + q] = 0, 0
+    return rows, cols
+
+
 def _pivot_recursion(ab: np.ndarray, M: int, limit: float):
     """The block recursion of :func:`block_pivots` with the pivots' negative eigenvalues
     counted on the way (Jacobi's rule on each 3x3 pivot's leading minors: as many
@@ -190,20 +210,12 @@ def _pivot_recursion(ab: np.ndarray, M: int, limit: float):
     ``limit`` (the caller's verdict is then known), (None, 3M) at a singular pivot.
     """
     n = 3 * M
-    full = np.zeros((3 * BAND + 1, n))
-    full[BAND:] = _general_band(ab)
-    # H[i, j] = full[2 BAND + i - j, j] in LAPACK's general band layout (rows offset BAND)
-    rows = np.arange(3)
-    D = np.empty((M, 3, 3))
-    O = np.zeros((M, 3, 3))
-    for p in rows:
-        for q in rows:
-            D[:, p, q] = full[2 * BAND + p - q, 3 * np.arange(M) + q]
-            if M > 1:   # O_j[p, q] = H[3(j-1) + p, 3j + q]
-                O[1:, p, q] = full[2 * BAND + p - q - 3, 3 * np.arange(1, M) + q]
+    rows, cols = _block_index(M)
     # NOTE: shaped for speed: the recursion is sequential, so it runs on Python floats
-    # (a 3x3 numpy product costs more than the arithmetic in it); 9 entries a block.
-    Dl, Ol = D.reshape(M, 9).tolist(), O.reshape(M, 9).tolist()
+    # (a 3x3 numpy product costs more than the arithmetic in it); 9 entries a block,
+    # D_j then O_j of each stage read from the band in one indexing
+    blocks = ab[rows, cols].tolist()
+    Dl, Ol = [b[:9] for b in blocks], [b[9:] for b in blocks]
     out = []
     inv = None
     neg = 0

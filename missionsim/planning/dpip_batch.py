@@ -39,7 +39,8 @@ minimum already found): every start of an exploring tier runs anyway, so they ru
 by side as lanes, and a start is compared (cut, same-minimum stop) with the cheapest of
 its problem's starts converged so far, in earlier rounds or in this one as soon as it
 converges; a tier that stops at its first converged start runs its starts one round
-each. One round, the next starts of every problem that still needs one, is one batch. Problems are grouped by (nodes, tf), since the discretisation depends on both.
+each. One round, the next starts of every problem that still needs one, is one batch.
+Problems are grouped by (nodes, tf), since the discretisation depends on both.
 
 **What it returns.** The single solve settles a QP the active set does not (the
 non-convex ones, mostly) by its interior point; plan_many does so by stages 1-3, which
