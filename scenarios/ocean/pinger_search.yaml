@@ -17,7 +17,7 @@
 # The vehicles keep 20 m above the seabed (depth controller) and near misses closer than
 # 10 m are logged.
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
-# at 6,490 s simulated (431 team updates).
+# at 6,440 s simulated (425 team updates).
 # Measured convergence (SINR reception, 20 % loss, runs 0-99, main 7c92014): 100 / 100
 #   (95 % Wilson 0.963-1.000), median 6,520 s, no run pinned:
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml --losses 0.2
@@ -71,7 +71,6 @@ pool:
   seabed_clearance_m: 20.0   # no step target and no true position below 20 m altitude
 mission:
   depth_control: true        # pressure sensor + altimeter hold the true depth in the band
-  step_bounds: solve         # the step solved within the water box (docs/mission.md)
   min_separation_m: 10.0     # closer than 10 m at a cycle's end: a near_miss row
   recovery: {progress_cycles: 20, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 400.0}   # docs/mission.md
   cycle: {positioning_s: 5.0, sampling_s: 5.0, sample_hz: 5.0}
