@@ -90,10 +90,10 @@ def test_paired_medians_markdown_numbers_rows_and_differences():
                                        "M")
     assert lines[0] == "2 paired runs (a - b): 0, 1"         # run 2 has no partner
     # medians over the pairs only: a 15, b 17; differences +6 and -10 -> median -2
-    assert lines[-1] == "| M1 | time | 15 | 17 | -2 |"
+    assert lines[-1] == "| M1 | time | 15 | 17 | -2 | 1 / 1 |"
     flipped = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time"}, "M",
                                          minus=("b", "a"))
-    assert flipped[-1].endswith("| +2 |") and len(lines) == 5
+    assert flipped[-1].endswith("| +2 | 1 / 1 |") and len(lines) == 5
 
 
 def _script(name):

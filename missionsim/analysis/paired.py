@@ -132,8 +132,10 @@ def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
 
     ``rows``: one row per (``group``, ``run``) with the metric columns of ``labels``.
     Each table row gives the metric's median in both ``columns`` (groups) over the runs
-    present in both, and the median paired difference ``minus[0] - minus[1]`` (default:
-    ``columns[0] - columns[1]``). The first line names the pairs.
+    present in both, the median paired difference ``minus[0] - minus[1]`` (default:
+    ``columns[0] - columns[1]``) and how many pairs' differences are above and below
+    zero. A run with a missing metric (e.g. one that never converged) leaves its pair
+    out. The first line names the pairs.
     """
     a, b = columns
     x_name, y_name = minus or columns
@@ -141,10 +143,12 @@ def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
     pairs = wide.dropna(how="any").index
     lines = [f"{len(pairs)} paired runs ({x_name} - {y_name}): "
              f"{', '.join(str(r) for r in pairs)}", "",
-             f"| row | metric | {a} (median) | {b} (median) | median paired difference |",
-             "|---|---|---|---|---|"]
+             f"| row | metric | {a} (median) | {b} (median) | median paired difference | "
+             "pairs above / below zero |", "|---|---|---|---|---|---|"]
     for i, (m, label) in enumerate((k, v) for k, v in labels.items() if k in rows):
         col = wide[m].loc[pairs]
+        diff = col[x_name] - col[y_name]
         lines.append(f"| {prefix}{i + 1} | {label} | {col[a].median():.4g} | "
-                     f"{col[b].median():.4g} | {(col[x_name] - col[y_name]).median():+.4g} |")
+                     f"{col[b].median():.4g} | {diff.median():+.4g} | "
+                     f"{int((diff > 0).sum())} / {int((diff < 0).sum())} |")
     return lines
