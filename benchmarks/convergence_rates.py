@@ -11,11 +11,11 @@ constant loss per reception (the ideal channel is lossless, so it has one row), 
 scenario's own rules: the re-acquisition rules each bundled file selects; the thesis pool
 (``scenarios/thesis/``), whose file keeps the thesis's rules, with
 ``missionsim.mission.recovery.IMPROVED_RULES`` selected. ``--baseline`` adds each row once
-more under the thesis's rules (``mission.recovery`` and ``mission.memory.ttl_s`` at their
-defaults, which are the thesis's) for the paired medians; ``--rules thesis`` measures only
-those. Reception is the ``sinr`` rule
-by default (``mission.comms.channel.reception``), at the scenario's own modem source level
-and geometry; ``--reception collision`` gives the range cut-off rule.
+more under the thesis's rules (``mission.recovery``, ``mission.memory.ttl_s`` and
+``mission.step_bounds`` at their defaults, which are the thesis's) for the paired
+medians; ``--rules thesis`` measures only those. Reception is the ``sinr`` rule by default
+(``mission.comms.channel.reception``), at the scenario's own modem source level and
+geometry; ``--reception collision`` gives the range cut-off rule.
 
 Runs ``0 .. N-1`` of every row are simulated in row order on ``--jobs`` worker processes;
 each run is stored the moment it ends (``missionsim.batch.rate_store``: one JSON and its
@@ -65,8 +65,9 @@ DEFAULT = ("protocols/latency_base.yaml", "ocean/pinger_search.yaml",
            "protocols/pool_ideal.yaml")
 #: the rules the thesis pool's file does not select (its file keeps the thesis's)
 IMPROVED = dict(IMPROVED_RULES)
-#: the thesis's rules: re-acquisition and time to live at their (thesis) defaults
-THESIS = {"mission.recovery": {}, "mission.memory.ttl_s": None}
+#: the thesis's rules: re-acquisition, time to live and the step at the water box's bounds
+#: (cut to the box, the thesis's rule) at their defaults
+THESIS = {"mission.recovery": {}, "mission.memory.ttl_s": None, "mission.step_bounds": "clip"}
 TARGET_RATE = 0.99
 TARGET_RUNS = 100
 

@@ -70,6 +70,10 @@ def test_overrides_select_the_rules_reception_protocol_and_loss():
                                "sinr")
     assert thesis.mission.recovery.progress_cycles is None  # the file selects 20
     assert thesis.mission.memory.ttl_s is None
+    near = bench.Row("drop/ocean_drop_near.yaml", "own", 0.2, "thesis")
+    assert bench.scenario_of(near, "sinr").mission.step_bounds == "clip"  # the file: solve
+    assert bench.scenario_of(bench.Row(near.scenario, "own", 0.2, "own"),
+                             "sinr").mission.step_bounds == "solve"
     own = bench.scenario_of(bench.Row("ocean/pinger_search.yaml", "own", 0.0, "own"), "sinr")
     assert own.mission.recovery.progress_cycles == 20
 
