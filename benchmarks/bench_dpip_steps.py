@@ -11,12 +11,17 @@ median and p90 solve times of both and their ratio (each solver built for the st
 and tf before its solve is timed: FATROP's nlpsol, DPIP's discretisation and layout),
 how many starts DPIP ran, with the load average before and after.
 
-Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217]``.
+``--variant NAME=JSON`` (repeatable) also solves every step with DPIP under those
+options (e.g. ``nosteep={"explore_steep": false}``), right after the default, against
+the same reference, and reports its rates and times beside the default's.
+
+Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217] [--variant ...]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 
 import numpy as np
@@ -33,7 +38,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--seed", type=int, default=20261217)
+    ap.add_argument("--variant", action="append", default=[],
+                    help="NAME=JSON options of another DPIP configuration to compare")
     args = ap.parse_args(argv)
+    variants = {}
+    for v in args.variant:
+        name, _, text = v.partition("=")
+        try:
+            variants[name] = json.loads(text)
+            DPIPPlanner(**variants[name])
+        except (ValueError, TypeError) as exc:
+            ap.error(f"--variant {v}: {exc}")
+    extra = {k: {"planners": {}, "t": [], "rows": []} for k in variants}
     print("# load average before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     planners: dict = {}
     rows, t_dpip, t_fatrop, infeasible = [], [], [], 0
@@ -57,6 +73,16 @@ def main(argv=None) -> int:
         fatrop = CasadiReference(step.nodes, step.tf, "fatrop")
         fat = fatrop.solve(step.start, step.target, U, X)
         t_fatrop.append(fat["seconds"])
+        for name, e in extra.items():
+            vp = e["planners"].setdefault(step.nodes, DPIPPlanner(nodes=step.nodes,
+                                                                  **variants[name]))
+            vp.prepare(step.tf)
+            mv = vp.plan(step.start, step.target, step.tf)
+            e["t"].append(mv.seconds)
+            e["rows"].append(compare(mv, ref))
+            if not e["rows"][-1]["reached"]:
+                print(f"{name} miss: {step.label()}: cost {mv.cost:.5g} vs reference "
+                      f"{ref['cost']:.5g}; {mv.reason[:60]}", flush=True)
         out = compare(m, ref)
         rows.append(out)
         if not out["reached"]:
@@ -74,6 +100,14 @@ def main(argv=None) -> int:
               f"p90 {1e3 * np.percentile(t, 90):.1f} ms")
     print(f"fatrop/dpip: median {np.median(t_fatrop) / np.median(t_dpip):.2f}, "
           f"p90 {np.percentile(t_fatrop, 90) / np.percentile(t_dpip, 90):.2f}")
+    for name, e in extra.items():
+        t = e["t"]
+        print(f"variant {name} {variants[name]}: converged "
+              f"{sum(r['converged'] for r in e['rows'])}/{n}, at the reference optimum "
+              f"{sum(r['reached'] for r in e['rows'])}/{n}; median {1e3 * np.median(t):.1f} ms, "
+              f"p90 {1e3 * np.percentile(t, 90):.1f} ms; fatrop/{name}: median "
+              f"{np.median(t_fatrop) / np.median(t):.2f}, p90 "
+              f"{np.percentile(t_fatrop, 90) / np.percentile(t, 90):.2f}")
     counts = np.bincount(starts)
     print("DPIP starts run: " + ", ".join(f"{k}: {c}" for k, c in enumerate(counts) if c)
           + f"; SQP iterations (all starts) median {np.median(iterations):.0f}, "

@@ -120,3 +120,20 @@ def test_degenerate_targets_reach_the_reference_optimum(target):
     assert m.converged, m.reason
     assert m.cost <= ref["cost"] * (1 + 1e-4), (m.cost, ref["cost"])
     assert m.constraint_error <= 1e-8
+
+
+def test_rebuild_reuses_an_earlier_librarys_optima_only_on_its_grid():
+    from missionsim.planning import library_build as build
+
+    shape = tuple(len(a) for a in lib.AXES)
+    old = {name: axis for name, axis in zip(("azimuth", "elevation", "radius",
+                                             "start_pitch", "final_pitch"), lib.AXES,
+                                            strict=True)}
+    old["radius"] = lib.RADIUS_M[1:]                   # an earlier grid without radius 0
+    cost = np.arange(np.prod(shape[:2]) * (shape[2] - 1) * np.prod(shape[3:]), dtype=float)
+    old["cost"] = cost.reshape(shape[:2] + (shape[2] - 1,) + shape[3:])
+    old["controls"] = np.broadcast_to(old["cost"][..., None, None],
+                                      old["cost"].shape + (2, 3)).astype(np.float32)
+    assert build._reused((1, 2, 0, 0, 0), old) is None     # radius 0: not on the old grid
+    c, U = build._reused((1, 2, 2, 1, 0), old)             # radius index 2 -> old index 1
+    assert c == old["cost"][1, 2, 1, 1, 0] and U.dtype == float and U[0, 0] == c

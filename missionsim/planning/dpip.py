@@ -169,7 +169,12 @@ class DPIPPlanner:
     see ``_first_guesses``); ``explore_cut``: a start run after one
     has converged is stopped once, after ``explore_cut_after`` SQP iterations, its cost
     exceeds ``explore_cut`` times the cheapest converged one's (None: never stopped),
-    and as soon as it is converging to that same minimum (``_solve``).
+    and as soon as it is converging to that same minimum (``_solve``); measured on the
+    exploring starts of 900 random steps: every start that found a cheaper minimum had a
+    cost at most 1.08 times the incumbent's from its third iteration on, so 1.5 after 3
+    keeps them all (docs/planning.md); ``explore_steep``: for a target more than 60 deg
+    above or below the horizontal also explore the pitch loop towards it with the
+    library's starts.
     """
 
     tol: float = 1e-4
@@ -185,8 +190,9 @@ class DPIPPlanner:
     max_inner_iterations: int = 100
     multiplier_guess: str = "auto"
     first_guess: str = "auto"
-    explore_cut: float | None = 2.0
-    explore_cut_after: int = 10
+    explore_cut: float | None = 1.5
+    explore_cut_after: int = 3
+    explore_steep: bool = True
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
@@ -200,6 +206,7 @@ class DPIPPlanner:
         _check_int("max_inner_iterations", self.max_inner_iterations, 1)
         _check_int("substeps", self.substeps, 1)
         _check_int("active_set_tries", self.active_set_tries, 0)
+        _check_int("explore_cut_after", self.explore_cut_after, 1)
         for name in ("tol", "constraint_tol"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
@@ -299,7 +306,7 @@ class DPIPPlanner:
         lib_tier = [(f"library {i + 1}", w["controls"],
                      library.world_multipliers(w["nu"], float(start[0])))
                     for i, w in enumerate(warm)]
-        if lib_tier and _steep(start, target):
+        if lib_tier and self.explore_steep and _steep(start, target):
             # the library's coarsest cells (30 deg below the vertical) can miss the
             # minimum of a steep step that pitches straight towards it (measured:
             # docs/planning.md): explore that pitch loop too

@@ -21,6 +21,13 @@ LIBRARY_NODES` nodes, u3 in [0.01, 2.5] m/s):
 On the mirror plane (dead ahead or behind, or vertical) the two mirror images of an
 optimum are equally good; the one turning left (net heading change >= 0) is stored.
 Writes the arrays atomically (a temporary file renamed) with the grid axes.
+
+``--reuse PATH``: step 1 takes the optimum of a grid point from an earlier library (same
+problem: same nodes, tf and bounds) when all five of the point's axis values are on that
+library's grid, and solves only the new points; steps 2 and 3 run on every point as
+before (so a reused optimum can still be replaced by a neighbour's cheaper one, and is
+confirmed by DPIP again). A grid refined by adding axis values is then built in the
+time of its new points.
 """
 
 from __future__ import annotations
@@ -89,6 +96,19 @@ def _first_pass(index):
     return index, *_best(index, first_guesses(step, U3_MIN, U3_MAX)[:7])
 
 
+def _reused(index, old) -> tuple[float, np.ndarray] | None:
+    """The optimum of grid point ``index`` in the earlier library ``old`` (a dict of its
+    arrays), or None if one of the point's axis values is not on its grid."""
+    where = []
+    for axis, name, i in zip(lib.AXES, ("azimuth", "elevation", "radius", "start_pitch",
+                                        "final_pitch"), index, strict=True):
+        hit = np.flatnonzero(np.isclose(old[name], axis[i], rtol=0.0, atol=1e-12))
+        if hit.size == 0:
+            return None
+        where.append(int(hit[0]))
+    return float(old["cost"][tuple(where)]), np.array(old["controls"][tuple(where)], float)
+
+
 def _continue(job):
     index, guesses = job
     return index, *_best(index, guesses)
@@ -140,13 +160,21 @@ def _mirror_left(U, nu):
     return U, nu
 
 
-def build(out: Path, workers: int = 2, sweeps: int = 3) -> dict:
+def build(out: Path, workers: int = 2, sweeps: int = 3, reuse: Path | None = None) -> dict:
     points = sorted({_canonical(i) for i in _grid()})
     t0 = time.perf_counter()
+    found = {}
+    if reuse is not None:
+        with np.load(reuse) as f:
+            old = {k: f[k] for k in f.files}
+        for i in points:
+            if (r := _reused(i, old)) is not None:
+                found[i] = r
+    todo = [i for i in points if i not in found]
     with Pool(workers) as pool:
-        found = {i: (c, u) for i, c, u in pool.imap_unordered(_first_pass, points, 8)}
-        print(f"first pass: {len(points)} problems, {time.perf_counter() - t0:.0f} s",
-              flush=True)
+        found.update({i: (c, u) for i, c, u in pool.imap_unordered(_first_pass, todo, 8)})
+        print(f"first pass: {len(points)} problems, {len(points) - len(todo)} reused, "
+              f"{time.perf_counter() - t0:.0f} s", flush=True)
         for sweep in range(sweeps):
             jobs = [(i, g) for i in points if (g := _other_shapes(found, i))]
             changed = 0
@@ -191,8 +219,8 @@ def build(out: Path, workers: int = 2, sweeps: int = 3) -> dict:
                         start_pitch=lib.START_PITCH_RAD, final_pitch=lib.FINAL_PITCH_RAD)
     os.chmod(tmp, 0o644)
     os.replace(tmp, out)
-    return {"points": len(points), "unconfirmed": len(set(unconfirmed)),
-            "seconds": time.perf_counter() - t0}
+    return {"points": len(points), "reused": len(points) - len(todo),
+            "unconfirmed": len(set(unconfirmed)), "seconds": time.perf_counter() - t0}
 
 
 def main(argv=None) -> int:
@@ -200,11 +228,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=lib.PATH)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--sweeps", type=int, default=3)
+    ap.add_argument("--reuse", type=Path, default=None,
+                    help="an earlier library whose optima are taken for the grid points "
+                         "it has (only new points are solved from scratch)")
     args = ap.parse_args(argv)
     if args.workers < 1 or args.sweeps < 0:
         print("--workers must be >= 1 and --sweeps >= 0", file=sys.stderr)
         return 2
-    print(build(args.out, args.workers, args.sweeps))
+    if args.reuse is not None and not args.reuse.is_file():
+        print(f"--reuse {args.reuse}: no such file", file=sys.stderr)
+        return 2
+    print(build(args.out, args.workers, args.sweeps, args.reuse))
     return 0
 
 
