@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from missionsim.planning import banded, guesses, library, reach, riccati
+from missionsim.planning import banded, guesses, library, phase1, reach, riccati
 from missionsim.planning.base import Manoeuvre
 from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
 from missionsim.planning.timing import body_offset
@@ -270,9 +270,44 @@ class DPIPPlanner:
                          total_iterations=int(sum(r.iterations for _, r in tried)))
         if best.converged:
             return replace(best, seconds=time.perf_counter() - t0)
-        reason = (f"no first guess converged ({len(tried)} tried: "
-                  f"{', '.join(n for n, _ in tried)}); from the first: {best.reason}")
-        return replace(best, reason=reason, seconds=time.perf_counter() - t0)
+        return replace(self._unsolved(disc, start, target, tiers, tried, lo, hi, t0),
+                       seconds=time.perf_counter() - t0)
+
+    def _unsolved(self, disc, start, target, tiers, tried, lo, hi, t0) -> Manoeuvre:
+        """The answer when no start converged: phase 1 (:mod:`phase1`) from every first
+        guess. A feasible point found -> the SQP once more from it (kept if it
+        converges); otherwise the problem is reported locally infeasible with the least
+        violation found (``info["locally_infeasible"]``)."""
+        first = tried[0][1]
+        names = ", ".join(n for n, _ in tried)
+        guesses_ = [_interior(g, lo, hi) for tier, _ in tiers for _, g, _ in tier]
+        p1 = phase1.min_violation(disc, start, target, guesses_, lo, hi)
+        info = {**first.info, "phase1_violation": p1["violation"],
+                "phase1_measure": p1["measure"]}
+        if p1["violation"] <= phase1.FEASIBLE:
+            m = self._solve(disc, start, target, _inside(p1["controls"], lo, hi), lo, hi,
+                            t0)
+            if m.converged:
+                m.info.update(starts=len(tried) + 1, start="phase-1 feasible point",
+                              total_iterations=int(sum(r.iterations for _, r in tried)
+                                                   + m.iterations))
+                return m
+            return replace(first, info=info, reason=(
+                f"no first guess converged ({len(tried)} tried: {names}), nor the SQP from "
+                f"the feasible point phase 1 found ({m.reason}); from the first: "
+                f"{first.reason}"))
+        worst = int(np.argmax(np.abs(p1["residual"])))
+        what = ("final pitch", "x", "y", "z")[worst]
+        unit = "rad" if worst == 0 else "m"
+        info["locally_infeasible"] = True
+        return replace(first, info=info, reason=(
+            f"locally infeasible (not proved): no first guess converged ({len(tried)} "
+            f"tried: {names}), and the least final-constraint violation found within the "
+            f"control bounds from the {p1['starts']} first guesses is "
+            f"{p1['violation']:.3g} {unit} "
+            f"(in {what}; minimum-violation solve, stationarity measure "
+            f"{p1['measure']:.1e}); the target lies within the support bound, so it is not "
+            f"proved out of reach"))
 
     def _first_guesses(self, start, target, intervals, tf, lo, hi) -> list:
         """The first guesses of ``first_guess`` in tiers, tried in order:

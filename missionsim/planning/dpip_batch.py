@@ -383,10 +383,9 @@ class BatchDPIPPlanner(DPIPPlanner):
             name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
             best.info.update(starts=len(tried), start=name,
                              total_iterations=int(sum(r.iterations for _, r in tried)))
-            if not best.converged:
-                best = replace(best, reason=(
-                    f"no first guess converged ({len(tried)} tried: "
-                    f"{', '.join(n for n, _ in tried)}); from the first: {best.reason}"))
+            if not best.converged:  # the single solve's answer (phase 1: ``_unsolved``)
+                best = self._unsolved(it.disc, it.start, it.target, it.tiers, tried, lo, hi,
+                                      t0)
             out[it.i] = best
         return [replace(m, seconds=per, info={**m.info, "batch_size": len(problems),
                                               "batch_seconds": wall}) for m in out]
