@@ -237,6 +237,24 @@ def test_the_mission_hands_the_plans_of_one_instant_together(batch):
         assert set(spy.sizes) == {1}
 
 
+def test_drifting_clocks_do_not_split_a_cycles_batch():
+    """Under TDMA with drifting, skewed acoustic clocks the fixes still fall on the cycle
+    grid, so each cycle's plans are still requested at one instant and planned together:
+    as many batches as instants with a plan, and the whole team in the busiest."""
+    sc = scenarios.validate({
+        "model": "mission", "seed": 4, "mission": {"log_samples": False, "comms": {
+            "protocol": {"kind": "tdma", "clock_drift_ppm": 200.0, "clock_skew_s": 0.3}}},
+        "team": {"size": 5, "start": {"kind": "surround"}},
+        "stop": {"radius_m": 0.001, "max_time_s": 400.0, "max_updates": 10**6}})
+    spy = _Spy()
+    rec = Recorder()
+    simulate_mission(sc, 0, rec, planner=spy)
+    starts = rec.frame()
+    starts = starts[starts.event == "manoeuvre_start"]
+    assert spy.sizes == starts.groupby("t").size().tolist()
+    assert max(spy.sizes) == 5
+
+
 def test_auto_tf_is_the_rule_for_pool_steps_and_never_too_fast_for_long_ones():
     from missionsim.mission.manoeuvre import step_time
     from missionsim.planning import get_planner
