@@ -1,7 +1,7 @@
 """The numbered tables of docs/latency_study.md, printed as Markdown from the study folders.
 
     python analysis/latency_tables.py dose DIR --prefix D       # missionsim study dose
-    python analysis/latency_tables.py latency DIR --prefix S    # missionsim study latency
+    python analysis/latency_tables.py latency DIR --prefix S [--ideal-once]
     python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
 
 ``paired``: every protocol against the ideal channel, run by run
@@ -52,8 +52,11 @@ def _cells(row, keys) -> str:
     return " | ".join(v if isinstance(v := getattr(row, c), str) else f"{v:g}" for c in keys)
 
 
-def latency_rows(folder: Path, prefix: str) -> list[str]:
+def latency_rows(folder: Path, prefix: str, ideal_once: bool = False) -> list[str]:
     t = pd.read_csv(folder / "summary.csv")
+    if ideal_once:  # the ideal channel's rows are one set of runs repeated per setting
+        ideal = t["protocol"] == "ideal"
+        t = pd.concat([t[ideal].drop_duplicates("team_size"), t[~ideal]], ignore_index=True)
     keys = [k for k in ("protocol", "team_size", "bitrate_bps", "loss") if k in t]
     head = " | ".join(keys)
     lines = [f"| row | {head} | converged (95 % CI) | median time (s) | 95 % CI (s) | "
@@ -99,13 +102,17 @@ def main(argv=None) -> int:
     p.add_argument("kind", choices=("dose", "latency", "paired"))
     p.add_argument("folder", type=Path)
     p.add_argument("--prefix", default="R")
+    p.add_argument("--ideal-once", action="store_true",
+                   help="latency: one row per team size for the ideal channel, whose runs "
+                   "the study repeats at every bit rate and loss")
     p.add_argument("--reference", type=Path, default=None,
                    help="paired: a dose study's folder whose d = 0 runs are the reference")
     args = p.parse_args(argv)
     if args.kind == "paired":
         rows = paired_rows(args.folder, args.prefix, args.reference)
     else:
-        rows = (dose_rows if args.kind == "dose" else latency_rows)(args.folder, args.prefix)
+        rows = (dose_rows(args.folder, args.prefix) if args.kind == "dose" else
+                latency_rows(args.folder, args.prefix, args.ideal_once))
     print("\n".join(rows))
     return 0
 

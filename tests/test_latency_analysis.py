@@ -171,6 +171,15 @@ def test_the_docs_tables_script_numbers_every_row(tmp_path):
     rows = mod.latency_rows(tmp_path, "S")
     assert rows[2].startswith("| S1 | ideal | 10 | 80 | 0 | 20 / 20 (")
     assert rows[3].startswith("| S2 | round_robin | 10 | 80 | 0 | 15 / 20 (0.53-0.89)")
+    # the ideal channel's runs repeated at a second loss: one row with --ideal-once
+    frame = _censored_frame()
+    twice = pd.concat([frame, frame[frame.protocol == "ideal"].assign(loss=0.2)])
+    la.write_report_tables(twice, tmp_path)
+    assert len(mod.latency_rows(tmp_path, "S")) == 2 + 3
+    once = mod.latency_rows(tmp_path, "S", ideal_once=True)
+    assert len(once) == 2 + 2 and once[2].startswith("| S1 | ideal | 10 | 80 | 0 |")
+    io.write_csv(tmp_path / "results.csv", twice)
+    assert mod.paired_rows(tmp_path, "Q")[2].startswith("| Q1 | round_robin | 10 | 80 | 0 | 20 |")
     dose = pd.DataFrame({"delay_s": [0.0, 0.0, 70.0], "ttl_s": [np.nan, 140.0, np.nan],
                          "run": [0, 0, 0], "converged": [True, False, True],
                          "t_converged_s": [300.0, np.nan, 400.0], "t_end_s": [300.0, 2400, 400],
