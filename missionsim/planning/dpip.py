@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from missionsim.planning import banded, guesses, library, reach, riccati
+from missionsim.planning import banded, guesses, library, phase1, reach, riccati
 from missionsim.planning.base import Manoeuvre
 from missionsim.planning.discretise import TERMINAL_INDEX, Discretisation
 from missionsim.planning.timing import body_offset
@@ -169,7 +169,12 @@ class DPIPPlanner:
     see ``_first_guesses``); ``explore_cut``: a start run after one
     has converged is stopped once, after ``explore_cut_after`` SQP iterations, its cost
     exceeds ``explore_cut`` times the cheapest converged one's (None: never stopped),
-    and as soon as it is converging to that same minimum (``_solve``).
+    and as soon as it is converging to that same minimum (``_solve``); measured on the
+    exploring starts of 900 random steps: every start that found a cheaper minimum had a
+    cost at most 1.08 times the incumbent's from its third iteration on, so 1.5 after 3
+    keeps them all (docs/planning.md); ``explore_steep``: for a target more than 60 deg
+    above or below the horizontal also explore the pitch loop towards it with the
+    library's starts.
     """
 
     tol: float = 1e-4
@@ -185,8 +190,9 @@ class DPIPPlanner:
     max_inner_iterations: int = 100
     multiplier_guess: str = "auto"
     first_guess: str = "auto"
-    explore_cut: float | None = 2.0
-    explore_cut_after: int = 10
+    explore_cut: float | None = 1.5
+    explore_cut_after: int = 3
+    explore_steep: bool = True
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
@@ -200,6 +206,7 @@ class DPIPPlanner:
         _check_int("max_inner_iterations", self.max_inner_iterations, 1)
         _check_int("substeps", self.substeps, 1)
         _check_int("active_set_tries", self.active_set_tries, 0)
+        _check_int("explore_cut_after", self.explore_cut_after, 1)
         for name in ("tol", "constraint_tol"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
@@ -263,9 +270,44 @@ class DPIPPlanner:
                          total_iterations=int(sum(r.iterations for _, r in tried)))
         if best.converged:
             return replace(best, seconds=time.perf_counter() - t0)
-        reason = (f"no first guess converged ({len(tried)} tried: "
-                  f"{', '.join(n for n, _ in tried)}); from the first: {best.reason}")
-        return replace(best, reason=reason, seconds=time.perf_counter() - t0)
+        return replace(self._unsolved(disc, start, target, tiers, tried, lo, hi, t0),
+                       seconds=time.perf_counter() - t0)
+
+    def _unsolved(self, disc, start, target, tiers, tried, lo, hi, t0) -> Manoeuvre:
+        """The answer when no start converged: phase 1 (:mod:`phase1`) from every first
+        guess. A feasible point found -> the SQP once more from it (kept if it
+        converges); otherwise the problem is reported locally infeasible with the least
+        violation found (``info["locally_infeasible"]``)."""
+        first = tried[0][1]
+        names = ", ".join(n for n, _ in tried)
+        guesses_ = [_interior(g, lo, hi) for tier, _ in tiers for _, g, _ in tier]
+        p1 = phase1.min_violation(disc, start, target, guesses_, lo, hi)
+        info = {**first.info, "phase1_violation": p1["violation"],
+                "phase1_measure": p1["measure"]}
+        if p1["violation"] <= phase1.FEASIBLE:
+            m = self._solve(disc, start, target, _inside(p1["controls"], lo, hi), lo, hi,
+                            t0)
+            if m.converged:
+                m.info.update(starts=len(tried) + 1, start="phase-1 feasible point",
+                              total_iterations=int(sum(r.iterations for _, r in tried)
+                                                   + m.iterations))
+                return m
+            return replace(first, info=info, reason=(
+                f"no first guess converged ({len(tried)} tried: {names}), nor the SQP from "
+                f"the feasible point phase 1 found ({m.reason}); from the first: "
+                f"{first.reason}"))
+        worst = int(np.argmax(np.abs(p1["residual"])))
+        what = ("final pitch", "x", "y", "z")[worst]
+        unit = "rad" if worst == 0 else "m"
+        info["locally_infeasible"] = True
+        return replace(first, info=info, reason=(
+            f"locally infeasible (not proved): no first guess converged ({len(tried)} "
+            f"tried: {names}), and the least final-constraint violation found within the "
+            f"control bounds from the {p1['starts']} first guesses is "
+            f"{p1['violation']:.3g} {unit} "
+            f"(in {what}; minimum-violation solve, stationarity measure "
+            f"{p1['measure']:.1e}); the target lies within the support bound, so it is not "
+            f"proved out of reach"))
 
     def _first_guesses(self, start, target, intervals, tf, lo, hi) -> list:
         """The first guesses of ``first_guess`` in tiers, tried in order:
@@ -299,7 +341,7 @@ class DPIPPlanner:
         lib_tier = [(f"library {i + 1}", w["controls"],
                      library.world_multipliers(w["nu"], float(start[0])))
                     for i, w in enumerate(warm)]
-        if lib_tier and _steep(start, target):
+        if lib_tier and self.explore_steep and _steep(start, target):
             # the library's coarsest cells (30 deg below the vertical) can miss the
             # minimum of a steep step that pitches straight towards it (measured:
             # docs/planning.md): explore that pitch loop too
