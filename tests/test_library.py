@@ -137,3 +137,17 @@ def test_rebuild_reuses_an_earlier_librarys_optima_only_on_its_grid():
     assert build._reused((1, 2, 0, 0, 0), old) is None     # radius 0: not on the old grid
     c, U = build._reused((1, 2, 2, 1, 0), old)             # radius index 2 -> old index 1
     assert c == old["cost"][1, 2, 1, 1, 0] and U.dtype == float and U[0, 0] == c
+
+
+def test_starts_come_cheapest_predicted_shape_first():
+    # the heavier shape (80 % of the cell: the left turn at final pitch -0.5) has the
+    # dearer optima: it comes second
+    L = _tiny_library()
+    controls, cost = L.controls.copy(), L.cost.copy()
+    controls[:, :, :, :, 1:] *= np.array([-1.0, 1.0, 1.0])
+    cost[:, :, :, :, :1] = 5.0
+    starts = lib.warm_starts([0.0, 0.5, 0.5, 0.0, -0.4], 2.0, 25,
+                             lib.Library(controls, L.nu, cost))
+    assert [round(s["weight"], 6) for s in starts] == [0.2, 0.8]
+    assert starts[0]["cost"] == pytest.approx(1.0) and starts[1]["cost"] == pytest.approx(5.0)
+    assert starts[0]["controls"][0, 0] < 0 < starts[1]["controls"][0, 0]

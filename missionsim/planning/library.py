@@ -23,7 +23,8 @@ A query (:func:`warm_starts`) interpolates multilinearly between the 32 grid poi
 its cell, but only between optima of the same *shape* (:func:`shape_signature`: the net heading
 change and the pitch extremes; near the border between two local minima the cell's
 corners hold both, and averaging them would give neither), so it returns one start per
-shape present in the cell, the heaviest first, each with its terminal multipliers. The
+shape present in the cell, the cheapest predicted first, each with its terminal
+multipliers. The
 controls are resampled onto the query's intervals by their time integrals (so the net
 heading and pitch changes are kept) and time-scaled to its tf (u tf_lib / tf, and the
 multipliers, which scale like the cost, by the same factor).
@@ -156,9 +157,14 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
     """Near-optimal starts for the problem with body-frame target ``body`` (see
     :func:`body_frame`), final time ``tf`` (s) and ``nodes`` nodes.
 
-    A list, heaviest first, of ``{"controls": (nodes-1, 3), "nu": (4,) in the body frame
-    (beta, ahead, left, down), "weight": share of the cell, "shape": (3,)}``; empty if
-    the library is not installed. Controls and multipliers are for the start heading 0;
+    A list, cheapest predicted cost first (then heaviest), of ``{"controls": (nodes-1,
+    3), "nu": (4,) in the body frame (beta, ahead, left, down), "weight": share of the
+    cell, "shape": (3,), "cost": the shape's corners' optimal costs interpolated and
+    time-scaled}``; empty if the library is not installed. Why by cost: in a cell
+    between the zero move (whose optimum turns a full circle) and 0.3 m the circle's
+    corners weigh most, yet for a 2-10 cm step in 1 s its start is the dearer minimum
+    or does not converge in 50 iterations, while the 0.3 m corners' shape converges in
+    4-6 (docs/planning.md). Controls and multipliers are for the start heading 0;
     they hold for any start heading except the multipliers of ahead/left, which
     :func:`world_multipliers` rotates.
     """
@@ -183,11 +189,12 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
             if np.all(np.abs(shape - g["seed"]) <= SHAPE_TOL_RAD):
                 break
         else:
-            g = {"seed": shape, "w": [], "u": [], "nu": []}
+            g = {"seed": shape, "w": [], "u": [], "nu": [], "cost": []}
             groups.append(g)
         g["w"].append(weights[c])
         g["u"].append(library.controls[idx])
         g["nu"].append(library.nu[idx])
+        g["cost"].append(library.cost[idx])
     scale = LIBRARY_TF_S / float(tf)
     out = []
     for g in groups:
@@ -204,8 +211,12 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
         if mirrored:  # mirror image: heading rate and the left multiplier change sign
             u[:, 0] = -u[:, 0]
             nu = nu * np.array([1.0, 1.0, -1.0, 1.0])
-        out.append({"controls": u, "nu": nu, "weight": total, "shape": g["seed"]})
-    out.sort(key=lambda s: -s["weight"])
+        # the shape's cost predicted from its corners' optima (time-scaled: cost x
+        # tf_lib / tf; the speed bounds make this an estimate, used for the order only)
+        cost = float(w @ np.array(g["cost"])) * scale * stretch**2
+        out.append({"controls": u, "nu": nu, "weight": total, "shape": g["seed"],
+                    "cost": cost})
+    out.sort(key=lambda s: (s["cost"], -s["weight"]))
     return out
 
 
