@@ -391,3 +391,17 @@ def test_active_set_qp_gives_up_rather_than_return_an_unverified_guess():
     bad[-1] -= 50.0
     full = np.ones(bounds.size, bool)
     assert _active_set_qp(layout, bad, J, g, U, bounds, psi, None, full, 1e-11, 5) == (None, False)
+
+
+def test_exploring_start_stops_by_the_documented_rules():
+    p = DPIPPlanner(explore_cut=1.5, explore_cut_after=3, explore_iterations=20)
+    inc = type("Incumbent", (), {"cost": 10.0, "controls": np.zeros((4, 3))})()
+    far = np.ones((4, 3))
+    assert p._explore_stop(2, 30.0, 1.0, far, inc) == ""            # too early to cut
+    assert "1.5 x the cheapest" in p._explore_stop(3, 15.1, 1.0, far, inc)
+    assert "dearer minimum" in p._explore_stop(2, 10.3, 1e-5, far, inc)
+    assert p._explore_stop(2, 10.1, 1e-5, far, inc) == ""           # within 1.02
+    assert "20 iterations used" in p._explore_stop(20, 10.1, 1e-2, far, inc)
+    assert "already found" in p._explore_stop(2, 10.1, 1e-3, 1e-3 * far, inc)
+    with pytest.raises(ValueError, match="explore_iterations"):
+        DPIPPlanner(explore_iterations=0)

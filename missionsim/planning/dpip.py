@@ -172,7 +172,10 @@ class DPIPPlanner:
     and as soon as it is converging to that same minimum (``_solve``); measured on the
     exploring starts of 900 random steps: every start that found a cheaper minimum had a
     cost at most 1.08 times the incumbent's from its third iteration on, so 1.5 after 3
-    keeps them all (docs/planning.md); ``explore_steep``: for a target more than 60 deg
+    keeps them all (docs/planning.md); ``explore_iterations``: an exploring start is
+    stopped after that many SQP iterations (None: never; the winners took <= 10), and
+    once feasible to 1e-4 at a cost above :data:`DEARER_MINIMUM` times the incumbent's
+    (``_explore_stop``); ``explore_steep``: for a target more than 60 deg
     above or below the horizontal also explore the pitch loop towards it with the
     library's starts.
     """
@@ -192,6 +195,7 @@ class DPIPPlanner:
     first_guess: str = "auto"
     explore_cut: float | None = 1.5
     explore_cut_after: int = 3
+    explore_iterations: int | None = 20
     explore_steep: bool = True
     qp_solver: str = "banded"
     second_order_correction: bool = True
@@ -207,6 +211,8 @@ class DPIPPlanner:
         _check_int("substeps", self.substeps, 1)
         _check_int("active_set_tries", self.active_set_tries, 0)
         _check_int("explore_cut_after", self.explore_cut_after, 1)
+        if self.explore_iterations is not None:
+            _check_int("explore_iterations", self.explore_iterations, 1)
         for name in ("tol", "constraint_tol"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
@@ -475,17 +481,9 @@ class DPIPPlanner:
                           f"{self.constraint_tol:g}")
                 break
             if incumbent is not None:
-                if (self.explore_cut is not None and it >= self.explore_cut_after
-                        and history[-1]["cost"] > self.explore_cut * incumbent.cost):
-                    reason = (f"stopped at SQP iteration {it}: cost "
-                              f"{history[-1]['cost']:.4g} > {self.explore_cut:g} x the "
-                              f"cheapest converged start's {incumbent.cost:.4g}")
-                    break
-                gap = float(np.max(np.abs(U - incumbent.controls)))
-                if kkt["feasibility"] <= 1e-3 and gap <= SAME_MINIMUM * max(
-                        1.0, float(np.max(np.abs(incumbent.controls)))):
-                    reason = (f"stopped at SQP iteration {it}: converging to the minimum "
-                              f"already found (controls within {gap:.1e})")
+                reason = self._explore_stop(it, history[-1]["cost"], kkt["feasibility"], U,
+                                            incumbent)
+                if reason:
                     break
         else:
             reason = (f"iteration limit {self.max_iterations} reached: KKT error "
@@ -496,6 +494,31 @@ class DPIPPlanner:
                 "kkt": {k: float(v) for k, v in kkt.items()}, "merit_rho": rho,
                 "terminal_penalty": penalty, "history": history}
         return self._result(disc, start, target, U, it, converged, reason, t0, info, lo, hi)
+
+    def _explore_stop(self, it, cost, feasibility, U, incumbent) -> str:
+        """Why an exploring start (one run after another start converged to
+        ``incumbent``, with ``cost`` and ``controls``) stops at SQP iteration ``it``, or
+        '' to go on. Measured on the 204 multi-start steps of 900 (seeds 1, 7, 20261217
+        of :mod:`steps`): the 7 exploring starts that found a cheaper minimum converged
+        within 10 iterations, had costs <= 1.08 x the incumbent's from their third, and
+        <= 1.0004 x once feasible to 1e-4."""
+        if self.explore_cut is not None and it >= self.explore_cut_after \
+                and cost > self.explore_cut * incumbent.cost:
+            return (f"stopped at SQP iteration {it}: cost {cost:.4g} > {self.explore_cut:g} "
+                    f"x the cheapest converged start's {incumbent.cost:.4g}")
+        if feasibility <= 1e-4 and cost > DEARER_MINIMUM * incumbent.cost:
+            return (f"stopped at SQP iteration {it}: feasible to {feasibility:.0e} at cost "
+                    f"{cost:.4g} > {DEARER_MINIMUM:g} x the cheapest converged start's "
+                    f"{incumbent.cost:.4g} (converging to a dearer minimum)")
+        if self.explore_iterations is not None and it >= self.explore_iterations:
+            return (f"stopped at SQP iteration {it}: an exploring start's "
+                    f"{self.explore_iterations} iterations used without converging")
+        gap = float(np.max(np.abs(U - incumbent.controls)))
+        if feasibility <= 1e-3 and gap <= SAME_MINIMUM * max(
+                1.0, float(np.max(np.abs(incumbent.controls)))):
+            return (f"stopped at SQP iteration {it}: converging to the minimum already "
+                    f"found (controls within {gap:.1e})")
+        return ""
 
     def _correction(self, disc, start, goal, R, rho, qp, U_try, psi_try, merit, lo, hi):
         """Second-order correction of a full SQP step (Nocedal & Wright, sec. 18.3).
@@ -681,6 +704,9 @@ class DPIPPlanner:
 #: A start whose feasible iterate's controls are this close (relative to the largest
 #: control) to an already converged start's is converging to the same minimum.
 SAME_MINIMUM = 1e-2
+#: An exploring start feasible to 1e-4 at a cost above this times the cheapest converged
+#: start's is converging to a dearer minimum (``DPIPPlanner._explore_stop``).
+DEARER_MINIMUM = 1.02
 
 
 def _steep(start, target, sin_limit: float = np.sin(np.radians(60.0))) -> bool:

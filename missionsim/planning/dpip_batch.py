@@ -75,7 +75,6 @@ from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
     N_STATES,
     N_TERMINAL,
-    SAME_MINIMUM,
     DPIPPlanner,
     _BandedKKT,
     _Bounds,
@@ -528,22 +527,11 @@ class BatchDPIPPlanner(DPIPPlanner):
                     for sib in siblings[id(lanes[lane][0])]:
                         if incumbent[sib] is None or found.cost < incumbent[sib].cost:
                             incumbent[sib] = found
-                elif incumbent[lane] is not None:
-                    inc = incumbent[lane]
-                    if (self.explore_cut is not None and it >= self.explore_cut_after
-                            and history[lane][-1]["cost"] > self.explore_cut * inc.cost):
-                        stopped[lane] = True
-                        reason[lane] = (
-                            f"stopped at SQP iteration {it}: cost "
-                            f"{history[lane][-1]['cost']:.4g} > {self.explore_cut:g} x the "
-                            f"cheapest converged start's {inc.cost:.4g}")
-                        continue
-                    gap = float(np.max(np.abs(U[lane] - inc.controls)))
-                    if kk["feasibility"] <= 1e-3 and gap <= SAME_MINIMUM * max(
-                            1.0, float(np.max(np.abs(inc.controls)))):
-                        stopped[lane] = True
-                        reason[lane] = (f"stopped at SQP iteration {it}: converging to the "
-                                        f"minimum already found (controls within {gap:.1e})")
+                elif incumbent[lane] is not None:   # the single solve's rules
+                    why = self._explore_stop(it, history[lane][-1]["cost"],
+                                             kk["feasibility"], U[lane], incumbent[lane])
+                    if why:
+                        stopped[lane], reason[lane] = True, why
         out = []
         for k in range(L):
             if not stopped[k]:
