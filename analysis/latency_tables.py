@@ -4,6 +4,10 @@
     python analysis/latency_tables.py latency DIR --prefix S [--ideal-once]
     python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
 
+    python analysis/latency_tables.py rates ROW_DIR [ROW_DIR ...] --reference IDEAL_ROW_DIR
+
+``rates``: the same paired rows from the row folders of ``benchmarks/convergence_rates.py``
+(``row.json`` and ``runs/r*.json``; the reference is the ideal channel's row folder).
 ``paired``: every protocol against the ideal channel, run by run
 (``missionsim.analysis.paired``), from the study's ``results.csv``; the ideal runs are the
 study's own, or the d = 0 runs of a dose study (``--reference``) when it has none.
@@ -83,6 +87,10 @@ def paired_rows(folder: Path, prefix: str, reference: Path | None = None) -> lis
 
     frame = pd.read_csv(folder / "results.csv")
     t = in_study_order(paired_table(frame, reference_runs=dose_reference_runs(reference)))
+    return _paired_lines(t, prefix)
+
+
+def _paired_lines(t: pd.DataFrame, prefix: str) -> list[str]:
     keys = [k for k in ("protocol", "team_size", "bitrate_bps", "loss") if k in t]
     lines = [f"| row | {' | '.join(keys)} | pairs | median paired difference (s) [95 % CI] | "
              "ratio of medians [95 % CI] | faster / slower / tied | sign test p | "
@@ -97,10 +105,42 @@ def paired_rows(folder: Path, prefix: str, reference: Path | None = None) -> lis
     return lines
 
 
+def rate_runs(folder: Path) -> pd.DataFrame:
+    """One row per run of a convergence-rate row folder: protocol, loss, run, converged,
+    convergence and end times, information age."""
+    import json
+
+    row = json.loads((folder / "row.json").read_text())
+    protocol = row["protocol"]
+    if protocol == "own":  # the scenario file's own protocol
+        from missionsim import api
+
+        protocol = api.load(row["scenario"]).mission.comms.protocol.kind
+    runs = []
+    for f in sorted((folder / "runs").glob("r*.json")):
+        j = json.loads(f.read_text())
+        s = j.get("summary") or {}
+        t = j.get("t_converged_s")
+        runs.append({"protocol": protocol, "loss": row.get("loss") or 0.0,
+                     "run": int(j["run"]), "converged": bool(j["converged"]),
+                     "t_converged_s": float("nan") if t is None else float(t),
+                     "t_end_s": s.get("t_end_s"), "info_age_mean_s": s.get("info_age_mean_s")})
+    return pd.DataFrame(runs)
+
+
+def rates_rows(folders: list[Path], prefix: str, reference: Path) -> list[str]:
+    from missionsim.analysis.latency import in_study_order
+    from missionsim.analysis.paired import paired_table
+
+    frame = pd.concat([rate_runs(f) for f in folders], ignore_index=True)
+    ref = rate_runs(reference).drop(columns="loss")
+    return _paired_lines(in_study_order(paired_table(frame, reference_runs=ref)), prefix)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("kind", choices=("dose", "latency", "paired"))
-    p.add_argument("folder", type=Path)
+    p.add_argument("kind", choices=("dose", "latency", "paired", "rates"))
+    p.add_argument("folder", type=Path, nargs="+")
     p.add_argument("--prefix", default="R")
     p.add_argument("--ideal-once", action="store_true",
                    help="latency: one row per team size for the ideal channel, whose runs "
@@ -108,11 +148,17 @@ def main(argv=None) -> int:
     p.add_argument("--reference", type=Path, default=None,
                    help="paired: a dose study's folder whose d = 0 runs are the reference")
     args = p.parse_args(argv)
-    if args.kind == "paired":
-        rows = paired_rows(args.folder, args.prefix, args.reference)
+    if args.kind == "rates":
+        if args.reference is None:
+            p.error("rates needs --reference (the ideal channel's row folder)")
+        rows = rates_rows(args.folder, args.prefix, args.reference)
     else:
-        rows = (dose_rows(args.folder, args.prefix) if args.kind == "dose" else
-                latency_rows(args.folder, args.prefix, args.ideal_once))
+        folder, = args.folder
+        if args.kind == "paired":
+            rows = paired_rows(folder, args.prefix, args.reference)
+        else:
+            rows = (dose_rows(folder, args.prefix) if args.kind == "dose" else
+                    latency_rows(folder, args.prefix, args.ideal_once))
     print("\n".join(rows))
     return 0
 

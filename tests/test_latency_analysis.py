@@ -191,3 +191,32 @@ def test_the_docs_tables_script_numbers_every_row(tmp_path):
     lines = mod.dose_rows(tmp_path, "D")
     assert lines[2].startswith("| D1 | off | 0 | 1 / 1 (")
     assert any(line.startswith("| DF1 | off |") for line in lines)
+
+
+def test_the_docs_tables_script_pairs_convergence_rate_row_folders(tmp_path):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", Path(__file__).parents[1] / "analysis" / "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def row(name, protocol, loss, times):
+        d = tmp_path / name
+        (d / "runs").mkdir(parents=True)
+        (d / "row.json").write_text(json.dumps({"protocol": protocol, "loss": loss,
+                                                "scenario": "ocean/pinger_search.yaml"}))
+        for j, t in enumerate(times):
+            (d / "runs" / f"r{j:05d}.json").write_text(json.dumps({
+                "run": j, "converged": t is not None, "t_converged_s": t,
+                "summary": {"t_end_s": t or 14400.0, "info_age_mean_s": 30.0}}))
+        return d
+
+    ideal = row("ideal", "ideal", None, [100.0, 200.0, None])
+    own = row("own", "own", 0.2, [110.0, 220.0, 330.0])    # the file's own: round robin
+    lines = mod.rates_rows([own], "QR", ideal)
+    # differences +10, +20 and 330 - 14,400 (the ideal run censored at its end)
+    assert lines[2].startswith("| QR1 | round_robin | 0.2 | 3 | +10.0 [")
+    assert lines[2].endswith("| 1 | indistinguishable |")
