@@ -348,7 +348,7 @@ class DPIPPlanner:
                      library.world_multipliers(w["nu"], float(start[0])))
                     for i, w in enumerate(warm)]
         if lib_tier and self.explore_steep and _steep(start, target):
-            # the library's coarsest cells (30 deg below the vertical) can miss the
+            # the library's cells next to the vertical (15 deg) can still miss the
             # minimum of a steep step that pitches straight towards it (measured:
             # docs/planning.md): explore that pitch loop too
             down = float(target[4] - start[4]) > 0

@@ -17,7 +17,7 @@ every tf up to the bounds' effect.
 The library (``data/manoeuvres.npz``, built by :mod:`missionsim.planning.library_build`)
 holds the optimum of every point of a grid over the direction of the offset (angle off
 the nose 0-180 deg, left side only by the mirror symmetry; elevation -90 to 90 deg),
-its length (0.3-1.5 m), the start pitch and the final pitch (-0.5 to 0.5 rad), each the
+its length (0-1.5 m), the start pitch and the final pitch (-0.5 to 0.5 rad), each the
 best of a multi-start solve, at :data:`LIBRARY_NODES` nodes over :data:`LIBRARY_TF_S`.
 A query (:func:`warm_starts`) interpolates multilinearly between the 32 grid points of
 its cell, but only between optima of the same *shape* (:func:`shape_signature`: the net heading
@@ -40,8 +40,11 @@ import numpy as np
 
 #: Grid of the library: body-frame offset direction, length, start and final pitch.
 AZIMUTH_DEG = np.linspace(0.0, 180.0, 9)       # angle off the nose, left side (mirror)
-ELEVATION_DEG = np.linspace(-90.0, 90.0, 7)    # above the horizontal (up = -z)
-RADIUS_M = np.array([0.0, 0.3, 0.9, 1.5])       # 0: a pure attitude change, or none
+# above the horizontal (up = -z); 15 deg steps next to the vertical, where the
+# optimum's shape changes fastest
+ELEVATION_DEG = np.array([-90.0, -75.0, -60.0, -30.0, 0.0, 30.0, 60.0, 75.0, 90.0])
+# 0: a pure attitude change, or none; 0.1: the small steps of a search near the source
+RADIUS_M = np.array([0.0, 0.1, 0.3, 0.9, 1.5])
 START_PITCH_RAD = np.array([-0.5, 0.0, 0.5])
 FINAL_PITCH_RAD = np.array([-0.5, 0.0, 0.5])
 AXES = (AZIMUTH_DEG, ELEVATION_DEG, RADIUS_M, START_PITCH_RAD, FINAL_PITCH_RAD)
