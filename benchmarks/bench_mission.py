@@ -34,14 +34,20 @@ the wall time is longer than the CPU time by roughly the competition for the cor
    planner time, plans, ms a plan, mean plans an instant and planner failures
    (``--skip-unbatched`` leaves the one-at-a-time run out).
 
+6. Every bundled mission scenario flown by DPIP (``--bundled-s S``): run 0 of each file
+   under ``scenarios/`` with ``model: mission``, ``mission.planner: dpip`` (default
+   options), to the file's own stop, the ocean-scale files (``ocean`` in the path) capped
+   at S simulated s: plans, planner failures (plans that did not converge), wall and CPU.
+
 Run: ``python benchmarks/bench_mission.py [--hours H] [--repeat R] [--scale-s S]
-[--reception] [--planners-s S]`` (``--reception`` runs parts 3 and 4 only,
-``--planners-s`` part 5 only).
+[--reception] [--planners-s S] [--bundled-s S]`` (``--reception`` runs parts 3 and 4
+only, ``--planners-s`` part 5 only, ``--bundled-s`` part 6 only).
 """
 
 from __future__ import annotations
 
 import argparse
+import glob
 import os
 import statistics
 import time
@@ -219,6 +225,33 @@ def planner_table(t_s: float, sizes=(10, 40), unbatched: bool = True) -> None:
                   f"{per:>17}{s['planner_failures']:>10}", flush=True)
 
 
+def bundled_table(cap_s: float) -> None:
+    """Run 0 of every bundled mission scenario flown by DPIP (part 6)."""
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenarios")
+    print(f"\n6. bundled mission scenarios, run 0, flown by DPIP (ocean files capped at "
+          f"{cap_s:g} s)")
+    print(f"{'scenario':<38}{'t_end s':>9}{'converged':>11}{'plans':>7}{'failures':>10}"
+          f"{'wall s':>8}{'CPU s':>7}")
+    total = failures = 0
+    for path in sorted(glob.glob(os.path.join(root, "*", "*.yaml"))):
+        data, _ = scenarios.load_raw(path)
+        if data.get("model") != "mission":
+            continue
+        data.setdefault("mission", {}).update(planner="dpip", planner_options={})
+        if "ocean" in os.path.relpath(path, root):
+            stop = data.setdefault("stop", {})
+            stop["max_time_s"] = min(float(stop.get("max_time_s", cap_s)), cap_s)
+        sc = scenarios.validate(data, path)
+        c0, t0 = time.process_time(), time.perf_counter()
+        s = simulate_mission(sc, 0, Recorder())
+        total += int(s["manoeuvres"])
+        failures += int(s["planner_failures"])
+        print(f"{os.path.relpath(path, root):<38}{s['t_end_s']:>9.0f}{str(s['converged']):>11}"
+              f"{s['manoeuvres']:>7}{s['planner_failures']:>10}"
+              f"{time.perf_counter() - t0:>8.1f}{time.process_time() - c0:>7.1f}", flush=True)
+    print(f"{'all':<38}{'':>9}{'':>11}{total:>7}{failures:>10}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0, help="simulated hours, part 1")
@@ -231,9 +264,17 @@ def main(argv=None) -> int:
                          "simulated s")
     ap.add_argument("--planner-sizes", type=int, nargs="+", default=[10, 40],
                     help="team sizes of part 5")
+    ap.add_argument("--bundled-s", type=float, default=None,
+                    help="only part 6: every bundled mission scenario flown by DPIP, the "
+                         "ocean ones capped at this many simulated s")
     ap.add_argument("--skip-unbatched", action="store_true",
                     help="part 5 without the one-plan-at-a-time DPIP run")
     args = ap.parse_args(argv)
+    if args.bundled_s is not None:
+        print(_load())
+        bundled_table(args.bundled_s)
+        print(_load())
+        return 0
     if args.planners_s is not None:
         print(_load())
         planner_table(args.planners_s, args.planner_sizes, not args.skip_unbatched)
