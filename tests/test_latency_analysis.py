@@ -171,6 +171,15 @@ def test_the_docs_tables_script_numbers_every_row(tmp_path):
     rows = mod.latency_rows(tmp_path, "S")
     assert rows[2].startswith("| S1 | ideal | 10 | 80 | 0 | 20 / 20 (")
     assert rows[3].startswith("| S2 | round_robin | 10 | 80 | 0 | 15 / 20 (0.53-0.89)")
+    # the ideal channel's runs repeated at a second loss: one row with --ideal-once
+    frame = _censored_frame()
+    twice = pd.concat([frame, frame[frame.protocol == "ideal"].assign(loss=0.2)])
+    la.write_report_tables(twice, tmp_path)
+    assert len(mod.latency_rows(tmp_path, "S")) == 2 + 3
+    once = mod.latency_rows(tmp_path, "S", ideal_once=True)
+    assert len(once) == 2 + 2 and once[2].startswith("| S1 | ideal | 10 | 80 | 0 |")
+    io.write_csv(tmp_path / "results.csv", twice)
+    assert mod.paired_rows(tmp_path, "Q")[2].startswith("| Q1 | round_robin | 10 | 80 | 0 | 20 |")
     dose = pd.DataFrame({"delay_s": [0.0, 0.0, 70.0], "ttl_s": [np.nan, 140.0, np.nan],
                          "run": [0, 0, 0], "converged": [True, False, True],
                          "t_converged_s": [300.0, np.nan, 400.0], "t_end_s": [300.0, 2400, 400],
@@ -182,3 +191,32 @@ def test_the_docs_tables_script_numbers_every_row(tmp_path):
     lines = mod.dose_rows(tmp_path, "D")
     assert lines[2].startswith("| D1 | off | 0 | 1 / 1 (")
     assert any(line.startswith("| DF1 | off |") for line in lines)
+
+
+def test_the_docs_tables_script_pairs_convergence_rate_row_folders(tmp_path):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", Path(__file__).parents[1] / "analysis" / "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def row(name, protocol, loss, times):
+        d = tmp_path / name
+        (d / "runs").mkdir(parents=True)
+        (d / "row.json").write_text(json.dumps({"protocol": protocol, "loss": loss,
+                                                "scenario": "ocean/pinger_search.yaml"}))
+        for j, t in enumerate(times):
+            (d / "runs" / f"r{j:05d}.json").write_text(json.dumps({
+                "run": j, "converged": t is not None, "t_converged_s": t,
+                "summary": {"t_end_s": t or 14400.0, "info_age_mean_s": 30.0}}))
+        return d
+
+    ideal = row("ideal", "ideal", None, [100.0, 200.0, None])
+    own = row("own", "own", 0.2, [110.0, 220.0, 330.0])    # the file's own: round robin
+    lines = mod.rates_rows([own], "QR", ideal)
+    # differences +10, +20 and 330 - 14,400 (the ideal run censored at its end)
+    assert lines[2].startswith("| QR1 | round_robin | 0.2 | 3 | +10.0 [")
+    assert lines[2].endswith("| 1 | indistinguishable |")

@@ -75,7 +75,6 @@ from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
     N_STATES,
     N_TERMINAL,
-    SAME_MINIMUM,
     DPIPPlanner,
     _BandedKKT,
     _Bounds,
@@ -383,10 +382,9 @@ class BatchDPIPPlanner(DPIPPlanner):
             name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
             best.info.update(starts=len(tried), start=name,
                              total_iterations=int(sum(r.iterations for _, r in tried)))
-            if not best.converged:
-                best = replace(best, reason=(
-                    f"no first guess converged ({len(tried)} tried: "
-                    f"{', '.join(n for n, _ in tried)}); from the first: {best.reason}"))
+            if not best.converged:  # the single solve's answer (phase 1: ``_unsolved``)
+                best = self._unsolved(it.disc, it.start, it.target, it.tiers, tried, lo, hi,
+                                      t0)
             out[it.i] = best
         return [replace(m, seconds=per, info={**m.info, "batch_size": len(problems),
                                               "batch_seconds": wall}) for m in out]
@@ -529,22 +527,11 @@ class BatchDPIPPlanner(DPIPPlanner):
                     for sib in siblings[id(lanes[lane][0])]:
                         if incumbent[sib] is None or found.cost < incumbent[sib].cost:
                             incumbent[sib] = found
-                elif incumbent[lane] is not None:
-                    inc = incumbent[lane]
-                    if (self.explore_cut is not None and it >= self.explore_cut_after
-                            and history[lane][-1]["cost"] > self.explore_cut * inc.cost):
-                        stopped[lane] = True
-                        reason[lane] = (
-                            f"stopped at SQP iteration {it}: cost "
-                            f"{history[lane][-1]['cost']:.4g} > {self.explore_cut:g} x the "
-                            f"cheapest converged start's {inc.cost:.4g}")
-                        continue
-                    gap = float(np.max(np.abs(U[lane] - inc.controls)))
-                    if kk["feasibility"] <= 1e-3 and gap <= SAME_MINIMUM * max(
-                            1.0, float(np.max(np.abs(inc.controls)))):
-                        stopped[lane] = True
-                        reason[lane] = (f"stopped at SQP iteration {it}: converging to the "
-                                        f"minimum already found (controls within {gap:.1e})")
+                elif incumbent[lane] is not None:   # the single solve's rules
+                    why = self._explore_stop(it, history[lane][-1]["cost"],
+                                             kk["feasibility"], U[lane], incumbent[lane])
+                    if why:
+                        stopped[lane], reason[lane] = True, why
         out = []
         for k in range(L):
             if not stopped[k]:
