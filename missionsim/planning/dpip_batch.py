@@ -90,6 +90,8 @@ from missionsim.planning.dpip import (
 TI = list(TERMINAL_INDEX)
 #: working sets tried on a QP shifted to the right inertia
 SHIFTED_TRIES = 4
+#: rungs of the single solve's Levenberg ladder (shifts 1e-3 h 4^i, i < LADDER)
+LADDER = 12
 
 
 @dataclass(frozen=True)
@@ -616,25 +618,38 @@ class BatchDPIPPlanner(DPIPPlanner):
 
     def _right_inertia_shifts(self, layout, ab, J, h, memories, fixed) -> np.ndarray:
         """Per problem the smallest shift of the single solve's ladder delta = 1e-3 h
-        4^i (i = 0 .. 11, in control space) at which the QP's KKT matrix has the inertia
-        of a strictly convex QP (``band_stack.inertia_right``; NaN where none does).
-        Each rung is one batched factorisation and inertia count of the problems still
-        undecided; a problem starts one rung below the rung that worked for it at its
-        previous SQP iteration (``memories``: its dict, ``"rung"``). The variables
-        ``fixed`` (len(ab), 3M) bool are held (``band_stack.fix``)."""
-        delta = np.full(len(ab), np.nan)
-        rung = np.array([max(0, m.get("rung", 0) - 1) for m in memories])
+        4^i (i = 0 .. 11, in control space) at or above its starting rung at which the
+        QP's KKT matrix has the inertia of a strictly convex QP (``band_stack.
+        inertia_right``; NaN where none does). A problem starts one rung below the rung
+        that worked for it at its previous SQP iteration (``memories``: its dict,
+        ``"rung"``) and climbs; one that starts at rung 0 is bisected over the rungs
+        instead (a larger shift adds a positive semidefinite term, which keeps a right
+        inertia right, so the test is monotone in the rung and bisection finds the same
+        smallest rung in about four tests instead of up to twelve). Each round is one
+        batched factorisation and inertia count of the problems still undecided. The
+        variables ``fixed`` (len(ab), 3M) bool are held (``band_stack.fix``)."""
+        start = np.array([max(0, m.get("rung", 0) - 1) for m in memories])
+        bisect = start == 0
+        lo = start - 1                      # highest rung known wrong (-1: none)
+        hi = np.full(len(ab), LADDER)       # lowest rung known right (LADDER: none)
+        test = start.copy()
         undecided = np.ones(len(ab), bool)
         while undecided.any():
             k = np.flatnonzero(undecided)
-            trial = 1e-3 * h * 4.0 ** rung[k]
+            trial = 1e-3 * h * 4.0 ** test[k]
             ab_t = band_stack.fix(band_stack.add_control_shift(layout, ab[k], trial), fixed[k])
             J_t = np.where(fixed[k][:, None, :], 0.0, J[k])
             right = band_stack.inertia_right(band_stack.factor(ab_t, J_t, indefinite=True), ab_t)
-            delta[k[right]] = trial[right]
-            for j in k[right]:
-                memories[j]["rung"] = int(rung[j])
-            undecided[k[right]] = False
-            rung[k[~right]] += 1
-            undecided &= rung < 12
+            hi[k[right]] = test[k[right]]
+            lo[k[~right]] = test[k[~right]]
+            climb = ~bisect[k]
+            undecided[k[climb & right]] = False
+            test[k[climb & ~right]] += 1
+            b = k[~climb]
+            undecided[b[hi[b] - lo[b] <= 1]] = False
+            test[b] = (lo[b] + hi[b]) // 2
+            undecided &= test < LADDER
+        delta = np.where(hi < LADDER, 1e-3 * h * 4.0 ** hi, np.nan)
+        for j in np.flatnonzero(hi < LADDER):
+            memories[j]["rung"] = int(hi[j])
         return delta
