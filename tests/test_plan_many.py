@@ -272,3 +272,37 @@ def test_auto_tf_is_the_rule_for_pool_steps_and_never_too_fast_for_long_ones():
     assert step_time(mission, dpip, start, far, 14.0) == 14.0 / mission.manoeuvre_speed_mps
     forced = mission.model_copy(update={"manoeuvre_time": "integration_time"})
     assert step_time(forced, dpip, start, far, 14.0) <= 3.0
+
+
+def test_the_ladder_finds_the_smallest_rung_with_the_right_inertia():
+    """The Levenberg ladder (bisected from rung 0, climbed from a remembered rung) gives
+    the smallest rung at or above its start whose shifted QP has the right inertia, as a
+    plain rung-by-rung search does."""
+    rng = np.random.default_rng(7)
+    K, M, h = 9, 6, 0.1
+    layout = banded.Layout(M, h)
+    E, J = _random_qp(rng, K, M)
+    ab = band_stack.bands(layout, E)
+    for k in range(K):   # negative curvature of growing depth
+        ab[k, banded.BAND, rng.choice(3 * M, size=3, replace=False)] -= 0.02 * 4.0 ** k
+    fixed = np.zeros((K, 3 * M), bool)
+    fixed[:, 2::3] = rng.random((K, M)) < 0.3
+    memories = [{} for _ in range(K)] + [{"rung": 5}]
+    ab, J, fixed = np.concatenate([ab, ab[5:6]]), np.concatenate([J, J[5:6]]), \
+        np.concatenate([fixed, fixed[5:6]])     # lane 5 again, climbing from rung 4
+    delta = DPIPPlanner()._right_inertia_shifts(layout, ab, J, h, memories, fixed)
+
+    def right(k, rung):
+        a = band_stack.fix(band_stack.add_control_shift(layout, ab[k:k + 1],
+                                                        [1e-3 * h * 4.0**rung]), fixed[k:k + 1])
+        Jk = np.where(fixed[k:k + 1, None, :], 0.0, J[k:k + 1])
+        return bool(band_stack.inertia_right(band_stack.factor(a, Jk, indefinite=True), a)[0])
+
+    for k, m in enumerate(memories):
+        first = next((r for r in range(4 if k == K else 0, 12) if right(k, r)), None)
+        if first is None:
+            assert np.isnan(delta[k])
+        else:
+            assert delta[k] == 1e-3 * h * 4.0**first and m["rung"] == first
+    assert len({m.get("rung") for m in memories}) > 3     # several depths exercised
+    assert np.isnan(delta).any() and memories[K]["rung"] == memories[5]["rung"] > 4
