@@ -12,7 +12,7 @@ and tf before its solve is timed: FATROP's nlpsol, DPIP's discretisation and lay
 how many starts DPIP ran, with the load average before and after.
 
 ``--variant NAME=JSON`` (repeatable) also solves every step with DPIP under those
-options (e.g. ``nosteep={"explore_steep": false}``), right after the default, against
+options (e.g. ``steep={"explore_steep": true}``), right after the default, against
 the same reference, and reports its rates and times beside the default's.
 
 Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217] [--variant ...]``.

@@ -177,7 +177,9 @@ class DPIPPlanner:
     once feasible to 1e-4 at a cost above :data:`DEARER_MINIMUM` times the incumbent's
     (``_explore_stop``); ``explore_steep``: for a target more than 60 deg
     above or below the horizontal also explore the pitch loop towards it with the
-    library's starts.
+    library's starts (off by default since the library has 15 deg cells next to the
+    vertical: on 900 random steps it changed no cost by more than 1e-4 and cost a third
+    of the p90 time, docs/planning.md).
     """
 
     tol: float = 1e-4
@@ -196,7 +198,7 @@ class DPIPPlanner:
     explore_cut: float | None = 1.5
     explore_cut_after: int = 3
     explore_iterations: int | None = 20
-    explore_steep: bool = True
+    explore_steep: bool = False
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
@@ -348,9 +350,9 @@ class DPIPPlanner:
                      library.world_multipliers(w["nu"], float(start[0])))
                     for i, w in enumerate(warm)]
         if lib_tier and self.explore_steep and _steep(start, target):
-            # the library's cells next to the vertical (15 deg) can still miss the
-            # minimum of a steep step that pitches straight towards it (measured:
-            # docs/planning.md): explore that pitch loop too
+            # the first library's 30 deg cells next to the vertical missed the minimum
+            # of a steep step that pitches straight towards it (measured:
+            # docs/planning.md): explore that pitch loop too (optional since)
             down = float(target[4] - start[4]) > 0
             lib_tier.append(tiers[0][0][3 if down else 2])
         return ([(lib_tier, True)] if lib_tier else []) + tiers
