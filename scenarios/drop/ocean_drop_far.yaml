@@ -4,10 +4,16 @@
 # random into a 1 x 1 km zone in the south-west, 3,600-3,850 m deep, whose centre is
 # 7.1 km from the beacon (6.4-7.8 km to its corners): the lawnmower must bring someone
 # within 2 km first.
-# Measured convergence (SINR reception, 20 % loss, runs 0-99, main 482d908): 99 / 100
-#   (95 % Wilson 0.946-0.998), median 10,090 s; run 81 a stale fit; 2 converged runs pinned at
-#   the seabed clearance (docs/mission.md, Convergence rates):
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml --losses 0.2
+# Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
+#   docs/mission.md, Convergence rates, rows 9, 27); each line is a row, reproduced by
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml FLAGS
+#   - --losses 0.2 (main 482d908): 99 / 100 (0.946-0.998), median 10,090 s, 2 runs pinned (0
+#     blocked); failed: 81 (stale fit 1)
+#   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 15 / 100 (0.093-0.233),
+#     median 11,110 s, 80 runs pinned (59 blocked); failed: 85 runs, listed in row 27 (stale
+#     fit 85)
+#   (a main before 8d06b51: measured before this file's staleness rule,
+#   mission.recovery.stale_s, and not re-measured)
 name: ocean-drop-far
 description: ULB 6-8 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025

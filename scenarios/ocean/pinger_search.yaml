@@ -23,8 +23,8 @@
 #   reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml FLAGS
 #   - --losses 0.2 (main 7c92014): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
-#   - --protocols ideal (main add7c1e): 95 / 100 (0.888-0.978), median 6,400 s, no run
-#     pinned; failed: 17 68 71 89 95 (stale fit 5)
+#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 6,420 s, no run
+#     pinned
 #   - --protocols tdma --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000), median 6,475 s,
 #     no run pinned
 #   - --protocols aloha --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000), median 6,655
@@ -34,6 +34,8 @@
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 18 / 100 (0.117-0.267),
 #     median 7,360 s, 87 runs pinned (62 blocked); failed: 82 runs, listed in row 24 (stale
 #     fit 82)
+#   (a main before 8d06b51: measured before this file's staleness rule,
+#   mission.recovery.stale_s, and not re-measured)
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps
 seed: 447

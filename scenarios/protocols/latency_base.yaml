@@ -11,10 +11,14 @@
 # the general 10-coefficient quadratic was never well posed for 4 vehicles and rarely for
 # 10 (quick grid, run 0: no cooperative vehicle for 4 vehicles under any protocol, and
 # for 10 only under the round robin), which would measure the fit, not the channel.
-# Measured convergence (SINR reception, 20 % loss, round robin, 10 AUVs, runs 0-99, main
-#   482d908): 100 / 100 (95 % Wilson 0.963-1.000), median 287 s, no run pinned:
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/latency_base.yaml --losses 0.2
-#   The ideal channel (add --protocols ideal; main 26609ee): 100 / 100 (0.963-1.000), median 213.5 s.
+# Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
+#   docs/mission.md, Convergence rates, rows 1, 2); each line is a row, reproduced by
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/latency_base.yaml FLAGS
+#   - --losses 0.2 (main 482d908): 100 / 100 (0.963-1.000), median 287 s, no run pinned
+#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 213.5 s, no run
+#     pinned
+#   (a main before 8d06b51: measured before this file's staleness rule,
+#   mission.recovery.stale_s, and not re-measured)
 name: latency-study-base
 description: thesis pool, team of any size from a random west-edge strip, for the protocol x team x bit rate x loss sweep
 seed: 2003

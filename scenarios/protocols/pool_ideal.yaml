@@ -3,9 +3,10 @@
 # Everything else is identical, so a run j of each is directly comparable (same starts, same errors),
 # except that these select the improved rules (mission.recovery); the thesis pool keeps the
 # thesis's rules (add missionsim.mission.recovery.IMPROVED_RULES to compare like with like).
-# Measured convergence (runs 0-99, main 482d908; the ideal channel is lossless, so the loss
-#   axis does not apply): 100 / 100 (95 % Wilson 0.963-1.000), median 189 s, no run pinned:
-#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_ideal.yaml
+# Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
+#   docs/mission.md, Convergence rates, row 18); each line is a row, reproduced by
+#   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_ideal.yaml FLAGS
+#   - (no flags) (main 6a978af): 100 / 100 (0.963-1.000), median 189 s, no run pinned
 name: pool-ideal
 description: the thesis pool (Figs. 12-14) with the ideal protocol
 seed: 2003
