@@ -66,11 +66,23 @@ def test_trust_radius_halves_on_a_worse_window_and_recovers():
     assert p.radius_m == 1.0
 
 
-def test_a_fit_is_stale_when_its_newest_reading_is_older_than_stale_s():
-    p = Progress(RecoverySpec(stale_s=280.0), 1.0)
-    assert not p.stale(280.0)  # exactly the limit: still fresh
-    assert p.stale(280.5)
-    assert not Progress(RecoverySpec(), 1.0).stale(1e9)  # off: never
+def test_a_fit_is_stale_when_nothing_has_entered_optdata_for_stale_s():
+    p = Progress(RecoverySpec(stale_s=280.0), 1.0)  # default clock: 'entered'
+    assert not p.stale(1e6, 280.0)  # exactly the limit: still fresh
+    assert p.stale(0.0, 280.5)
+    assert not p.stale(1e6, 10.0)  # old readings that entered lately: still learning
+    assert not p.stale(1e6, math.nan)  # no entry recorded: never
+    m = Progress(RecoverySpec(stale_s=280.0, stale_clock="measured"), 1.0)
+    assert m.stale(280.5, 0.0) and not m.stale(280.0, 1e6)
+    assert not Progress(RecoverySpec(), 1.0).stale(1e9, 1e9)  # off: never
+
+
+def test_stale_clock_is_validated_with_its_place():
+    from missionsim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="stale_clock"):
+        scenarios.load(ROOT / "scenarios/drop/pool_drop_zone_4.yaml",
+                       {"mission.recovery.stale_clock": "sampled"})
 
 
 def test_the_best_k_rule_keeps_the_favourable_noise_and_refuses_the_place_measured_again():
@@ -263,20 +275,22 @@ def reacquired(events, reason):
     return int((left.reason.astype(str) == reason).sum())
 
 
-def test_a_frozen_fit_on_the_ideal_channel_is_given_up():
+@pytest.mark.parametrize("clock", ["entered", "measured"])
+def test_a_frozen_fit_on_the_ideal_channel_is_given_up(clock):
     """The 4-AUV drop zone on the ideal channel, run 34: every vehicle holds the same 20
     rows, measured within 1.3 m of each other 6.2-6.5 m from the light (the radius is
     5 m) by 250 s but one; the full quadratic fitted to them has no minimum, so the
     vehicles swing between the best reading and one repaired step beyond it, and none of
     the readings of the swing (42.6-43.8 against a worst row of 40.3) can enter: the fit
     never changes again (not converged in 3,600 s). Given up once its newest reading is
-    older than ``stale_s``, it converges."""
+    older than ``stale_s``, it converges: nothing enters Optdata and its newest reading
+    ages alike, so either clock of the rule fires (both at 534 s)."""
     path = "scenarios/drop/pool_drop_zone_4.yaml"
     frozen = mission(path, 34, 900.0, **IDEAL, **NOT_STALE)
     assert not frozen["converged"] and frozen["reacquisitions"] == 0
     assert frozen["info_age_mean_s"] > 200.0
     sc = scenarios.load(ROOT / path, {"mission.log_samples": False, "stop.max_time_s": 900.0,
-                                      **IDEAL})
+                                      "mission.recovery.stale_clock": clock, **IDEAL})
     rec = Recorder(34)
     fixed = simulate_mission(sc, 34, rec)
     assert fixed["converged"] and fixed["t_converged_s"] <= 900.0
@@ -293,6 +307,51 @@ def test_a_frozen_fit_in_the_ocean_is_given_up():
     fixed = mission("scenarios/ocean/pinger_search.yaml", 17, 9000.0, **IDEAL)
     assert fixed["converged"] and fixed["t_converged_s"] <= 9000.0
     assert fixed["reacquisitions"] >= 1
+
+
+LATE = {"mission.log_samples": False, "mission.log_buffers": True, "stop.max_time_s": 340.0,
+        "mission.comms.protocol": {"kind": "ideal", "delay_s": 280.0}}
+
+
+def _late_run(clock):
+    sc = scenarios.load(ROOT / "scenarios/protocols/latency_base.yaml",
+                        {**LATE, "mission.recovery.stale_clock": clock})
+    rec = Recorder(0)
+    simulate_mission(sc, 0, rec)
+    return rec.frame()
+
+
+def test_late_readings_are_not_a_stale_fit_on_the_entered_clock():
+    """The latency study's base pool, run 0, every broadcast 280 s late (stale_s 280 s):
+    every received reading is 280 s old when it enters, so the 'measured' clock gives up
+    fits that are still learning (re-acquisitions from 324 s, all 'stale'); on the
+    'entered' clock rows keep entering and no fit is given up."""
+    late = _late_run("entered")
+    assert "reason" not in late.columns or reacquired(late, "stale") == 0
+    assert (late.event == "buffer_insert").sum() > 0
+    old = _late_run("measured")
+    assert reacquired(old, "stale") >= 4
+
+
+def test_the_measured_clock_reproduces_the_rule_as_it_was():
+    """``stale_clock: measured`` is the rule as first landed (newest sample time), event
+    for event: the digest of the 340 s run above on the code before the clock option
+    existed, and of drop zone run 34 (900 s, the rule fires at 534 s)."""
+    import hashlib
+
+    import pandas as pd
+
+    def digest(frame):
+        raw = pd.util.hash_pandas_object(frame, index=False).values.tobytes()
+        return hashlib.sha256(raw).hexdigest()[:16]
+
+    assert digest(_late_run("measured")) == "ec0f38c2d7455db3"
+    sc = scenarios.load(ROOT / "scenarios/drop/pool_drop_zone_4.yaml",
+                        {"mission.log_samples": False, "stop.max_time_s": 900.0,
+                         "mission.recovery.stale_clock": "measured", **IDEAL})
+    rec = Recorder(34)
+    simulate_mission(sc, 34, rec)
+    assert digest(rec.frame()) == "2f744094378d9a20"
 
 
 @pytest.mark.slow

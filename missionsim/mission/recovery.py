@@ -72,9 +72,11 @@ status.
   excitation step enter Optdata as re-measurements (``Optdata.remeasure``), since the
   best-k rule would refuse them.
 
-- **A stale fit** (``stale_s``): re-acquire (reason ``stale``) at an update whose newest
-  Optdata reading was *measured* more than ``stale_s`` ago: nothing the vehicle measured,
-  nor anything it received, has entered its fit since. Under the best-k rule this is what
+- **A stale fit** (``stale_s``, ``stale_clock``): re-acquire (reason ``stale``) at an
+  update at which no row, own or received, has *entered* the vehicle's Optdata for more
+  than ``stale_s`` (``stale_clock: entered``, the default; ``measured``: the age of
+  Optdata's most recently measured reading, the rule as first landed, which also fires on
+  rows that enter late because the channel delayed them). Under the best-k rule this is what
   a fit contradicted by fresh readings looks like: a full Optdata keeps the lowest of all
   the readings it is offered, so when the team has gathered in one small patch its rows
   are the patch's most favourable noise draws (a winner's curse: in the ocean's ideal
@@ -83,8 +85,10 @@ status.
   the fit it is wrong. The progress detector misses it (a vehicle holding at the frozen
   minimiser, or swinging between two points, measures exchangeable noise, never K worse
   windows in a row), and so do the wall rule (no wall) and the indefinite-fit rule (its
-  probe's readings are refused by the same best-k rule). Unlike ``memory.ttl_s`` nothing is
-  forgotten while rows are still entering: only a fit that has stopped learning is given up.
+  probe's readings are refused by the same best-k rule). Unlike ``memory.ttl_s`` (an age
+  since measured) nothing is forgotten while rows are still entering: on the ``entered``
+  clock a fit is given up only after ``stale_s`` without an insertion (whether the rows
+  that did enter improved it is not judged).
 
 All off by default (``progress_cycles: null``, ``refuse_ill_posed: false``,
 ``trust_radius: false``, ``boundary_steps: null``, ``subspace_fit: false``,
@@ -167,8 +171,13 @@ class RecoverySpec(Spec):
         "0 = none")
     stale_s: float | None = Field(
         None, gt=0, le=1e8, description="re-acquire (reason 'stale') at an update whose "
-        "newest Optdata reading was measured more than this long ago (s): no reading, own "
-        "or received, has entered the fit since; null = never (the thesis)")
+        "Optdata's newest row is older than this (s) on the clock stale_clock; null = never "
+        "(the thesis)")
+    stale_clock: Literal["entered", "measured"] = Field(
+        "entered", description="stale_s's clock: 'entered' = the time since a row (own or "
+        "received) last entered this vehicle's Optdata (a fit nothing enters any more); "
+        "'measured' = the age of Optdata's most recently measured reading (sample times "
+        "carried in the packets: a late-arriving reading is already old when it enters)")
 
 
 class ThesisRecoverySpec(Spec):
@@ -188,6 +197,7 @@ class ThesisRecoverySpec(Spec):
     subspace_fit: ClassVar[bool] = False
     excitation_m: ClassVar[None] = None
     stale_s: ClassVar[None] = None
+    stale_clock: ClassVar[str] = "entered"
 
 
 class Progress:
@@ -253,11 +263,16 @@ class Progress:
             return "reacquire"
         return "hold"
 
-    def stale(self, newest_age_s: float) -> bool:
-        """Whether the fit is stale: its newest reading was measured ``newest_age_s`` ago,
-        more than ``stale_s`` (False when the rule is off or there is no reading)."""
+    def stale(self, measured_age_s: float, entered_age_s: float) -> bool:
+        """Whether the fit is stale: the age on the clock ``stale_clock`` is more than
+        ``stale_s`` (False when the rule is off, or the age is NaN). ``measured_age_s``:
+        the age of Optdata's most recently measured reading; ``entered_age_s``: the time
+        since a row last entered Optdata. The caller asks only when Optdata holds rows."""
         s = self.spec.stale_s
-        return s is not None and newest_age_s > s
+        if s is None:
+            return False
+        age = entered_age_s if self.spec.stale_clock == "entered" else measured_age_s
+        return age > s
 
     def give_up(self) -> str:
         """Why the vehicle should re-acquire now ('' = it should not)."""

@@ -94,6 +94,8 @@ class Vehicle:
         self._excited = 0  # excitation steps taken (mission.recovery.excitation_m)
         # the window after an excitation step: own readings enter Optdata as re-measurements
         self._remeasuring = False
+        # when a row last entered Optdata (own or received): mission.recovery.stale_clock
+        self._t_entered = math.nan
         self.rng_sensor = rngs["sensor"]
         self.rng_position = rngs["position"]
         self.rng_heading = rngs["heading"]
@@ -172,8 +174,10 @@ class Vehicle:
             opt, log = self.optdata, self.ctx.mission.log_buffers
             for row, t_row in self.scratch.positives():
                 got = opt.offer(row, t_row)
-                if got.inserted and log:
-                    self._emit_offer(opt, got, row, t, packet.sender)
+                if got.inserted:
+                    self._t_entered = t
+                    if log:
+                        self._emit_offer(opt, got, row, t, packet.sender)
             self.scratch.clear()
             return
         out: list[tuple] = []
@@ -305,8 +309,8 @@ class Vehicle:
             age_mean, age_max = float(ages.sum()) / n, float(ages.max())
         else:
             age_mean = age_max = math.nan
-        # a stale fit (mission.recovery.stale_s): its newest reading measured too long ago
-        stale = n > 0 and self.progress.stale(float(ages.min()))
+        # a stale fit (mission.recovery.stale_s, on the clock stale_clock)
+        stale = n > 0 and self.progress.stale(float(ages.min()), t - self._t_entered)
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
         self._remeasuring = False
@@ -556,8 +560,10 @@ class Vehicle:
         if opt_in:
             got = (self.optdata.remeasure(row, t, key) if self._remeasuring
                    else self.optdata.offer(row, t, key))
-            if got.inserted and ctx.mission.log_buffers:
-                self._emit_offer(self.optdata, got, row, t, self.id)
+            if got.inserted:
+                self._t_entered = t
+                if ctx.mission.log_buffers:
+                    self._emit_offer(self.optdata, got, row, t, self.id)
 
     def _emit_offer(self, buf, got, row, t: float, origin: int) -> None:
         emit, vid, n = self.ctx.recorder.emit_fixed, self.id, len(buf.rows)
@@ -605,6 +611,8 @@ class Vehicle:
     def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks,
                        key=None) -> None:
         got = self.optdata.offer(row, t_row, key)
+        if got.inserted:
+            self._t_entered = t
         self._log_offer(self.optdata, got, row, t, origin, out)
         if (got.inserted and self.phase != COOPERATIVE
                 and len(self.optdata) >= n_coefficients(self.dims)):
