@@ -28,8 +28,10 @@ row: the runs, the converged fraction with its 95 % Wilson interval, the median 
 quartiles of the convergence time of the converged runs (the others are counted in the
 rate, never dropped), the runs that ended pinned (some vehicle's last 10 steps all clipped
 at a boundary: tested on every run, converged or not; in brackets those where the wall took
-more than half of each of those steps, the rest slid along it), the classifier's cause of every
-failure (``missionsim.analysis.failures``), the paired medians against the thesis's rules
+more than half of each of those steps, the rest slid along it), the runs that ended with a
+vehicle's last 10 steps all bounded (``mission.step_bounds: solve``: the steps solved within
+the water box had a bound active; '-' for records made before the count), the
+classifier's cause of every failure (``missionsim.analysis.failures``), the paired medians against the thesis's rules
 (runs that converged under both), and the command that reproduces the row; then which of
 the targets hold (>= 99 % converged over >= 100 runs; the ideal channel 100 %; paired
 median no worse; no run pinned).
@@ -185,12 +187,20 @@ def row_table(row: Row, folder: Path, scenario, reclassify: bool) -> dict:
     out["pinned_runs"] = int((rec.pinned_vehicles > 0).sum())
     out["blocked_runs"] = (int((rec.blocked_vehicles > 0).sum())
                            if "blocked_vehicles" in rec else None)
+    out["bounded_runs"] = _counted_runs(rec, "bounded_vehicles")
     fails = rec.loc[~rec.converged.astype(bool)]
     out["causes"] = ", ".join(f"{c} {k}" for c, k in fails.cause.value_counts().items()) or "-"
     out["failed_runs"] = " ".join(str(r) for r in fails.run) or "-"
     out["wall_s"] = float(rec.wall_time_s.sum())
     out["_records"] = rec
     return out
+
+
+def _counted_runs(rec: pd.DataFrame, column: str) -> int | None:
+    """Runs with a positive ``column``; None when a record lacks it (an older record)."""
+    if column not in rec or rec[column].isna().any():
+        return None
+    return int((rec[column] > 0).sum())
 
 
 def _span(ids: list[int]) -> str:
@@ -214,7 +224,8 @@ def add_paired(table: list[dict]) -> None:
 
 
 COLUMNS = ("#", "scenario", "protocol", "loss", "rules", "runs", "converged (95 % Wilson)",
-           "median (IQR) time, converged runs", "pinned runs (blocked)", "causes of failures",
+           "median (IQR) time, converged runs", "pinned runs (blocked)", "bounded runs",
+           "causes of failures",
            "paired medians (thesis -> own rules)")
 
 
@@ -225,9 +236,14 @@ def markdown(table: list[dict]) -> str:
                   if t["converged"] else "no run converged")
         loss = t["loss"] if t["loss"] == "-" else f"{t['loss']:g}"
         cells = [i, f"`{t['scenario']}`", t["protocol"], loss, t["rules"], t["run_ids"],
-                 format_rate(t), time_s, _pinned(t), t["causes"], t.get("paired", "")]
+                 format_rate(t), time_s, _pinned(t), _or_dash(t.get("bounded_runs")),
+                 t["causes"], t.get("paired", "")]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+def _or_dash(v) -> str:
+    return "-" if v is None else str(v)
 
 
 def _pinned(t: dict) -> str:
@@ -248,7 +264,8 @@ def targets(table: list[dict]) -> list[str]:
         checks = [f"rate {t['rate']:.3f} {'>=' if t['rate'] >= need else '<'} {need:g}",
                   f"runs {t['runs']} {'>=' if t['runs'] >= TARGET_RUNS else '<'} "
                   f"{TARGET_RUNS}",
-                  f"pinned {t['pinned_runs']}"]
+                  f"pinned {t['pinned_runs']}",
+                  f"bounded {_or_dash(t.get('bounded_runs'))}"]
         ok = t["rate"] >= need and t["runs"] >= TARGET_RUNS and t["pinned_runs"] == 0
         if "paired_ok" in t:
             checks.append(f"paired median {'no worse' if t['paired_ok'] else 'WORSE'}")

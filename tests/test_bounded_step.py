@@ -75,7 +75,7 @@ def test_solved_within_the_bounds_no_step_is_cut_at_the_seabed():
     summary, events = _run({"mission.step_bounds": "solve"})
     assert summary["converged"] and summary["t_converged_s"] <= 2600.0
     assert summary["clipped_steps"] == 0 and summary["bounded_steps"] > 0
-    assert pinned_vehicles(events) == []
+    assert bounded_vehicles(events) == []  # no vehicle held at a bound to the end
     assert (events.event == "step_bounded").sum() == summary["bounded_steps"]
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from missionsim import io
 from missionsim.batch import rate_store
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,6 +107,32 @@ def test_the_pinned_test_is_made_on_converged_runs_too():
     assert rate_store.evidence(summary, _hand_log(10), sc)["blocked_vehicles"] == 1
     assert rate_store.evidence(summary, _hand_log(10, 0.6), sc)["blocked_vehicles"] == 0
     assert rate_store.evidence(summary, _hand_log(10, 0.6), sc)["pinned_vehicles"] == 1
+
+
+def test_the_bounded_test_is_made_and_stored_on_converged_runs_too():
+    sc = bench.scenario_of(bench.Row("protocols/pool_tdma.yaml", "own", 0.0, "own"), "sinr")
+    summary = {"converged": True, "t_converged_s": 120.0, "team_size": 1}
+    log = _hand_log(0)
+    bounded = log[log.event == "update"].assign(event="step_bounded")
+    ev = rate_store.evidence(summary, pd.concat([log, bounded], ignore_index=True), sc)
+    assert ev["bounded_vehicles"] == 1 and ev["pinned_vehicles"] == 0
+    last9 = bounded[bounded["update"] >= 3]
+    assert rate_store.evidence(summary, pd.concat([log, last9]), sc)["bounded_vehicles"] == 0
+
+
+def test_records_without_the_bounded_count_are_reported_as_unknown(tmp_path):
+    rec = {"run": 0, "summary": {}, "converged": True, "t_converged_s": 100.0,
+           "pinned_vehicles": 0, "cause": "", "flags": [], "wall_time_s": 1.0}
+    (tmp_path / "runs").mkdir()
+    io.write_json(rate_store.run_path(tmp_path, 0), rec)  # a record of the older format
+    row = bench.Row("protocols/pool_tdma.yaml", "own", 0.0, "own")
+    t = bench.row_table(row, tmp_path, None, False)
+    assert t["bounded_runs"] is None and "| - |" in bench.markdown([t])
+    io.write_json(rate_store.run_path(tmp_path, 1), {**rec, "run": 1, "bounded_vehicles": 2})
+    t = bench.row_table(row, tmp_path, None, False)
+    assert t["bounded_runs"] is None  # one record without it: unknown, not 1
+    io.write_json(rate_store.run_path(tmp_path, 0), {**rec, "bounded_vehicles": 0})
+    assert bench.row_table(row, tmp_path, None, False)["bounded_runs"] == 1
 
 
 def test_measure_stores_each_run_resumes_and_reports_the_rate(tmp_path, capsys):

@@ -110,6 +110,8 @@ def bounded_vehicles(events: pd.DataFrame, steps: int = PINNED_STEPS) -> list[in
 
 
 def _last_steps_all(events: pd.DataFrame, kind: str, steps: int) -> list[int]:
+    if "event" not in events.columns:  # no rows at all
+        return []
     upd = events[events.event == "update"]
     clipped = events[events.event == kind]
     failed = set(events.loc[events.event == "failure", "vehicle"].astype(int))
@@ -143,9 +145,12 @@ def team_distance(events: pd.DataFrame, source_m) -> pd.Series:
 
 def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: float,
                  cycle_s: float) -> Evidence:
-    """The cause (``CAUSES``) of one run's failure to converge, with its evidence."""
+    """The cause (``CAUSES``) of one run's failure to converge, with its evidence. The
+    pinned and bounded counts are made on every run, converged or not (a converged run
+    has cause '' and only those two)."""
     if bool(summary.get("converged")):
-        return Evidence(True, "")
+        return Evidence(True, "", pinned_vehicles=len(pinned_vehicles(events)),
+                        bounded_vehicles=len(bounded_vehicles(events)))
     n = int(summary.get("team_size") or events.loc[events.vehicle >= 0, "vehicle"].nunique())
     failed = set(_as_list(summary.get("failed_vehicles")))
     alive = n - len(failed)

@@ -10,7 +10,10 @@ only the runs in flight, and rerunning it computes only the runs without a JSON.
 
 The pinned test is made on **every** run, converged or not: a vehicle is pinned when its
 last ``PINNED_STEPS`` (10) updates were all clipped at the water box
-(``missionsim.analysis.failures.pinned_vehicles``).
+(``missionsim.analysis.failures.pinned_vehicles``); so is the bounded test, the same with a
+bound active in each of those steps solved within the box (``mission.step_bounds: solve``,
+``failures.bounded_vehicles``). Records written before the bounded count existed have none
+(``records`` gives them NaN).
 """
 
 from __future__ import annotations
@@ -66,13 +69,15 @@ def measure(task: RunTask) -> dict:
 
 
 def evidence(summary: dict, events: pd.DataFrame, scenario) -> dict:
-    """The pinned test (every run) and the classifier's cause and evidence (failures)."""
+    """The pinned and bounded tests (every run) and the classifier's cause and evidence
+    (failures)."""
     pinned = failures.pinned_vehicles(events)
     e = failures.classify_run(summary, events, scenario.source.position_m[: scenario.dims],
                               scenario.stop.radius_m, scenario.mission.cycle.cycle_s)
     return {"converged": bool(summary.get("converged")),
             "t_converged_s": summary.get("t_converged_s"),
             "pinned_vehicles": len(pinned), "blocked_vehicles": len(blocked(events, pinned)),
+            "bounded_vehicles": len(failures.bounded_vehicles(events)),
             "cause": e.cause, "flags": list(e.flags),
             "end_distance_m": e.end_distance_m, "best_distance_m": e.best_distance_m,
             "end_age_s": e.end_age_s, "fit_failed_share": e.fit_failed_share,
