@@ -31,8 +31,8 @@ at a boundary: tested on every run, converged or not; in brackets those where th
 more than half of each of those steps, the rest slid along it), the runs that ended with a
 vehicle's last 10 steps all bounded (``mission.step_bounds: solve``: the steps solved within
 the water box had a bound active; '-' for records made before the count), the
-classifier's cause of every failure (``missionsim.analysis.failures``), the paired medians against the thesis's rules
-(runs that converged under both), and the command that reproduces the row; then which of
+classifier's cause of every failure (``missionsim.analysis.failures``), the paired
+medians against the thesis's rules (runs that converged under both), and the command that reproduces the row; then which of
 the targets hold (>= 99 % converged over >= 100 runs; the ideal channel 100 %; paired
 median no worse; no run pinned).
 
