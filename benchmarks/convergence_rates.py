@@ -32,9 +32,10 @@ more than half of each of those steps, the rest slid along it), the runs that en
 vehicle's last 10 steps all bounded (``mission.step_bounds: solve``: the steps solved within
 the water box had a bound active; '-' for records made before the count), the
 classifier's cause of every failure (``missionsim.analysis.failures``), the paired
-medians against the thesis's rules (runs that converged under both), and the command that reproduces the row; then which of
-the targets hold (>= 99 % converged over >= 100 runs; the ideal channel 100 %; paired
-median no worse; no run pinned).
+medians against the thesis's rules (runs that converged under both), and the command
+that reproduces the row; then which of the targets hold (>= 99 % converged over >= 100
+runs; the ideal channel 100 %; paired median no worse; no run pinned; the bounded runs
+are reported beside it, not a target).
 
 A measurement, not a timed test: run it with ``nice`` (a pool run takes 1-4 s, an ocean
 run 3-10 s on one core).
