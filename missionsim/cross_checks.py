@@ -22,6 +22,7 @@ def problems(scenario) -> Iterator[FieldError]:
     yield from _search_model(scenario)
     if scenario.model == "mission":
         yield from _vehicle_ids(scenario)
+        yield from _step_bounds(scenario)
         yield from _tdma(scenario)
         yield from _lanes(scenario)
 
@@ -64,6 +65,21 @@ def _search_model(s) -> Iterator[FieldError]:
     problem = search_model(s.search).problem(s)
     if problem is not None:
         yield FieldError(("search", "model"), problem)
+
+
+def _step_bounds(s) -> Iterator[FieldError]:
+    """``mission.step_bounds: solve`` takes the point of the box nearest the model's
+    minimiser: the model's best point there only when its value is a function of the
+    distance to the minimiser (the isotropic model). For a general quadratic the projected
+    Newton point can be worse for the model than staying put (H = 0.01 u u' + 100 w w',
+    u = (1, 1)/sqrt 2, w = (1, -1)/sqrt 2, x = (1, 0), x* = (0, -1), box x_2 >= 0: the
+    projection (0, 0) has (y - x*)' H (y - x*) = 50.005 against 0.02 at x)."""
+    if s.mission.step_bounds == "solve" and s.search.model != "isotropic":
+        yield FieldError(("mission", "step_bounds"),
+                         f"'solve' needs search.model: isotropic (the nearest point of the "
+                         f"box to the minimiser is the model's best point only for a model "
+                         f"isotropic about it); search.model is {s.search.model!r}: use "
+                         "'clip'")
 
 
 def _vehicle_ids(s) -> Iterator[FieldError]:

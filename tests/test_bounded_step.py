@@ -84,3 +84,34 @@ def test_cut_at_the_water_box_the_same_run_ends_pinned():
     summary, events = _run({"mission.step_bounds": "clip"})
     assert summary["converged"] and summary["bounded_steps"] == 0
     assert pinned_vehicles(events) == [4] and bounded_vehicles(events) == []
+
+
+def test_the_projected_newton_point_can_be_worse_than_staying_put():
+    """Why ``solve`` needs the isotropic model: for H = 0.01 u u' + 100 w w' (u = (1, 1)/sqrt 2,
+    w = (1, -1)/sqrt 2) the box point nearest the minimiser (0, -1) from (1, 0) over
+    x_2 >= 0 is (0, 0), whose model value above the minimum is 2,500 times that of (1, 0);
+    for an isotropic model (H = c I) the nearest point is the best one."""
+    u, w = np.array([1.0, 1.0]) / math.sqrt(2.0), np.array([1.0, -1.0]) / math.sqrt(2.0)
+    h = 0.01 * np.outer(u, u) + 100.0 * np.outer(w, w)
+    x, star = np.array([1.0, 0.0]), np.array([0.0, -1.0])
+    y = np.array(bounded_target(x.tolist(), star.tolist(), [-10.0, 0.0], [10.0, 10.0], 2.0))
+    np.testing.assert_allclose(y, [0.0, 0.0], atol=1e-12)
+    value = lambda p: float((p - star) @ h @ (p - star))  # noqa: E731
+    assert value(y) == pytest.approx(50.005) and value(x) == pytest.approx(0.02)
+    iso = lambda p: float((p - star) @ (p - star))  # noqa: E731
+    assert iso(y) <= iso(x)  # isotropic: no feasible point within the cap is better than y
+
+
+def test_solve_is_refused_at_load_unless_the_model_is_isotropic(tmp_path):
+    from missionsim.errors import ScenarioError
+
+    text = (ROOT / "scenarios/drop/ocean_drop_near.yaml").read_text()
+    assert "  model: isotropic" in text
+    bad = tmp_path / "near.yaml"
+    bad.write_text(text.replace("  model: isotropic", "  model: full"))
+    with pytest.raises(ScenarioError) as err:
+        scenarios.load(bad)
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if "step_bounds: solve" in s)
+    assert f"near.yaml:{line}:" in str(err.value) and "mission.step_bounds" in str(err.value)
+    assert "isotropic" in str(err.value)
+    assert scenarios.load(bad, {"mission.step_bounds": "clip"}).mission.step_bounds == "clip"

@@ -304,9 +304,12 @@ def test_a_frozen_fit_in_the_ocean_is_given_up():
     fit's minimiser lies among them, the team gathers there and holds, and no reading it
     takes there (1.7e6 m^2 against a worst row of 1.676e6) can enter. With ``stale_s``
     the vehicles re-acquire and the team converges."""
-    fixed = mission("scenarios/ocean/pinger_search.yaml", 17, 9000.0, **IDEAL)
+    sc = scenarios.load(ROOT / "scenarios/ocean/pinger_search.yaml",
+                        {"mission.log_samples": False, "stop.max_time_s": 9000.0, **IDEAL})
+    rec = Recorder(17)
+    fixed = simulate_mission(sc, 17, rec)
     assert fixed["converged"] and fixed["t_converged_s"] <= 9000.0
-    assert fixed["reacquisitions"] >= 1
+    assert reacquired(rec.frame(), "stale") >= 1
 
 
 LATE = {"mission.log_samples": False, "mission.log_buffers": True, "stop.max_time_s": 340.0,
@@ -381,3 +384,8 @@ def test_the_wall_rule_alone_frees_the_pinned_vehicles():
     left = events[(events.event == "phase_switch") & (events.phase == "reacquire")]
     assert (left.reason.astype(str) == "boundary").sum() >= 1
     assert pinned_vehicles(events) == []
+    # a re-acquisition flies no step: no step row at its update (a row is the step flown)
+    cut = events[events.event.isin(["step_clipped", "step_bounded"])]
+    at = set(zip(left.t, left.vehicle, strict=True))
+    assert not any(k in at for k in zip(cut.t, cut.vehicle, strict=True))
+    assert summary["clipped_steps"] == len(cut[cut.event == "step_clipped"])

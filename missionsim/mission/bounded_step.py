@@ -10,9 +10,13 @@ subproblem within them:
 
 with x the believed position, x* the model's minimiser (the uncapped step's target), D the
 step cap (``search.max_step_m``, or the trust radius). For the isotropic model
-(``search.model: isotropic``, f = c0 + g.p + c2/2 |p|^2) the model's value is a function
-of |y - x*| alone, so this *is* the model's minimiser in the bounds; for the general
-quadratic it is the Euclidean projection of the Newton point (the projected Newton step).
+(``search.model: isotropic``, f = c0 + g.p + c2/2 |p|^2, c2 > 0) the model's value is a
+function of |y - x*| alone, so this *is* the model's minimiser in the bounds. For a
+general quadratic it is only the Euclidean projection of the Newton point, which can be
+worse for the model than staying put (H = 0.01 u u' + 100 w w' with u = (1, 1)/sqrt 2,
+w = (1, -1)/sqrt 2: from x = (1, 0) towards x* = (0, -1) over x_2 >= 0 the projection
+(0, 0) has (y - x*)' H (y - x*) = 50.005, x itself 0.02), so a scenario selecting
+``solve`` must fit the isotropic model (``missionsim.cross_checks``).
 
 The solution (KKT of a convex problem; the box is separable, the ball has multiplier
 lambda >= 0): ``y_i = clip((x*_i + lambda x_i) / (1 + lambda), lo_i, hi_i)``; with

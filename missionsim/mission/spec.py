@@ -152,9 +152,11 @@ class MissionSpec(Spec):
         "pool, shrunk by water_margin_m): never above the surface or outside the walls")
     step_bounds: Literal["clip", "solve"] = Field(
         "clip", description="with keep_in_water: 'clip' cuts the cooperative step's target "
-        "into the water box (a step_clipped row); 'solve' solves the step within the box "
-        "(missionsim.mission.bounded_step: the model's minimiser in the box, within the step "
-        "cap; a step_bounded row when a bound is active), so nothing is cut")
+        "into the water box (a step_clipped row); 'solve' takes the point of the box within "
+        "the step cap nearest the model's minimiser (missionsim.mission.bounded_step; a "
+        "step_bounded row when a bound is active), so nothing is cut: the model's best "
+        "point there for the isotropic model (c2 > 0), which 'solve' requires "
+        "(search.model: isotropic)")
     depth_control: bool = Field(
         False, description="the vehicle's depth controller (pressure sensor and altimeter) "
         "keeps its true depth between pool.seabed_clearance_m above the floor and the "

@@ -350,7 +350,8 @@ class Vehicle:
                           age_mean_s=age_mean, age_max_s=age_max)
         ctx.monitor.on_update(self, t, n, age_mean, age_max)
         clipped = pinned = bounded = False
-        if ctx.water is not None:
+        reacquiring = wall == "reacquire" or stale  # no step is flown: nothing to bound
+        if ctx.water is not None and not reacquiring:
             asked = stp
             if ctx.mission.step_bounds == "solve":
                 stp, bounded = self._bounded(t, bel, stp,
@@ -363,7 +364,7 @@ class Vehicle:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
                                   step_x=stp[0], step_y=stp[1], step_z=_z(stp))
-        if wall == "reacquire" or stale:
+        if reacquiring:
             self.progress.step_outcome(False, refused)
             self._reacquire(t, p_true, p_bel, rot, "stale" if stale else "boundary")
             return
