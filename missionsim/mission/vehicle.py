@@ -386,8 +386,9 @@ class Vehicle:
 
     def _bounded(self, t, bel, stp, minimiser, cap_m):
         """``mission.step_bounds: solve``: the step solved within the water box
-        (``missionsim.mission.bounded_step``): the model's minimiser in the box within the
-        cap, or, for a step a rule made (a hold, the leash, an excitation), its own target
+        (``missionsim.mission.bounded_step``): the point of the box within the cap nearest
+        the model's minimiser (its best point there: the isotropic model, which ``solve``
+        requires), or, for a step a rule made (a hold, the leash, an excitation), its own target
         in the box within its length. A ``step_bounded`` row when a bound is active."""
         if minimiser is None:
             minimiser = [b + s for b, s in zip(bel, stp, strict=True)]
