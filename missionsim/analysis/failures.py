@@ -7,7 +7,8 @@ and the run's event table (``fix``, ``update``, ``step_clipped``, ``phase_switch
 rows are not needed, so sweeps run with ``mission.log_samples: false`` can be classified).
 The true positions on the ``fix`` rows are the analyst's view, never a vehicle's.
 
-Evidence (:class:`Evidence`), computed per run:
+Evidence (:class:`Evidence`), computed per run (for a converged run only the pinned and
+bounded counts, which are made on every run):
 
 - ``pinned_vehicles``: alive vehicles whose last ``PINNED_STEPS`` (10) updates were all
   clipped at the water box (``step_clipped`` rows with those update numbers) with no
