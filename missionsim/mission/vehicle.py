@@ -94,6 +94,8 @@ class Vehicle:
         self._excited = 0  # excitation steps taken (mission.recovery.excitation_m)
         # the window after an excitation step: own readings enter Optdata as re-measurements
         self._remeasuring = False
+        # when a row last entered Optdata (own or received): mission.recovery.stale_clock
+        self._t_entered = math.nan
         self.rng_sensor = rngs["sensor"]
         self.rng_position = rngs["position"]
         self.rng_heading = rngs["heading"]
@@ -172,8 +174,10 @@ class Vehicle:
             opt, log = self.optdata, self.ctx.mission.log_buffers
             for row, t_row in self.scratch.positives():
                 got = opt.offer(row, t_row)
-                if got.inserted and log:
-                    self._emit_offer(opt, got, row, t, packet.sender)
+                if got.inserted:
+                    self._t_entered = t
+                    if log:
+                        self._emit_offer(opt, got, row, t, packet.sender)
             self.scratch.clear()
             return
         out: list[tuple] = []
@@ -305,8 +309,8 @@ class Vehicle:
             age_mean, age_max = float(ages.sum()) / n, float(ages.max())
         else:
             age_mean = age_max = math.nan
-        # a stale fit (mission.recovery.stale_s): its newest reading measured too long ago
-        stale = n > 0 and self.progress.stale(float(ages.min()))
+        # a stale fit (mission.recovery.stale_s, on the clock stale_clock)
+        stale = n > 0 and self.progress.stale(float(ages.min()), t - self._t_entered)
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
         self._remeasuring = False
@@ -346,7 +350,8 @@ class Vehicle:
                           age_mean_s=age_mean, age_max_s=age_max)
         ctx.monitor.on_update(self, t, n, age_mean, age_max)
         clipped = pinned = bounded = False
-        if ctx.water is not None:
+        reacquiring = wall == "reacquire" or stale  # no step is flown: nothing to bound
+        if ctx.water is not None and not reacquiring:
             asked = stp
             if ctx.mission.step_bounds == "solve":
                 stp, bounded = self._bounded(t, bel, stp,
@@ -359,7 +364,7 @@ class Vehicle:
                 ctx.monitor.clipped_steps += 1
                 ctx.recorder.emit(t, self.id, "step_clipped", update=self.updates,
                                   step_x=stp[0], step_y=stp[1], step_z=_z(stp))
-        if wall == "reacquire" or stale:
+        if reacquiring:
             self.progress.step_outcome(False, refused)
             self._reacquire(t, p_true, p_bel, rot, "stale" if stale else "boundary")
             return
@@ -381,8 +386,9 @@ class Vehicle:
 
     def _bounded(self, t, bel, stp, minimiser, cap_m):
         """``mission.step_bounds: solve``: the step solved within the water box
-        (``missionsim.mission.bounded_step``): the model's minimiser in the box within the
-        cap, or, for a step a rule made (a hold, the leash, an excitation), its own target
+        (``missionsim.mission.bounded_step``): the point of the box within the cap nearest
+        the model's minimiser (its best point there: the isotropic model, which ``solve``
+        requires), or, for a step a rule made (a hold, the leash, an excitation), its own target
         in the box within its length. A ``step_bounded`` row when a bound is active."""
         if minimiser is None:
             minimiser = [b + s for b, s in zip(bel, stp, strict=True)]
@@ -556,8 +562,10 @@ class Vehicle:
         if opt_in:
             got = (self.optdata.remeasure(row, t, key) if self._remeasuring
                    else self.optdata.offer(row, t, key))
-            if got.inserted and ctx.mission.log_buffers:
-                self._emit_offer(self.optdata, got, row, t, self.id)
+            if got.inserted:
+                self._t_entered = t
+                if ctx.mission.log_buffers:
+                    self._emit_offer(self.optdata, got, row, t, self.id)
 
     def _emit_offer(self, buf, got, row, t: float, origin: int) -> None:
         emit, vid, n = self.ctx.recorder.emit_fixed, self.id, len(buf.rows)
@@ -605,6 +613,8 @@ class Vehicle:
     def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks,
                        key=None) -> None:
         got = self.optdata.offer(row, t_row, key)
+        if got.inserted:
+            self._t_entered = t
         self._log_offer(self.optdata, got, row, t, origin, out)
         if (got.inserted and self.phase != COOPERATIVE
                 and len(self.optdata) >= n_coefficients(self.dims)):
