@@ -5,13 +5,15 @@
 # 7.1 km from the beacon (6.4-7.8 km to its corners): the lawnmower must bring someone
 # within 2 km first.
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
-#   docs/mission.md, Convergence rates, rows 9, 27); each line is a row, reproduced by
+#   docs/mission.md, Convergence rates, rows 9, 27, 31); each line is a row, reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml FLAGS
 #   - --losses 0.2 (main 482d908): 99 / 100 (0.946-0.998), median 10,090 s, 2 runs pinned (0
 #     blocked); failed: 81 (stale fit 1)
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 15 / 100 (0.093-0.233),
 #     median 11,110 s, 80 runs pinned (59 blocked); failed: 85 runs, listed in row 27 (stale
 #     fit 85)
+#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 10,065 s, no run
+#     pinned
 #   (a main before 8d06b51: measured before this file's staleness rule,
 #   mission.recovery.stale_s, and not re-measured)
 name: ocean-drop-far
