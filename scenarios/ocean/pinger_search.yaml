@@ -19,7 +19,7 @@
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
 # at 6,440 s simulated (425 team updates).
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
-#   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24); each line is a row,
+#   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24, 39); each line is a row,
 #   reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml FLAGS
 #   - --losses 0.2 (main 7c92014): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
@@ -34,6 +34,7 @@
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 18 / 100 (0.117-0.267),
 #     median 7,360 s, 87 runs pinned (62 blocked); failed: 82 runs, listed in row 24 (stale
 #     fit 82)
+#   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,385 s, no run pinned
 #   (a main before 8d06b51: measured before this file's staleness rule,
 #   mission.recovery.stale_s, and not re-measured)
 name: ocean-pinger-search
