@@ -7,12 +7,10 @@
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
 #   docs/mission.md, Convergence rates, rows 7, 30, 38); each line is a row, reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone_40.yaml FLAGS
-#   - --losses 0.2 (main 482d908): 100 / 100 (0.963-1.000), median 259 s, no run pinned
+#   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 259 s, no run pinned
 #   - --protocols ideal (runs 0-94, main 6a978af): 95 / 95 (0.961-1.000), median 245 s, no
 #     run pinned
 #   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 255.5 s, no run pinned
-#   (a main before 8d06b51: measured before this file's staleness rule,
-#   mission.recovery.stale_s, and not re-measured)
 name: pool-drop-zone-40
 description: thesis pool, 40 AUVs dropped at random in a corner zone, event-triggered
 seed: 2024
