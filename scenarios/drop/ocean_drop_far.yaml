@@ -7,15 +7,12 @@
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
 #   docs/mission.md, Convergence rates, rows 9, 27, 31); each line is a row, reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml FLAGS
-#   - --losses 0.2 (main 482d908): 99 / 100 (0.946-0.998), median 10,090 s, 2 runs pinned (0
-#     blocked); failed: 81 (stale fit 1)
+#   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 10,110 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 15 / 100 (0.093-0.233),
 #     median 11,110 s, 80 runs pinned (59 blocked); failed: 85 runs, listed in row 27 (stale
 #     fit 85)
 #   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 10,065 s, no run
 #     pinned
-#   (a main before 8d06b51: measured before this file's staleness rule,
-#   mission.recovery.stale_s, and not re-measured)
 name: ocean-drop-far
 description: ULB 6-8 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025

@@ -25,18 +25,16 @@
 #   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
 #   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 6,420 s, no run
 #     pinned
-#   - --protocols tdma --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000), median 6,475 s,
+#   - --protocols tdma --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,475 s,
 #     no run pinned
-#   - --protocols aloha --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000), median 6,655
+#   - --protocols aloha --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,655
 #     s, no run pinned
-#   - --protocols event_triggered --losses 0.2 (main 3267318): 100 / 100 (0.963-1.000),
+#   - --protocols event_triggered --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000),
 #     median 6,415 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 18 / 100 (0.117-0.267),
 #     median 7,360 s, 87 runs pinned (62 blocked); failed: 82 runs, listed in row 24 (stale
 #     fit 82)
 #   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,385 s, no run pinned
-#   (a main before 8d06b51: measured before this file's staleness rule,
-#   mission.recovery.stale_s, and not re-measured)
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps
 seed: 447
