@@ -261,6 +261,58 @@ def _pivot_recursion(ab: np.ndarray, M: int, limit: float):
     return out, neg
 
 
+def off_pattern(ab: np.ndarray) -> bool:
+    """Whether the band ``ab`` (upper storage, bandwidth BAND, 3M columns) has a nonzero
+    entry outside the stage pattern, i.e. coupling v_{j-1} with v_{j+1}: H[3j+1, 3j+6]
+    and H[3j+2, 3j+7] (offset 5) or H[3j+2, 3j+6] (offset 4). DPIP's Hessians never do
+    (each stage touches v_{k-1}, v_k only), but a general band matrix of bandwidth 5 does,
+    and the 3x3 block recursion would silently leave those entries out."""
+    return bool(ab[0, 6::3].any() or ab[1, 6::3].any() or ab[0, 7::3].any())
+
+
+def _window(ab: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """The dense symmetric block H[lo:hi, lo:hi] of the band ``ab`` (upper storage)."""
+    m = hi - lo
+    W = np.zeros((m, m))
+    for off in range(min(BAND, m - 1) + 1):
+        d = ab[BAND - off, lo + off:hi]
+        W[np.arange(m - off), np.arange(off, m)] = d
+        W[np.arange(off, m), np.arange(m - off)] = d
+    return W
+
+
+def _wide_block_count(ab: np.ndarray, limit: float) -> int:
+    """Non-positive eigenvalues of any symmetric band matrix of bandwidth <= BAND, by the
+    same block LDL^T recursion on blocks of 2 * 3 = 6 >= BAND rows (a band matrix of
+    bandwidth b is block tridiagonal in blocks of b or more rows); each pivot's count by
+    eigvalsh of its diagonally equilibrated form. A numerically singular pivot (smallest
+    |eigenvalue| of the equilibrated pivot at most 1e-12 of the largest) counts every
+    eigenvalue (fail safe, as in the stage recursion)."""
+    n = ab.shape[1]
+    neg, s, Pe = 0, None, None
+    for lo in range(0, n, 6):
+        hi = min(n, lo + 6)
+        W = _window(ab, max(0, lo - 6), hi)        # H over the previous block and this
+        k = lo - max(0, lo - 6)
+        D = W[k:, k:]
+        if Pe is not None:                         # P^-1 = s Pe^-1 s
+            O = W[:k, k:]
+            D = D - O.T @ (s[:, None] * np.linalg.solve(Pe, s[:, None] * O))
+        P = 0.5 * (D + D.T)
+        # equilibrated pivot Pe = s P s (a congruence: same inertia, and its eigenvalue
+        # count does not depend on how the rows are scaled)
+        dg = np.abs(np.diag(P))
+        s = 1.0 / np.sqrt(np.where(dg > 0.0, dg, max(dg.max(), 1e-300)))
+        Pe = s[:, None] * P * s[None, :]
+        w = np.linalg.eigvalsh(Pe)
+        if not (np.isfinite(w).all() and np.abs(w).min() > 1e-12 * np.abs(w).max()):
+            return n
+        neg += int(np.sum(w <= 0.0))
+        if neg > limit:
+            return neg
+    return neg
+
+
 def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
     """The 3x3 block pivots P_j (M, 3, 3) of H's block LDL^T factorisation, or None.
 
@@ -269,8 +321,13 @@ def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
     recursion P_0 = D_0, P_j = D_j - O_j' P_{j-1}^-1 O_j, whose P_j is the Hessian of
     the cost-to-come in v_j (the stage's reduced Hessian). O(M): one 3x3 inverse and two
     3x3 products a stage. None when a pivot is numerically singular (|det P_j| below
-    1e-12 of its Hadamard bound), where the recursion breaks down.
+    1e-12 of its Hadamard bound), where the recursion breaks down. Raises ValueError
+    for a band with entries outside the stage pattern (:func:`off_pattern`), whose
+    stage pivots do not exist.
     """
+    if off_pattern(ab):
+        raise ValueError("block_pivots: the band couples v_{j-1} with v_{j+1} (entries "
+                         "outside the 3x3 block-tridiagonal stage pattern)")
     out, _ = _pivot_recursion(ab, M, math.inf)
     return None if out is None else np.array(out).reshape(M, 3, 3)
 
@@ -283,8 +340,14 @@ def negative_eigenvalues(ab: np.ndarray, M: int, limit: float = math.inf) -> int
     O(M): the block recursion of :func:`block_pivots`, counting as it goes; it stops
     once the count exceeds ``limit`` (then some count > limit is returned). When the
     recursion breaks down (a singular pivot) every eigenvalue is counted (fail safe: the
-    caller's inertia check then rejects and regularises).
+    caller's inertia check then rejects and regularises). A band with entries outside
+    the stage pattern (not DPIP's; :func:`off_pattern`) is counted by the same recursion
+    on 6x6 blocks instead, which holds for any symmetric band matrix of bandwidth 5
+    (before, those entries were silently left out: on random bandwidth-5 matrices with
+    M = 50 the count was 2-5 short of the exact one).
     """
+    if off_pattern(ab):
+        return _wide_block_count(ab, limit)
     return _pivot_recursion(ab, M, limit)[1]
 
 

@@ -1,0 +1,148 @@
+"""The block-pivot inertia count of a symmetric band matrix (``banded.negative_eigenvalues``)
+against trusted counts: exact rational LDL^T (Sylvester) on small matrices, and on
+badly conditioned ones the dense count of a well-conditioned matrix they are congruent to.
+
+Why congruence: D H D with D diagonal has H's inertia (Sylvester's law), whatever D's
+spread. A dense eigenvalue solver is only normwise backward stable, so on D H D with
+entries spread over 1e-12 .. 1e12 it loses the small eigenvalues' signs (measured: the
+dense count of the scaled matrix is wrong on about half the cases with D over 1e-5 ..
+1e5), while the count of H itself, when |lambda|min >= 1e-6 |lambda|max, is trustworthy.
+"""
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from missionsim.planning import banded
+
+B = banded.BAND
+
+
+def _random_band(rng, M, stage_pattern):
+    """Upper band storage of a random symmetric matrix of bandwidth 5 (3M rows): the
+    3x3 block-tridiagonal stage pattern of DPIP's Hessians, or any bandwidth-5 band."""
+    n = 3 * M
+    ab = rng.normal(size=(B + 1, n))
+    for off in range(1, B + 1):
+        ab[B - off, :off] = 0.0             # storage above the matrix
+    if stage_pattern:
+        ab[0, 6::3] = ab[1, 6::3] = ab[0, 7::3] = 0.0
+    ab[B] += rng.uniform(-3.0, 6.0)         # any share of negative eigenvalues
+    return ab
+
+
+def _dense(ab):
+    n = ab.shape[1]
+    H = np.zeros((n, n))
+    for off in range(min(B, n - 1) + 1):
+        H[np.arange(n - off), np.arange(off, n)] = ab[B - off, off:]
+        H[np.arange(off, n), np.arange(n - off)] = ab[B - off, off:]
+    return H
+
+
+def _congruent(ab, d):
+    """D H D in band storage (inertia of H kept)."""
+    n = ab.shape[1]
+    out = ab.copy()
+    for off in range(min(B, n - 1) + 1):
+        out[B - off, off:] *= d[: n - off] * d[off:]
+    return out
+
+
+def _exact_negative(H):
+    """Negative eigenvalues of the float matrix H, exactly: unpivoted LDL^T in rationals
+    (Sylvester's law on D); None at an exactly zero pivot."""
+    n = len(H)
+    A = [[Fraction(float(x)) for x in row] for row in H]
+    neg = 0
+    for k in range(n):
+        d = A[k][k]
+        if d == 0:
+            return None
+        neg += d < 0
+        for i in range(k + 1, min(n, k + B + 1)):
+            f = A[i][k] / d
+            if f:
+                for j in range(k + 1, min(n, k + B + 1)):
+                    A[i][j] -= f * A[k][j]
+    return neg
+
+
+@pytest.mark.parametrize("stage_pattern", [True, False])
+@pytest.mark.parametrize("seed", range(6))
+def test_count_is_exact_on_small_band_matrices(seed, stage_pattern):
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(10):
+        M = int(rng.integers(1, 6))
+        ab = _random_band(rng, M, stage_pattern)
+        exact = _exact_negative(_dense(ab))
+        count = banded.negative_eigenvalues(ab, M)
+        assert count == exact or count == 3 * M      # 3M: the documented fail safe
+        if rng.random() < 0.5:                      # scaling by powers of 2 is exact
+            d = 2.0 ** rng.integers(-30, 31, size=3 * M).astype(float)
+            assert banded.negative_eigenvalues(_congruent(ab, d), M) in (exact, 3 * M)
+
+
+@pytest.mark.parametrize("cases", [60, pytest.param(600, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("stage_pattern", [True, False])
+def test_count_matches_the_inertia_of_a_congruent_well_conditioned_matrix(stage_pattern,
+                                                                           cases):
+    """Random band matrices, M up to 50, congruently scaled over 10^-k .. 10^k, k 0-6.
+    Where the unscaled matrix's inertia is well defined (|lambda|min >= 1e-6
+    |lambda|max) the count is exact, or the fail safe (every eigenvalue counted, which
+    makes the caller regularise) on a badly scaled one; never fail safe for k <= 2
+    (DPIP's Hessians span about 1e4 in scale). Without the wide-block path for bands
+    outside the stage pattern, most general bands got a count 1-5 short."""
+    rng = np.random.default_rng(7 if stage_pattern else 8)
+    checked = exact_hits = 0
+    for _ in range(cases):
+        M = int(rng.integers(1, 51))
+        n = 3 * M
+        ab = _random_band(rng, M, stage_pattern)
+        ev = np.linalg.eigvalsh(_dense(ab))
+        if np.abs(ev).min() < 1e-6 * np.abs(ev).max():
+            continue
+        true = int(np.sum(ev <= 0.0))
+        k = int(rng.integers(0, 7))
+        scaled = _congruent(ab, 10.0 ** rng.uniform(-k, k, size=n))
+        count = banded.negative_eigenvalues(scaled, M)
+        checked += 1
+        if k <= 2:
+            assert count == true, (M, k)
+        else:
+            assert count in (true, n), (M, k)
+        exact_hits += count == true
+        capped = banded.negative_eigenvalues(scaled, M, limit=4)
+        assert (capped > 4) == (count > 4) and (count > 4 or capped == count)
+    assert checked >= 0.8 * cases and exact_hits >= 0.6 * checked
+
+
+def test_general_band_matrix_regression():
+    """A random bandwidth-5 matrix with M = 50 (the kind of matrix on which the stage
+    recursion, reading only the 3x3 stage blocks, gave a count 3 short of the exact one):
+    against the exact rational count."""
+    rng = np.random.default_rng(0)
+    M, n = 50, 150
+    ab = rng.normal(size=(B + 1, n)) * 10.0 ** rng.uniform(-3, 3, size=(1, n))
+    ab[B] += rng.uniform(0, 8)
+    for off in range(1, B + 1):
+        ab[B - off, :off] = 0.0
+    assert banded.off_pattern(ab)
+    exact = _exact_negative(_dense(ab))
+    assert exact == 49
+    assert banded.negative_eigenvalues(ab, M) == exact
+    with pytest.raises(ValueError, match="stage pattern"):
+        banded.block_pivots(ab, M)
+
+
+def test_dpip_hessians_are_in_the_stage_pattern():
+    """The fast stage recursion is the one that runs on DPIP's QP Hessians."""
+    rng = np.random.default_rng(3)
+    M = 24
+    layout = banded.Layout(M, 1.0 / M)
+    W = rng.normal(size=(M, 5, 5))
+    ab = layout.hessian_band(layout.stage_blocks(W + np.swapaxes(W, 1, 2)))
+    ab = layout.add_control_diagonal(ab, np.abs(rng.normal(size=(M, 3))))
+    assert not banded.off_pattern(ab)
+    assert not banded.off_pattern(banded.fix_variables(ab, np.array([2, 5, 30])))
