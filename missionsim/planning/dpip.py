@@ -328,21 +328,31 @@ class DPIPPlanner:
         degrees off the nose the thesis's, both pitch loops and a circle explored with
         it; then turn-fly-turn and the turn to the other side (:mod:`guesses`).
         """
-        thesis = ("thesis", thesis_first_guess(start, target, intervals), None)
         if self.first_guess == "thesis":
-            return [([thesis], False)]
-        line = ("line", guesses.line_guess(start, target, intervals, tf, lo, hi), None)
+            return [([("thesis", thesis_first_guess(start, target, intervals), None)],
+                     False)]
         if self.first_guess == "line":
-            return [([line], False)]
-        other = -1.0 if thesis[1][0, 0] > 0 else 1.0
-        tiers = [([line, thesis, ("pitch up", np.tile([0.0, 1.0, 1.0], (intervals, 1)), None),
-                   ("pitch down", np.tile([0.0, -1.0, 1.0], (intervals, 1)), None),
-                   ("circle", guesses.circle_guess(start, target, intervals, tf, lo, hi),
-                    None)], _off_axis(start, target)),
-                 ([("turn-fly-turn",
-                    guesses.turn_fly_turn_guess(start, target, intervals, tf, lo, hi), None),
-                   ("turn other side", np.tile([other, 0.0, 1.0], (intervals, 1)), None)],
-                  False)]
+            return [([("line", guesses.line_guess(start, target, intervals, tf, lo, hi),
+                       None)], False)]
+
+        def first_tier():
+            return [("line", guesses.line_guess(start, target, intervals, tf, lo, hi), None),
+                    ("thesis", thesis_first_guess(start, target, intervals), None),
+                    ("pitch up", np.tile([0.0, 1.0, 1.0], (intervals, 1)), None),
+                    ("pitch down", np.tile([0.0, -1.0, 1.0], (intervals, 1)), None),
+                    ("circle", guesses.circle_guess(start, target, intervals, tf, lo, hi),
+                     None)]
+
+        def second_tier():
+            other = -1.0 if thesis_first_guess(start, target, intervals)[0, 0] > 0 else 1.0
+            return [("turn-fly-turn",
+                     guesses.turn_fly_turn_guess(start, target, intervals, tf, lo, hi), None),
+                    ("turn other side", np.tile([other, 0.0, 1.0], (intervals, 1)), None)]
+
+        # built when first read (guesses.LazyStarts): after the library's starts they
+        # run only if none of those converged
+        tiers = [(guesses.LazyStarts(first_tier), _off_axis(start, target)),
+                 (guesses.LazyStarts(second_tier), False)]
         if self.first_guess == "multistart":
             return tiers
         warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1)

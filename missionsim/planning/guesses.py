@@ -27,7 +27,30 @@ the pitch loops u2 = +-1 in 55 / 45 and 58 / 41 (docs/planning.md).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
+
+
+class LazyStarts(Sequence):
+    """A tier of first guesses [(name, controls, multipliers or None), ...] built when
+    first read: the planner's later tiers run only if every start before them failed
+    (on the cooperative steps the library's tier converges on all but a few), so they
+    are not built for every plan."""
+
+    def __init__(self, build: Callable[[], list]):
+        self._build, self._items = build, None
+
+    def _starts(self) -> list:
+        if self._items is None:
+            self._items = self._build()
+        return self._items
+
+    def __len__(self) -> int:
+        return len(self._starts())
+
+    def __getitem__(self, i):
+        return self._starts()[i]
 
 
 def _aim(start, target):

@@ -32,7 +32,9 @@ multipliers, which scale like the cost, by the same factor).
 
 from __future__ import annotations
 
+import bisect
 import functools
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -93,6 +95,14 @@ class Library:
     def shapes(self) -> np.ndarray:
         return shape_signature(self.controls.astype(float), LIBRARY_TF_S)
 
+    @functools.cached_property
+    def flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(controls (P, M, 3), nu (P, 4), cost (P,), shapes (P, 3)) over the P grid
+        points in C order (views), what a query gathers its cell's corners from."""
+        P = int(np.prod(self.controls.shape[:5]))
+        return (self.controls.reshape(P, *self.controls.shape[5:]),
+                self.nu.reshape(P, -1), self.cost.reshape(P), self.shapes.reshape(P, 3))
+
 
 @functools.lru_cache(maxsize=4)
 def load(path: str | Path = PATH) -> Library:
@@ -112,7 +122,7 @@ def load(path: str | Path = PATH) -> Library:
 
 
 def available(path: str | Path = PATH) -> bool:
-    return Path(path).is_file()
+    return os.path.isfile(path)
 
 
 def shape_signature(controls: np.ndarray, tf: float) -> np.ndarray:
@@ -125,22 +135,30 @@ def shape_signature(controls: np.ndarray, tf: float) -> np.ndarray:
     return np.stack([heading[..., -1], pitch.min(axis=-1), pitch.max(axis=-1)], axis=-1)
 
 
+_AXES_LISTS = tuple([float(x) for x in a] for a in AXES)
+#: The 32 corners of a grid cell (offsets 0/1 on each axis) and the cell's C-order
+#: strides, for gathering them from :attr:`Library.flat`.
+_CORNERS = np.array(np.meshgrid(*[[0, 1] if len(a) > 1 else [0] for a in AXES],
+                                indexing="ij")).reshape(5, -1).T
+_STRIDES = np.array([int(np.prod([len(a) for a in AXES[i + 1:]])) for i in range(5)])
+
+
 def _cell(body: np.ndarray):
     """Grid cell of a body-frame target: lower corner indices (5,), fractions (5,), and
     whether the problem is the mirror image of one on the left side."""
-    b0, ahead, left, down, bf = body
+    b0, ahead, left, down, bf = (float(x) for x in body)
     horizontal = float(np.hypot(ahead, left))
     radius = float(np.sqrt(horizontal**2 + down**2))
-    az = np.degrees(np.arctan2(abs(left), ahead)) if horizontal > 0 else 0.0
-    el = np.degrees(np.arctan2(-down, horizontal)) if radius > 0 else 0.0
+    az = float(np.degrees(np.arctan2(abs(left), ahead))) if horizontal > 0 else 0.0
+    el = float(np.degrees(np.arctan2(-down, horizontal))) if radius > 0 else 0.0
     coords = (az, el, radius, b0, bf)
     lower, frac = np.empty(5, int), np.empty(5)
-    for i, (axis, c) in enumerate(zip(AXES, coords, strict=True)):
+    for i, (axis, c) in enumerate(zip(_AXES_LISTS, coords, strict=True)):
         if len(axis) == 1:
             lower[i], frac[i] = 0, 0.0
             continue
-        c = float(np.clip(c, axis[0], axis[-1]))
-        j = int(np.clip(np.searchsorted(axis, c, side="right") - 1, 0, len(axis) - 2))
+        c = min(max(c, axis[0]), axis[-1])
+        j = min(max(bisect.bisect_right(axis, c) - 1, 0), len(axis) - 2)
         lower[i], frac[i] = j, (c - axis[j]) / (axis[j + 1] - axis[j])
     return lower, frac, left < 0, radius
 
@@ -150,10 +168,14 @@ def resample(controls: np.ndarray, intervals: int) -> np.ndarray:
     each the mean of the old ones over it (the time integral is kept exactly)."""
     m = controls.shape[0]
     cum = np.concatenate([np.zeros((1, 3)), np.cumsum(controls, axis=0) / m])
-    edges = np.linspace(0.0, 1.0, intervals + 1)
-    at = np.stack([np.interp(edges, np.linspace(0.0, 1.0, m + 1), cum[:, j])
-                   for j in range(3)], axis=1)
+    edges, grid = _resample_grids(m, intervals)
+    at = np.stack([np.interp(edges, grid, cum[:, j]) for j in range(3)], axis=1)
     return np.diff(at, axis=0) * intervals
+
+
+@functools.lru_cache(maxsize=64)
+def _resample_grids(m: int, intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.linspace(0.0, 1.0, intervals + 1), np.linspace(0.0, 1.0, m + 1)
 
 
 def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> list[dict]:
@@ -180,34 +202,35 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
     # beyond the grid's longest offset: the same path stretched (scaling u3 scales the
     # whole path exactly, eq. 5.23: the angles do not depend on the speed)
     stretch = radius / RADIUS_M[-1] if radius > RADIUS_M[-1] else 1.0
-    corners = np.array(np.meshgrid(*[[0, 1] if len(a) > 1 else [0] for a in AXES],
-                                   indexing="ij")).reshape(5, -1).T
-    weights = np.prod(np.where(corners == 1, frac, 1.0 - frac), axis=1)
+    # NOTE: shaped for speed (it runs before every plan): the 32 corners gathered at
+    # once and grouped by shape seed by seed (a corner joins the first shape, in
+    # weight order, within SHAPE_TOL_RAD of it), the same groups, members in the same
+    # order and so the same sums, bit for bit, as one corner at a time
+    weights = np.prod(np.where(_CORNERS == 1, frac, 1.0 - frac), axis=1)
     order = np.argsort(-weights, kind="stable")
+    controls, nus, costs, shapes = library.flat
+    at = (lower + _CORNERS[order]) @ _STRIDES
+    shape = shapes[at]
+    close = np.all(np.abs(shape[:, None, :] - shape[None, :, :]) <= SHAPE_TOL_RAD, axis=2)
+    free = np.ones(len(at), bool)
     groups: list[dict] = []
-    for c in order:
-        idx = tuple(lower + corners[c])
-        shape = library.shapes[idx]
-        for g in groups:
-            if np.all(np.abs(shape - g["seed"]) <= SHAPE_TOL_RAD):
-                break
-        else:
-            g = {"seed": shape, "w": [], "u": [], "nu": [], "cost": []}
-            groups.append(g)
-        g["w"].append(weights[c])
-        g["u"].append(library.controls[idx])
-        g["nu"].append(library.nu[idx])
-        g["cost"].append(library.cost[idx])
+    while free.any():
+        seed = int(np.argmax(free))
+        members = np.flatnonzero(free & close[seed])
+        free[members] = False
+        corner = at[members]
+        groups.append({"seed": shape[seed], "w": weights[order[members]],
+                       "u": controls[corner], "nu": nus[corner], "cost": costs[corner]})
     scale = LIBRARY_TF_S / float(tf)
     out = []
     for g in groups:
-        w = np.array(g["w"])
+        w = g["w"]
         total = float(w.sum())
         if total < MIN_WEIGHT and out:
             continue
         w = w / total if total > 0 else np.full(len(w), 1.0 / len(w))
-        u = np.tensordot(w, np.array(g["u"]), axes=1)
-        nu = np.tensordot(w, np.array(g["nu"]), axes=1)
+        u = np.tensordot(w, g["u"], axes=1)
+        nu = np.tensordot(w, g["nu"], axes=1)
         u = resample(u, nodes - 1) * scale
         u[:, 2] *= stretch
         nu = nu * scale
@@ -216,7 +239,7 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
             nu = nu * np.array([1.0, 1.0, -1.0, 1.0])
         # the shape's cost predicted from its corners' optima (time-scaled: cost x
         # tf_lib / tf; the speed bounds make this an estimate, used for the order only)
-        cost = float(w @ np.array(g["cost"])) * scale * stretch**2
+        cost = float(w @ g["cost"]) * scale * stretch**2
         out.append({"controls": u, "nu": nu, "weight": total, "shape": g["seed"],
                     "cost": cost})
     out.sort(key=lambda s: (s["cost"], -s["weight"]))
