@@ -30,24 +30,39 @@ def _rule(ttl) -> str:
     return "off" if pd.isna(ttl) else f"on ({ttl:g} s)"
 
 
+def _stale(row) -> str:
+    """The stale-fit give-up of a dose table row (older folders did not record it)."""
+    return "not recorded" if not hasattr(row, "stale_s") else _rule(row.stale_s)
+
+
 def dose_rows(folder: Path, prefix: str) -> list[str]:
     pts = pd.read_csv(folder / "dose_response.csv")
-    lines = ["| row | staleness rule | d (s) | converged (95 % CI) | median time (s) | "
-             "95 % CI (s) | median info age (s) | modem energy (J) | propulsion energy (J) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| row | time to live (memory.ttl_s) | stale-fit give-up (recovery.stale_s) | "
+             "d (s) | converged (95 % CI) | not converged | median time (s) | 95 % CI (s) "
+             "| median info age (s) | modem energy (J) | propulsion energy (J) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, r in enumerate(pts.itertuples(), 1):
         lines.append(
-            f"| {prefix}{i} | {_rule(r.ttl_s)} | {r.delay_s:g} | {r.converged} / {r.runs} "
-            f"({r.converged_lo:.2f}-{r.converged_hi:.2f}) | {r.t_median_s:.1f} | "
+            f"| {prefix}{i} | {_rule(r.ttl_s)} | {_stale(r)} | {r.delay_s:g} | "
+            f"{r.converged} / {r.runs} ({r.converged_lo:.2f}-{r.converged_hi:.2f}) | "
+            f"{r.runs - r.converged} | {r.t_median_s:.1f} | "
             f"{r.t_ci_low_s:.1f}-{r.t_ci_high_s:.1f} | {r.info_age_median_s:.1f} | "
             f"{r.modem_energy_median_j:,.0f} | {r.propulsion_energy_median_j:,.0f} |")
     fits = pd.read_csv(folder / "fit.csv")
-    lines += ["", "| row | staleness rule | runs in the fit | intercept (s) | slope (s per s "
-              "of age) | slope 95 % CI | Spearman |", "|---|---|---|---|---|---|---|"]
+    lines += ["", "| row | time to live | stale-fit give-up | runs in the fit | intercept (s) "
+              "| slope (s per s of age) | slope 95 % CI | Spearman |",
+              "|---|---|---|---|---|---|---|---|"]
     for i, f in enumerate(fits.itertuples(), 1):
-        lines.append(f"| {prefix}F{i} | {_rule(f.ttl_s)} | {f.runs} | {f.intercept_s:.0f} | "
-                     f"{f.slope_s_per_s:.2f} | {f.slope_ci_low:.2f}-{f.slope_ci_high:.2f} | "
-                     f"{f.spearman:.2f} |")
+        lines.append(f"| {prefix}F{i} | {_rule(f.ttl_s)} | {_stale(f)} | {f.runs} | "
+                     f"{f.intercept_s:.0f} | {f.slope_s_per_s:.2f} | "
+                     f"{f.slope_ci_low:.2f}-{f.slope_ci_high:.2f} | {f.spearman:.2f} |")
+    band = folder / "fit_band.csv"
+    if band.is_file():
+        lines += ["", "| row | time to live | stale-fit give-up | information age (s) | "
+                  "fitted time (s) | 95 % band (s) |", "|---|---|---|---|---|---|"]
+        for i, b in enumerate(pd.read_csv(band).itertuples(), 1):
+            lines.append(f"| {prefix}B{i} | {_rule(b.ttl_s)} | {_stale(b)} | {b.age_s:.1f} "
+                         f"| {b.t_fit_s:.0f} | {b.t_band_low_s:.0f}-{b.t_band_high_s:.0f} |")
     return lines
 
 
@@ -80,13 +95,15 @@ def latency_rows(folder: Path, prefix: str, ideal_once: bool = False) -> list[st
     return lines
 
 
-def paired_rows(folder: Path, prefix: str, reference: Path | None = None) -> list[str]:
+def paired_rows(folder: Path, prefix: str, reference: Path | None = None,
+                stale_s=...) -> list[str]:
     from missionsim.analysis.latency import in_study_order
     from missionsim.analysis.paired import paired_table
     from missionsim.studies.latency import dose_reference_runs
 
     frame = pd.read_csv(folder / "results.csv")
-    t = in_study_order(paired_table(frame, reference_runs=dose_reference_runs(reference)))
+    t = in_study_order(paired_table(frame, reference_runs=dose_reference_runs(reference,
+                                                                                stale_s)))
     return _paired_lines(t, prefix)
 
 
@@ -147,7 +164,12 @@ def main(argv=None) -> int:
                    "the study repeats at every bit rate and loss")
     p.add_argument("--reference", type=Path, default=None,
                    help="paired: a dose study's folder whose d = 0 runs are the reference")
+    p.add_argument("--reference-stale", default=None, metavar="S|null",
+                   help="paired: the stale-fit give-up (s, or null = off) of the reference "
+                   "runs, where the dose study swept it (the latency grid's own value)")
     args = p.parse_args(argv)
+    stale = (... if args.reference_stale is None else None
+             if args.reference_stale == "null" else float(args.reference_stale))
     if args.kind == "rates":
         if args.reference is None:
             p.error("rates needs --reference (the ideal channel's row folder)")
@@ -155,7 +177,7 @@ def main(argv=None) -> int:
     else:
         folder, = args.folder
         if args.kind == "paired":
-            rows = paired_rows(folder, args.prefix, args.reference)
+            rows = paired_rows(folder, args.prefix, args.reference, stale)
         else:
             rows = (dose_rows(folder, args.prefix) if args.kind == "dose" else
                     latency_rows(folder, args.prefix, args.ideal_once))

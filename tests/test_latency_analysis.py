@@ -189,8 +189,20 @@ def test_the_docs_tables_script_numbers_every_row(tmp_path):
     io.write_csv(tmp_path / "fit.csv", dr.fit_table(pd.concat([dose, dose.assign(
         info_age_mean_s=dose.info_age_mean_s + 5, t_converged_s=dose.t_converged_s + 9)])))
     lines = mod.dose_rows(tmp_path, "D")
-    assert lines[2].startswith("| D1 | off | 0 | 1 / 1 (")
-    assert any(line.startswith("| DF1 | off |") for line in lines)
+    # an older folder did not record the stale-fit give-up: the table says so
+    assert lines[2].startswith("| D1 | off | not recorded | 0 | 1 / 1 (")
+    assert any(line.startswith("| DF1 | off | not recorded |") for line in lines)
+    both = pd.concat([dose.assign(stale_s=np.nan), dose.assign(stale_s=400.0)])
+    both = pd.concat([both, both.assign(info_age_mean_s=both.info_age_mean_s + 5,
+                                        t_converged_s=both.t_converged_s + 9)])
+    io.write_csv(tmp_path / "dose_response.csv", dr.point_table(both))
+    io.write_csv(tmp_path / "fit.csv", dr.fit_table(both))
+    io.write_csv(tmp_path / "fit_band.csv", dr.band_table(both))
+    lines = mod.dose_rows(tmp_path, "D")
+    assert lines[2].startswith("| D1 | off | off | 0 | 2 / 2 (")
+    assert lines[4].startswith("| D3 | off | on (400 s) | 0 | 2 / 2 (")
+    assert any(line.startswith("| DF2 | off | on (400 s) | 4 |") for line in lines)
+    assert any(line.startswith("| DB1 | off | off | 40.0 |") for line in lines)
 
 
 def test_the_docs_tables_script_pairs_convergence_rate_row_folders(tmp_path):

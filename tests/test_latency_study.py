@@ -57,3 +57,54 @@ def test_the_dose_reference_runs_are_the_instant_rule_off_runs(tmp_path):
     assert dose_reference_runs(None) is None
     with pytest.raises(FileNotFoundError, match="runs.csv"):
         dose_reference_runs(tmp_path / "missing")
+
+
+def test_the_dose_reference_runs_of_a_swept_stale_rule_must_be_named(tmp_path):
+    import pandas as pd
+    import pytest
+
+    from missionsim.studies.latency import dose_reference_runs, reference_fit
+
+    pd.DataFrame({"delay_s": [0.0, 0.0, 0.0, 0.0], "ttl_s": None,
+                  "stale_s": [None, 400.0, None, 400.0], "run": [0, 0, 1, 1],
+                  "converged": True, "t_converged_s": [1.0, 2.0, 3.0, 4.0],
+                  "t_end_s": 1.0}).to_csv(tmp_path / "runs.csv", index=False)
+    on = dose_reference_runs(tmp_path, stale_s=400.0)
+    assert list(on.t_converged_s) == [2.0, 4.0]
+    assert list(dose_reference_runs(tmp_path, stale_s=None).t_converged_s) == [1.0, 3.0]
+    with pytest.raises(ValueError, match="name the one"):
+        dose_reference_runs(tmp_path)
+    with pytest.raises(ValueError, match="stale_s = 280"):
+        dose_reference_runs(tmp_path, stale_s=280.0)
+    pd.DataFrame({"ttl_s": [None, None], "stale_s": [None, 400.0],
+                  "slope_s_per_s": [1.0, 2.0]}).to_csv(tmp_path / "fit.csv", index=False)
+    assert reference_fit(tmp_path, stale_s=400.0).slope_s_per_s == 2.0
+
+
+def test_the_new_grids_validate_every_point():
+    """The ocean loss and rate-1 grids and the 32-40 AUV grid build (every point
+    validated), sweep what they say, and have no ideal channel where a dose study's runs
+    are the reference."""
+    from missionsim.batch import sweep as sw
+    from missionsim.studies.latency import GRIDS, _sweeps
+
+    for name, rates, losses, teams in (("ocean_loss", "1350,5400", "0.2", "6"),
+                                       ("ocean_rate1", "506", "0", "6"),
+                                       ("team_xl", "80", "0", "32,40")):
+        subs = _sweeps(name)
+        g = GRIDS[name]
+        axes = {k: dict(s.split("=", 1) for s in v) for k, v in subs.items()}
+        assert axes["protocols"]["mission.comms.channel.bitrate_bps"] == rates
+        assert axes["protocols"]["mission.comms.channel.loss.probability"] == losses
+        assert axes["protocols"]["team.size"] == teams
+        assert g.runs >= 20
+        for sets in subs.values():
+            built = sw.build(g.scenario, sets, 1)
+            assert len(built.points) >= 1
+    assert set(_sweeps("ocean_loss")) == {"protocols"}     # the reference: --reference
+    assert "tdma" in GRIDS["ocean_loss"].protocols
+    assert GRIDS["ocean_loss"].section("tdma") == "{kind: tdma, slot_s: 10.0, guard_s: 0.5}"
+    xl = dict(s.split("=", 1) for s in _sweeps("team_xl")["protocols"])
+    assert xl["mission.exhaustive.lanes_per_vehicle"] == "2"
+    assert xl["mission.min_separation_m"] == "1.0"
+    assert set(_sweeps("team_xl")) == {"ideal", "protocols"}

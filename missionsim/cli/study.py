@@ -14,7 +14,7 @@ from missionsim.cli.sweep import EXECUTORS
 LATENCY_SCENARIO = "protocols/latency_base.yaml"
 #: the latency study's grids (``missionsim.studies.latency.GRIDS``; a test keeps them equal)
 GRID_NAMES = ("quick", "default", "full", "team", "scale", "team_large", "ocean",
-              "ocean_axes", "ocean_pair")
+              "ocean_axes", "ocean_pair", "ocean_loss", "ocean_rate1", "team_xl")
 
 
 def register(subparsers) -> None:
@@ -34,7 +34,9 @@ def register(subparsers) -> None:
                       "LocalCluster; team_large = 8-24 AUVs at the same coverage; ocean = "
                       "the pinger search under SINR + image model; ocean_axes = the ocean "
                       "with the ideal reference, all protocols, 3 modem modes, a loss axis; "
-                      "ocean_pair = round robin against ideal, 40 paired runs")
+                      "ocean_pair = round robin against ideal, 40 paired runs; "
+                      "ocean_loss = 20 %% loss at 1,350 and 5,400 bps; ocean_rate1 = "
+                      "506 bps; team_xl = 32 and 40 AUVs at the same coverage")
     p.add_argument("--out", required=True, type=argtypes.output_dir, metavar="DIR",
                    help="output (and resume) folder")
     p.add_argument("--runs", type=argtypes.count, default=None, metavar="N",
@@ -70,11 +72,18 @@ def register(subparsers) -> None:
     d.add_argument("--runs", type=argtypes.count, default=20, metavar="N",
                    help="paired runs per point")
     d.add_argument("--scale", choices=("pool", "ocean"), default="pool",
-                   help="pool: latency base, 10 AUVs, staleness ttl 140 s; ocean: pinger "
-                   "search, 6 AUVs, SINR + image model, ttl 1800 s")
+                   help="pool: latency base, 10 AUVs, readings' time to live off and "
+                   "140 s; ocean: pinger search, 6 AUVs, SINR + image model, stale-fit "
+                   "give-up off and 400 s")
     d.add_argument("--delays", default=None, metavar="D,D,...",
                    help="injected delays in s (default: pool 0,7,14,35,70,140,280; "
-                   "ocean 0,600,2700)")
+                   "ocean 0,140,700,1400,2700)")
+    d.add_argument("--ttl", default=None, metavar="T,T,...",
+                   help="the readings' time to live mission.memory.ttl_s, in s, null = "
+                   "off (default: pool null,140; ocean null)")
+    d.add_argument("--stale", default=None, metavar="S,S,...",
+                   help="the stale-fit give-up mission.recovery.stale_s, in s, null = off "
+                   "(default: pool the base's, not swept; ocean null,400)")
     _add_executor(d)
     add_format(d, "csv", "formats of runs.* (the summary tables stay CSV)")
     add_progress(d)
@@ -131,22 +140,39 @@ def cmd_channel(args) -> int:
     return 0
 
 
+def _seconds(option: str, text: str | None, nullable: bool):
+    """A comma-separated list of seconds in [0, 1e5] (``null`` = off where allowed);
+    None when not given. Raises UsageError naming the option."""
+    if text is None:
+        return None
+    out = []
+    for item in text.split(","):
+        item = item.strip()
+        if nullable and item == "null":
+            out.append(None)
+            continue
+        try:
+            value = float(item)
+        except ValueError:
+            raise UsageError(f"{option}: not a list of numbers{' or null' * nullable}: "
+                             f"{text!r}") from None
+        if not 0 <= value <= 1e5:
+            raise UsageError(f"{option}: each value must be in [0, 1e5] s, got {text!r}")
+        out.append(value)
+    if len(set(out)) < len(out):
+        raise UsageError(f"{option}: a value given twice: {text!r}")
+    return tuple(out)
+
+
 def cmd_dose(args) -> int:
     from missionsim.studies.dose_response import run_study as run_dose
 
-    delays = None
-    if args.delays is not None:
-        try:
-            delays = tuple(float(x) for x in args.delays.split(","))
-        except ValueError:
-            print(f"--delays: not a list of numbers: {args.delays!r}", file=sys.stderr)
-            return 2
-    if delays is not None and any(not (0 <= d <= 1e5) for d in delays):
-        print(f"--delays: each delay must be in [0, 1e5] s, got {args.delays!r}",
-              file=sys.stderr)
-        return 2
+    delays = _seconds("--delays", args.delays, nullable=False)
+    ttls = _seconds("--ttl", args.ttl, nullable=True)
+    stales = _seconds("--stale", args.stale, nullable=True)
     start = time.perf_counter()
-    table, _, _, paths = run_dose(args.out, args.runs, delays, scale=args.scale,
+    table, _, _, paths = run_dose(args.out, args.runs, delays, ttls, stales,
+                                  scale=args.scale,
                                   executor=args.executor,
                                   jobs=args.jobs, scheduler=args.scheduler,
                                   quiet=not show_progress(args), formats=formats(args))

@@ -1,29 +1,37 @@
 """The latency dose-response study: convergence time against an injected delay.
 
 ``missionsim study dose --out DIR [--scale pool|ocean] [--runs N] [--delays 0,7,...]
-[--ttl T] [--jobs J]`` sweeps the ``ideal`` channel with an injected delay d
-(``IdealSpec.delay_s``: every broadcast delivered d seconds late, nothing lost, no airtime)
-at fixed team and geometry, with the staleness rule off (``memory.ttl_s: null``) and on
-(``ttl_s: T``). Every point runs the same run indices, so the runs are paired across
-delays and rules. Two scales (:data:`SCALES`):
+[--ttl T,...] [--stale S,...] [--jobs J]`` sweeps the ``ideal`` channel with an injected
+delay d (``IdealSpec.delay_s``: every broadcast delivered d seconds late, nothing lost, no
+airtime) at fixed team and geometry, under two rules that each can be off (``null``) or on:
+
+- the readings' time to live (``mission.memory.ttl_s``): an Optdata row whose reading was
+  *measured* more than T ago is dropped;
+- the stale-fit give-up (``mission.recovery.stale_s``): a vehicle whose Optdata has had
+  no row enter it for S seconds gives up its fit and re-acquires (``docs/mission.md``; its
+  clock, ``mission.recovery.stale_clock``, is the base scenario's and is recorded).
+
+Every point runs the same run indices, so the runs are paired across delays and rules.
+Two scales (:data:`SCALES`):
 
 - ``pool``: the latency study's base (``scenarios/protocols/latency_base.yaml``: the
   thesis pool, 10 vehicles from a random west-edge strip, exact navigation, the
-  re-acquisition rule ``recovery.progress_cycles: 15``); d in 0-280 s, T = 140 s (20 of
-  its 7 s cycles).
+  re-acquisition rule ``recovery.progress_cycles: 15``); d in 0-280 s, the time to live
+  off and at 140 s (20 of its 7 s cycles), the stale-fit give-up the base's (280 s).
 - ``ocean``: the pinger search (``scenarios/ocean/pinger_search.yaml``: 6 AUVs kilometres
   from a beacon on a 4,000 m seabed) with SINR reception over the image model
-  (:data:`OCEAN_PHYSICS`), the same channel set-up as the ocean protocol grid of
-  ``missionsim study latency --grid ocean``, so the two sets of runs share a scenario
-  except for the protocol; d of 0, 600 and 2,700 s, T = 1,800 s (about three times the instant
-  ideal channel's mean information age there, as 140 s is in the pool).
+  (:data:`OCEAN_PHYSICS`), the same channel set-up as the ocean protocol grids of
+  ``missionsim study latency``, so the two sets of runs share a scenario except for the
+  protocol; d of 0, 140, 700, 1,400 and 2,700 s, the time to live off, and the stale-fit
+  give-up off and at the scenario's 400 s (40 of its 10 s cycles).
 
-Outputs: ``DIR/runs.csv`` (one row per run: delay, ttl, converged, convergence time,
-mean information age, energy), ``DIR/dose_response.csv`` (one row per point: runs,
+Outputs: ``DIR/runs.csv`` (one row per run: delay, both rules, converged, convergence
+time, mean information age, energy), ``DIR/dose_response.csv`` (one row per point: runs,
 converged with its Wilson interval, the median convergence time with a bootstrap 95 %
-interval, the median information age) and ``DIR/fit.csv`` (least-squares line of
-convergence time on mean information age per rule, slope with a bootstrap 95 % interval),
-and ``DIR/dose_response.png``.
+interval, the median information age), ``DIR/fit.csv`` (least-squares line of convergence
+time on mean information age per rule, slope with a bootstrap 95 % interval, and the
+line's pointwise 95 % band at the ages of :data:`BAND_QUANTILES`) and
+``DIR/dose_response.png`` (one column per rule, each panel's title naming both rules).
 
 Non-converged runs are never dropped: each is counted, and enters the medians at the time
 limit (its convergence time is at least that), so a median that a censored run can move is
@@ -32,7 +40,6 @@ a lower bound; the table says how many runs each point lost.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,31 +53,55 @@ from missionsim.studies.latency import OCEAN_PHYSICS
 BASE = bundled.path("protocols/latency_base.yaml")
 DELAYS_S = (0.0, 7.0, 14.0, 35.0, 70.0, 140.0, 280.0)
 TTLS = (None, 140.0)
+TTL_PATH = "mission.memory.ttl_s"
+STALE_PATH = "mission.recovery.stale_s"
+#: quantiles of the fitted runs' information age at which fit.csv gives the line's band
+BAND_QUANTILES = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
 @dataclass(frozen=True)
 class Scale:
-    """One scale of the study: base scenario, default delays and rules, fixed settings."""
+    """One scale of the study: base scenario, default delays and rules, fixed settings.
+
+    ``stales_s`` None: the stale-fit give-up is not swept (each run has the base's)."""
 
     scenario: Path
     delays_s: tuple[float, ...]
     ttls_s: tuple[float | None, ...]
     fixed: tuple[str, ...]
     label: str
+    stales_s: tuple[float | None, ...] | None = None
 
 
 SCALES = {
     "pool": Scale(BASE, DELAYS_S, TTLS, (), "pool, 10 AUVs"),
-    "ocean": Scale(bundled.path("ocean/pinger_search.yaml"), (0.0, 600.0, 2700.0),
-                   (None, 1800.0), OCEAN_PHYSICS, "ocean, 6 AUVs, SINR + image model"),
+    "ocean": Scale(bundled.path("ocean/pinger_search.yaml"),
+                   (0.0, 140.0, 700.0, 1400.0, 2700.0), (None,), OCEAN_PHYSICS,
+                   "ocean, 6 AUVs, SINR + image model", (None, 400.0)),
 }
 
 
-def sets(delays=DELAYS_S, ttls=TTLS, fixed=()) -> list[str]:
-    """The sweep's ``--set`` texts: the delay and the rule, then the fixed settings."""
+def _values(values) -> str:
+    return ",".join("null" if v is None else f"{v:g}" for v in values)
+
+
+def sets(delays=DELAYS_S, ttls=TTLS, fixed=(), stales=None) -> list[str]:
+    """The sweep's ``--set`` texts: the delay and the rules (the stale-fit give-up only
+    when ``stales`` is given), then the fixed settings."""
     proto = ",".join(f"{{kind: ideal, delay_s: {d:g}}}" for d in delays)
-    ttl = ",".join("null" if t is None else f"{t:g}" for t in ttls)
-    return [f"mission.comms.protocol={proto}", f"mission.memory.ttl_s={ttl}", *fixed]
+    rules = [f"{TTL_PATH}={_values(ttls)}"]
+    if stales is not None:
+        rules.append(f"{STALE_PATH}={_values(stales)}")
+    return [f"mission.comms.protocol={proto}", *rules, *fixed]
+
+
+def base_stale(scenario) -> tuple[float | None, str | None]:
+    """The stale-fit give-up (``stale_s``, ``stale_clock``) of a scenario file; (None,
+    None) for a recovery policy without one (the thesis's)."""
+    from missionsim import api
+
+    recovery = api.load(scenario).mission.recovery
+    return getattr(recovery, "stale_s", None), getattr(recovery, "stale_clock", None)
 
 
 def _delay(text) -> float:
@@ -80,12 +111,13 @@ def _delay(text) -> float:
     return float(value.get("delay_s", 0.0))
 
 
-def run_study(out, runs: int = 20, delays=None, ttls=None, *, scale: str = "pool",
+def run_study(out, runs: int = 20, delays=None, ttls=None, stales=None, *,
+              scale: str = "pool",
               executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
               scenario=None, quiet: bool = True, seed: int = 0,
               formats: tuple[str, ...] = ("csv",)):
-    """Run (or resume) the sweep of ``scale`` (:data:`SCALES`; ``delays``, ``ttls`` and
-    ``scenario`` default to the scale's) into ``out/sweep``; write the tables and the
+    """Run (or resume) the sweep of ``scale`` (:data:`SCALES`; ``delays``, ``ttls``,
+    ``stales`` and ``scenario`` default to the scale's) into ``out/sweep``; write the tables and the
     figure (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay
     CSV). ``out`` appears whole when the study is done (:func:`missionsim.io.resumable_dir`:
     an interrupted study resumes from ``.NAME.partial`` beside it)."""
@@ -99,8 +131,11 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, *, scale: str = "pool
     sc = SCALES[scale]
     delays = sc.delays_s if delays is None else delays
     ttls = sc.ttls_s if ttls is None else ttls
+    stales = sc.stales_s if stales is None else stales
+    scenario = scenario or sc.scenario
     # checked before anything is written
-    sweep = sw.build(scenario or sc.scenario, sets(delays, ttls, sc.fixed), runs)
+    sweep = sw.build(scenario, sets(delays, ttls, sc.fixed, stales), runs)
+    stale_s, stale_clock = base_stale(scenario)
     # ``out`` is complete or absent; an interrupted study resumes from its work folder
     with io.resumable_dir(out, replaceable=io.holds("sweep", "runs.csv",
                                                     "runs.parquet")) as work:
@@ -109,7 +144,10 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, *, scale: str = "pool
                                                       "scale": scale})
         table = pd.DataFrame({
             "delay_s": frame["mission.comms.protocol"].map(_delay),
-            "ttl_s": pd.to_numeric(frame["mission.memory.ttl_s"], errors="coerce"),
+            "ttl_s": pd.to_numeric(frame[TTL_PATH], errors="coerce"),
+            "stale_s": (pd.to_numeric(frame[STALE_PATH], errors="coerce")
+                        if STALE_PATH in frame else np.nan if stale_s is None else stale_s),
+            "stale_clock": stale_clock,
             "run": frame["run"], "converged": frame["converged"].astype(bool),
             "t_converged_s": frame["t_converged_s"], "t_end_s": frame["t_end_s"],
             "info_age_mean_s": frame["info_age_mean_s"],
@@ -121,62 +159,156 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, *, scale: str = "pool
         paths["points"] = io.write_csv(work / "dose_response.csv", points)
         fits = fit_table(table, seed=seed)
         paths["fit"] = io.write_csv(work / "fit.csv", fits)
+        paths["band"] = io.write_csv(work / "fit_band.csv", band_table(table, seed=seed))
         paths["figure"] = plot(table, points, fits, work / "dose_response.png",
                                label=sc.label)
     return table, points, fits, io.moved(paths, work, out)
 
 
+def _with_rules(table):
+    """``table`` with the censored times and a ``stale_s`` column (NaN where absent)."""
+    t = table.assign(t_censored_s=censored_times(table))
+    return t if "stale_s" in t else t.assign(stale_s=np.nan)
+
+
+def _rule_cols(t):
+    """The grouping keys of the two rules (-1 for off: groupby drops NaN keys); a frame
+    without ``stale_s`` (an older study's) has the stale-fit give-up off."""
+    stale = t["stale_s"] if "stale_s" in t else np.nan + t.ttl_s.astype(float)
+    return [t.ttl_s.astype(float).fillna(-1.0).rename("ttl_key"),
+            stale.astype(float).fillna(-1.0).rename("stale_key")]
+
+
+def _of_rule(frame, key):
+    """The rows of ``frame`` under the rule pair ``key`` (:func:`_rule_cols`' values)."""
+    cols = np.column_stack([c.to_numpy() for c in _rule_cols(frame)])
+    return frame[np.all(cols == np.asarray(key), axis=1)]
+
+
+def _off_or(key: float) -> float | None:
+    return None if key < 0 else key
+
+
+def _as_recorded(out, table):
+    """``out`` without the ``stale_s`` column when ``table`` (an older study's) had none:
+    the tables then say the rule was not recorded, rather than off."""
+    return out if "stale_s" in table or "stale_s" not in out else out.drop(columns="stale_s")
+
+
 def point_table(table, seed: int = 0):
-    """One row per (ttl, delay): runs, converged, median time and its bootstrap CI."""
+    """One row per (time to live, stale-fit give-up, delay): runs, converged with its
+    Wilson interval, median time and its bootstrap CI, medians of age and energy."""
     import pandas as pd
 
     rng = np.random.default_rng(seed)
     rows = []
-    t = table.assign(t_censored_s=censored_times(table))
-    for (ttl, delay), g in t.groupby([t.ttl_s.fillna(-1.0), "delay_s"], sort=True):
+    t = _with_rules(table)
+    for (ttl, stale, delay), g in t.groupby([*_rule_cols(t), "delay_s"], sort=True):
         lo, hi = bootstrap_median_ci(g.t_censored_s, rng)
         k = int(g.converged.sum())
         c_lo, c_hi = wilson(k, len(g))
-        rows.append({"ttl_s": None if ttl < 0 else ttl, "delay_s": delay, "runs": len(g),
-                     "converged": k, "converged_lo": c_lo, "converged_hi": c_hi,
+        rows.append({"ttl_s": _off_or(ttl), "stale_s": _off_or(stale), "delay_s": delay,
+                     "runs": len(g), "converged": k, "not_converged": len(g) - k,
+                     "converged_lo": c_lo, "converged_hi": c_hi,
                      "t_median_s": float(g.t_censored_s.median()), "t_ci_low_s": lo,
                      "t_ci_high_s": hi, "info_age_median_s": float(g.info_age_mean_s.median()),
                      "modem_energy_median_j": float(g.modem_energy_j.median()),
                      "propulsion_energy_median_j": float(g.propulsion_energy_j.median())})
-    return pd.DataFrame(rows)
+    return _as_recorded(pd.DataFrame(rows), table)
+
+
+def _line_fits(x, y, idx):
+    """(intercept, slope) of the least-squares line of each resample ``idx`` (B, n)."""
+    xs, ys = x[idx], y[idx]
+    xm, ym = xs.mean(axis=1, keepdims=True), ys.mean(axis=1, keepdims=True)
+    sxx = ((xs - xm) ** 2).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):  # NOTE: a resample of one run
+        b = ((xs - xm) * (ys - ym)).sum(axis=1) / sxx
+    return ym[:, 0] - b * xm[:, 0], b
+
+
+def fit_band(x, y, ages, rng, n: int = BOOTSTRAP, level: float = 0.95):
+    """The least-squares line t = a + b * age at ``ages`` and its pointwise percentile
+    bootstrap band (resampling runs): (fit, low, high), each shaped like ``ages``.
+    Resamples whose ages are all equal (no line) are left out."""
+    x, y, ages = (np.asarray(v, dtype=float) for v in (x, y, ages))
+    if len(np.unique(x)) < 2:  # no line through runs of one age
+        return (np.full(ages.shape, np.nan),) * 3
+    b, a = np.polyfit(x, y, 1)
+    ia, ib = _line_fits(x, y, rng.integers(0, len(x), (n, len(x))))
+    ok = np.isfinite(ib)
+    pred = ia[ok, None] + ib[ok, None] * ages[None, :]
+    q = (1 - level) / 2
+    return a + b * ages, np.quantile(pred, q, axis=0), np.quantile(pred, 1 - q, axis=0)
+
+
+def _fit_groups(table):
+    t = _with_rules(table)
+    for (ttl, stale), g in t.groupby(_rule_cols(t), sort=True):
+        g = g[np.isfinite(g.info_age_mean_s)]
+        yield _off_or(ttl), _off_or(stale), g.info_age_mean_s.to_numpy(), \
+            g.t_censored_s.to_numpy()
 
 
 def fit_table(table, seed: int = 0):
-    """Per rule: the least-squares line t = a + b * age over runs, b's bootstrap CI."""
+    """Per rule: the least-squares line t = a + b * age over runs (censored runs at their
+    time limit), a's and b's bootstrap 95 % intervals, Spearman's rank correlation. A rule
+    whose runs all have one age has no line: NaN."""
     import pandas as pd
 
     rng = np.random.default_rng(seed + 1)
     rows = []
-    t = table.assign(t_censored_s=censored_times(table))
-    for ttl, g in t.groupby(t.ttl_s.fillna(-1.0), sort=True):
-        g = g[np.isfinite(g.info_age_mean_s)]
-        x, y = g.info_age_mean_s.to_numpy(), g.t_censored_s.to_numpy()
-        b, a = np.polyfit(x, y, 1)
-        idx = rng.integers(0, len(x), (BOOTSTRAP, len(x)))
-        with warnings.catch_warnings():  # NOTE: a resample may repeat one run: ill-posed
-            warnings.simplefilter("ignore")
-            slopes = np.array([np.polyfit(x[i], y[i], 1)[0] for i in idx])
-        rows.append({"ttl_s": None if ttl < 0 else ttl, "runs": len(g),
-                     "age_mean_s": float(x.mean()), "age_min_s": float(x.min()),
-                     "age_max_s": float(x.max()), "intercept_s": a,
-                     "slope_s_per_s": b, "slope_ci_low": float(np.quantile(slopes, 0.025)),
-                     "slope_ci_high": float(np.quantile(slopes, 0.975)),
-                     "spearman": float(pd.Series(x).rank().corr(pd.Series(y).rank()))})
-    return pd.DataFrame(rows)
+    nan = float("nan")
+    for ttl, stale, x, y in _fit_groups(table):
+        row = {"ttl_s": ttl, "stale_s": stale, "runs": len(x),
+               "age_mean_s": float(x.mean()), "age_min_s": float(x.min()),
+               "age_max_s": float(x.max()), "intercept_s": nan, "intercept_ci_low_s": nan,
+               "intercept_ci_high_s": nan, "slope_s_per_s": nan, "slope_ci_low": nan,
+               "slope_ci_high": nan, "spearman": nan}
+        if len(np.unique(x)) >= 2:
+            b, a = np.polyfit(x, y, 1)
+            ia, ib = _line_fits(x, y, rng.integers(0, len(x), (BOOTSTRAP, len(x))))
+            ok = np.isfinite(ib)
+            row.update(intercept_s=a, slope_s_per_s=b,
+                       intercept_ci_low_s=float(np.quantile(ia[ok], 0.025)),
+                       intercept_ci_high_s=float(np.quantile(ia[ok], 0.975)),
+                       slope_ci_low=float(np.quantile(ib[ok], 0.025)),
+                       slope_ci_high=float(np.quantile(ib[ok], 0.975)),
+                       spearman=float(pd.Series(x).rank().corr(pd.Series(y).rank())))
+        rows.append(row)
+    return _as_recorded(pd.DataFrame(rows), table)
 
 
-def _rule_key(frame):
-    return frame.ttl_s.astype(float).fillna(-1.0)
+def band_table(table, seed: int = 0):
+    """Per rule, the fitted line and its bootstrap 95 % band at the quantiles
+    :data:`BAND_QUANTILES` of the fitted runs' information age (``fit_band.csv``)."""
+    import pandas as pd
+
+    rng = np.random.default_rng(seed + 2)
+    rows = []
+    for ttl, stale, x, y in _fit_groups(table):
+        ages = np.quantile(x, BAND_QUANTILES)
+        fit, lo, hi = fit_band(x, y, ages, rng)
+        rows += [{"ttl_s": ttl, "stale_s": stale, "age_quantile": q, "age_s": float(ag),
+                  "t_fit_s": float(f), "t_band_low_s": float(a), "t_band_high_s": float(b)}
+                 for q, ag, f, a, b in zip(BAND_QUANTILES, ages, fit, lo, hi, strict=True)]
+    return _as_recorded(pd.DataFrame(rows), table)
+
+
+def rule_text(ttl_s, stale_s, stale_clock=None) -> str:
+    """Both rules in words, as the figure's titles and the tables name them."""
+    ttl = "off" if ttl_s is None or np.isnan(ttl_s) else f"{ttl_s:g} s"
+    if stale_s is None or np.isnan(stale_s):
+        stale = "off"
+    else:
+        stale = f"{stale_s:g} s" + (f", {stale_clock} clock" if stale_clock else "")
+    return f"memory.ttl_s: {ttl}; recovery.stale_s: {stale}"
 
 
 def plot(table, points, fits, path, label: str = "pool, 10 AUVs"):
     """Convergence time against injected delay and against information age, one column
-    per staleness rule; medians with bootstrap 95 % CIs; non-converged runs marked."""
+    per rule pair (each title names both); medians with bootstrap 95 % CIs; non-converged
+    runs marked; the least-squares line with its bootstrap 95 % band."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -184,15 +316,15 @@ def plot(table, points, fits, path, label: str = "pool, 10 AUVs"):
 
     from missionsim import io
 
-    t = table.assign(t_censored_s=censored_times(table))
-    keys = sorted(_rule_key(points).unique())
+    t = _with_rules(table)
+    clock = (t.stale_clock.dropna().iloc[0] if "stale_clock" in t and
+             t.stale_clock.notna().any() else None)
+    keys = sorted(set(zip(*(c.to_numpy() for c in _rule_cols(t)), strict=True)))
     fig, axes = plt.subplots(2, len(keys), figsize=(6 * len(keys), 9), squeeze=False)
+    rng = np.random.default_rng(3)
     for j, key in enumerate(keys):
-        rule = ("staleness rule off (memory.ttl_s: null)" if key < 0
-                else f"staleness rule on (memory.ttl_s: {key:g} s)")
-        runs = t[_rule_key(t) == key]
-        pts = points[_rule_key(points) == key]
-        fit = fits[_rule_key(fits) == key]
+        rule = rule_text(*(np.nan if k < 0 else k for k in key), clock)
+        runs, pts, fit = _of_rule(t, key), _of_rule(points, key), _of_rule(fits, key)
         ax = axes[0, j]
         ok, bad = runs[runs.converged], runs[~runs.converged]
         ax.scatter(ok.delay_s, ok.t_censored_s, s=10, alpha=0.35, label="runs (converged)")
@@ -211,18 +343,19 @@ def plot(table, points, fits, path, label: str = "pool, 10 AUVs"):
         sc = ax.scatter(runs.info_age_mean_s, runs.t_censored_s, s=10, alpha=0.5,
                         c=runs.delay_s, cmap="viridis")
         fig.colorbar(sc, ax=ax, label="injected delay d (s)")
-        if len(fit):
+        runs = runs[np.isfinite(runs.info_age_mean_s)]
+        if len(fit) and len(runs) > 1:
             f = fit.iloc[0]
-            xs = np.linspace(runs.info_age_mean_s.min(), runs.info_age_mean_s.max(), 50)
-            x0 = float(runs.info_age_mean_s.mean())
-            y0 = f.intercept_s + f.slope_s_per_s * x0
-            ax.plot(xs, y0 + f.slope_s_per_s * (xs - x0), "k-",
+            xs = np.linspace(runs.info_age_mean_s.min(), runs.info_age_mean_s.max(), 60)
+            line, lo, hi = fit_band(runs.info_age_mean_s, runs.t_censored_s, xs, rng)
+            ax.plot(xs, line, "k-",
                     label=f"least squares: {f.slope_s_per_s:.2f} s per s of age "
-                          f"(95 % CI {f.slope_ci_low:.2f}-{f.slope_ci_high:.2f})")
-            for s in (f.slope_ci_low, f.slope_ci_high):
-                ax.plot(xs, y0 + s * (xs - x0), "k:", lw=0.8)
+                          f"(slope 95 % CI {f.slope_ci_low:.2f}-{f.slope_ci_high:.2f})")
+            ax.fill_between(xs, lo, hi, color="k", alpha=0.15,
+                            label="95 % band of the line (bootstrap over runs)")
         ax.set_xlabel("mean information age of the readings each update used (s)")
         ax.set_ylabel("convergence time (s)")
+        ax.set_title(rule, fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()

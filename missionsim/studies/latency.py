@@ -74,6 +74,11 @@ class Grid:
 #: the ocean's TDMA: one 10 s slot per vehicle, the round robin's turn there (5 s fix + 5 s
 #: sampling; a slot holds 3.7 s on air at 80 bps + 3.3 s at 5 km + the 0.5 s guard)
 OCEAN_SECTIONS = (("tdma", "{kind: tdma, slot_s: 10.0, guard_s: 0.5}"),)
+#: the four real protocols, for the ocean grids whose reference comes from a dose study
+OCEAN_REAL = ("round_robin", "tdma", "event_triggered", "aloha")
+#: count near misses under 1 m (a ``near_miss`` row each; logging only, the runs are the
+#: same): beyond 24 vehicles the pool's lanes are closer than that
+CROWDING = ("mission.min_separation_m=1.0",)
 
 #: grid name -> :class:`Grid`. ``team`` removes the lane-coverage confound of the team-size
 #: axis (:data:`SAME_COVERAGE`); ``scale`` is the >= 5,000-run grid sized for a Dask
@@ -83,7 +88,14 @@ OCEAN_SECTIONS = (("tdma", "{kind: tdma, slot_s: 10.0, guard_s: 0.5}"),)
 #: and ALOHA); ``ocean_axes`` adds the ideal channel as its reference, TDMA and the
 #: event-triggered protocol, three Micro-Modem modes (rates 0, 3, 5: 80, 1,350 and
 #: 5,400 bps) and, for the round robin, a loss axis; ``ocean_pair`` is the round robin
-#: against the ideal channel alone, 40 paired runs (the ocean's closest pair).
+#: against the ideal channel alone, 40 paired runs (the ocean's closest pair);
+#: ``ocean_loss`` is the loss axis at the two faster modes (rates 3 and 5) and
+#: ``ocean_rate1`` the remaining distinct mode, rate 1 (506 bps; rates 2 and 4 have the
+#: same bit rate and framing as rates 1 and 3 in :mod:`missionsim.comms.modem.modes`), both
+#: without an ideal channel of their own: their reference is a dose study's instant runs
+#: (``--reference``, :data:`OCEAN_REAL`); ``team_xl`` continues ``team_large`` to 32 and 40
+#: vehicles in the same pool, lanes 0.78 and 0.63 m apart, near misses under 1 m counted
+#: (:data:`CROWDING`).
 GRIDS = {
     "quick": Grid(("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
     "default": Grid(tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
@@ -103,6 +115,14 @@ GRIDS = {
     "ocean_pair": Grid(("ideal", "round_robin"), (6,), (80,), (0.0,), 40,
                        (*OCEAN_PHYSICS, *CONSTANT_LOSS),
                        bundled.path("ocean/pinger_search.yaml")),
+    "ocean_loss": Grid(OCEAN_REAL, (6,), (1350, 5400), (0.2,), 20,
+                       (*OCEAN_PHYSICS, *CONSTANT_LOSS),
+                       bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS),
+    "ocean_rate1": Grid(OCEAN_REAL, (6,), (506,), (0.0,), 20,
+                        (*OCEAN_PHYSICS, *CONSTANT_LOSS),
+                        bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS),
+    "team_xl": Grid(tuple(PROTOCOLS), (32, 40), (80,), (0.0,), 20,
+                    (*SAME_COVERAGE, "stop.max_time_s=1800", *CROWDING)),
 }
 
 
@@ -203,8 +223,10 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     frames = []
     sweeps = _sweeps(grid)
     built = {sub: sw.build(scenario, sets, n_runs) for sub, sets in sweeps.items()}  # checked
-    reference_row = reference_fit(reference)  # a bad --reference before anything runs
-    reference_runs = dose_reference_runs(reference)
+    # a bad --reference before anything runs; its runs are those of the grid's rule
+    stale_s = _stale_of(scenario) if reference is not None else None
+    reference_row = reference_fit(reference, stale_s=stale_s)
+    reference_runs = dose_reference_runs(reference, stale_s=stale_s)
     # ``out`` is complete or absent; an interrupted study resumes from its work folder
     with io.resumable_dir(out, replaceable=io.holds(*sweeps, "results.csv",
                                                     "results.parquet")) as work:
@@ -230,9 +252,33 @@ def _dose_table(folder: str | Path, name: str):
     return path, pd.read_csv(path)
 
 
-def dose_reference_runs(folder: str | Path | None):
-    """The instant ideal channel's runs of a ``missionsim study dose`` folder (d = 0,
-    staleness rule off, as in the latency grids), with ``protocol`` = ideal, to pair a
+def _stale_of(scenario) -> float | None:
+    """The stale-fit give-up (``mission.recovery.stale_s``) of a scenario file."""
+    from missionsim.studies.dose_response import base_stale
+
+    return base_stale(scenario)[0]
+
+
+def _of_stale(path, frame, stale_s):
+    """The rows of a dose study's ``frame`` with the stale-fit give-up ``stale_s`` (None:
+    off). A folder that did not record the rule, or ran one value of it, is taken whole;
+    one that swept it needs ``stale_s`` named (``...``: not named, an error)."""
+    if "stale_s" not in frame or frame["stale_s"].nunique(dropna=False) <= 1:
+        return frame
+    if stale_s is ...:
+        raise ValueError(f"{path}: the stale-fit give-up was swept "
+                         f"({sorted(frame['stale_s'].dropna().unique())} s and off): name "
+                         "the one to compare with")
+    keep = frame["stale_s"].isna() if stale_s is None else frame["stale_s"] == stale_s
+    if not keep.any():
+        raise ValueError(f"{path}: no runs with recovery.stale_s = {stale_s}")
+    return frame[keep]
+
+
+def dose_reference_runs(folder: str | Path | None, stale_s=...):
+    """The instant ideal channel's runs of a ``missionsim study dose`` folder (d = 0, the
+    readings' time to live off, as in the latency grids; and, where the folder swept the
+    stale-fit give-up, ``stale_s`` of it, None = off), with ``protocol`` = ideal, to pair a
     grid's runs with by run index; None without a folder."""
     if folder is None:
         return None
@@ -240,16 +286,17 @@ def dose_reference_runs(folder: str | Path | None):
     ref = runs[(runs["delay_s"] == 0) & runs["ttl_s"].isna()]
     if ref.empty:
         raise ValueError(f"{path}: no runs at d = 0 with the staleness rule off")
-    return ref.assign(protocol="ideal")
+    return _of_stale(path, ref, stale_s).assign(protocol="ideal")
 
 
-def reference_fit(folder: str | Path | None, ttl_s: float | None = None):
-    """The dose-response fit row of the rule ``ttl_s`` (None: staleness rule off) from a
-    ``missionsim study dose`` output folder's ``fit.csv``; None without a folder."""
+def reference_fit(folder: str | Path | None, ttl_s: float | None = None, stale_s=...):
+    """The dose-response fit row of the time to live ``ttl_s`` (None: off) and, where the
+    folder swept it, the stale-fit give-up ``stale_s`` from a ``missionsim study dose``
+    output folder's ``fit.csv``; None without a folder."""
     if folder is None:
         return None
     path, fits = _dose_table(folder, "fit.csv")
     rows = fits[fits.ttl_s.isna()] if ttl_s is None else fits[fits.ttl_s == ttl_s]
     if rows.empty:
         raise ValueError(f"{path}: no fit for ttl_s={ttl_s}")
-    return rows.iloc[0]
+    return _of_stale(path, rows, stale_s).iloc[0]
