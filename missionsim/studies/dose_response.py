@@ -48,7 +48,7 @@ import numpy as np
 from missionsim import bundled
 from missionsim.analysis.censored import BOOTSTRAP, bootstrap_median_ci, censored_times
 from missionsim.analysis.convergence import wilson
-from missionsim.studies.latency import OCEAN_PHYSICS
+from missionsim.studies.latency import OCEAN_PHYSICS, base_stale
 
 BASE = bundled.path("protocols/latency_base.yaml")
 DELAYS_S = (0.0, 7.0, 14.0, 35.0, 70.0, 140.0, 280.0)
@@ -93,15 +93,6 @@ def sets(delays=DELAYS_S, ttls=TTLS, fixed=(), stales=None) -> list[str]:
     if stales is not None:
         rules.append(f"{STALE_PATH}={_values(stales)}")
     return [f"mission.comms.protocol={proto}", *rules, *fixed]
-
-
-def base_stale(scenario) -> tuple[float | None, str | None]:
-    """The stale-fit give-up (``stale_s``, ``stale_clock``) of a scenario file; (None,
-    None) for a recovery policy without one (the thesis's)."""
-    from missionsim import api
-
-    recovery = api.load(scenario).mission.recovery
-    return getattr(recovery, "stale_s", None), getattr(recovery, "stale_clock", None)
 
 
 def _delay(text) -> float:

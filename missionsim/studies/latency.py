@@ -224,7 +224,7 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     sweeps = _sweeps(grid)
     built = {sub: sw.build(scenario, sets, n_runs) for sub, sets in sweeps.items()}  # checked
     # a bad --reference before anything runs; its runs are those of the grid's rule
-    stale_s = _stale_of(scenario) if reference is not None else None
+    stale_s = base_stale(scenario)[0] if reference is not None else None
     reference_row = reference_fit(reference, stale_s=stale_s)
     reference_runs = dose_reference_runs(reference, stale_s=stale_s)
     # ``out`` is complete or absent; an interrupted study resumes from its work folder
@@ -252,11 +252,13 @@ def _dose_table(folder: str | Path, name: str):
     return path, pd.read_csv(path)
 
 
-def _stale_of(scenario) -> float | None:
-    """The stale-fit give-up (``mission.recovery.stale_s``) of a scenario file."""
-    from missionsim.studies.dose_response import base_stale
+def base_stale(scenario) -> tuple[float | None, str | None]:
+    """The stale-fit give-up (``stale_s``, ``stale_clock``) of a scenario file; (None,
+    None) for a recovery policy without one (the thesis's)."""
+    from missionsim import api
 
-    return base_stale(scenario)[0]
+    recovery = api.load(scenario).mission.recovery
+    return getattr(recovery, "stale_s", None), getattr(recovery, "stale_clock", None)
 
 
 def _of_stale(path, frame, stale_s):
