@@ -306,3 +306,27 @@ def test_the_ladder_finds_the_smallest_rung_with_the_right_inertia():
             assert delta[k] == 1e-3 * h * 4.0**first and m["rung"] == first
     assert len({m.get("rung") for m in memories}) > 3     # several depths exercised
     assert np.isnan(delta).any() and memories[K]["rung"] == memories[5]["rung"] > 4
+
+
+@pytest.mark.parametrize("azimuth_deg", [60.0, 90.0])
+def test_the_first_guess_working_set_settles_the_first_qp_at_the_same_optimum(
+        monkeypatch, azimuth_deg):
+    """A short turning step (0.1 m, 1 s): its library start crawls at u3_min over most
+    intervals. Holding the bounds the first guess lies within ``GUESS_SLACK`` of lets
+    the first QP be settled by the active set (one solve, not the interior point's
+    dozen), and the plan ends at the same minimum as with an empty first working set
+    and as the single solve."""
+    from missionsim.planning import dpip_batch
+
+    a = np.radians(azimuth_deg)
+    s = step_from(0.0, 0.0, [0.1 * np.cos(a), 0.1 * np.sin(a), 0.05], 0.0, 1.0, 25)
+    pl = DPIPPlanner()
+    guessed = pl.plan_many([(s.start, s.target, s.tf)])[0]
+    monkeypatch.setattr(dpip_batch, "GUESS_SLACK", -1.0)     # no bound held at first
+    empty = pl.plan_many([(s.start, s.target, s.tf)])[0]
+    assert guessed.converged and empty.converged
+    assert guessed.info["history"][0]["inner"] == 1          # settled by one solve
+    assert empty.info["history"][0]["inner"] > 1             # the interior point
+    assert abs(guessed.cost - empty.cost) <= 1e-9 * empty.cost
+    one = pl.plan(s.start, s.target, s.tf)
+    assert abs(guessed.cost - one.cost) <= 1e-7 * one.cost

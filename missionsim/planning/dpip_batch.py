@@ -92,6 +92,13 @@ TI = list(TERMINAL_INDEX)
 SHIFTED_TRIES = 4
 #: rungs of the single solve's Levenberg ladder (shifts 1e-3 h 4^i, i < LADDER)
 LADDER = 12
+#: The first QP of a start holds the bounds its first guess lies within this slack of
+#: (m/s of u3; 5 u3_min): the library's optima crawl at u3_min over most of a short
+#: turning step (17-23 of 24 intervals held at the first QP's solution on the 10-AUV
+#: pool mission's plans), which the block principal pivoting does not reach from an
+#: empty working set in ``active_set_tries``; a guess is only a starting set, verified
+#: as any working set is (docs/planning.md, batch section).
+GUESS_SLACK = 0.05
 
 
 @dataclass(frozen=True)
@@ -410,6 +417,9 @@ class BatchDPIPPlanner(DPIPPlanner):
         has_z = np.zeros(L, bool)
         active = np.zeros((L, nb), bool)
         has_active = np.zeros(L, bool)
+        if nb:   # the first QP's working set: the bounds the first guess lies close to
+            active[:], has_active[:] = lb.slack(U) <= GUESS_SLACK, True
+        from_qp = np.zeros(L, bool)   # the working set is a QP's (not the first guess's)
         rho = np.ones(L)
         inner = np.zeros(L, int)
         backtracks = np.zeros(L, int)
@@ -443,7 +453,7 @@ class BatchDPIPPlanner(DPIPPlanner):
             Hst[..., 5:, 5:] += 2.0 * h * R
             grad = 2.0 * h * Ur @ R.T
             qps = self._lane_qps(disc, Hst, Ar, Br, grad, Ur, lb, psi, z[r], has_z[r], active[r],
-                       has_active[r], memory, r)
+                       has_active[r], memory, r, from_qp[r])
             regularised[r] += qps.shift > 0
             inner[r] += qps.iterations
             shortcuts[r] += np.array([s == "active set" for s in qps.reason], int)
@@ -503,6 +513,7 @@ class BatchDPIPPlanner(DPIPPlanner):
             # as the single solve: an ulp outside a bound (rounding) is moved back inside
             U[la] = _inside(U_new[a], lo, hi)
             active[la], has_active[la] = qps.active[qa], True
+            from_qp[la] = True
             st = step[a]
             nu[la] = nu[la] + st[:, None] * (qps.nu[qa] - nu[la])
             z[la] = np.where(has_z[la, None], z[la] + st[:, None] * (qps.z[qa] - z[la]),
@@ -551,8 +562,12 @@ class BatchDPIPPlanner(DPIPPlanner):
         return out
 
     def _lane_qps(self, disc, Hst, A, B, grad, U, lb, psi, z, has_z, guess, has_guess, memory,
-             qps_lanes) -> _QPs:
-        """The QPs of the lanes ``qps_lanes`` (indices into the batch's per-lane state)."""
+             qps_lanes, from_qp) -> _QPs:
+        """The QPs of the lanes ``qps_lanes`` (indices into the batch's per-lane state).
+        ``guess``: the working-set guesses, ``from_qp``: whether each is an earlier QP's
+        active set (else the first guess's, :data:`GUESS_SLACK`), which the Levenberg
+        ladder then does not hold: a guessed set is no evidence of the QP's inertia, and
+        a shift certified with wrongly held bounds would fail in the interior point."""
         layout = self._layout(disc)
         n, M = U.shape[:2]
         qps = _QPs(n, M, lb.b.size)
@@ -576,7 +591,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                 # right inertia (what the single solve's interior point certifies at its
                 # barrier, where the held bounds carry large barrier terms), then the
                 # local active-set solve on the shifted QP
-                fixed = (work[rest].astype(float) @ lb.P) > 0.0
+                fixed = ((work[rest].astype(float) @ lb.P) > 0.0) & from_qp[rest, None]
                 delta = self._right_inertia_shifts(layout, ab[rest], J[rest], h,
                                                    [memory[qps_lanes[r]] for r in rest], fixed)
                 ok = np.isfinite(delta)
