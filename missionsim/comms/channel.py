@@ -219,10 +219,13 @@ class Channel:
         return done
 
     def broadcast_instantly(self, sender_id: int, packet: Packet,
-                            delay_s: float = 0.0) -> Transmission:
+                            delay_s: float = 0.0, drop: Iterable[int] = ()) -> Transmission:
         """The ideal link: deliver to every other alive node ``delay_s`` s from now (0: at
-        once), no airtime, no loss; a node dead by then gets nothing."""
+        once), no airtime, no loss; a node dead by then gets nothing. The receivers in
+        ``drop`` (the ideal channel's thinning ablation) get nothing either: a ``loss`` row
+        with reason ``thinned`` at the sending time, counted in ``stats["losses"]``."""
         now = self.env.now
+        drop = frozenset(drop)
         self._sender(sender_id, packet, check_busy=False)
         tx = Transmission(sender_id, packet, now, 0.0,
                           self.spec.on_air_bytes(packet.n_bytes), 0)
@@ -230,6 +233,13 @@ class Channel:
         self._emit_end(tx)
         for node in self.nodes:
             if node.id != sender_id and node.alive:
+                if node.id in drop:
+                    self.stats["losses"] += 1
+                    self.recorder.emit(now, node.id, "loss", reason="thinned",
+                                       sender=tx.sender, seq=packet.seq,
+                                       bytes=tx.on_air_bytes, delay_s=delay_s,
+                                       range_m=np.nan)
+                    continue
                 tx.n_receivers += 1
                 if delay_s > 0.0:
                     call_at(self.env, delay_s, URGENT, self._deliver_late, (tx, node, delay_s))

@@ -12,9 +12,22 @@ With ``delay_s`` = d > 0 every packet is delivered d seconds after it was taken 
 nodes alive then), still without loss: the injected-latency channel of the dose-response
 study (``reception`` rows at the delivery time with ``delay_s`` = d).
 
+**Thinning** (an ablation of the reference, off by default): with ``keep_probability`` =
+q < 1 each delivery of a packet sent at or after ``thin_from_s`` is kept with probability
+q (drawn from the protocol's random stream) and otherwise dropped, recorded as a ``loss``
+row with reason ``thinned``. Every kept delivery is still instant (or ``delay_s`` late), so
+the channel sends a vehicle fewer rows without making them older. ``thinning:
+reception`` draws once per receiver (each vehicle gets its own random share, so their
+Optdata differ); ``packet`` draws once per packet for all its receivers (every vehicle
+still holds the same received rows). Before ``thin_from_s`` nothing is drawn, so a run is
+the reference's run, event for event, until then. It separates how *many* shared rows
+the fit is offered from how *old* they are (``docs/latency_study.md``, "Why the reference
+is beaten").
+
 Vehicle failure: a dead node stops sending and receiving; the others are unaffected.
 
-Parameters (``IdealSpec``): ``delay_s`` (s, 0).
+Parameters (``IdealSpec``): ``delay_s`` (s, 0), ``keep_probability`` (-, 1),
+``thinning`` (``reception``), ``thin_from_s`` (s, 0).
 """
 
 from __future__ import annotations
@@ -51,7 +64,29 @@ class Ideal(ProtocolBase):
             return
         packet = node.take_packet(self.env.now)
         if packet is not None:
-            self.channel.broadcast_instantly(node.id, packet, self.spec.delay_s)
+            drop = self._thinned(node.id)
+            if drop:  # the reference's call is unchanged without a thinning
+                self.channel.broadcast_instantly(node.id, packet, self.spec.delay_s,
+                                                 drop=drop)
+            else:
+                self.channel.broadcast_instantly(node.id, packet, self.spec.delay_s)
+
+    def _thinned(self, sender_id: int) -> frozenset[int]:
+        """The receivers (ids) that lose this packet to the thinning; none without it.
+
+        One uniform draw per alive receiver in id order (``reception``) or one for the
+        packet (``packet``); a delivery is kept when its draw is below ``keep_probability``.
+        """
+        spec = self.spec
+        if spec.keep_probability >= 1.0 or self.env.now < spec.thin_from_s:
+            return frozenset()
+        others = [n.id for n in self.nodes if n.id != sender_id and n.alive]
+        if spec.thinning == "packet":
+            return frozenset(others) if self.rng.random() >= spec.keep_probability \
+                else frozenset()
+        draws = self.rng.random(len(others))
+        return frozenset(i for i, u in zip(others, draws.tolist(), strict=True)
+                         if u >= spec.keep_probability)
 
     def _cycle_ends(self):
         k = int(self.env.now // self.cycle_s)

@@ -327,6 +327,29 @@ class IdealSpec(Spec):
     delay_s: float = Field(
         0.0, ge=0, le=1e5, description="every packet is delivered this long after it was "
         "sent (s), still without loss: an injected latency; 0 = at once")
+    keep_probability: float = Field(
+        1.0, gt=0, le=1, description="ablation (an opt-in thinning, not a channel model): "
+        "each delivery of a packet sent at or after thin_from_s is kept with this "
+        "probability and otherwise dropped (a 'loss' row, reason 'thinned'), so fewer rows "
+        "reach each vehicle, still at once; 1 = every delivery (the reference)")
+    thinning: Literal["reception", "packet"] = Field(
+        "reception", description="keep_probability < 1: 'reception' = every receiver draws "
+        "on its own (the vehicles' Optdata differ); 'packet' = one draw per packet for all "
+        "its receivers (every vehicle still receives the same rows)")
+    thin_from_s: float = Field(
+        0.0, ge=0, le=MAX_TIME_S, description="keep_probability < 1: thin only the packets "
+        "sent at or after this time (s); before it every delivery is kept, so a run is the "
+        "reference's run until then; 0 = from the start")
+
+    @model_validator(mode="after")
+    def _thinning_needs_probability(self):
+        """A thinning option other than its default needs a thinning to act on."""
+        if self.keep_probability == 1.0:
+            for name, default in (("thinning", "reception"), ("thin_from_s", 0.0)):
+                if getattr(self, name) != default:
+                    raise FieldError(name, "applies only with keep_probability < 1 "
+                                     f"(got keep_probability = {self.keep_probability:g})")
+        return self
 
 
 def _builtin_protocols() -> None:
