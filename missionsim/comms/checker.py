@@ -96,9 +96,9 @@ class _SpyChannel(Channel):
         self.sent.append((self.env.now, sender_id, packet, self.airtime_s(packet)))
         return super().transmit(sender_id, packet)
 
-    def broadcast_instantly(self, sender_id, packet, delay_s=0.0):
+    def broadcast_instantly(self, sender_id, packet, delay_s=0.0, drop=()):
         self.sent.append((self.env.now, sender_id, packet, 0.0))
-        return super().broadcast_instantly(sender_id, packet, delay_s)
+        return super().broadcast_instantly(sender_id, packet, delay_s, drop)
 
 
 @dataclass

@@ -1,0 +1,128 @@
+"""Paired comparison of a sweep's variants with one reference variant (ablation tables).
+
+    python analysis/paired_variants.py DIR [DIR ...] --reference "ideal" --prefix AB
+
+``DIR`` is a ``missionsim sweep`` folder (its ``results.csv``); several folders made from
+the same code may be given, and their rows are pooled. A *variant* is one combination of
+the swept values: every ``--set`` path that takes more than one value across the folders.
+A protocol section is written as its kind and its options (``ideal keep_probability=0.125
+thinning=packet``), any other path as its last part and value (``optdata_rows=40``).
+``--reference`` names the variant every other one is paired with, by run index
+(``missionsim.analysis.paired.paired_stats``: the median paired difference with its
+bootstrap 95 % interval, the ratio of medians, faster / slower / tied, the exact sign
+test; a run that did not converge counts at its end time).
+
+Each table row also gives the variant's runs and convergence, its median convergence time,
+the median time the whole team was cooperative, the median information age, and the
+median rows a vehicle received per second of the run (``receptions`` are packets; each
+carries ``broadcast_reading`` rows, so this column is packets per vehicle-second).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+#: result columns that are outputs or bookkeeping, never swept paths
+_OUTPUTS = {"run", "seed"}
+
+
+def _value_text(path: str, value) -> str:
+    if path.endswith(".protocol"):
+        try:
+            section = json.loads(value)
+        except (TypeError, ValueError):
+            return str(value)
+        rest = " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                        for k, v in sorted(section.items()) if k != "kind")
+        return f"{section.get('kind', '?')} {rest}".strip()
+    return f"{path.rsplit('.', 1)[-1]}={value}"
+
+
+def variants(frame: pd.DataFrame) -> pd.Series:
+    """One label per row: the values of the swept paths (those with more than one value)."""
+    paths = [c for c in frame.columns if "." in c and c not in _OUTPUTS
+             and frame[c].astype(str).nunique() > 1]
+    if not paths:
+        return pd.Series(["all"] * len(frame), index=frame.index)
+    return frame[paths].apply(lambda r: " ".join(_value_text(p, r[p]) for p in paths),
+                              axis=1)
+
+
+def load(folders) -> pd.DataFrame:
+    """The pooled ``results.csv`` rows of ``folders``, each with its ``variant`` label."""
+    frame = pd.concat([pd.read_csv(Path(f) / "results.csv") for f in folders],
+                      ignore_index=True)
+    return frame.assign(variant=variants(frame))
+
+
+def paired_rows(frame: pd.DataFrame, reference: str, seed: int = 0) -> pd.DataFrame:
+    """One row per variant other than ``reference``: its summary and the paired statistics."""
+    from missionsim.analysis.censored import censored_times
+    from missionsim.analysis.paired import paired_stats
+
+    if reference not in set(frame["variant"]):
+        raise SystemExit(f"no variant {reference!r}; variants: "
+                         f"{sorted(set(frame['variant']))}")
+    frame = frame.assign(_t=censored_times(frame),
+                         _rx=frame["receptions"] / frame["team_size"] / frame["t_end_s"])
+    ref = frame[frame["variant"] == reference].drop_duplicates("run").set_index("run")
+    rng = np.random.default_rng(seed)
+    rows = []
+    order = [reference, *[v for v in dict.fromkeys(frame["variant"]) if v != reference]]
+    for name in order:
+        g = frame[frame["variant"] == name].drop_duplicates("run").set_index("run")
+        common = g.index.intersection(ref.index)
+        row = {"variant": name, "runs": len(g), "converged": int(g["converged"].sum()),
+               "median_s": float(np.median(g["_t"])),
+               "coop_s": float(g["t_all_cooperative_s"].median()),
+               "age_s": float(g["info_age_mean_s"].median()),
+               "rx_per_s": float(g["_rx"].median())}
+        if name != reference:
+            row.update(paired_stats(g.loc[common, "_t"], ref.loc[common, "_t"], rng))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def markdown(rows: pd.DataFrame, prefix: str, reference: str) -> list[str]:
+    lines = [f"| row | variant | converged | median time (s) | all cooperative (s) | "
+             f"median info age (s) | packets received per vehicle-second | pairs | "
+             f"paired difference against {reference} (s) [95 % CI] | ratio of medians "
+             "[95 % CI] | faster / slower / tied | sign test p | verdict |",
+             "|---" * 13 + "|"]
+    for i, r in enumerate(rows.itertuples(), 1):
+        head = (f"| {prefix}{i} | {r.variant} | {r.converged} / {r.runs} | {r.median_s:.0f} | "
+                f"{r.coop_s:.0f} | {r.age_s:.1f} | {r.rx_per_s:.3f} |")
+        if r.variant == reference:
+            lines.append(head + " (reference) | | | | | |")
+            continue
+        lines.append(head + f" {int(r.pairs)} | {r.median_diff_s:+.1f} [{r.diff_lo_s:+.1f}, "
+                     f"{r.diff_hi_s:+.1f}] | {r.ratio:.3f} [{r.ratio_lo:.3f}-{r.ratio_hi:.3f}] "
+                     f"| {int(r.faster)} / {int(r.slower)} / {int(r.ties)} | {r.sign_p:.2g} | "
+                     f"{r.verdict} |")
+    return lines
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("folder", type=Path, nargs="+")
+    p.add_argument("--reference", default="ideal",
+                   help="the variant the others are paired with (its label)")
+    p.add_argument("--prefix", default="AB")
+    p.add_argument("--list", action="store_true", help="print the variants' labels only")
+    args = p.parse_args(argv)
+    frame = load(args.folder)
+    if args.list:
+        print("\n".join(dict.fromkeys(frame["variant"])))
+        return 0
+    print("\n".join(markdown(paired_rows(frame, args.reference), args.prefix,
+                             args.reference)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
