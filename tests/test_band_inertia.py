@@ -146,3 +146,72 @@ def test_dpip_hessians_are_in_the_stage_pattern():
     ab = layout.add_control_diagonal(ab, np.abs(rng.normal(size=(M, 3))))
     assert not banded.off_pattern(ab)
     assert not banded.off_pattern(banded.fix_variables(ab, np.array([2, 5, 30])))
+
+
+def _dpip_band(rng, M):
+    layout = banded.Layout(M, 2.0 / M)
+    W = rng.normal(size=(M, 5, 5))
+    return layout, layout.hessian_band(layout.stage_blocks(W + np.swapaxes(W, 1, 2)))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_dpip_fast_count_equals_the_general_recursion(seed):
+    """DPIP's H (zero last row in every O_j) is counted by the 2x2 specialisation: the
+    same count as the general stage recursion, with and without the early stop, on
+    the band, shifted, and with variables held (as the QP routines count them)."""
+    rng = np.random.default_rng(seed)
+    M = int(rng.integers(2, 60))
+    layout, ab = _dpip_band(rng, M)
+    held = banded.fix_variables(ab, np.sort(rng.choice(3 * M, size=M // 3, replace=False)))
+    for band in (ab, layout.add_control_diagonal(ab, np.abs(rng.normal(size=(M, 3)))), held):
+        rows, cols = banded._block_index(M)
+        assert not band[rows, cols][:, 15:].any()
+        for limit in (np.inf, 4, 0):
+            assert banded.negative_eigenvalues(band, M, limit) == \
+                banded._pivot_recursion(band, M, limit)[1]
+        ev = np.linalg.eigvalsh(_dense(band))
+        if np.abs(ev).min() > 1e-9 * np.abs(ev).max():
+            assert banded.negative_eigenvalues(band, M) == int(np.sum(ev <= 0.0))
+
+
+def test_check_inertia_on_a_factor_in_hand_is_the_factor_verdict():
+    """``check_inertia`` on a factor computed without the check gives the verdict (and
+    message) of ``factor(check_inertia=True)`` on the same band: on indefinite bands
+    with 1-3 negative stage directions, right and wrong inertias both seen."""
+    rng = np.random.default_rng(20)
+    seen = {"right": 0, "wrong": 0}
+    for _ in range(60):
+        M = int(rng.integers(3, 25))
+        layout = banded.Layout(M, 2.0 / M)
+        W = rng.normal(size=(M, 5, 5))
+        h5 = W @ np.swapaxes(W, 1, 2) / 5.0 + 0.1 * np.eye(5)
+        for k in rng.choice(M, size=int(rng.integers(1, 4)), replace=False):
+            e = rng.normal(size=5)
+            h5[k] -= rng.uniform(1.0, 20.0) * np.outer(e, e)
+        ab = layout.hessian_band(layout.stage_blocks(h5))
+        J = rng.normal(size=(4, 3 * M))
+        if rng.random() < 0.5:
+            ev, V = np.linalg.eigh(_dense(ab))
+            if np.sum(ev < 0) <= 4:
+                # constrain H's negative directions away: positive definite on J's null
+                # space
+                J[: np.sum(ev < 0)] = V[:, ev < 0].T
+        try:
+            fac = banded.factor(ab, J, M, check_inertia=False)
+        except banded.InertiaError:
+            continue
+        if fac.kind == "cholesky":
+            continue
+        try:
+            banded.factor(ab, J, M, check_inertia=True)
+            expected = None
+        except banded.InertiaError as exc:
+            expected = str(exc)
+        try:
+            banded.check_inertia(fac, ab, M)
+            got = None
+        except banded.InertiaError as exc:
+            got = str(exc)
+        assert got == expected
+        seen["right" if got is None else "wrong"] += 1
+    assert seen["right"] >= 5 and seen["wrong"] >= 5, seen

@@ -261,6 +261,49 @@ def _pivot_recursion(ab: np.ndarray, M: int, limit: float):
     return out, neg
 
 
+def _stage_count(Dl: list, Ol: list, M: int, limit: float) -> int:
+    """:func:`_pivot_recursion`'s count where every O_j has a zero last row, as in
+    DPIP's H (v_{j-1}'s speed du3_{j-1} enters stage j-1 only): O_j' P_{j-1}^-1 O_j
+    then needs only the upper-left 2x2 of P_{j-1}^-1, and the terms the general loop
+    adds for the zero row are exact zeros, so the pivots and the count are the same
+    (to the sign of a zero)."""
+    n = 3 * M
+    neg = 0
+    sqrt = math.sqrt
+    p0 = p1 = p3 = None
+    for j in range(M):
+        d = Dl[j]
+        if p0 is None:
+            a, b, c, e, f, i = d[0], d[1], d[2], d[4], d[5], d[8]
+        else:
+            o = Ol[j]
+            w0, w1, w2 = p0 * o[0] + p1 * o[3], p0 * o[1] + p1 * o[4], p0 * o[2] + p1 * o[5]
+            w3, w4, w5 = p1 * o[0] + p3 * o[3], p1 * o[1] + p3 * o[4], p1 * o[2] + p3 * o[5]
+            a = d[0] - (o[0] * w0 + o[3] * w3)
+            b = d[1] - (o[0] * w1 + o[3] * w4)
+            c = d[2] - (o[0] * w2 + o[3] * w5)
+            e = d[4] - (o[1] * w1 + o[4] * w4)
+            f = d[5] - (o[1] * w2 + o[4] * w5)
+            i = d[8] - (o[2] * w2 + o[5] * w5)
+        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
+        det = a * c00 + b * c01 + c * c02
+        bound = (sqrt(a * a + b * b + c * c) * sqrt(b * b + e * e + f * f)
+                 * sqrt(c * c + f * f + i * i))
+        if not (abs(det) > 1e-12 * bound and math.isfinite(det)):
+            return n
+        m2 = a * e - b * b
+        if a != 0.0 and m2 != 0.0:  # Jacobi: sign changes of 1, m1, m2, m3
+            neg += (a < 0.0) + ((a < 0.0) != (m2 < 0.0)) + ((m2 < 0.0) != (det < 0.0))
+        else:
+            P = np.array([[a, b, c], [b, e, f], [c, f, i]])
+            neg += int(np.sum(np.linalg.eigvalsh(P) <= 0.0))
+        if neg > limit:
+            return neg
+        r = 1.0 / det
+        p0, p1, p3 = c00 * r, c01 * r, (a * i - c * c) * r
+    return neg
+
+
 def off_pattern(ab: np.ndarray) -> bool:
     """Whether the band ``ab`` (upper storage, bandwidth BAND, 3M columns) has a nonzero
     entry outside the stage pattern, i.e. coupling v_{j-1} with v_{j+1}: H[3j+1, 3j+6]
@@ -348,6 +391,11 @@ def negative_eigenvalues(ab: np.ndarray, M: int, limit: float = math.inf) -> int
     """
     if off_pattern(ab):
         return _wide_block_count(ab, limit)
+    rows, cols = _block_index(M)
+    blocks = ab[rows, cols]
+    if not blocks[:, 15:].any():      # DPIP's H: the O_j's last rows are zero
+        blocks = blocks.tolist()
+        return _stage_count([b[:9] for b in blocks], [b[9:] for b in blocks], M, limit)
     return _pivot_recursion(ab, M, limit)[1]
 
 
@@ -379,11 +427,31 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
     fac.YJ = _h_solve(fac, J.T)
     fac.S = J @ fac.YJ
     if check_inertia:
-        pos = int(np.sum(np.linalg.eigvalsh(0.5 * (fac.S + fac.S.T)) > 0.0))
-        if neg + pos != c or not np.isfinite(fac.YJ).all():
-            raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H, "
-                               f"{pos} positive of the Schur complement")
+        _schur_verdict(fac, neg)
     return fac
+
+
+def _schur_verdict(fac: Factor, neg: int) -> None:
+    """Haynsworth: raise :class:`InertiaError` unless H's ``neg`` non-positive
+    eigenvalues and the Schur complement's positive ones add up to c."""
+    c = fac.J.shape[0]
+    pos = int(np.sum(np.linalg.eigvalsh(0.5 * (fac.S + fac.S.T)) > 0.0))
+    if neg + pos != c or not np.isfinite(fac.YJ).all():
+        raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H, "
+                           f"{pos} positive of the Schur complement")
+
+
+def check_inertia(fac: Factor, ab: np.ndarray, M: int) -> None:
+    """The verdict of ``factor(ab, fac.J, M, check_inertia=True)`` from ``fac``, a factor
+    of that same band computed without the check: the same count and Schur complement,
+    so the same verdict, without factorising twice. Raises :class:`InertiaError`."""
+    if fac.kind == "cholesky":
+        return
+    c = fac.J.shape[0]
+    neg = negative_eigenvalues(ab, M, limit=c)
+    if neg > c:
+        raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H > {c}")
+    _schur_verdict(fac, neg)
 
 
 def _schur_inverse(fac: Factor) -> np.ndarray:

@@ -1005,15 +1005,21 @@ class _BandedKKT:
         if self._zero_wrong and kinds[0] == "zero":
             kinds = kinds[1:]
         for kind in kinds:
+            if kind == "sig":   # the band just factorised: its verdict from that factor
+                try:
+                    banded.check_inertia(fac, ab, M)
+                except banded.InertiaError as exc:
+                    raise _WrongInertia(str(exc), sig) from None
+                self._certified = sig
+                self._memory["kind"] = kind
+                return fac
             cand = {"zero": lambda: np.zeros_like(sig),
                     "active": lambda: np.where(sig > 1.0, 1.0, 0.0),
-                    "half": lambda: 0.5 * sig, "sig": lambda: sig}[kind]()
+                    "half": lambda: 0.5 * sig}[kind]()
             try:
                 banded.factor(self.layout.add_control_diagonal(self.ab, cand + self.shift),
                               self.J, M, check_inertia=True)
-            except banded.InertiaError as exc:
-                if kind == "sig":
-                    raise _WrongInertia(str(exc), sig) from None
+            except banded.InertiaError:
                 continue
             self._certified = cand
             self._memory["kind"] = kind
