@@ -261,13 +261,18 @@ def test_a_fit_without_a_minimum_does_not_lead_away_from_the_best_reading():
 
 @pytest.mark.slow
 def test_a_fit_without_a_minimum_led_the_ocean_team_away():
+    # without the stale-fit rule too (stale_s, added later, also rescues this run)
     before = mission("scenarios/ocean/pinger_search.yaml", 8, 14400.0,
-                     **OCEAN, **{"mission.recovery.indefinite_fit": "repair"})
+                     **OCEAN, **{"mission.recovery.indefinite_fit": "repair",
+                                 "mission.recovery.stale_s": None})
     assert not before["converged"] and before["reacquisitions"] >= 10
 
 
 IDEAL = {"mission.comms.channel.reception": "sinr", "mission.comms.protocol": {"kind": "ideal"}}
 NOT_STALE = {"mission.recovery.stale_s": None}
+#: the leash as first defined (no release on the readings' evidence): the rules under which
+#: the frozen fits below were found
+LEASHED = {"mission.recovery.leash_alpha": 0.0}
 
 
 def reacquired(events, reason):
@@ -286,11 +291,12 @@ def test_a_frozen_fit_on_the_ideal_channel_is_given_up(clock):
     older than ``stale_s``, it converges: nothing enters Optdata and its newest reading
     ages alike, so either clock of the rule fires (both at 534 s)."""
     path = "scenarios/drop/pool_drop_zone_4.yaml"
-    frozen = mission(path, 34, 900.0, **IDEAL, **NOT_STALE)
+    frozen = mission(path, 34, 900.0, **IDEAL, **NOT_STALE, **LEASHED)
     assert not frozen["converged"] and frozen["reacquisitions"] == 0
     assert frozen["info_age_mean_s"] > 200.0
     sc = scenarios.load(ROOT / path, {"mission.log_samples": False, "stop.max_time_s": 900.0,
-                                      "mission.recovery.stale_clock": clock, **IDEAL})
+                                      "mission.recovery.stale_clock": clock, **IDEAL,
+                                      **LEASHED})
     rec = Recorder(34)
     fixed = simulate_mission(sc, 34, rec)
     assert fixed["converged"] and fixed["t_converged_s"] <= 900.0
@@ -351,7 +357,7 @@ def test_the_measured_clock_reproduces_the_rule_as_it_was():
     assert digest(_late_run("measured")) == "ec0f38c2d7455db3"
     sc = scenarios.load(ROOT / "scenarios/drop/pool_drop_zone_4.yaml",
                         {"mission.log_samples": False, "stop.max_time_s": 900.0,
-                         "mission.recovery.stale_clock": "measured", **IDEAL})
+                         "mission.recovery.stale_clock": "measured", **IDEAL, **LEASHED})
     rec = Recorder(34)
     simulate_mission(sc, 34, rec)
     assert digest(rec.frame()) == "2f744094378d9a20"

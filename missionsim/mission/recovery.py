@@ -160,6 +160,13 @@ class RecoverySpec(Spec):
         "hessian_repair): 'repair' steps on the repaired model (the thesis); "
         "'best_reading' steps towards the best reading held when the vehicle is more than "
         "search.max_step_m from it, so a stale fit cannot lead it away")
+    leash_alpha: float = Field(
+        0.01, ge=0, lt=0.5, description="indefinite_fit: best_reading, isotropic model: "
+        "the leash lets the repaired (steepest-descent) step go when Optdata's readings "
+        "show the objective falling along it and resolve no curvature (one-sided t test of "
+        "the weighted least-squares plane's slope, partial F test of the curvature term, "
+        "both at this level: missionsim.mission.downhill); 0 = never (the leash as first "
+        "defined)")
     subspace_fit: bool = Field(
         False, description="where the fit of Optdata is not well posed, fit it on the span "
         "its readings determine (missionsim.search.subspace) and step parallel to it; the "
@@ -194,6 +201,7 @@ class ThesisRecoverySpec(Spec):
     boundary_steps: ClassVar[None] = None
     boundary_ratio: ClassVar[float] = 2.0
     indefinite_fit: ClassVar[str] = "repair"
+    leash_alpha: ClassVar[float] = 0.0
     subspace_fit: ClassVar[bool] = False
     excitation_m: ClassVar[None] = None
     stale_s: ClassVar[None] = None

@@ -52,11 +52,14 @@ from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
 from missionsim.memory import MEMORY_POLICIES
 from missionsim.mission.bounded_step import bounded_step
+from missionsim.mission.downhill import slope_without_curvature
 from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import RECOVERY_POLICIES, expanding_square
 from missionsim.search.cooperative import OK, SUBSPACE, n_coefficients, well_posed
 from missionsim.search.exhaustive import TrackFollower
+from missionsim.search.models import quadratic_form
+from missionsim.search.quadfit import row_weights
 from missionsim.search.subspace import subspace_well_posed
 from missionsim.vehicle.params import RANGER
 from missionsim.vehicle.propulsion import leg_energy_j
@@ -280,6 +283,31 @@ class Vehicle:
         scale = room / norm if norm > room else 1.0
         return [c * scale + along * n for c, n in zip(stp, unobserved.tolist(), strict=True)]
 
+    def _released(self, bel: list[float], stp: list[float]) -> bool:
+        """Whether the leash lets the repaired step ``stp`` go: the vehicle is more than
+        ``search.max_step_m`` from the best reading it holds (else the leash keeps the
+        step anyway) and its Optdata's readings show the objective falling along ``stp``
+        and resolve no curvature (the t and F tests of ``missionsim.mission.downhill``
+        at ``mission.recovery.leash_alpha``; 0 = never: the leash as first defined).
+        Only for the isotropic model: every repair of H = c2 I (and the trust region's
+        boundary step) keeps the direction of -g, so the repaired step is steepest descent
+        and the slope test weighs exactly the direction it takes; the full quadratic's
+        repaired step is turned by its flipped curvature estimates, which no slope test
+        confirms."""
+        alpha = self.ctx.mission.recovery.leash_alpha
+        best = self.optdata.best()
+        form = quadratic_form(self.ctx.search)
+        if alpha <= 0.0 or best is None or form != "isotropic":
+            return False
+        dist2 = sum((b - p) ** 2 for b, p in zip(best[1:1 + self.dims], bel, strict=True))
+        cap = self.ctx.search.max_step_m
+        if dist2 <= cap * cap:
+            return False
+        points, values, _ = self.optdata.points_values(self.dims)
+        weights = row_weights(values[None], self.ctx.search)
+        return slope_without_curvature(points, values, stp, alpha, form,
+                                       None if weights is None else weights[0])
+
     def _leash(self, bel: list[float], stp: list[float]) -> list[float]:
         """``mission.recovery.indefinite_fit: best_reading``: a fit with no minimum (its
         Hessian needed repair) does not lead the vehicle more than one step away from the
@@ -315,14 +343,17 @@ class Vehicle:
         rec_spec = ctx.mission.recovery
         self._remeasuring = False
         refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
+        # a fit without a minimum: the leash (indefinite_fit: best_reading), unless the
+        # readings show the repaired step downhill: then the step is taken as under 'repair'
+        leashed = (repaired and rec_spec.indefinite_fit == "best_reading"
+                   and not (not refused and self._released(bel, stp)))
         # the model's own (capped) step, and its cap, for a step solved within the bounds
         model_step, cap_m = True, ctx.search.max_step_m
-        if refused or (repaired and rec_spec.indefinite_fit == "best_reading") \
-                or unobserved is not None:
+        if refused or leashed or unobserved is not None:
             model_step = False
         if refused:
             stp = [0.0] * len(stp)
-        elif repaired and rec_spec.indefinite_fit == "best_reading":
+        elif leashed:
             stp = self._leash(bel, stp)
         elif unobserved is not None:
             stp = self._excite(stp, unobserved)

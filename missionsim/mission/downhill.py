@@ -1,0 +1,145 @@
+"""Whether the readings themselves show the objective falling along a step, on a field
+they show to be flat-curved (a slope and no curvature).
+
+``mission.recovery.indefinite_fit: best_reading`` keeps a vehicle whose fit has no minimum
+within one step of the best reading it holds (the leash), because the repaired model's
+step then extrapolates a curvature that is noise and can lead away. That premise holds
+where the readings carry no slope (a team gathered at the source: values within the
+sensor noise of each other), and where they resolve a curvature (near the source, across
+readings that surround it), so that a plane's slope is not the slope at the vehicle. It
+does not hold on the approach: at 1-2 km from a beacon the readings of a few hundred
+metres of track determine the slope of r^2 far above the noise while its curvature over
+that extent (|dp|^2 against 2 r |dp|) is below it, so half the fits have a negative
+curvature estimate, and the trust-region step of such a fit is steepest descent (for the
+isotropic model, H = c2 I: exactly along -g), the right direction. The leash then pulls
+the vehicle towards a best reading 30-300 m off its course.
+
+The evidence is the readings', weighted as the fit weighs them (``search.weighting``:
+relative errors, 1 / |v|, for the multiplicative sensor noise), in two classical tests of
+linear regression (e.g. Montgomery & Runger, *Applied Statistics and Probability for
+Engineers*, secs. 12-2 and 12-4; Draper & Smith, *Applied Regression Analysis*, the
+extra-sum-of-squares principle):
+
+- **a slope along the step**: the weighted least-squares plane ``v ~ a + g . (p - p_bar)``
+  through the rows, and the one-sided t test of its slope along the step's unit
+  direction u,
+  ``t = (g . u) / se``, ``se^2 = s^2 u' [(X' W X)^-1]_g u``, ``s^2 = RSS_plane / (n - D - 1)``;
+  downhill when ``t < -t_{1 - alpha, n - D - 1}`` (Student's t quantile);
+- **no curvature**: the partial F test of the fitted quadratic's curvature terms (the
+  model's own form: ``isotropic`` adds one, c2 |p|^2 / 2; ``full`` adds D (D + 1) / 2)
+  over the plane,
+  ``F = ((RSS_plane - RSS_quad) / q) / (RSS_quad / (n - P))``, q curvature terms, P the
+  quadratic's coefficients; curvature resolved when ``F > F_{1 - alpha; q, n - P}``.
+
+The leash lets the repaired step go only when the slope is significant and the curvature
+is not: then the fit's missing minimum is noise on a field the readings show to be a
+slope, and the descent is real. ``alpha = 0`` never lets it go (the critical t value is
+infinite): the leash as first defined.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.stats import f as fisher_f
+from scipy.stats import t as student_t
+
+from missionsim.search.quadfit import design_matrix
+
+
+def _frame(points, weights):
+    p = np.asarray(points, float)
+    n, dims = p.shape
+    w = np.ones(n) if weights is None else np.asarray(weights, float)
+    rel = p - p.mean(axis=0)
+    scale = math.sqrt(float((rel * rel).sum()) / n) or 1.0  # one scale: keeps isotropy
+    return rel / scale, scale, w, n, dims
+
+
+def _lstsq(x, y):
+    """(coefficients, inverse normal matrix or None, RSS) of the least squares x b ~ y."""
+    gram = x.T @ x
+    try:
+        inv = np.linalg.inv(gram)
+    except np.linalg.LinAlgError:
+        return None, None, math.nan
+    beta = inv @ (x.T @ y)
+    resid = y - x @ beta
+    return beta, inv, float(resid @ resid)
+
+
+def slope_t(points, values, direction, weights=None) -> tuple[float, int]:
+    """(t, dof) of the weighted least-squares plane's slope along ``direction``.
+
+    ``points`` (n, D), ``values`` (n,), ``direction`` (D,), unit or not (normalised here),
+    ``weights`` (n,) multiply the residuals (None: unweighted). dof = n - D - 1; t is NaN
+    when dof < 1, the direction is zero, or the plane is not determined along it.
+    """
+    rel, scale, w, n, dims = _frame(points, weights)
+    u = np.asarray(direction, float)
+    dof = n - dims - 1
+    norm = float(np.linalg.norm(u))
+    if dof < 1 or norm == 0.0:
+        return math.nan, max(dof, 0)
+    u = u / (norm * scale)  # the slope along u in the scaled frame
+    x = np.hstack([np.ones((n, 1)), rel]) * w[:, None]
+    beta, inv, rss = _lstsq(x, np.asarray(values, float) * w)
+    if beta is None:
+        return math.nan, dof
+    slope = float(u @ beta[1:])
+    var = rss / dof * float(u @ inv[1:, 1:] @ u)
+    if not np.isfinite(var) or var < 0.0 or not np.isfinite(slope):
+        return math.nan, dof
+    if var == 0.0:  # the readings lie exactly on a plane: no noise to weigh the slope against
+        return (math.copysign(math.inf, slope) if slope else math.nan), dof
+    return slope / math.sqrt(var), dof
+
+
+def curvature_f(points, values, model: str = "isotropic", weights=None
+                ) -> tuple[float, int, int]:
+    """(F, q, dof) of the partial F test of the quadratic's curvature terms over the plane
+    (``model``: the quadratic form of ``search.quadfit.design_matrix``, ``isotropic`` or
+    ``full``); F is NaN when the quadratic has no spare reading (n <= P)."""
+    rel, _, w, n, dims = _frame(points, weights)
+    quad = design_matrix(rel, model)
+    q = quad.shape[1] - (dims + 1)
+    dof = n - quad.shape[1]
+    if dof < 1:
+        return math.nan, q, max(dof, 0)
+    y = np.asarray(values, float) * w
+    _, _, rss_plane = _lstsq(quad[:, : dims + 1] * w[:, None], y)
+    _, _, rss_quad = _lstsq(quad * w[:, None], y)
+    if not (math.isfinite(rss_plane) and math.isfinite(rss_quad)):
+        return math.nan, q, dof
+    if rss_quad <= 0.0:
+        return (math.inf if rss_plane > 0.0 else 0.0), q, dof
+    return max(rss_plane - rss_quad, 0.0) / q / (rss_quad / dof), q, dof
+
+
+def downhill(points, values, direction, alpha: float, weights=None) -> bool:
+    """Whether the readings' plane falls along ``direction`` at level ``alpha`` (the
+    one-sided t test of ``slope_t``); False when the test is undefined or ``alpha`` is 0."""
+    if alpha <= 0.0:
+        return False
+    t, dof = slope_t(points, values, direction, weights)
+    if math.isnan(t):
+        return False
+    return t < -float(student_t.ppf(1.0 - alpha, dof))
+
+
+def curved(points, values, alpha: float, model: str = "isotropic", weights=None) -> bool:
+    """Whether the readings resolve a curvature at level ``alpha`` (``curvature_f``); an
+    undefined test (too few readings) counts as resolved: no evidence of a plain slope."""
+    f, q, dof = curvature_f(points, values, model, weights)
+    if not math.isfinite(f):  # NaN: too few readings; inf: the quadratic is exact
+        return True
+    return f > float(fisher_f.ppf(1.0 - alpha, q, dof))
+
+
+def slope_without_curvature(points, values, direction, alpha: float, model: str = "isotropic",
+                            weights=None) -> bool:
+    """The leash's release: the readings fall along ``direction`` (``downhill``) and
+    resolve no curvature (not ``curved``), both at level ``alpha``."""
+    return downhill(points, values, direction, alpha, weights) and \
+        not curved(points, values, alpha, model, weights)
