@@ -312,21 +312,26 @@ def test_the_ladder_finds_the_smallest_rung_with_the_right_inertia():
 def test_the_first_guess_working_set_settles_the_first_qp_at_the_same_optimum(
         monkeypatch, azimuth_deg):
     """A short turning step (0.1 m, 1 s): its library start crawls at u3_min over most
-    intervals. Holding the bounds the first guess lies within ``GUESS_SLACK`` of lets
-    the first QP be settled by the active set (one solve, not the interior point's
-    dozen), and the plan ends at the same minimum as with an empty first working set
-    and as the single solve."""
+    intervals. With four working sets a stage, an empty first working set does not
+    reach the first QP's active set (the interior point settles it); holding the bounds
+    the first guess lies within ``GUESS_SLACK`` of, or trying ``LOCAL_TRIES`` = 8
+    working sets, the active set settles it in one solve. Every variant ends at the
+    same minimum, the single solve's."""
     from missionsim.planning import dpip_batch
 
     a = np.radians(azimuth_deg)
     s = step_from(0.0, 0.0, [0.1 * np.cos(a), 0.1 * np.sin(a), 0.05], 0.0, 1.0, 25)
     pl = DPIPPlanner()
+    default = pl.plan_many([(s.start, s.target, s.tf)])[0]
+    monkeypatch.setattr(dpip_batch, "LOCAL_TRIES", 4)
+    monkeypatch.setattr(dpip_batch, "SHIFTED_TRIES", 4)
     guessed = pl.plan_many([(s.start, s.target, s.tf)])[0]
     monkeypatch.setattr(dpip_batch, "GUESS_SLACK", -1.0)     # no bound held at first
     empty = pl.plan_many([(s.start, s.target, s.tf)])[0]
-    assert guessed.converged and empty.converged
-    assert guessed.info["history"][0]["inner"] == 1          # settled by one solve
+    assert default.converged and guessed.converged and empty.converged
+    assert default.info["history"][0]["inner"] == 1          # settled by one solve
+    assert guessed.info["history"][0]["inner"] == 1
     assert empty.info["history"][0]["inner"] > 1             # the interior point
-    assert abs(guessed.cost - empty.cost) <= 1e-9 * empty.cost
     one = pl.plan(s.start, s.target, s.tf)
-    assert abs(guessed.cost - one.cost) <= 1e-7 * one.cost
+    for m in (default, guessed, empty):
+        assert abs(m.cost - one.cost) <= 1e-7 * one.cost

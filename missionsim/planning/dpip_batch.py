@@ -20,12 +20,15 @@ kernels as the single solve (``Discretisation.rollout``/``jacobians``/
      held QP factorised by Cholesky or, where its H is not positive definite, by a
      stacked banded LU, and its KKT inertia checked (Haynsworth; H's count from the
      single routine's block-pivot recursion, per lane), so an accepted step is a strict
-     local minimiser of the QP, as in the single solve's local mode;
+     local minimiser of the QP, as in the single solve's local mode (up to
+     :data:`LOCAL_TRIES` working sets; the first QP of a start begins from the bounds
+     its first guess lies close to, :data:`GUESS_SLACK`);
   3. what is left: the smallest Levenberg shift of the single solve's ladder (1e-3 h
      4^i, in control space) at which the QP with the working-set guess held has the
      right inertia (what the single solve's interior point certifies at its barrier,
      where held bounds carry large barrier terms), then stage 2 on the shifted QP (its
-     first working set, the guess, already certified by the ladder);
+     first working set, the guess, already certified by the ladder; up to
+     :data:`SHIFTED_TRIES`);
 
 * the line search on the l1 merit with the second-order correction: each backtracking
   round one batched rollout of the lanes still searching.
@@ -88,8 +91,14 @@ from missionsim.planning.dpip import (
 )
 
 TI = list(TERMINAL_INDEX)
-#: working sets tried on a QP shifted to the right inertia
-SHIFTED_TRIES = 4
+#: Working sets tried by the local stages (the QP not convex on J's null space, as is,
+#: and shifted to the right inertia) before the QP goes to the single solve's interior
+#: point: a try is one batched factorisation, the interior point a dozen or more one
+#: lane at a time (on the 10-AUV pool mission's plans, 8 instead of the convex stage's
+#: ``active_set_tries`` = 4 left 174 instead of 284 of 3,070 QPs to the interior point,
+#: same costs within 1e-7).
+LOCAL_TRIES = 8
+SHIFTED_TRIES = 8
 #: rungs of the single solve's Levenberg ladder (shifts 1e-3 h 4^i, i < LADDER)
 LADDER = 12
 #: The first QP of a start holds the bounds its first guess lies within this slack of
@@ -583,7 +592,8 @@ class BatchDPIPPlanner(DPIPPlanner):
             rest = np.flatnonzero(~qps.batched & ~convex)
             found: dict = {}    # row -> the shift with the right inertia (held guess)
             if rest.size and self.local_active_set:
-                _active_set(self, layout, ab, *args, lanes=rest, local=True)
+                _active_set(self, layout, ab, *args, lanes=rest, local=True,
+                            tries=LOCAL_TRIES)
                 rest = rest[~qps.batched[rest]]
             if rest.size:
                 # no local minimiser verified: the smallest Levenberg shift of the single
