@@ -15,10 +15,9 @@ Usage: ``python benchmarks/bench_dpip_guesses.py [--n 200] [--seed 20261217] [--
 
 from __future__ import annotations
 
-import argparse
-import os
 import time
 
+import _steps_cli
 import numpy as np
 
 from missionsim.planning import library
@@ -37,14 +36,7 @@ def _timed(repeats: int, f, *args) -> tuple[float, float]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=200)
-    ap.add_argument("--seed", type=int, default=20261217)
-    ap.add_argument("--repeats", type=int, default=3)
-    args = ap.parse_args(argv)
-    if args.n < 1 or args.repeats < 1:
-        ap.error("--n and --repeats must be >= 1")
-    print("# load average before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    args = _steps_cli.parse(argv, 200, 20261217, "repeats")
     if library.available():
         library.load().shapes  # noqa: B018 - the one-off load is not a plan's cost
     planners: dict = {}
@@ -70,7 +62,7 @@ def main(argv=None) -> int:
     g, pl = ms["first guesses"], ms["plan"]
     print(f"first guesses / plan: mean {g.mean() / pl.mean():.3f}, median of per-step "
           f"ratios {np.median(g / pl):.3f} ({args.n} steps, seed {args.seed})")
-    print("# load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    print(_steps_cli.load_line("after"))
     return 0
 
 

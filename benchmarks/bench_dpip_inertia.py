@@ -12,10 +12,9 @@ Usage: ``python benchmarks/bench_dpip_inertia.py [--n 40] [--seed 7] [--rounds 3
 
 from __future__ import annotations
 
-import argparse
-import os
 import time
 
+import _steps_cli
 import numpy as np
 
 from missionsim.planning import banded
@@ -24,14 +23,7 @@ from missionsim.planning.steps import random_steps
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=40)
-    ap.add_argument("--seed", type=int, default=7)
-    ap.add_argument("--rounds", type=int, default=3)
-    args = ap.parse_args(argv)
-    if args.n < 1 or args.rounds < 1:
-        ap.error("--n and --rounds must be >= 1")
-    print("# load average before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    args = _steps_cli.parse(argv, 40, 7, "rounds")
     bands = []
     count = banded.negative_eigenvalues
 
@@ -65,7 +57,7 @@ def main(argv=None) -> int:
           f"{int(np.median([b[1] for b in bands]))}); counts equal on {same}")
     print(f"general stage recursion {g:.1f} us a count, DPIP's {d:.1f} us "
           f"(best of {args.rounds}): {g / d:.2f}x")
-    print("# load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    print(_steps_cli.load_line("after"))
     return 0
 
 
