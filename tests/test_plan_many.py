@@ -335,3 +335,36 @@ def test_the_first_guess_working_set_settles_the_first_qp_at_the_same_optimum(
     one = pl.plan(s.start, s.target, s.tf)
     for m in (default, guessed, empty):
         assert abs(m.cost - one.cost) <= 1e-7 * one.cost
+
+
+@pytest.mark.parametrize("curvature", [0.0, 2.0, 5.0])
+def test_the_climbing_interior_point_stops_at_the_first_rung_that_serves(curvature):
+    """From the ladder's lowest rung up, on QPs made more and more non-convex: the
+    climbing interior point returns the interior point of the lowest rung at which it
+    meets no wrong inertia (every rung tried in turn gives the same rung and the same
+    step, bit for bit)."""
+    from missionsim.planning.dpip import _BandedKKT, _Bounds, _WrongInertia
+    from missionsim.planning.dpip_batch import LADDER
+
+    rng = np.random.default_rng(5)
+    M, h = 6, 0.2
+    layout = banded.Layout(M, h)
+    pl = DPIPPlanner(nodes=M + 1)
+    bounds = _Bounds.of(*pl._bounds(), M)
+    E, J = _random_qp(rng, 1, M)
+    ab = layout.hessian_band(E[0] - curvature * np.eye(6))
+    U = np.tile([0.1, 0.0, 0.5], (M, 1))
+    grad, psi = rng.normal(size=(M, 3)), 0.01 * rng.normal(size=4)
+    rungs = [1e-3 * h * 4.0 ** i for i in range(LADDER)]
+    qp, shift = pl._climbing_interior_point(layout, ab, J[0], rungs[0], {}, grad, U, bounds,
+                                            psi, None, h)
+    for rung in rungs:
+        try:
+            ref = pl._interior_point(_BandedKKT(layout, ab, J[0], rung, {}), grad, U, bounds,
+                                     psi, None, h)
+            break
+        except _WrongInertia:
+            continue
+    assert qp is not None and qp.ok and shift == rung
+    assert np.array_equal(qp.d, ref.d)
+    assert (shift > rungs[0]) == (curvature > 0.0)

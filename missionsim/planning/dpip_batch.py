@@ -82,12 +82,14 @@ from missionsim.planning.dpip import (
     _BandedKKT,
     _Bounds,
     _converged,
+    _inertia_right,
     _inside,
     _interior,
     _least_squares_multipliers,
     _reachability,
     _use_least_squares,
     _validated,
+    _WrongInertia,
 )
 
 TI = list(TERMINAL_INDEX)
@@ -618,16 +620,10 @@ class BatchDPIPPlanner(DPIPPlanner):
         for r in np.flatnonzero(~qps.batched):   # the single solve's QP routine
             lane = qps_lanes[r]
             qp = None
-            if r in found:   # its interior point at the shift found, inertia-checked
-                shift = found[r]
-                try:
-                    qp = self._interior_point(
-                        _BandedKKT(layout, ab[r], J[r], shift, memory[lane]), grad[r], U[r],
-                        lb.b, psi[r], z[r] if has_z[r] else None, h)
-                except (banded.InertiaError, np.linalg.LinAlgError):
-                    qp = None
-                if qp is not None and not qp.ok:
-                    qp = None
+            if r in found:   # its interior point from the shift found, inertia-checked
+                qp, shift = self._climbing_interior_point(
+                    layout, ab[r], J[r], found[r], memory[lane], grad[r], U[r], lb.b, psi[r],
+                    z[r] if has_z[r] else None, h)
             if qp is None:
                 qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b,
                                             psi[r], z[r] if has_z[r] else None, memory[lane],
@@ -640,6 +636,33 @@ class BatchDPIPPlanner(DPIPPlanner):
             if qp.active is not None:
                 qps.active[r] = qp.active
         return qps
+
+    def _climbing_interior_point(self, layout, ab, J, shift, memory, grad, U, bounds, psi, z,
+                                 h):
+        """The single solve's interior point on one QP from the ladder's ``shift`` up:
+        where it meets a wrong inertia at a barrier diagonal, the rungs above are checked
+        at that diagonal (one factorisation each) and it is rerun at the first that
+        passes, as ``DPIPPlanner._qp_banded`` climbs from zero (the rungs below
+        ``shift`` already failed with the working set held). (None, shift) when no rung
+        serves or the interior point fails; the caller then runs ``_qp_banded``."""
+        rungs = [1e-3 * h * 4.0 ** i for i in range(LADDER)]
+        i = next((k for k, rung in enumerate(rungs) if rung >= shift), LADDER)
+        while i < LADDER:
+            try:
+                qp = self._interior_point(_BandedKKT(layout, ab, J, rungs[i], memory), grad,
+                                          U, bounds, psi, z, h)
+            except _WrongInertia as exc:
+                i += 1
+                while i < LADDER and not _inertia_right(layout, ab, J, exc.sig, rungs[i]):
+                    i += 1
+                continue
+            except (banded.InertiaError, np.linalg.LinAlgError):
+                return None, shift
+            if not qp.ok:
+                return None, shift
+            memory["rung"] = i
+            return qp, rungs[i]
+        return None, shift
 
     def _right_inertia_shifts(self, layout, ab, J, h, memories, fixed) -> np.ndarray:
         """Per problem the smallest shift of the single solve's ladder delta = 1e-3 h
