@@ -57,3 +57,49 @@ def test_a_feasible_point_from_phase_1_gets_one_more_sqp_run():
     assert m.info["phase1_violation"] <= phase1.FEASIBLE
     assert "nor the SQP from the feasible point phase 1 found" in m.reason
     assert "locally_infeasible" not in m.info
+
+
+def test_second_order_model_is_the_hessian_of_the_violation():
+    """H_psi + J'J of the phase-1 model against finite differences of the exact
+    gradient of 1/2 |psi|^2 in the node-angle variables v (dU = controls(v))."""
+    from missionsim.planning import banded
+
+    rng = np.random.default_rng(3)
+    disc = Discretisation(7, 1.2)
+    M = disc.intervals
+    start = np.array([0.4, 0.1, 0.0, 0.0, 0.0])
+    goal = np.array([0.2, -1.0, 0.5, 0.3])
+    U = np.column_stack([rng.normal(size=M), rng.normal(size=M), rng.uniform(0.2, 2, M)])
+    psi, _ = phase1._residual_jacobian(disc, start, goal, U)
+    layout, ab, J = phase1._second_order_model(disc, start, U, psi)
+    n = 3 * M
+    C = np.array([layout.controls(e).ravel() for e in np.eye(n)]).T     # dU = C v
+
+    def grad_v(v):
+        p, Jm = phase1._residual_jacobian(disc, start, goal, U + (C @ v).reshape(M, 3))
+        return C.T @ (Jm.T @ p)
+
+    np.testing.assert_allclose(grad_v(np.zeros(n)), J.T @ psi, atol=1e-10)
+    eps = 1e-6
+    fd = np.array([(grad_v(eps * e) - grad_v(-eps * e)) / (2 * eps) for e in np.eye(n)])
+    H = np.zeros((n, n))
+    for off in range(banded.BAND + 1):
+        H[np.arange(n - off), np.arange(off, n)] = ab[banded.BAND - off, off:]
+        H[np.arange(off, n), np.arange(n - off)] = ab[banded.BAND - off, off:]
+    np.testing.assert_allclose(H + J.T @ J, 0.5 * (fd + fd.T), atol=2e-6 * np.abs(fd).max())
+
+
+@pytest.mark.parametrize("nodes,behind,violation", [(10, 2.3, 0.0515), (25, 2.42, 0.0140)])
+def test_phase_1_ends_at_a_stationary_point_at_the_edge_of_reach(nodes, behind, violation):
+    """The exact-Hessian descent ends at a stationary point of the violation (measure <=
+    1e-6) where the Gauss-Newton one stalled at 3e-5 (N 10) and 4e-3 (N 25) after its 60
+    iterations, 18 % above the least violation at N 25 (0.0185 against 0.0140)."""
+    p = DPIPPlanner(nodes=nodes)
+    disc = p._discretisation(1.0)
+    lo, hi = p._bounds()
+    target = np.array([0, 0, -behind, 0, 0.0])
+    tiers = p._first_guesses(np.zeros(5), target, disc.intervals, 1.0, lo, hi)
+    starts = [np.clip(g, lo + 1e-9, hi - 1e-9) for tier, _ in tiers for _, g, _ in tier]
+    out = phase1.min_violation(disc, np.zeros(5), target, starts, lo, hi)
+    assert out["measure"] <= phase1.STATIONARY
+    assert out["violation"] == pytest.approx(violation, rel=0.02)

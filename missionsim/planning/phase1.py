@@ -9,8 +9,9 @@ psi(U) = (beta_N, x_N, y_N, z_N)(U) - target (the final-constraint residual of t
 rolled-out controls), from each start. Its Jacobian is exact and costs one adjoint pass per
 terminal row: d psi_i / d u_k = B_k' lam_{k+1} with lam_N = e_i and lam_k = A_k' lam_{k+1}
 (the interval maps' Jacobians of :mod:`missionsim.planning.discretise`), by a
-projected Levenberg-Marquardt method (minimum-norm steps of the variables not held at a
-bound, clipped to the box).
+projected descent whose steps minimise the exact second-order model of 1/2 |psi|^2 with
+a Levenberg term (:func:`_newton_step`; the variables held at a bound fixed, the step
+clipped to the box).
 
 Two outcomes matter (as in IPOPT's restoration phase, Waechter & Biegler 2006, sec. 3.3):
 
@@ -26,8 +27,12 @@ Two outcomes matter (as in IPOPT's restoration phase, Waechter & Biegler 2006, s
 
 from __future__ import annotations
 
-import numpy as np
+import functools
 
+import numpy as np
+from scipy.linalg import lapack
+
+from missionsim.planning import banded
 from missionsim.planning.discretise import TERMINAL_INDEX
 
 #: A violation at most this (m, rad) counts as a feasible point.
@@ -60,12 +65,66 @@ def _projected_gradient(x, g, lo, hi):
     return np.where(at_lo | at_hi, 0.0, g), ~(at_lo | at_hi)
 
 
+def _newton_step(disc, start, x, psi, free, damping, scale):
+    """The step of the free variables minimising the exact second-order model of
+    1/2 |psi|^2 with a Levenberg term: (H_psi + delta I + J'J) d = -J' psi, H_psi =
+    sum_i psi_i d^2 psi_i / dU^2 (the Hessian of the terminal "Lagrangian" with
+    multipliers psi: on the node angles and speeds it is block tridiagonal, as DPIP's QP
+    Hessian, :mod:`banded`), delta = damping x scale raised until H_psi + delta I is
+    positive definite; solved by the banded Cholesky and Woodbury on the rank-4 J'J:
+    d = -H^-1 J' (I + J H^-1 J')^-1 psi. Only speeds are held (``free`` False on a u3 at
+    its bound), whose node variable is the speed itself; None if none is positive
+    definite."""
+    M = disc.intervals
+    layout, ab, J = _second_order_model(disc, start, x.reshape(M, 3), psi)
+    held = np.flatnonzero(~free.reshape(M, 3)[:, 2]) * 3 + 2
+    J[:, held] = 0.0
+    while damping < 1e12:
+        shifted = banded.fix_variables(
+            layout.add_control_diagonal(ab, np.full((M, 3), damping * scale)), held)
+        chol, info = lapack.dpbtrf(shifted, lower=0)
+        if info == 0:
+            YJ = lapack.dpbtrs(chol, J.T, lower=0)[0]
+            v = -YJ @ np.linalg.solve(np.eye(4) + J @ YJ, psi)
+            return layout.controls(v).ravel(), damping
+        damping *= 10.0
+    return None, damping
+
+
+def _second_order_model(disc, start, U, psi):
+    """(layout, band of H_psi, J) in the node-angle variables v of :mod:`banded`: the
+    Hessian of sum_i psi_i psi_i(U) (multipliers psi fixed) and d psi / d v, so that
+    1/2 |psi(U + dU(v))|^2 = 1/2 |psi|^2 + psi'J v + 1/2 v'(H_psi + J'J)v + O(|v|^3)."""
+    M = disc.intervals
+    X, A, B = disc.jacobians(start, U)
+    layout = _layout(M, disc.h)
+    lam = np.zeros((M, 5))
+    lam[:, 2:5] = psi[1:]                  # position costates are constant, = psi
+    H = disc.lagrangian_hessians(X, U, lam)[:, list(banded.REDUCED)][:, :, list(banded.REDUCED)]
+    return layout, layout.hessian_band(layout.stage_blocks(H)), layout.constraint_rows(A, B)
+
+
+@functools.lru_cache(maxsize=16)
+def _layout(M: int, h: float) -> banded.Layout:
+    return banded.Layout(M, h)
+
+
 def _descend(disc, start, goal, x, lo, hi, iterations):
-    """Projected Levenberg-Marquardt on 1/2 |psi|^2 over the box: the minimum-norm step
-    of the free variables, clipped to the box, accepted if it lowers |psi|^2 (else the
-    damping rises). Returns (x, psi, stationarity measure)."""
+    """Projected descent on 1/2 |psi|^2 over the box: each step the exact-Hessian
+    Levenberg step of the free variables (:func:`_newton_step`; where a bound on the
+    angle rates is finite, the minimum-norm Gauss-Newton step instead), clipped to the
+    box, accepted if it lowers |psi|^2 (else the damping rises). Returns (x, psi,
+    stationarity measure).
+
+    Why the exact Hessian: at a point of least but nonzero violation J' psi = 0 with
+    psi != 0, so J loses rank there and the Gauss-Newton model (curvature J'J alone,
+    rank 4 in 3M variables) has no curvature left along the way to it; its descent
+    stalled at stationarity measures 3e-5 to 5e-3 after 60 iterations on targets at the
+    edge of reach (docs/planning.md)."""
     M = disc.intervals
     psi, Jm = _residual_jacobian(disc, start, goal, x.reshape(M, 3))
+    newton = bool(np.all(np.isinf(lo.reshape(M, 3)[:, :2])) and
+                  np.all(np.isinf(hi.reshape(M, 3)[:, :2])))
     damping = 1e-6
     measure = np.inf
     for _ in range(iterations):
@@ -75,11 +134,16 @@ def _descend(disc, start, goal, x, lo, hi, iterations):
         if np.max(np.abs(psi)) <= FEASIBLE or measure <= STATIONARY:
             break
         Jf = Jm[:, free]
+        scale = float(np.sum(Jm * Jm)) / Jm.shape[1]
         while damping < 1e12:
-            gram = Jf @ Jf.T
-            d = np.zeros_like(x)
-            d[free] = -Jf.T @ np.linalg.solve(gram + damping * np.trace(gram) * np.eye(4)
-                                              + 1e-300 * np.eye(4), psi)
+            d = None
+            if newton:
+                d, damping = _newton_step(disc, start, x, psi, free, damping, scale)
+            if d is None:
+                gram = Jf @ Jf.T
+                d = np.zeros_like(x)
+                d[free] = -Jf.T @ np.linalg.solve(gram + damping * np.trace(gram) * np.eye(4)
+                                                  + 1e-300 * np.eye(4), psi)
             x_try = np.clip(x + d, lo, hi)
             psi_try, J_try = _residual_jacobian(disc, start, goal, x_try.reshape(M, 3))
             if psi_try @ psi_try < psi @ psi:
