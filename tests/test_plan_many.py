@@ -368,3 +368,32 @@ def test_the_climbing_interior_point_stops_at_the_first_rung_that_serves(curvatu
     assert qp is not None and qp.ok and shift == rung
     assert np.array_equal(qp.d, ref.d)
     assert (shift > rungs[0]) == (curvature > 0.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_holding_more_variables_keeps_a_right_inertia(seed):
+    """The shortcut of the local stages: a QP whose KKT inertia is right with the set W
+    held has it right with any superset held (the free null space shrinks), so
+    ``inertia_right(known=...)`` may skip the count there: on random indefinite QPs
+    convex on J's null space, the count agrees on every superset tried, and the known
+    verdict equals the counted one."""
+    rng = np.random.default_rng(20 + seed)
+    K, M = 6, 7
+    layout = banded.Layout(M, 0.1)
+    E, J = _random_qp(rng, K, M)
+    ab = band_stack.bands(layout, E)
+    for k in range(K):      # negative curvature that the constraint rows span
+        cols = rng.choice(3 * M, size=2, replace=False)
+        ab[k, banded.BAND, cols] -= 50.0
+        J[k, :2] = 0.1 * J[k, :2]
+        J[k, np.arange(2), cols] += 10.0
+    u3 = np.arange(2, 3 * M, 3)
+    held = np.zeros((K, 3 * M), bool)
+    for _ in range(4):
+        ab_f = band_stack.fix(ab, held)
+        fac = band_stack.factor(ab_f, np.where(held[:, None, :], 0.0, J), indefinite=True)
+        counted = band_stack.inertia_right(fac, ab_f)
+        assert counted[~fac.singular].all()
+        known = band_stack.inertia_right(fac, ab_f, known=np.ones(K, bool))
+        assert known.tolist() == counted.tolist()
+        held[:, rng.choice(u3, size=2, replace=False)] = True    # a superset next

@@ -192,7 +192,7 @@ def solve(fac: Factor, g: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.n
     return v, nu
 
 
-def inertia_right(fac: Factor, ab: np.ndarray) -> np.ndarray:
+def inertia_right(fac: Factor, ab: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
     """Whether each QP's KKT matrix has the inertia of a strictly convex QP (K,) (H
     positive definite on J's null space): by Haynsworth, inertia(KKT) = inertia(H) +
     inertia(-S), and the KKT matrix has n positive and c negative eigenvalues iff
@@ -201,9 +201,14 @@ def inertia_right(fac: Factor, ab: np.ndarray) -> np.ndarray:
     block pivots of the stage-wise LDL^T on Python floats, O(N), stopping once it
     exceeds c), run per problem, so a verdict never depends on the batch; it is needed
     only for the problems whose H is not positive definite. A positive definite H
-    passes."""
+    passes, and so does a problem of ``known`` (K,) bool (its inertia known right by
+    the caller) whose factors are not singular."""
     right = fac.pd & ~fac.singular
     lanes = fac.lu_lanes[~fac.singular[fac.lu_lanes]]
+    if known is not None and lanes.size:
+        sure = known[lanes]
+        right[lanes[sure]] = np.isfinite(fac.YJ[lanes[sure]]).all(axis=(1, 2))
+        lanes = lanes[~sure]
     if lanes.size:
         c = fac.J.shape[1]
         S = fac.S[lanes]

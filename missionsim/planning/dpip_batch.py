@@ -257,7 +257,15 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
     work = guess.copy()
     z_prev = np.where(has_z[:, None], z, 0.0)
     sgn = bounds.sgn
-    first = True
+    # per row: a working set at which the held QP's inertia is known right (the ladder's,
+    # when ``trusted``; then each verified one): a superset holds more variables, whose
+    # null space lies in the certified one's, so its inertia is right too (unless the
+    # held rows lose rank, which the factor's singular S flags)
+    certified = np.zeros_like(work)
+    has_cert = np.zeros(len(work), bool)
+    if trusted:
+        has_cert[lanes] = True
+        certified[lanes] = work[lanes]
     for _ in range(planner.active_set_tries if tries is None else tries):
         lanes = np.flatnonzero(pending)
         if not lanes.size:
@@ -276,11 +284,12 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
         ab_fixed = band_stack.fix(abl, fixed)
         fac = band_stack.factor(ab_fixed, np.where(fixed[:, None, :], 0.0, Jl),
                                 indefinite=True)
-        if local and not (trusted and first):
-            alive = band_stack.inertia_right(fac, ab_fixed)
+        if local:
+            known = has_cert[lanes] & ~(certified[lanes] & ~w).any(axis=1)
+            alive = band_stack.inertia_right(fac, ab_fixed, known=known)
+            certified[lanes[alive]], has_cert[lanes[alive]] = w[alive], True
         else:
             alive = fac.ok
-        first = False
         pending[lanes[~alive]] = False
         new_work = w.copy()
         for refined in (False, True):
