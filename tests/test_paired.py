@@ -127,3 +127,68 @@ def test_the_log_scripts_measure_a_real_run_consistently(tmp_path):
     assert m["t_coop_s"] <= m["t_conv_s"] and 0 < m["step_m"] <= 1.0 + 1e-9
     assert -1.0 <= m["aim"] <= 1.0 and -1.0 <= m["parallel"] <= 1.0
     assert np.isnan(m["short_far"]) and m["updates_far"] == 0   # the pool: all within 1 km
+
+
+def test_the_fit_replay_rebuilds_every_optdata_and_redoes_its_step(tmp_path):
+    """analysis/fit_forensics.py: the rows rebuilt from the log are the vehicle's (their
+    count is each update's n_readings) and the fit redone on them gives the logged step."""
+    from missionsim import api
+
+    # the ocean search's first 600 s of cooperative updates, all beyond 1 km: there no
+    # rule but the leash changes a fitted step (the pool's trust radius and excitation do)
+    sc = api.load("ocean/pinger_search", {"stop.max_time_s": 2700.0,
+                                          "mission.comms.protocol": {"kind": "ideal"}})
+    assert sc.mission.log_buffers and sc.mission.recovery.subspace_fit
+    api.run(sc, 0, out=tmp_path / "ideal_0")
+    f = _script("fit_forensics")
+    m = f.run_metrics(tmp_path / "ideal_0")
+    assert m["updates"] > 200
+    assert m["counts_ok"] == 1.0 and m["agree"] == 1.0
+    assert 0.0 <= m["own_held"] <= 1.0 and 0.0 < m["no_min"] < 1.0
+    assert m["spread_m"] > 0 and m["best_m"] >= 0 and m["reach"] > 0
+    # the selected rows are the low noise draws of a 3 % noise: biased low, within 3 sigma
+    assert -0.09 < m["bias"] < 0.0
+    # without the buffer rows there is nothing to replay: a vehicle's fit is unknown
+    tabs = {"buffer_insert": pd.DataFrame(columns=["t", "vehicle", "buffer", "origin",
+                                                   "value", "x", "y", "z"]),
+            "buffer_evict": pd.DataFrame(columns=["t", "vehicle", "buffer", "value", "x",
+                                                  "y", "z"]),
+            "update": pd.DataFrame({"t": [9.0], "vehicle": [0], "n_readings": [0],
+                                    "x": [0.0], "y": [0.0], "z": [0.0], "step_x": [0.0],
+                                    "step_y": [0.0], "step_z": [0.0]})}
+    assert [u["n"] for u in f.replay(tabs)] == [0]
+    with pytest.raises(ValueError, match="log_buffers"):
+        f.replay({"update": tabs["update"]})
+
+
+def test_paired_variants_labels_the_swept_sections_and_pairs_by_run(tmp_path):
+    v = _script("paired_variants")
+    runs = np.arange(6)
+    base = {"mission.comms.channel.reception": "sinr", "team_size": 6, "run": runs,
+            "converged": True, "t_end_s": 7000.0, "t_all_cooperative_s": 2000.0,
+            "info_age_mean_s": 30.0, "receptions": 6 * 7000.0}
+    ref = pd.DataFrame({**base, "mission.comms.protocol": '{"kind": "ideal"}',
+                        "t_converged_s": 6000.0 + 10.0 * runs})
+    thin = pd.DataFrame({**base, "mission.comms.protocol":
+                         '{"keep_probability": 0.125, "kind": "ideal", "thinning": "packet"}',
+                         "t_converged_s": 6000.0 + 10.0 * runs - [50, 60, 70, 80, 90, -10],
+                         "converged": [True] * 5 + [False], "t_end_s": 14400.0})
+    ref.to_csv(tmp_path / "results.csv", index=False)
+    (tmp_path / "b").mkdir()
+    thin.to_csv(tmp_path / "b" / "results.csv", index=False)
+    frame = v.load([tmp_path, tmp_path / "b"])
+    assert list(dict.fromkeys(frame["variant"])) == [
+        "ideal", "ideal keep_probability=0.125 thinning=packet"]  # the fixed path is no variant
+    rows = v.paired_rows(frame, "ideal")
+    r = rows.iloc[1]
+    # run 5 did not converge: it counts at its end time, 14,400 s
+    d = np.array([-50, -60, -70, -80, -90, 14400 - 6050])
+    assert r["median_diff_s"] == np.median(d) and (r["faster"], r["slower"]) == (5, 1)
+    # packets per vehicle-second: 42,000 receptions / 6 vehicles / the run's end time
+    assert r["converged"] == 5 and r["rx_per_s"] == pytest.approx(7000.0 / 14400.0)
+    assert rows.iloc[0]["rx_per_s"] == pytest.approx(1.0)
+    lines = v.markdown(rows, "AB", "ideal")
+    assert lines[2].startswith("| AB1 | ideal |") and "(reference)" in lines[2]
+    assert "| 6 | -65.0 [" in lines[3] and "| 5 / 1 / 0 |" in lines[3]
+    with pytest.raises(SystemExit, match="no variant 'aloha'"):
+        v.paired_rows(frame, "aloha")
