@@ -32,7 +32,6 @@ Per run, over the updates more than 1 km from the source (true positions, used o
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -143,21 +142,15 @@ def table(folder: Path, groups: tuple[str, str]) -> pd.DataFrame:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("folder", type=Path)
-    p.add_argument("--protocols", default="round_robin,ideal")
-    p.add_argument("--prefix", default="FF")
-    args = p.parse_args(argv)
-    from missionsim.analysis.paired import paired_medians_markdown
+    from missionsim.analysis.paired import pair_arguments, paired_medians_markdown
 
-    pair = tuple(args.protocols.split(","))
-    rows = table(args.folder, pair)
+    folder, pair, prefix = pair_arguments(__doc__, "FF", argv)
+    rows = table(folder, pair)
     bad = rows[rows["counts_ok"] < 1.0]
     if len(bad):
         print(f"warning: Optdata counts differ from the log in {len(bad)} runs")
     print("\n".join(paired_medians_markdown(rows.drop(columns=["counts_ok", "updates"]),
-                                           pair, LABELS,
-                                           args.prefix)))
+                                           pair, LABELS, prefix)))
     return 0
 
 

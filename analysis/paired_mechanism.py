@@ -30,7 +30,6 @@ protocol minus second) as a numbered Markdown table.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -129,16 +128,10 @@ LABELS = {"t_coop_s": "all cooperative (s)", "t_1000m_s": "team median within 1 
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("folder", type=Path)
-    p.add_argument("--protocols", default="round_robin,ideal")
-    p.add_argument("--prefix", default="M")
-    args = p.parse_args(argv)
-    from missionsim.analysis.paired import paired_medians_markdown
+    from missionsim.analysis.paired import pair_arguments, paired_medians_markdown
 
-    pair = tuple(args.protocols.split(","))
-    print("\n".join(paired_medians_markdown(table(args.folder, pair), pair, LABELS,
-                                           args.prefix)))
+    folder, pair, prefix = pair_arguments(__doc__, "M", argv)
+    print("\n".join(paired_medians_markdown(table(folder, pair), pair, LABELS, prefix)))
     return 0
 
 

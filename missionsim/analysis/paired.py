@@ -125,6 +125,20 @@ def run_folders(folder, groups) -> list[tuple[str, int, object]]:
     return out
 
 
+def pair_arguments(doc: str, prefix: str, argv=None):
+    """The command line of a paired-log script: ``FOLDER --protocols A,B --prefix X``;
+    returns (folder, (A, B), prefix). ``doc``'s first line is the description."""
+    import argparse
+    from pathlib import Path
+
+    p = argparse.ArgumentParser(description=doc.splitlines()[0])
+    p.add_argument("folder", type=Path)
+    p.add_argument("--protocols", default="round_robin,ideal")
+    p.add_argument("--prefix", default=prefix)
+    args = p.parse_args(argv)
+    return args.folder, tuple(args.protocols.split(",")), args.prefix
+
+
 def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
                             labels: dict[str, str], prefix: str,
                             minus: tuple[str, str] | None = None) -> list[str]:
