@@ -12,6 +12,11 @@ thinning=packet``), any other path as its last part and value (``optdata_rows=40
 bootstrap 95 % interval, the ratio of medians, faster / slower / tied, the exact sign
 test; a run that did not converge counts at its end time).
 
+``--study STUDY_DIR`` instead pairs every protocol of a ``missionsim study latency``
+folder (its ``results.csv``) with the reference variant's runs, by run index (the
+study's own ideal runs are left out): the same rows as ``analysis/latency_tables.py
+paired``, against another reference.
+
 Each table row also gives the variant's runs and convergence, its median convergence time,
 the median time the whole team was cooperative, the median information age, and the
 median rows a vehicle received per second of the run (``receptions`` are packets; each
@@ -107,6 +112,26 @@ def markdown(rows: pd.DataFrame, prefix: str, reference: str) -> list[str]:
     return lines
 
 
+def study_lines(study: Path, frame: pd.DataFrame, reference: str, prefix: str) -> list[str]:
+    """Every protocol of a latency study's ``results.csv`` paired with the runs of the
+    sweep variant ``reference`` (``missionsim.analysis.paired.paired_table``)."""
+    import sys
+
+    from missionsim.analysis.latency import in_study_order
+    from missionsim.analysis.paired import paired_table
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from latency_tables import _paired_lines
+
+    ref = frame[frame["variant"] == reference]
+    if ref.empty:
+        raise SystemExit(f"no variant {reference!r}")
+    runs = pd.read_csv(Path(study) / "results.csv")
+    runs = runs[runs["protocol"] != "ideal"]
+    table = paired_table(runs, reference_runs=ref.assign(protocol="ideal"))
+    return _paired_lines(in_study_order(table), prefix)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("folder", type=Path, nargs="+")
@@ -114,10 +139,15 @@ def main(argv=None) -> int:
                    help="the variant the others are paired with (its label)")
     p.add_argument("--prefix", default="AB")
     p.add_argument("--list", action="store_true", help="print the variants' labels only")
+    p.add_argument("--study", type=Path, default=None,
+                   help="pair this latency study's protocols with the reference variant")
     args = p.parse_args(argv)
     frame = load(args.folder)
     if args.list:
         print("\n".join(dict.fromkeys(frame["variant"])))
+        return 0
+    if args.study is not None:
+        print("\n".join(study_lines(args.study, frame, args.reference, args.prefix)))
         return 0
     print("\n".join(markdown(paired_rows(frame, args.reference), args.prefix,
                              args.reference)))

@@ -192,3 +192,24 @@ def test_paired_variants_labels_the_swept_sections_and_pairs_by_run(tmp_path):
     assert "| 6 | -65.0 [" in lines[3] and "| 5 / 1 / 0 |" in lines[3]
     with pytest.raises(SystemExit, match="no variant 'aloha'"):
         v.paired_rows(frame, "aloha")
+
+
+def test_paired_variants_pairs_a_latency_studys_protocols_with_a_variant(tmp_path):
+    v = _script("paired_variants")
+    runs = np.arange(4)
+    sweep = pd.DataFrame({"mission.comms.protocol": '{"kind": "ideal"}', "team_size": 6,
+                          "run": runs, "converged": True, "t_end_s": 7000.0,
+                          "t_converged_s": [6000.0, 6100.0, 6200.0, 6300.0]})
+    sweep.to_csv(tmp_path / "results.csv", index=False)
+    study = tmp_path / "study"
+    study.mkdir()
+    pd.DataFrame({"protocol": ["round_robin"] * 4 + ["ideal"] * 4, "team_size": 6,
+                  "bitrate_bps": 80.0, "loss": 0.0, "run": [*runs, *runs],
+                  "converged": True, "t_end_s": 7000.0,
+                  "t_converged_s": [5990.0, 6150.0, 6180.0, 6250.0, 1, 1, 1, 1]}
+                 ).to_csv(study / "results.csv", index=False)
+    lines = v.study_lines(study, v.load([tmp_path]), "all", "X")
+    # the study's own ideal runs are not the reference: the sweep's are (differences
+    # -10, +50, -20, -50 s: median -15 s, 3 faster, 1 slower)
+    assert len(lines) == 3 and lines[2].startswith("| X1 | round_robin | 6 | 80 | 0 | 4 | -15.0 [")
+    assert "| 3 / 1 / 0 |" in lines[2]
