@@ -36,8 +36,9 @@ Events recorded (``recorder.emit(t, vehicle, event, **fields)``): ``broadcast_st
 ``collision`` or ``loss`` (vehicle = receiver; ``sender``, ``seq``, ``bytes``, ``delay_s``
 = propagation delay, ``range_m``; ``loss`` also a ``reason``: ``half_duplex``,
 ``channel``, or ``thinned``: the ideal channel's thinning ablation). Each reading a
-broadcast carries is a ``broadcast_reading`` row right after its ``broadcast_start`` (``seq``, ``origin``, ``value``, believed ``x, y, z`` where it was
-taken, ``t_sampled_s``). Nothing is recorded for nodes out of range or dead.
+broadcast carries is a ``broadcast_reading`` row right after its ``broadcast_start``
+(``seq``, ``origin``, ``value``, believed ``x, y, z`` where it was taken,
+``t_sampled_s``). Nothing is recorded for nodes out of range or dead.
 
 Cost: a broadcast costs O(N) position calls and two scheduled callbacks per receiver in
 range; each node keeps only the receptions in progress at it, so collision detection
