@@ -4,9 +4,11 @@
 
 ``DIR`` is a ``missionsim sweep`` folder (its ``results.csv``); several folders made from
 the same code may be given, and their rows are pooled. A *variant* is one combination of
-the swept values: every ``--set`` path that takes more than one value across the folders.
+the swept values: the protocol section, and every ``--set`` path that takes more than one
+value across the folders.
 A protocol section is written as its kind and its options (``ideal keep_probability=0.125
-thinning=packet``), any other path as its last part and value (``optdata_rows=40``).
+thinning=packet``), any other path as its last part and value (``sensor_noise_pct=0.0``);
+a path that a pooled folder did not sweep is left out of its rows' labels.
 ``--reference`` names the variant every other one is paired with, by run index
 (``missionsim.analysis.paired.paired_stats``: the median paired difference with its
 bootstrap 95 % interval, the ratio of medians, faster / slower / tied, the exact sign
@@ -51,11 +53,12 @@ def _value_text(path: str, value) -> str:
 def variants(frame: pd.DataFrame) -> pd.Series:
     """One label per row: the values of the swept paths (those with more than one value)."""
     paths = [c for c in frame.columns if "." in c and c not in _OUTPUTS
-             and frame[c].astype(str).nunique() > 1]
+             and (c.endswith(".protocol") or frame[c].nunique(dropna=False) > 1)]
     if not paths:
         return pd.Series(["all"] * len(frame), index=frame.index)
-    return frame[paths].apply(lambda r: " ".join(_value_text(p, r[p]) for p in paths),
-                              axis=1)
+    # a path a folder did not sweep (NaN in its rows) is left out of those rows' labels
+    return frame[paths].apply(lambda r: " ".join(_value_text(p, r[p]) for p in paths
+                                                 if not pd.isna(r[p])), axis=1)
 
 
 def load(folders) -> pd.DataFrame:

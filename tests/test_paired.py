@@ -179,6 +179,11 @@ def test_paired_variants_labels_the_swept_sections_and_pairs_by_run(tmp_path):
     frame = v.load([tmp_path, tmp_path / "b"])
     assert list(dict.fromkeys(frame["variant"])) == [
         "ideal", "ideal keep_probability=0.125 thinning=packet"]  # the fixed path is no variant
+    (tmp_path / "c").mkdir()
+    ref.assign(**{"errors.sensor_noise_pct": 0.0}).to_csv(tmp_path / "c" / "results.csv",
+                                                         index=False)
+    pooled = v.load([tmp_path, tmp_path / "c"])   # a path only one folder swept
+    assert list(dict.fromkeys(pooled["variant"])) == ["ideal", "ideal sensor_noise_pct=0.0"]
     rows = v.paired_rows(frame, "ideal")
     r = rows.iloc[1]
     # run 5 did not converge: it counts at its end time, 14,400 s
@@ -208,7 +213,7 @@ def test_paired_variants_pairs_a_latency_studys_protocols_with_a_variant(tmp_pat
                   "converged": True, "t_end_s": 7000.0,
                   "t_converged_s": [5990.0, 6150.0, 6180.0, 6250.0, 1, 1, 1, 1]}
                  ).to_csv(study / "results.csv", index=False)
-    lines = v.study_lines(study, v.load([tmp_path]), "all", "X")
+    lines = v.study_lines(study, v.load([tmp_path]), "ideal", "X")
     # the study's own ideal runs are not the reference: the sweep's are (differences
     # -10, +50, -20, -50 s: median -15 s, 3 faster, 1 slower)
     assert len(lines) == 3 and lines[2].startswith("| X1 | round_robin | 6 | 80 | 0 | 4 | -15.0 [")
