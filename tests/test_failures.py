@@ -108,6 +108,63 @@ def test_stale_and_degenerate_fits_are_causes_before_their_symptoms():
     assert classify(sub).cause == "stale_fit"  # a subspace fit is well posed
 
 
+def ageing_updates(vid, n, fresh, t0=2.0):
+    """``update`` rows whose readings are 10 s old for the first ``fresh`` updates and then
+    age one second per second (nothing enters Optdata any more)."""
+    rows = updates(vid, n, t0=t0)
+    for r in rows:
+        if r["update"] > fresh:
+            r["age_mean_s"] = 10.0 + 7.0 * (r["update"] - fresh)
+    return rows
+
+
+def test_walking_away_from_a_fresh_fit_is_not_a_stale_fit():
+    """The team closes in on fresh readings (10 s old) to 5 m at update 15, then walks away;
+    from then on nothing enters and the readings age 7 s a cycle (to 80 cycles' worth at
+    the end): stale at the end, but fresh when the team turned away, so the staleness is
+    the walk's effect and the cause is walking_away (stale_fit stays among the flags)."""
+    path = [(20 - k, 0, -6) for k in range(15)] + [(5 + 2 * k, 0, -6) for k in range(80)]
+    rows = switched() + ageing_updates(0, 94, fresh=15) + fixes(0, path)
+    e = classify(rows)
+    assert e.cause == "walking_away" and "stale_fit" in e.flags
+    assert e.turn_age_s == pytest.approx(10.0) and e.end_age_s > 20 * 7.0
+    # frozen 10 cycles before the best approach: 80 s old, still under 20 cycles (140 s)
+    early = switched() + ageing_updates(0, 94, fresh=5) + fixes(0, path)
+    e = classify(early)
+    assert e.turn_age_s == pytest.approx(10.0 + 7.0 * 10) and e.cause == "walking_away"
+    frozen = switched() + ageing_updates(0, 94, fresh=-20) + fixes(0, path)
+    e = classify(frozen)
+    assert e.turn_age_s > 20 * 7.0 and e.cause == "stale_fit"
+
+
+@pytest.mark.slow
+def test_the_near_ocean_drops_thesis_failure_is_a_walk_away():
+    """The near ocean drop under the thesis's rules (SINR, 20 % loss), run 82: the team came
+    within 48 m of the beacon (the radius is 50 m) on readings about 150 s old, then three
+    vehicles whose fits had no minimum stepped straight away from it while five held at
+    the clearance above it; at 14,400 s the readings used were about 11,900 s old. Labelled
+    stale_fit by the end age alone, it is a walk away from a fresh fit."""
+    from pathlib import Path
+
+    from missionsim import scenario as scenarios
+    from missionsim.log import Recorder
+    from missionsim.mission import simulate_mission
+
+    root = Path(__file__).resolve().parents[1]
+    sc = scenarios.load(root / "scenarios/drop/ocean_drop_near.yaml", {
+        "mission.log_samples": False, "mission.log_buffers": False,
+        "mission.comms.channel.reception": "sinr",
+        "mission.comms.channel.loss": {"kind": "constant", "probability": 0.2},
+        "mission.recovery": {}, "mission.step_bounds": "clip"})
+    rec = Recorder(82)
+    summary = simulate_mission(sc, 82, rec)
+    e = classify_run(summary, rec.frame(), sc.source.position_m, sc.stop.radius_m,
+                     sc.mission.cycle.cycle_s)
+    assert not e.converged and e.best_distance_m < 2 * sc.stop.radius_m
+    assert e.turn_age_s < 20 * sc.mission.cycle.cycle_s < e.end_age_s
+    assert e.cause == "walking_away" and {"stale_fit", "pinned"} <= set(e.flags)
+
+
 def test_cause_table_counts_every_run():
     runs = pd.DataFrame({"converged": [True, False, False], "cause": ["", "pinned", "slow"],
                          "pinned_vehicles": [0, 2, 0], "point": [0, 1, 1]})

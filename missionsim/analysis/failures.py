@@ -23,6 +23,10 @@ bounded counts, which are made on every run):
   the source at the last fix, and the smallest such team distance over the run;
 - ``end_age_s``: the mean ``age_mean_s`` of the last ``TAIL`` (10 %) of updates (how old
   the readings were that the last steps were fitted on);
+- ``turn_age_s``: the ``age_mean_s`` of the vehicle that ended farthest from the source
+  (the one ``end_distance_m`` measures) at the team's best approach (its last update at
+  or before the fix of ``best_distance_m``): how old the readings of the fit that took
+  it away were when the team turned;
 - ``fit_failed_share``: the share of the last updates whose fit was not well posed
   (status other than ok or subspace: too few, ill-conditioned, or a fallback step; a fit
   well posed on the span of its readings, ``mission.recovery.subspace_fit``, is not a
@@ -42,7 +46,9 @@ Causes, the first that applies (``CAUSES`` in this order):
 5. ``degenerate_fit``: more than half of the last steps came from a fit that was not
    well posed (a fallback step on a rank-deficient or ill-conditioned quadratic);
 6. ``stale_fit``: the last steps were fitted on readings older than ``STALE_CYCLES``
-   (20) cycles on average (no new reading entered: the fit stopped changing);
+   (20) cycles on average (no new reading entered: the fit stopped changing) — and, if
+   the team walked away, they were already that old when it turned away
+   (``turn_age_s``): a cause comes before its effect;
 7. ``walking_away``: the team ended more than ``WALKED_FACTOR`` (2x) the convergence
    radius farther from the source than its best approach (it was near, it left);
 8. ``pinned``: some vehicle ends with its last 10 steps clipped at a boundary;
@@ -50,7 +56,18 @@ Causes, the first that applies (``CAUSES`` in this order):
 
 A run can show several (``Evidence.flags``); the table counts the first. The order goes
 from cause to symptom: a degenerate or stale fit gives the same step cycle after cycle,
-which walks the team away and then pins it at a wall.
+which walks the team away and then pins it at a wall. Walking away also makes a fit
+stale: under the best-k rule a full Optdata admits no reading worse than those held, so
+once a team has left the place of its best readings nothing enters and the fit's age
+grows one second per second, whatever sent the team away. So a run that walked away
+counts as a stale fit only when its readings were already ``STALE_CYCLES`` old at its best
+approach; when they were fresher the fit was still taking readings when the team turned
+away, and the cause is ``walking_away`` (its ``flags`` keep ``stale_fit``, the symptom).
+The near ocean drop under the thesis's rules (SINR, 20 % loss, runs 9, 69, 75, 82) is such
+a case: each team came within 48-160 m of the beacon on readings 69-184 s old (under the
+200 s of 20 cycles), then vehicles whose fits had no minimum stepped straight away from
+the beacon at the full 14 m cap while the others held at the clearance above it; the
+readings were 11,000-12,500 s old at the end.
 """
 
 from __future__ import annotations
@@ -95,6 +112,7 @@ class Evidence:
     delivery_ratio: float = math.nan
     never_cooperative: int = 0
     bounded_vehicles: int = 0
+    turn_age_s: float = math.nan
     extra: dict = field(default_factory=dict)
 
 
@@ -172,6 +190,8 @@ def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: flo
     dist = team_distance(events, source_m)
     end_d = float(dist.iloc[-1]) if len(dist) else math.nan
     best_d = float(dist.min()) if len(dist) else math.nan
+    turn_age = _turn_age(events, upd, source_m, float(dist.idxmin())) if len(dist) \
+        else math.nan
 
     flags = []
     detected = not (summary.get("t_first_detection_s") is None
@@ -188,15 +208,33 @@ def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: flo
         flags.append("pinned")
     if end_d > best_d + WALKED_FACTOR * radius_m:
         flags.append("walking_away")
-    if end_age > STALE_CYCLES * cycle_s:
+    stale_s = STALE_CYCLES * cycle_s
+    if end_age > stale_s:
         flags.append("stale_fit")
     if fit_failed > 0.5:
         flags.append("degenerate_fit")
     if not flags:
         flags.append("slow")
-    cause = next(c for c in CAUSES if c in flags)
+    # walking away makes any fit stale: a cause only if it was stale when the team turned
+    effect = "walking_away" in flags and not turn_age > stale_s
+    cause = next(c for c in CAUSES if c in flags and not (c == "stale_fit" and effect))
     return Evidence(False, cause, tuple(flags), len(pinned), end_d, best_d, end_age,
-                    fit_failed, delivery, never_coop, len(bounded_vehicles(events)))
+                    fit_failed, delivery, never_coop, len(bounded_vehicles(events)),
+                    turn_age)
+
+
+def _turn_age(events: pd.DataFrame, upd: pd.DataFrame, source_m, t: float) -> float:
+    """``turn_age_s``: the ``age_mean_s`` of the last update at or before ``t`` of the
+    vehicle farthest from the source at the last fix (NaN when it has none)."""
+    fix = events[events.event == "fix"]
+    last = fix[fix.t == fix.t.max()]
+    src = np.asarray(source_m, float)
+    true = last[["true_x", "true_y", "true_z"]].to_numpy(float)[:, : len(src)]
+    far = int(last.vehicle.to_numpy()[int(np.argmax(np.linalg.norm(true - src, axis=1)))])
+    before = upd[(upd.vehicle == far) & (upd.t <= t)]
+    if before.empty:
+        return math.nan
+    return float(before.age_mean_s.iloc[before.t.to_numpy().argmax()])
 
 
 def classify_sweep(sweep_dir: str | Path, scenario) -> pd.DataFrame:
@@ -225,7 +263,8 @@ def classify_sweep(sweep_dir: str | Path, scenario) -> pd.DataFrame:
                      "pinned_vehicles": e.pinned_vehicles,
                      "bounded_vehicles": e.bounded_vehicles,
                      "end_distance_m": e.end_distance_m, "best_distance_m": e.best_distance_m,
-                     "end_age_s": e.end_age_s, "fit_failed_share": e.fit_failed_share,
+                     "end_age_s": e.end_age_s, "turn_age_s": e.turn_age_s,
+                     "fit_failed_share": e.fit_failed_share,
                      "delivery_ratio": e.delivery_ratio,
                      "never_cooperative": e.never_cooperative})
     return pd.DataFrame(rows)
@@ -252,6 +291,7 @@ def classify_folder(folder: str | Path, scenario) -> pd.DataFrame:
                           "bounded_vehicles": e.bounded_vehicles,
                           "end_distance_m": e.end_distance_m,
                           "best_distance_m": e.best_distance_m, "end_age_s": e.end_age_s,
+                          "turn_age_s": e.turn_age_s,
                           "fit_failed_share": e.fit_failed_share,
                           "delivery_ratio": e.delivery_ratio,
                           "never_cooperative": e.never_cooperative}])

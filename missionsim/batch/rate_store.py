@@ -80,7 +80,8 @@ def evidence(summary: dict, events: pd.DataFrame, scenario) -> dict:
             "bounded_vehicles": len(failures.bounded_vehicles(events)),
             "cause": e.cause, "flags": list(e.flags),
             "end_distance_m": e.end_distance_m, "best_distance_m": e.best_distance_m,
-            "end_age_s": e.end_age_s, "fit_failed_share": e.fit_failed_share,
+            "end_age_s": e.end_age_s, "turn_age_s": e.turn_age_s,
+            "fit_failed_share": e.fit_failed_share,
             "delivery_ratio": e.delivery_ratio, "never_cooperative": e.never_cooperative}
 
 
