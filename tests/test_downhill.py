@@ -105,6 +105,26 @@ def test_the_full_quadratic_keeps_the_leash():
     pd.testing.assert_frame_equal(out[0], out[2], check_exact=True)
 
 
+@pytest.mark.parametrize("stale_s", [None, 280.0])
+def test_the_probes_readings_unfreeze_the_drop_zone(stale_s):
+    """The 4-AUV drop zone on the ideal channel, run 34: the vehicles swing between the
+    best reading and one repaired step (a probe) beyond it, and under the best-k rule none
+    of the probe's readings can enter (the fit froze; given up by the stale-fit rule after
+    280 s, converged at 539 s). Entering as re-measurements (probe_remeasure) they change
+    the fit, and the team converges in the ideal channel's usual time (its median over
+    runs 0-99: 182 s) without a re-acquisition, with or without the stale-fit rule."""
+    sc = scenarios.load(ROOT / "scenarios/drop/pool_drop_zone_4.yaml",
+                        {"mission.log_samples": False, "stop.max_time_s": 900.0,
+                         "mission.recovery.stale_s": stale_s, **IDEAL})
+    s = simulate_mission(sc, 34, Recorder(34))
+    assert s["converged"] and s["t_converged_s"] <= 300.0 and s["reacquisitions"] == 0
+    old = scenarios.load(ROOT / "scenarios/drop/pool_drop_zone_4.yaml",
+                         {"mission.log_samples": False, "stop.max_time_s": 900.0,
+                          "mission.recovery.probe_remeasure": False, **IDEAL})
+    before = simulate_mission(old, 34, Recorder(34))
+    assert before["reacquisitions"] >= 1 and before["t_converged_s"] > 500.0
+
+
 NEAR = {"mission.log_samples": False, "mission.log_buffers": False,
         "mission.comms.channel.reception": "sinr",
         "mission.comms.channel.loss": {"kind": "constant", "probability": 0.2}}

@@ -270,9 +270,9 @@ def test_a_fit_without_a_minimum_led_the_ocean_team_away():
 
 IDEAL = {"mission.comms.channel.reception": "sinr", "mission.comms.protocol": {"kind": "ideal"}}
 NOT_STALE = {"mission.recovery.stale_s": None}
-#: the leash as first defined (no release on the readings' evidence): the rules under which
-#: the frozen fits below were found
-LEASHED = {"mission.recovery.leash_alpha": 0.0}
+#: the leash as first defined (no release on the readings' evidence, the probe's readings
+#: under the best-k rule): the rules under which the frozen fits below were found
+LEASHED = {"mission.recovery.leash_alpha": 0.0, "mission.recovery.probe_remeasure": False}
 
 
 def reacquired(events, reason):
@@ -311,11 +311,16 @@ def test_a_frozen_fit_in_the_ocean_is_given_up():
     takes there (1.7e6 m^2 against a worst row of 1.676e6) can enter. With ``stale_s``
     the vehicles re-acquire and the team converges."""
     sc = scenarios.load(ROOT / "scenarios/ocean/pinger_search.yaml",
-                        {"mission.log_samples": False, "stop.max_time_s": 9000.0, **IDEAL})
+                        {"mission.log_samples": False, "stop.max_time_s": 9000.0, **IDEAL,
+                         **LEASHED})
     rec = Recorder(17)
     fixed = simulate_mission(sc, 17, rec)
     assert fixed["converged"] and fixed["t_converged_s"] <= 9000.0
     assert reacquired(rec.frame(), "stale") >= 1
+    # with the leash released on the evidence and the probe's readings re-measured the
+    # fit does not freeze there at all
+    now = mission("scenarios/ocean/pinger_search.yaml", 17, 9000.0, **IDEAL)
+    assert now["converged"] and now["t_converged_s"] <= 9000.0
 
 
 LATE = {"mission.log_samples": False, "mission.log_buffers": True, "stop.max_time_s": 340.0,
@@ -365,7 +370,8 @@ def test_the_measured_clock_reproduces_the_rule_as_it_was():
 
 @pytest.mark.slow
 def test_a_frozen_fit_held_the_ocean_team_1300_m_away():
-    before = mission("scenarios/ocean/pinger_search.yaml", 17, 14400.0, **IDEAL, **NOT_STALE)
+    before = mission("scenarios/ocean/pinger_search.yaml", 17, 14400.0, **IDEAL, **NOT_STALE,
+                     **LEASHED)
     assert not before["converged"] and before["reacquisitions"] == 0
 
 

@@ -65,6 +65,14 @@ status.
   enough to enter. A vehicle more than ``search.max_step_m`` from the best reading it
   holds steps towards that reading's believed position instead; within one step it takes
   the repaired step (a local probe whose readings can improve the fit).
+  Two refinements (``missionsim.mission.downhill``): ``leash_alpha`` lets the repaired
+  step of the isotropic model go when Optdata's readings show a significant slope along
+  it and no curvature (the approach, far from the source, where a negative curvature
+  estimate is noise and the step is steepest descent); ``probe_remeasure`` lets the
+  probe's own readings enter Optdata as re-measurements: under the best-k rule alone a
+  fresh reading at the best place is worse than the luckiest draws held there, so the
+  probe could never improve the fit (the 4-AUV drop zone's run 34 on the ideal channel
+  swung between the two points until the stale-fit rule gave the fit up).
 - **The fit on the span of the readings** (``subspace_fit``, ``excitation_m``;
   ``missionsim.search.subspace``): a fit that is not well posed is made on the span its
   readings determine and the step goes parallel to it, plus an excitation of +e, -2e,
@@ -167,6 +175,12 @@ class RecoverySpec(Spec):
         "the weighted least-squares plane's slope, partial F test of the curvature term, "
         "both at this level: missionsim.mission.downhill); 0 = never (the leash as first "
         "defined)")
+    probe_remeasure: bool = Field(
+        True, description="indefinite_fit: best_reading: the window after a repaired step "
+        "taken within one step of the best reading (a probe) offers the vehicle's own "
+        "readings to Optdata as re-measurements (Optdata.remeasure: they replace the worst "
+        "row), as after an excitation step; false = the best-k rule (the rule as first "
+        "defined)")
     subspace_fit: bool = Field(
         False, description="where the fit of Optdata is not well posed, fit it on the span "
         "its readings determine (missionsim.search.subspace) and step parallel to it; the "
@@ -202,6 +216,7 @@ class ThesisRecoverySpec(Spec):
     boundary_ratio: ClassVar[float] = 2.0
     indefinite_fit: ClassVar[str] = "repair"
     leash_alpha: ClassVar[float] = 0.0
+    probe_remeasure: ClassVar[bool] = False
     subspace_fit: ClassVar[bool] = False
     excitation_m: ClassVar[None] = None
     stale_s: ClassVar[None] = None

@@ -354,7 +354,12 @@ class Vehicle:
         if refused:
             stp = [0.0] * len(stp)
         elif leashed:
+            probe = stp
             stp = self._leash(bel, stp)
+            # within one step of the best reading the repaired step is a probe: its
+            # window's own readings enter Optdata as re-measurements (recovery.probe_remeasure)
+            if stp is probe and rec_spec.probe_remeasure:
+                self._remeasuring = True
         elif unobserved is not None:
             stp = self._excite(stp, unobserved)
         if not refused and rec_spec.trust_radius:
