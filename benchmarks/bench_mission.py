@@ -39,9 +39,18 @@ the wall time is longer than the CPU time by roughly the competition for the cor
    options), to the file's own stop, the ocean-scale files (``ocean`` in the path) capped
    at S simulated s: plans, planner failures (plans that did not converge), wall and CPU.
 
+7. The in-loop plans replayed (``--replay-s S``): the DPIP pool mission of part 5 is
+   flown for S simulated s with each instant's problems recorded; they are then solved
+   again in one process, by ``plan_many`` an instant at a time and by ``plan`` one at a
+   time, ``--repeat`` alternating rounds (CPU time, median): ms a plan, SQP iterations
+   a plan (every start), plans that ran more than one start, and per step length the
+   single solve's ms and iterations (where the in-loop time goes, without the mission
+   around it).
+
 Run: ``python benchmarks/bench_mission.py [--hours H] [--repeat R] [--scale-s S]
-[--reception] [--planners-s S] [--bundled-s S]`` (``--reception`` runs parts 3 and 4
-only, ``--planners-s`` part 5 only, ``--bundled-s`` part 6 only).
+[--reception] [--planners-s S] [--bundled-s S] [--replay-s S]`` (``--reception`` runs
+parts 3 and 4 only, ``--planners-s`` part 5 only, ``--bundled-s`` part 6 only,
+``--replay-s`` part 7 only).
 """
 
 from __future__ import annotations
@@ -51,6 +60,8 @@ import glob
 import os
 import statistics
 import time
+
+import numpy as np
 
 from missionsim import scenario as scenarios
 from missionsim.log import Recorder
@@ -252,6 +263,75 @@ def bundled_table(cap_s: float) -> None:
     print(f"{'all':<38}{'':>9}{'':>11}{total:>7}{failures:>10}")
 
 
+class RecordingPlanner(TimedPlanner):
+    """The real planner, with every ``plan_many`` call's problems kept."""
+
+    def __init__(self, planner):
+        super().__init__(planner)
+        self.calls: list[list] = []
+
+    def _plan_many(self, problems):
+        self.calls.append([tuple(p) for p in problems])
+        return super()._plan_many(problems)
+
+
+LENGTH_CLASSES_M = (0.1, 0.3, 0.7)
+
+
+def _length_class(problem) -> str:
+    start, target, _ = problem
+    length = float(np.linalg.norm(np.asarray(target)[2:] - np.asarray(start)[2:]))
+    for edge, label in zip(LENGTH_CLASSES_M, ("< 0.1 m", "0.1-0.3 m", "0.3-0.7 m"),
+                           strict=True):
+        if length < edge:
+            return label
+    return ">= 0.7 m"
+
+
+def replay_table(t_s: float, sizes, repeat: int) -> None:
+    """Part 7: the plans of the DPIP pool mission, solved again batched and one by one."""
+    print(f"\n7. in-loop plans replayed, pool mission of part 5, {t_s:g} simulated s, "
+          f"{repeat} alternating rounds (CPU)")
+    for n in sizes:
+        rec = RecordingPlanner(get_planner("dpip"))
+        simulate_mission(pool_scenario(n, t_s, False, True), 0, Recorder(), planner=rec)
+        planner = get_planner("dpip")
+        plans = sum(len(c) for c in rec.calls)
+        cpu = {"plan_many": [], "one at a time": []}
+        per_class: dict = {}
+        for _ in range(repeat):
+            c0 = time.process_time()
+            many = [m for c in rec.calls for m in planner.plan_many(c)]
+            cpu["plan_many"].append(time.process_time() - c0)
+            c0 = time.process_time()
+            for c in rec.calls:
+                for p in c:
+                    t0 = time.process_time()
+                    m = planner.plan(*p)
+                    per_class.setdefault(_length_class(p), []).append(
+                        (time.process_time() - t0, m.info.get("total_iterations", 0)))
+            cpu["one at a time"].append(time.process_time() - c0)
+        its = sum(m.info.get("total_iterations", m.iterations) for m in many)
+        multi = sum(m.info.get("starts", 1) > 1 for m in many)
+        failed = sum(not m.converged for m in many)
+        base = statistics.median(cpu["one at a time"])
+        print(f"{n} AUVs: {plans} plans in {len(rec.calls)} instants; plan_many: SQP "
+              f"iterations {its / plans:.2f} a plan (every start), {multi} plans with more "
+              f"than one start, {failed} not converged")
+        for label, runs in cpu.items():
+            med = statistics.median(runs)
+            print(f"  {label:<14} {1e3 * med / plans:7.2f} ms a plan  (x{base / med:.2f} "
+                  f"against one at a time)")
+        print(f"  {'step length':<12}{'plans':>7}{'ms a plan (one at a time)':>28}"
+              f"{'SQP it. a plan':>16}")
+        for label in ("< 0.1 m", "0.1-0.3 m", "0.3-0.7 m", ">= 0.7 m"):
+            rows = per_class.get(label, [])
+            if rows:
+                k = len(rows) // repeat
+                print(f"  {label:<12}{k:>7}{1e3 * np.mean([r[0] for r in rows]):>28.2f}"
+                      f"{np.mean([r[1] for r in rows]):>16.2f}", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0, help="simulated hours, part 1")
@@ -269,7 +349,15 @@ def main(argv=None) -> int:
                          "ocean ones capped at this many simulated s")
     ap.add_argument("--skip-unbatched", action="store_true",
                     help="part 5 without the one-plan-at-a-time DPIP run")
+    ap.add_argument("--replay-s", type=float, default=None,
+                    help="only part 7: the DPIP pool mission's plans over this many "
+                         "simulated s, replayed batched and one at a time")
     args = ap.parse_args(argv)
+    if args.replay_s is not None:
+        print(_load())
+        replay_table(args.replay_s, args.planner_sizes, args.repeat)
+        print(_load())
+        return 0
     if args.bundled_s is not None:
         print(_load())
         bundled_table(args.bundled_s)
