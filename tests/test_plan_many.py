@@ -397,3 +397,38 @@ def test_holding_more_variables_keeps_a_right_inertia(seed):
         known = band_stack.inertia_right(fac, ab_f, known=np.ones(K, bool))
         assert known.tolist() == counted.tolist()
         held[:, rng.choice(u3, size=2, replace=False)] = True    # a superset next
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_short_turning_steps_in_one_batch_lose_no_reference_optimum(seed):
+    """The steps the first-QP working set, the local stages' tries and the climbing
+    interior point serve most: 0.05-0.3 m in any direction from a random pitch, tf 1, 2
+    or 3 s, N 25, planned in one batch. Each converges, at most 1e-7 relative above the
+    single solve's cost, and reaches the multi-start CasADi + IPOPT optimum (within
+    1e-4) wherever the single solve does. (Seeds 0 and 1 each hold one 5-8 cm step at
+    tf 3 s where both end 0.1-0.3 % above the reference: the single solve's starts, not
+    the batch; docs/planning.md.)"""
+    pytest.importorskip("casadi", reason="casadi (dev dependency) not installed")
+    from missionsim.planning.optimality import compare, reference_optimum
+
+    rng = np.random.default_rng(100 + seed)
+    steps = []
+    for _ in range(6):
+        d = rng.normal(size=3)
+        offset = rng.uniform(0.05, 0.3) * d / np.linalg.norm(d)
+        steps.append(step_from(rng.uniform(-np.pi, np.pi), rng.uniform(-0.5, 0.5), offset,
+                               rng.uniform(-0.5, 0.5), float(rng.choice([1.0, 2.0, 3.0])),
+                               25))
+    pl = DPIPPlanner()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        many = pl.plan_many([(s.start, s.target, s.tf) for s in steps])
+        reached = 0
+        for s, m in zip(steps, many, strict=True):
+            one = pl.plan(s.start, s.target, s.tf)
+            ref = reference_optimum(s)
+            assert m.converged and m.cost <= one.cost * (1 + 1e-7), s.label()
+            if compare(one, ref)["reached"]:
+                assert compare(m, ref)["reached"], s.label()
+                reached += 1
+    assert reached >= 5
