@@ -49,13 +49,30 @@ def dose_rows(folder: Path, prefix: str) -> list[str]:
             f"{r.t_ci_low_s:.1f}-{r.t_ci_high_s:.1f} | {r.info_age_median_s:.1f} | "
             f"{r.modem_energy_median_j:,.0f} | {r.propulsion_energy_median_j:,.0f} |")
     fits = pd.read_csv(folder / "fit.csv")
+    logs = "r2_log" in fits
     lines += ["", "| row | time to live | stale-fit give-up | runs in the fit | intercept (s) "
-              "| slope (s per s of age) | slope 95 % CI | Spearman |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| slope (s per s of age) | slope 95 % CI | Spearman |"
+              + (" R² of the line | b of a + b ln(age) (s) [95 % CI] | its R² |" if logs
+                 else ""), "|---" * (8 + 3 * logs) + "|"]
     for i, f in enumerate(fits.itertuples(), 1):
         lines.append(f"| {prefix}F{i} | {_rule(f.ttl_s)} | {_stale(f)} | {f.runs} | "
                      f"{f.intercept_s:.0f} | {f.slope_s_per_s:.2f} | "
-                     f"{f.slope_ci_low:.2f}-{f.slope_ci_high:.2f} | {f.spearman:.2f} |")
+                     f"{f.slope_ci_low:.2f}-{f.slope_ci_high:.2f} | {f.spearman:.2f} |"
+                     + (f" {f.r2_linear:.2f} | {f.log_slope_s:.0f} [{f.log_slope_ci_low:.0f}-"
+                        f"{f.log_slope_ci_high:.0f}] | {f.r2_log:.2f} |" if logs else ""))
+    pairs = folder / "rule_pairs.csv"
+    if pairs.is_file():
+        lines += ["", "| row | time to live | d (s) | stale-fit give-up on against off: "
+                  "pairs | median paired difference (s) [95 % CI] | faster / slower / tied | "
+                  "sign test p | re-acquisitions on / off | cooperative phase on / off (s) |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for i, q in enumerate(pd.read_csv(pairs).itertuples(), 1):
+            lines.append(f"| {prefix}P{i} | {_rule(q.ttl_s)} | {q.delay_s:g} | {q.pairs} "
+                         f"({q.stale_s:g} s) | {q.median_diff_s:+.1f} [{q.diff_lo_s:+.1f}, "
+                         f"{q.diff_hi_s:+.1f}] | {q.faster} / {q.slower} / {q.ties} | "
+                         f"{q.sign_p:.2g} | {q.reacquisitions_on:.0f} / "
+                         f"{q.reacquisitions_off:.0f} | {q.coop_phase_on_s:.0f} / "
+                         f"{q.coop_phase_off_s:.0f} |")
     band = folder / "fit_band.csv"
     if band.is_file():
         lines += ["", "| row | time to live | stale-fit give-up | information age (s) | "
@@ -164,6 +181,9 @@ def main(argv=None) -> int:
                    "the study repeats at every bit rate and loss")
     p.add_argument("--reference", type=Path, default=None,
                    help="paired: a dose study's folder whose d = 0 runs are the reference")
+    p.add_argument("--refit", default=None, choices=("pool", "ocean"), metavar="SCALE",
+                   help="dose: first rewrite the folder's tables and figure from its "
+                   "runs.csv with this code (same runs; SCALE labels the figure)")
     p.add_argument("--reference-stale", default=None, metavar="S|null",
                    help="paired: the stale-fit give-up (s, or null = off) of the reference "
                    "runs, where the dose study swept it (the latency grid's own value)")
@@ -179,6 +199,18 @@ def main(argv=None) -> int:
         if args.kind == "paired":
             rows = paired_rows(folder, args.prefix, args.reference, stale)
         else:
+            if args.kind == "dose" and args.refit:
+                from missionsim import io
+                from missionsim.studies import dose_response as dr
+
+                runs = pd.read_csv(folder / "runs.csv")
+                sweep = folder / "sweep" / "results.csv"
+                if sweep.is_file():  # the sweep's rows hold more columns than runs.csv
+                    clock = runs["stale_clock"].dropna() if "stale_clock" in runs else []
+                    runs = dr.runs_table(pd.read_csv(sweep), None,
+                                         clock.iloc[0] if len(clock) else None)
+                    io.write_csv(folder / "runs.csv", runs)
+                dr.write_tables(folder, runs, dr.SCALES[args.refit].label)
             rows = (dose_rows(folder, args.prefix) if args.kind == "dose" else
                     latency_rows(folder, args.prefix, args.ideal_once))
     print("\n".join(rows))

@@ -153,3 +153,35 @@ def test_a_small_dose_study_sweeps_both_stale_rules(tmp_path):
     assert (tmp_path / "dose" / "fit_band.csv").is_file()
     runs = pd.read_csv(tmp_path / "dose" / "runs.csv")
     assert set(runs.columns) >= {"delay_s", "ttl_s", "stale_s", "stale_clock", "converged"}
+
+
+def test_the_log_curve_is_recovered_and_beats_the_line_on_a_bent_relation():
+    rng = np.random.default_rng(6)
+    age = rng.uniform(20, 1500, 80)
+    t = pd.DataFrame({"delay_s": 0.0, "ttl_s": np.nan, "run": range(80), "converged": True,
+                      "t_converged_s": 5000.0 + 900.0 * np.log(age) + rng.normal(0, 50, 80),
+                      "t_end_s": 14400.0, "info_age_mean_s": age})
+    f = dr.fit_table(t).iloc[0]
+    assert f.log_slope_ci_low < 900.0 < f.log_slope_ci_high
+    assert f.r2_log > 0.95 and f.r2_log > f.r2_linear
+    exact = t.assign(t_converged_s=1.0 + 2.0 * age)
+    g = dr.fit_table(exact).iloc[0]
+    assert abs(g.r2_linear - 1.0) < 1e-12 and g.r2_log < 1.0
+
+
+def test_rule_pairs_pair_the_give_up_with_the_same_runs_without_it():
+    rows = []
+    for stale, times in ((np.nan, [100.0, 200.0, 300.0]), (400.0, [90.0, 200.0, 250.0])):
+        for run, t in enumerate(times):
+            rows.append({"delay_s": 70.0, "ttl_s": np.nan, "stale_s": stale, "run": run,
+                         "converged": True, "t_converged_s": t, "t_end_s": t,
+                         "t_all_cooperative_s": 50.0, "reacquisitions": 1 if stale > 0 else 0,
+                         "info_age_mean_s": 60.0})
+    pairs = dr.rule_pairs(pd.DataFrame(rows))
+    assert len(pairs) == 1
+    p = pairs.iloc[0]
+    assert (p.pairs, p.faster, p.slower, p.ties) == (3, 2, 0, 1)
+    assert p.median_diff_s == -10.0 and p.stale_s == 400.0
+    assert p.reacquisitions_on == 3 and p.reacquisitions_off == 0
+    assert p.coop_phase_on_s == 150.0 and p.coop_phase_off_s == 150.0
+    assert dr.rule_pairs(_table()).empty      # the give-up was not swept

@@ -232,3 +232,26 @@ def test_the_docs_tables_script_pairs_convergence_rate_row_folders(tmp_path):
     # differences +10, +20 and 330 - 14,400 (the ideal run censored at its end)
     assert lines[2].startswith("| QR1 | round_robin | 0.2 | 3 | +10.0 [")
     assert lines[2].endswith("| 1 | indistinguishable |")
+
+
+def test_the_docs_tables_script_refits_a_dose_folder_from_its_runs(tmp_path, capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", __import__("pathlib").Path(__file__).parents[1] / "analysis" /
+        "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rng = np.random.default_rng(2)
+    age = np.r_[rng.uniform(30, 60, 10), rng.uniform(300, 400, 10)]
+    pd.DataFrame({"delay_s": np.repeat([0.0, 280.0], 10), "ttl_s": np.nan,
+                  "stale_s": np.nan, "run": np.tile(range(10), 2), "converged": True,
+                  "t_converged_s": 200 + 2 * age, "t_end_s": 200 + 2 * age,
+                  "info_age_mean_s": age, "modem_energy_j": 1.0,
+                  "propulsion_energy_j": 2.0}).to_csv(tmp_path / "runs.csv", index=False)
+    assert mod.main(["dose", str(tmp_path), "--prefix", "X", "--refit", "pool"]) == 0
+    out = capsys.readouterr().out
+    assert {"dose_response.csv", "fit.csv", "fit_band.csv", "dose_response.png"} <= {
+        p.name for p in tmp_path.iterdir()}
+    assert "| X1 | off | off | 0 | 10 / 10 (" in out and "| XF1 | off | off | 20 |" in out
+    assert "| 2.00 |" in out   # the exact line's slope

@@ -112,7 +112,6 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, stales=None, *,
     figure (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay
     CSV). ``out`` appears whole when the study is done (:func:`missionsim.io.resumable_dir`:
     an interrupted study resumes from ``.NAME.partial`` beside it)."""
-    import pandas as pd
 
     from missionsim import io
     from missionsim.batch import sweep as sw
@@ -133,27 +132,90 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, stales=None, *,
         frame = sw.run_sweep(sweep, work / "sweep", make_executor(executor, jobs, scheduler),
                              quiet=quiet, extra_meta={"study": "dose_response",
                                                       "scale": scale})
-        table = pd.DataFrame({
-            "delay_s": frame["mission.comms.protocol"].map(_delay),
-            "ttl_s": pd.to_numeric(frame[TTL_PATH], errors="coerce"),
-            "stale_s": (pd.to_numeric(frame[STALE_PATH], errors="coerce")
-                        if STALE_PATH in frame else np.nan if stale_s is None else stale_s),
-            "stale_clock": stale_clock,
-            "run": frame["run"], "converged": frame["converged"].astype(bool),
-            "t_converged_s": frame["t_converged_s"], "t_end_s": frame["t_end_s"],
-            "info_age_mean_s": frame["info_age_mean_s"],
-            "modem_energy_j": frame.get("modem_energy_j"),
-            "propulsion_energy_j": frame.get("propulsion_energy_j"),
-        })
+        table = runs_table(frame, stale_s, stale_clock)
         paths = {"runs": io.write_tables(work / "runs", table, formats)[0]}
-        points = point_table(table, seed=seed)
-        paths["points"] = io.write_csv(work / "dose_response.csv", points)
-        fits = fit_table(table, seed=seed)
-        paths["fit"] = io.write_csv(work / "fit.csv", fits)
-        paths["band"] = io.write_csv(work / "fit_band.csv", band_table(table, seed=seed))
-        paths["figure"] = plot(table, points, fits, work / "dose_response.png",
-                               label=sc.label)
+        points, fits, more = write_tables(work, table, sc.label, seed)
+        paths.update(more)
     return table, points, fits, io.moved(paths, work, out)
+
+
+def runs_table(frame, stale_s=None, stale_clock=None):
+    """The study's runs table from its sweep's result ``frame``: the delay, both rules
+    (``stale_s`` and ``stale_clock``: the base's, where the sweep did not set the
+    give-up), convergence, the phase times, re-acquisitions, age and energy."""
+    import pandas as pd
+
+    return pd.DataFrame({
+        "delay_s": frame["mission.comms.protocol"].map(_delay),
+        "ttl_s": pd.to_numeric(frame[TTL_PATH], errors="coerce"),
+        "stale_s": (pd.to_numeric(frame[STALE_PATH], errors="coerce")
+                    if STALE_PATH in frame else np.nan if stale_s is None else stale_s),
+        "stale_clock": stale_clock,
+        "run": frame["run"], "converged": frame["converged"].astype(bool),
+        "t_converged_s": frame["t_converged_s"], "t_end_s": frame["t_end_s"],
+        "t_first_detection_s": frame.get("t_first_detection_s"),
+        "t_all_cooperative_s": frame.get("t_all_cooperative_s"),
+        "reacquisitions": frame.get("reacquisitions"),
+        "info_age_mean_s": frame["info_age_mean_s"],
+        "modem_energy_j": frame.get("modem_energy_j"),
+        "propulsion_energy_j": frame.get("propulsion_energy_j"),
+    })
+
+
+def rule_pairs(table, seed: int = 0):
+    """Where the study swept the stale-fit give-up: per (time to live, delay, value of
+    the give-up other than off), its runs paired with the same runs with the give-up off
+    (``missionsim.analysis.paired.paired_stats``: censored times, median paired
+    difference with its bootstrap 95 % interval, faster / slower / tied, sign test), and
+    both rules' re-acquisitions and median cooperative-phase length (convergence, or the
+    end, minus the time the whole team was cooperative). Empty otherwise."""
+    import pandas as pd
+
+    from missionsim.analysis.paired import paired_stats
+
+    t = _with_rules(table)
+    rng = np.random.default_rng(seed + 3)
+    rows = []
+    if "reacquisitions" not in t:
+        t = t.assign(reacquisitions=np.nan)
+    if "t_all_cooperative_s" not in t:
+        t = t.assign(t_all_cooperative_s=np.nan)
+    for (ttl, delay), g in t.groupby([_rule_cols(t)[0], "delay_s"], sort=True):
+        off = g[g.stale_s.isna()].set_index("run")
+        for stale, on in g[g.stale_s.notna()].groupby("stale_s", sort=True):
+            on = on.set_index("run")
+            runs = off.index.intersection(on.index)
+            if runs.empty:
+                continue
+            a, b = on.loc[runs], off.loc[runs]
+            stats = paired_stats(a.t_censored_s, b.t_censored_s, rng)
+            rows.append({"ttl_s": _off_or(ttl), "delay_s": delay, "stale_s": stale,
+                         **stats, "reacquisitions_on": a.reacquisitions.sum(),
+                         "reacquisitions_off": b.reacquisitions.sum(),
+                         "coop_phase_on_s": float((a.t_censored_s
+                                                   - a.t_all_cooperative_s).median()),
+                         "coop_phase_off_s": float((b.t_censored_s
+                                                    - b.t_all_cooperative_s).median())})
+    return pd.DataFrame(rows)
+
+
+def write_tables(folder, table, label: str, seed: int = 0):
+    """Write a study's tables and figure into ``folder`` from its runs ``table``:
+    ``dose_response.csv``, ``fit.csv``, ``fit_band.csv``, ``dose_response.png`` (each
+    atomically). Returns (points, fits, {name: path})."""
+    from missionsim import io
+
+    folder = Path(folder)
+    points = point_table(table, seed=seed)
+    fits = fit_table(table, seed=seed)
+    paths = {"points": io.write_csv(folder / "dose_response.csv", points),
+             "fit": io.write_csv(folder / "fit.csv", fits),
+             "band": io.write_csv(folder / "fit_band.csv", band_table(table, seed=seed)),
+             "figure": plot(table, points, fits, folder / "dose_response.png", label=label)}
+    pairs = rule_pairs(table, seed=seed)
+    if len(pairs):
+        paths["pairs"] = io.write_csv(folder / "rule_pairs.csv", pairs)
+    return points, fits, paths
 
 
 def _with_rules(table):
@@ -241,10 +303,18 @@ def _fit_groups(table):
             g.t_censored_s.to_numpy()
 
 
+def _r2(y, pred) -> float:
+    """Coefficient of determination of ``pred`` for ``y``."""
+    ss = float(((y - y.mean()) ** 2).sum())
+    return 1.0 - float(((y - pred) ** 2).sum()) / ss if ss > 0 else float("nan")
+
+
 def fit_table(table, seed: int = 0):
     """Per rule: the least-squares line t = a + b * age over runs (censored runs at their
-    time limit), a's and b's bootstrap 95 % intervals, Spearman's rank correlation. A rule
-    whose runs all have one age has no line: NaN."""
+    time limit), a's and b's bootstrap 95 % intervals, Spearman's rank correlation; and,
+    to show whether the relation bends, the least-squares curve t = a' + b' ln(age) (b':
+    seconds of convergence time per e-fold of age, with its bootstrap interval) and the R²
+    of both. A rule whose runs all have one age has no line: NaN."""
     import pandas as pd
 
     rng = np.random.default_rng(seed + 1)
@@ -255,17 +325,28 @@ def fit_table(table, seed: int = 0):
                "age_mean_s": float(x.mean()), "age_min_s": float(x.min()),
                "age_max_s": float(x.max()), "intercept_s": nan, "intercept_ci_low_s": nan,
                "intercept_ci_high_s": nan, "slope_s_per_s": nan, "slope_ci_low": nan,
-               "slope_ci_high": nan, "spearman": nan}
+               "slope_ci_high": nan, "spearman": nan, "r2_linear": nan,
+               "log_intercept_s": nan, "log_slope_s": nan, "log_slope_ci_low": nan,
+               "log_slope_ci_high": nan, "r2_log": nan}
         if len(np.unique(x)) >= 2:
             b, a = np.polyfit(x, y, 1)
-            ia, ib = _line_fits(x, y, rng.integers(0, len(x), (BOOTSTRAP, len(x))))
+            idx = rng.integers(0, len(x), (BOOTSTRAP, len(x)))
+            ia, ib = _line_fits(x, y, idx)
             ok = np.isfinite(ib)
-            row.update(intercept_s=a, slope_s_per_s=b,
+            row.update(intercept_s=a, slope_s_per_s=b, r2_linear=_r2(y, a + b * x),
                        intercept_ci_low_s=float(np.quantile(ia[ok], 0.025)),
                        intercept_ci_high_s=float(np.quantile(ia[ok], 0.975)),
                        slope_ci_low=float(np.quantile(ib[ok], 0.025)),
                        slope_ci_high=float(np.quantile(ib[ok], 0.975)),
                        spearman=float(pd.Series(x).rank().corr(pd.Series(y).rank())))
+            if (x > 0).all():
+                lx = np.log(x)
+                lb, la = np.polyfit(lx, y, 1)
+                lib = _line_fits(lx, y, idx)[1]
+                lok = np.isfinite(lib)
+                row.update(log_intercept_s=la, log_slope_s=lb, r2_log=_r2(y, la + lb * lx),
+                           log_slope_ci_low=float(np.quantile(lib[lok], 0.025)),
+                           log_slope_ci_high=float(np.quantile(lib[lok], 0.975)))
         rows.append(row)
     return _as_recorded(pd.DataFrame(rows), table)
 
@@ -326,8 +407,8 @@ def plot(table, points, fits, path, label: str = "pool, 10 AUVs"):
                     fmt="o-", color="k", capsize=3, label="median, bootstrap 95 % CI")
         ax.set_xlabel("injected delay d (s)")
         ax.set_ylabel("convergence time (s)")
-        ax.set_title(f"ideal channel + delay d, {label}, {int(pts.runs.max())} "
-                     f"paired runs a point\n{rule}", fontsize=10)
+        ax.set_title(f"ideal channel + delay d, {label}\n{int(pts.runs.max())} "
+                     f"paired runs a point; {rule}", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         ax = axes[1, j]
@@ -344,6 +425,10 @@ def plot(table, points, fits, path, label: str = "pool, 10 AUVs"):
                           f"(slope 95 % CI {f.slope_ci_low:.2f}-{f.slope_ci_high:.2f})")
             ax.fill_between(xs, lo, hi, color="k", alpha=0.15,
                             label="95 % band of the line (bootstrap over runs)")
+            if np.isfinite(f.log_slope_s if "log_slope_s" in f else np.nan):
+                ax.plot(xs, f.log_intercept_s + f.log_slope_s * np.log(xs), "r--", lw=1,
+                        label=f"t = a + b ln(age): b = {f.log_slope_s:.0f} s "
+                              f"(R² {f.r2_log:.2f}; the line's {f.r2_linear:.2f})")
         ax.set_xlabel("mean information age of the readings each update used (s)")
         ax.set_ylabel("convergence time (s)")
         ax.set_title(rule, fontsize=10)
