@@ -261,6 +261,101 @@ def _pivot_recursion(ab: np.ndarray, M: int, limit: float):
     return out, neg
 
 
+def _stage_count(Dl: list, Ol: list, M: int, limit: float) -> int:
+    """:func:`_pivot_recursion`'s count where every O_j has a zero last row, as in
+    DPIP's H (v_{j-1}'s speed du3_{j-1} enters stage j-1 only): O_j' P_{j-1}^-1 O_j
+    then needs only the upper-left 2x2 of P_{j-1}^-1, and the terms the general loop
+    adds for the zero row are exact zeros, so the pivots and the count are the same
+    (to the sign of a zero)."""
+    n = 3 * M
+    neg = 0
+    sqrt = math.sqrt
+    p0 = p1 = p3 = None
+    for j in range(M):
+        d = Dl[j]
+        if p0 is None:
+            a, b, c, e, f, i = d[0], d[1], d[2], d[4], d[5], d[8]
+        else:
+            o = Ol[j]
+            w0, w1, w2 = p0 * o[0] + p1 * o[3], p0 * o[1] + p1 * o[4], p0 * o[2] + p1 * o[5]
+            w3, w4, w5 = p1 * o[0] + p3 * o[3], p1 * o[1] + p3 * o[4], p1 * o[2] + p3 * o[5]
+            a = d[0] - (o[0] * w0 + o[3] * w3)
+            b = d[1] - (o[0] * w1 + o[3] * w4)
+            c = d[2] - (o[0] * w2 + o[3] * w5)
+            e = d[4] - (o[1] * w1 + o[4] * w4)
+            f = d[5] - (o[1] * w2 + o[4] * w5)
+            i = d[8] - (o[2] * w2 + o[5] * w5)
+        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
+        det = a * c00 + b * c01 + c * c02
+        bound = (sqrt(a * a + b * b + c * c) * sqrt(b * b + e * e + f * f)
+                 * sqrt(c * c + f * f + i * i))
+        if not (abs(det) > 1e-12 * bound and math.isfinite(det)):
+            return n
+        m2 = a * e - b * b
+        if a != 0.0 and m2 != 0.0:  # Jacobi: sign changes of 1, m1, m2, m3
+            neg += (a < 0.0) + ((a < 0.0) != (m2 < 0.0)) + ((m2 < 0.0) != (det < 0.0))
+        else:
+            P = np.array([[a, b, c], [b, e, f], [c, f, i]])
+            neg += int(np.sum(np.linalg.eigvalsh(P) <= 0.0))
+        if neg > limit:
+            return neg
+        r = 1.0 / det
+        p0, p1, p3 = c00 * r, c01 * r, (a * i - c * c) * r
+    return neg
+
+
+def off_pattern(ab: np.ndarray) -> bool:
+    """Whether the band ``ab`` (upper storage, bandwidth BAND, 3M columns) has a nonzero
+    entry outside the stage pattern, i.e. coupling v_{j-1} with v_{j+1}: H[3j+1, 3j+6]
+    and H[3j+2, 3j+7] (offset 5) or H[3j+2, 3j+6] (offset 4). DPIP's Hessians never do
+    (each stage touches v_{k-1}, v_k only), but a general band matrix of bandwidth 5 does,
+    and the 3x3 block recursion would silently leave those entries out."""
+    return bool(ab[0, 6::3].any() or ab[1, 6::3].any() or ab[0, 7::3].any())
+
+
+def _window(ab: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """The dense symmetric block H[lo:hi, lo:hi] of the band ``ab`` (upper storage)."""
+    m = hi - lo
+    W = np.zeros((m, m))
+    for off in range(min(BAND, m - 1) + 1):
+        d = ab[BAND - off, lo + off:hi]
+        W[np.arange(m - off), np.arange(off, m)] = d
+        W[np.arange(off, m), np.arange(m - off)] = d
+    return W
+
+
+def _wide_block_count(ab: np.ndarray, limit: float) -> int:
+    """Non-positive eigenvalues of any symmetric band matrix of bandwidth <= BAND, by the
+    same block LDL^T recursion on blocks of 2 * 3 = 6 >= BAND rows (a band matrix of
+    bandwidth b is block tridiagonal in blocks of b or more rows); each pivot's count by
+    eigvalsh of its diagonally equilibrated form. A numerically singular pivot (smallest
+    |eigenvalue| of the equilibrated pivot at most 1e-12 of the largest) counts every
+    eigenvalue (fail safe, as in the stage recursion)."""
+    n = ab.shape[1]
+    neg, s, Pe = 0, None, None
+    for lo in range(0, n, 6):
+        hi = min(n, lo + 6)
+        W = _window(ab, max(0, lo - 6), hi)        # H over the previous block and this
+        k = lo - max(0, lo - 6)
+        D = W[k:, k:]
+        if Pe is not None:                         # P^-1 = s Pe^-1 s
+            O = W[:k, k:]
+            D = D - O.T @ (s[:, None] * np.linalg.solve(Pe, s[:, None] * O))
+        P = 0.5 * (D + D.T)
+        # equilibrated pivot Pe = s P s (a congruence: same inertia, and its eigenvalue
+        # count does not depend on how the rows are scaled)
+        dg = np.abs(np.diag(P))
+        s = 1.0 / np.sqrt(np.where(dg > 0.0, dg, max(dg.max(), 1e-300)))
+        Pe = s[:, None] * P * s[None, :]
+        w = np.linalg.eigvalsh(Pe)
+        if not (np.isfinite(w).all() and np.abs(w).min() > 1e-12 * np.abs(w).max()):
+            return n
+        neg += int(np.sum(w <= 0.0))
+        if neg > limit:
+            return neg
+    return neg
+
+
 def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
     """The 3x3 block pivots P_j (M, 3, 3) of H's block LDL^T factorisation, or None.
 
@@ -269,8 +364,13 @@ def block_pivots(ab: np.ndarray, M: int) -> np.ndarray | None:
     recursion P_0 = D_0, P_j = D_j - O_j' P_{j-1}^-1 O_j, whose P_j is the Hessian of
     the cost-to-come in v_j (the stage's reduced Hessian). O(M): one 3x3 inverse and two
     3x3 products a stage. None when a pivot is numerically singular (|det P_j| below
-    1e-12 of its Hadamard bound), where the recursion breaks down.
+    1e-12 of its Hadamard bound), where the recursion breaks down. Raises ValueError
+    for a band with entries outside the stage pattern (:func:`off_pattern`), whose
+    stage pivots do not exist.
     """
+    if off_pattern(ab):
+        raise ValueError("block_pivots: the band couples v_{j-1} with v_{j+1} (entries "
+                         "outside the 3x3 block-tridiagonal stage pattern)")
     out, _ = _pivot_recursion(ab, M, math.inf)
     return None if out is None else np.array(out).reshape(M, 3, 3)
 
@@ -283,8 +383,19 @@ def negative_eigenvalues(ab: np.ndarray, M: int, limit: float = math.inf) -> int
     O(M): the block recursion of :func:`block_pivots`, counting as it goes; it stops
     once the count exceeds ``limit`` (then some count > limit is returned). When the
     recursion breaks down (a singular pivot) every eigenvalue is counted (fail safe: the
-    caller's inertia check then rejects and regularises).
+    caller's inertia check then rejects and regularises). A band with entries outside
+    the stage pattern (not DPIP's; :func:`off_pattern`) is counted by the same recursion
+    on 6x6 blocks instead, which holds for any symmetric band matrix of bandwidth 5
+    (before, those entries were silently left out: on random bandwidth-5 matrices with
+    M = 50 the count was 2-5 short of the exact one).
     """
+    if off_pattern(ab):
+        return _wide_block_count(ab, limit)
+    rows, cols = _block_index(M)
+    blocks = ab[rows, cols]
+    if not blocks[:, 15:].any():      # DPIP's H: the O_j's last rows are zero
+        blocks = blocks.tolist()
+        return _stage_count([b[:9] for b in blocks], [b[9:] for b in blocks], M, limit)
     return _pivot_recursion(ab, M, limit)[1]
 
 
@@ -316,11 +427,31 @@ def factor(ab: np.ndarray, J: np.ndarray, M: int, check_inertia: bool = True) ->
     fac.YJ = _h_solve(fac, J.T)
     fac.S = J @ fac.YJ
     if check_inertia:
-        pos = int(np.sum(np.linalg.eigvalsh(0.5 * (fac.S + fac.S.T)) > 0.0))
-        if neg + pos != c or not np.isfinite(fac.YJ).all():
-            raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H, "
-                               f"{pos} positive of the Schur complement")
+        _schur_verdict(fac, neg)
     return fac
+
+
+def _schur_verdict(fac: Factor, neg: int) -> None:
+    """Haynsworth: raise :class:`InertiaError` unless H's ``neg`` non-positive
+    eigenvalues and the Schur complement's positive ones add up to c."""
+    c = fac.J.shape[0]
+    pos = int(np.sum(np.linalg.eigvalsh(0.5 * (fac.S + fac.S.T)) > 0.0))
+    if neg + pos != c or not np.isfinite(fac.YJ).all():
+        raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H, "
+                           f"{pos} positive of the Schur complement")
+
+
+def check_inertia(fac: Factor, ab: np.ndarray, M: int) -> None:
+    """The verdict of ``factor(ab, fac.J, M, check_inertia=True)`` from ``fac``, a factor
+    of that same band computed without the check: the same count and Schur complement,
+    so the same verdict, without factorising twice. Raises :class:`InertiaError`."""
+    if fac.kind == "cholesky":
+        return
+    c = fac.J.shape[0]
+    neg = negative_eigenvalues(ab, M, limit=c)
+    if neg > c:
+        raise InertiaError(f"KKT inertia wrong: {neg} non-positive eigenvalues of H > {c}")
+    _schur_verdict(fac, neg)
 
 
 def _schur_inverse(fac: Factor) -> np.ndarray:

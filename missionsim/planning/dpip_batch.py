@@ -20,12 +20,15 @@ kernels as the single solve (``Discretisation.rollout``/``jacobians``/
      held QP factorised by Cholesky or, where its H is not positive definite, by a
      stacked banded LU, and its KKT inertia checked (Haynsworth; H's count from the
      single routine's block-pivot recursion, per lane), so an accepted step is a strict
-     local minimiser of the QP, as in the single solve's local mode;
+     local minimiser of the QP, as in the single solve's local mode (up to
+     :data:`LOCAL_TRIES` working sets; the first QP of a start begins from the bounds
+     its first guess lies close to, :data:`GUESS_SLACK`);
   3. what is left: the smallest Levenberg shift of the single solve's ladder (1e-3 h
      4^i, in control space) at which the QP with the working-set guess held has the
      right inertia (what the single solve's interior point certifies at its barrier,
      where held bounds carry large barrier terms), then stage 2 on the shifted QP (its
-     first working set, the guess, already certified by the ladder);
+     first working set, the guess, already certified by the ladder; up to
+     :data:`SHIFTED_TRIES`);
 
 * the line search on the l1 merit with the second-order correction: each backtracking
   round one batched rollout of the lanes still searching.
@@ -79,17 +82,25 @@ from missionsim.planning.dpip import (
     _BandedKKT,
     _Bounds,
     _converged,
+    _inertia_right,
     _inside,
     _interior,
     _least_squares_multipliers,
     _reachability,
     _use_least_squares,
     _validated,
+    _WrongInertia,
 )
 
 TI = list(TERMINAL_INDEX)
-#: working sets tried on a QP shifted to the right inertia
-SHIFTED_TRIES = 4
+#: Working sets tried by the local stages (the QP not convex on J's null space, as is,
+#: and shifted to the right inertia) before the QP goes to the single solve's interior
+#: point: a try is one batched factorisation, the interior point a dozen or more one
+#: lane at a time (on the 10-AUV pool mission's plans, 8 instead of the convex stage's
+#: ``active_set_tries`` = 4 left 174 instead of 284 of 3,070 QPs to the interior point,
+#: same costs within 1e-7).
+LOCAL_TRIES = 8
+SHIFTED_TRIES = 8
 #: rungs of the single solve's Levenberg ladder (shifts 1e-3 h 4^i, i < LADDER)
 LADDER = 12
 #: The first QP of a start holds the bounds its first guess lies within this slack of
@@ -246,7 +257,15 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
     work = guess.copy()
     z_prev = np.where(has_z[:, None], z, 0.0)
     sgn = bounds.sgn
-    first = True
+    # per row: a working set at which the held QP's inertia is known right (the ladder's,
+    # when ``trusted``; then each verified one): a superset holds more variables, whose
+    # null space lies in the certified one's, so its inertia is right too (unless the
+    # held rows lose rank, which the factor's singular S flags)
+    certified = np.zeros_like(work)
+    has_cert = np.zeros(len(work), bool)
+    if trusted:
+        has_cert[lanes] = True
+        certified[lanes] = work[lanes]
     for _ in range(planner.active_set_tries if tries is None else tries):
         lanes = np.flatnonzero(pending)
         if not lanes.size:
@@ -265,11 +284,12 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
         ab_fixed = band_stack.fix(abl, fixed)
         fac = band_stack.factor(ab_fixed, np.where(fixed[:, None, :], 0.0, Jl),
                                 indefinite=True)
-        if local and not (trusted and first):
-            alive = band_stack.inertia_right(fac, ab_fixed)
+        if local:
+            known = has_cert[lanes] & ~(certified[lanes] & ~w).any(axis=1)
+            alive = band_stack.inertia_right(fac, ab_fixed, known=known)
+            certified[lanes[alive]], has_cert[lanes[alive]] = w[alive], True
         else:
             alive = fac.ok
-        first = False
         pending[lanes[~alive]] = False
         new_work = w.copy()
         for refined in (False, True):
@@ -583,7 +603,8 @@ class BatchDPIPPlanner(DPIPPlanner):
             rest = np.flatnonzero(~qps.batched & ~convex)
             found: dict = {}    # row -> the shift with the right inertia (held guess)
             if rest.size and self.local_active_set:
-                _active_set(self, layout, ab, *args, lanes=rest, local=True)
+                _active_set(self, layout, ab, *args, lanes=rest, local=True,
+                            tries=LOCAL_TRIES)
                 rest = rest[~qps.batched[rest]]
             if rest.size:
                 # no local minimiser verified: the smallest Levenberg shift of the single
@@ -608,16 +629,10 @@ class BatchDPIPPlanner(DPIPPlanner):
         for r in np.flatnonzero(~qps.batched):   # the single solve's QP routine
             lane = qps_lanes[r]
             qp = None
-            if r in found:   # its interior point at the shift found, inertia-checked
-                shift = found[r]
-                try:
-                    qp = self._interior_point(
-                        _BandedKKT(layout, ab[r], J[r], shift, memory[lane]), grad[r], U[r],
-                        lb.b, psi[r], z[r] if has_z[r] else None, h)
-                except (banded.InertiaError, np.linalg.LinAlgError):
-                    qp = None
-                if qp is not None and not qp.ok:
-                    qp = None
+            if r in found:   # its interior point from the shift found, inertia-checked
+                qp, shift = self._climbing_interior_point(
+                    layout, ab[r], J[r], found[r], memory[lane], grad[r], U[r], lb.b, psi[r],
+                    z[r] if has_z[r] else None, h)
             if qp is None:
                 qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b,
                                             psi[r], z[r] if has_z[r] else None, memory[lane],
@@ -630,6 +645,33 @@ class BatchDPIPPlanner(DPIPPlanner):
             if qp.active is not None:
                 qps.active[r] = qp.active
         return qps
+
+    def _climbing_interior_point(self, layout, ab, J, shift, memory, grad, U, bounds, psi, z,
+                                 h):
+        """The single solve's interior point on one QP from the ladder's ``shift`` up:
+        where it meets a wrong inertia at a barrier diagonal, the rungs above are checked
+        at that diagonal (one factorisation each) and it is rerun at the first that
+        passes, as ``DPIPPlanner._qp_banded`` climbs from zero (the rungs below
+        ``shift`` already failed with the working set held). (None, shift) when no rung
+        serves or the interior point fails; the caller then runs ``_qp_banded``."""
+        rungs = [1e-3 * h * 4.0 ** i for i in range(LADDER)]
+        i = next((k for k, rung in enumerate(rungs) if rung >= shift), LADDER)
+        while i < LADDER:
+            try:
+                qp = self._interior_point(_BandedKKT(layout, ab, J, rungs[i], memory), grad,
+                                          U, bounds, psi, z, h)
+            except _WrongInertia as exc:
+                i += 1
+                while i < LADDER and not _inertia_right(layout, ab, J, exc.sig, rungs[i]):
+                    i += 1
+                continue
+            except (banded.InertiaError, np.linalg.LinAlgError):
+                return None, shift
+            if not qp.ok:
+                return None, shift
+            memory["rung"] = i
+            return qp, rungs[i]
+        return None, shift
 
     def _right_inertia_shifts(self, layout, ab, J, h, memories, fixed) -> np.ndarray:
         """Per problem the smallest shift of the single solve's ladder delta = 1e-3 h
