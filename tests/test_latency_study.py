@@ -82,7 +82,7 @@ def test_the_dose_reference_runs_of_a_swept_stale_rule_must_be_named(tmp_path):
 
 
 def test_the_new_grids_validate_every_point():
-    """The ocean loss and rate-1 grids and the 32-40 AUV grid build (every point
+    """The ocean loss and rate-1 grids and the 40-AUV grid build (every point
     validated), sweep what they say, and have no ideal channel where a dose study's runs
     are the reference."""
     from missionsim.batch import sweep as sw
@@ -90,7 +90,7 @@ def test_the_new_grids_validate_every_point():
 
     for name, rates, losses, teams in (("ocean_loss", "1350,5400", "0.2", "6"),
                                        ("ocean_rate1", "506", "0", "6"),
-                                       ("team_xl", "80", "0", "32,40")):
+                                       ("team_xl", "80", "0", "40")):
         subs = _sweeps(name)
         g = GRIDS[name]
         axes = {k: dict(s.split("=", 1) for s in v) for k, v in subs.items()}

@@ -36,7 +36,7 @@ def register(subparsers) -> None:
                       "with the ideal reference, all protocols, 3 modem modes, a loss axis; "
                       "ocean_pair = round robin against ideal, 40 paired runs; "
                       "ocean_loss = 20 %% loss at 1,350 and 5,400 bps; ocean_rate1 = "
-                      "506 bps; team_xl = 32 and 40 AUVs at the same coverage")
+                      "506 bps; team_xl = 40 AUVs at the same coverage")
     p.add_argument("--out", required=True, type=argtypes.output_dir, metavar="DIR",
                    help="output (and resume) folder")
     p.add_argument("--runs", type=argtypes.count, default=None, metavar="N",

@@ -93,8 +93,8 @@ CROWDING = ("mission.min_separation_m=1.0",)
 #: ``ocean_rate1`` the remaining distinct mode, rate 1 (506 bps; rates 2 and 4 have the
 #: same bit rate and framing as rates 1 and 3 in :mod:`missionsim.comms.modem.modes`), both
 #: without an ideal channel of their own: their reference is a dose study's instant runs
-#: (``--reference``, :data:`OCEAN_REAL`); ``team_xl`` continues ``team_large`` to 32 and 40
-#: vehicles in the same pool, lanes 0.78 and 0.63 m apart, near misses under 1 m counted
+#: (``--reference``, :data:`OCEAN_REAL`); ``team_xl`` continues ``team_large`` to 40
+#: vehicles in the same pool, lanes 0.63 m apart, near misses under 1 m counted
 #: (:data:`CROWDING`).
 GRIDS = {
     "quick": Grid(("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
@@ -121,7 +121,7 @@ GRIDS = {
     "ocean_rate1": Grid(OCEAN_REAL, (6,), (506,), (0.0,), 20,
                         (*OCEAN_PHYSICS, *CONSTANT_LOSS),
                         bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS),
-    "team_xl": Grid(tuple(PROTOCOLS), (32, 40), (80,), (0.0,), 20,
+    "team_xl": Grid(tuple(PROTOCOLS), (40,), (80,), (0.0,), 20,
                     (*SAME_COVERAGE, "stop.max_time_s=1800", *CROWDING)),
 }
 
