@@ -1,4 +1,9 @@
-"""The ideal link: instant, lossless, all-to-all; the bound no real protocol reaches.
+"""The ideal link: instant, lossless, all-to-all; the reference for latency.
+
+It is the reference against which latency is measured (every reading reaches everyone at
+once), not an upper bound on search speed: at ocean scale a channel that delivers fewer
+rows can be faster (``docs/latency_study.md``, "Why the ideal channel is beaten at ocean
+scale").
 
 What it does: as soon as a node has new data (``notify_new_data``; the packet is taken at
 the end of that instant, so the mission's own bookkeeping finishes first) and again at
@@ -21,8 +26,7 @@ reception`` draws once per receiver (each vehicle gets its own random share, so 
 Optdata differ); ``packet`` draws once per packet for all its receivers (every vehicle
 still holds the same received rows). Before ``thin_from_s`` nothing is drawn, so a run is
 the reference's run, event for event, until then. It separates how *many* shared rows
-the fit is offered from how *old* they are (``docs/latency_study.md``, "Why the reference
-is beaten").
+the fit is offered from how *old* they are.
 
 Vehicle failure: a dead node stops sending and receiving; the others are unaffected.
 

@@ -321,7 +321,8 @@ class EventTriggeredSpec(Spec):
 
 
 class IdealSpec(Spec):
-    """Instant, lossless, all-to-all delivery: the bound no real protocol reaches."""
+    """Instant, lossless, all-to-all delivery: the latency reference (not an upper bound on
+    search speed; the thinning below is an ablation of it)."""
 
     kind: Literal["ideal"] = "ideal"
     delay_s: float = Field(
