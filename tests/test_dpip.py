@@ -245,6 +245,8 @@ def test_bounds_held_strictly_without_floating_point_warnings(target):
     ("u3_max", 0.005, "u3_max must be"),
     ("qp_solver", "dense", "qp_solver must be"),
     ("multiplier_guess", "guess", "multiplier_guess must be"),
+    ("first_set_slack", -0.1, "first_set_slack must be"),
+    ("first_set_slack", float("nan"), "first_set_slack must be"),
 ])
 def test_bad_options_are_clear_errors(option, value, message):
     with pytest.raises(ValueError, match=message):
@@ -405,3 +407,28 @@ def test_exploring_start_stops_by_the_documented_rules():
     assert "already found" in p._explore_stop(2, 10.1, 1e-3, 1e-3 * far, inc)
     with pytest.raises(ValueError, match="explore_iterations"):
         DPIPPlanner(explore_iterations=0)
+
+
+def test_first_qp_working_set_from_the_first_guess_reaches_the_same_minimum():
+    """The first QP's working set is the bounds the first guess crawls at (the library's
+    optima of short turning steps sit at u3_min): for a 0.11 m step behind, the first
+    QP is then settled by the active set instead of the interior point (33 -> 0 IP
+    steps, 7 -> 4 SQP iterations), at the same minimum; the thesis's first guess
+    (u3 = 1) holds nothing, so the thesis rows are unchanged."""
+    from missionsim.planning.steps import step_from
+
+    s = step_from(0.3, 0.1, [-0.1, 0.05, 0.0], -0.2, 1.0, 25)
+    off = DPIPPlanner(nodes=25, first_set_slack=None).plan(s.start, s.target, s.tf)
+    on = DPIPPlanner(nodes=25).plan(s.start, s.target, s.tf)
+    assert off.converged and on.converged
+    assert on.cost == pytest.approx(off.cost, rel=1e-7)
+
+    def ip_steps(m):
+        return m.info["inner_iterations"] - m.info["active_set_qps"]
+
+    assert ip_steps(on) < ip_steps(off) and on.iterations < off.iterations
+    row = dict(final=[0, 0, 0, 0, 1], nodes=25, tf=1)
+    for slack in (None, 0.05):
+        m = DPIPPlanner(nodes=25, u3_max=None, first_guess="thesis",
+                        first_set_slack=slack).plan(np.zeros(5), row["final"], 1.0)
+        assert m.iterations == 13 and m.converged

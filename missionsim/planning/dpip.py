@@ -179,7 +179,10 @@ class DPIPPlanner:
     above or below the horizontal also explore the pitch loop towards it with the
     library's starts (off by default since the library has 15 deg cells next to the
     vertical: on 900 random steps it changed no cost by more than 1e-4 and cost a third
-    of the p90 time, docs/planning.md).
+    of the p90 time, docs/planning.md); ``first_set_slack``: the first QP's working set
+    of the active-set solve holds the bounds the first guess lies within this of (m/s;
+    None: an empty set, the earlier rule), later QPs start from the previous one's
+    active set (every working set is verified, so this is a start, not an assumption).
     """
 
     tol: float = 1e-4
@@ -203,6 +206,7 @@ class DPIPPlanner:
     second_order_correction: bool = True
     active_set_tries: int = 4
     local_active_set: bool = True
+    first_set_slack: float | None = 0.05
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -225,6 +229,11 @@ class DPIPPlanner:
                                             and self.u3_max > self.u3_min):
             raise ValueError(f"u3_max must be finite and > u3_min ({self.u3_min} m/s), "
                              f"got {self.u3_max!r}")
+        if self.first_set_slack is not None and not (
+                isinstance(self.first_set_slack, (int, float))
+                and np.isfinite(self.first_set_slack) and self.first_set_slack >= 0):
+            raise ValueError(f"first_set_slack must be None or a finite number >= 0 m/s, "
+                             f"got {self.first_set_slack!r}")
         if self.first_guess not in ("auto", "multistart", "thesis", "line"):
             raise ValueError(f"first_guess must be auto, multistart, thesis or line, got "
                              f"{self.first_guess!r}")
@@ -429,7 +438,10 @@ class DPIPPlanner:
         reason, converged, it = "", False, 0
         kkt = {}
         inertia_memory: dict = {}
-        active = None
+        # the first QP's working set: the bounds the first guess lies within
+        # first_set_slack of (as plan_many's); later QPs start from the previous one's
+        active = None if self.first_set_slack is None or not bounds.size else \
+            bounds.slack(U) <= self.first_set_slack
         for it in range(1, self.max_iterations + 1):
             psi = X[-1, list(TERMINAL_INDEX)] - goal
             lam = _costates(A, Psi.T @ nu)
