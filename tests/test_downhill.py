@@ -140,7 +140,8 @@ def test_the_near_ocean_drop_approaches_as_fast_as_the_thesis_rules(run):
     on the readings' evidence the team is within 10 % of the thesis's rules' time."""
     path = ROOT / "scenarios/drop/ocean_drop_near.yaml"
     times = {}
-    for name, extra in (("released", {}), ("leashed", {"mission.recovery.leash_alpha": 0.0}),
+    for name, extra in (("released", {"mission.recovery.leash_alpha": 0.01}),
+                        ("leashed", {}),
                         ("thesis", {"mission.recovery": {}, "mission.step_bounds": "clip"})):
         s = simulate_mission(scenarios.load(path, {**NEAR, **extra}), run, Recorder(run))
         assert s["converged"]

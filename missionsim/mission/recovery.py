@@ -65,10 +65,12 @@ status.
   enough to enter. A vehicle more than ``search.max_step_m`` from the best reading it
   holds steps towards that reading's believed position instead; within one step it takes
   the repaired step (a local probe whose readings can improve the fit).
-  Two refinements (``missionsim.mission.downhill``): ``leash_alpha`` lets the repaired
-  step of the isotropic model go when Optdata's readings show a significant slope along
-  it and no curvature (the approach, far from the source, where a negative curvature
-  estimate is noise and the step is steepest descent); ``probe_remeasure`` lets the
+  Two refinements: ``leash_alpha`` (off by default; ``missionsim.mission.downhill``) lets
+  the repaired step of the isotropic model go when Optdata's readings show a significant
+  slope along it and no curvature (the approach, far from the source, where a negative
+  curvature estimate is noise and the step is steepest descent: the near ocean drop
+  then matches the thesis's rules, but the far one is slower, docs/mission.md);
+  ``probe_remeasure`` (on by default) lets the
   probe's own readings enter Optdata as re-measurements: under the best-k rule alone a
   fresh reading at the best place is worse than the luckiest draws held there, so the
   probe could never improve the fit (the 4-AUV drop zone's run 34 on the ideal channel
@@ -169,12 +171,12 @@ class RecoverySpec(Spec):
         "'best_reading' steps towards the best reading held when the vehicle is more than "
         "search.max_step_m from it, so a stale fit cannot lead it away")
     leash_alpha: float = Field(
-        0.01, ge=0, lt=0.5, description="indefinite_fit: best_reading, isotropic model: "
+        0.0, ge=0, lt=0.5, description="indefinite_fit: best_reading, isotropic model: "
         "the leash lets the repaired (steepest-descent) step go when Optdata's readings "
         "show the objective falling along it and resolve no curvature (one-sided t test of "
         "the weighted least-squares plane's slope, partial F test of the curvature term, "
-        "both at this level: missionsim.mission.downhill); 0 = never (the leash as first "
-        "defined)")
+        "both at this level, e.g. 0.01: missionsim.mission.downhill); 0 = never, the "
+        "default (the leash as first defined)")
     probe_remeasure: bool = Field(
         True, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "
