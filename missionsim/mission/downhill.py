@@ -43,7 +43,6 @@ import math
 
 import numpy as np
 from scipy.stats import f as fisher_f
-from scipy.stats import t as student_t
 
 from missionsim.search.quadfit import design_matrix
 
@@ -57,13 +56,31 @@ def _frame(points, weights):
     return rel / scale, scale, w, n, dims
 
 
+#: the largest condition number of a normal matrix X' W X the tests invert: its inverse
+#: then carries a relative error of at most about cond * eps = sqrt(eps) (1.5e-8), far
+#: below the sampling error the tests weigh; worse-conditioned readings (collinear or
+#: coplanar positions in the scaled frame) leave the plane undetermined along some
+#: direction, and the tests undefined.
+MAX_CONDITION = 1.0 / math.sqrt(np.finfo(float).eps)
+
+
+def _rounding(y) -> float:
+    """The rounding level of a least-squares fit to the values ``y``: n eps max |y|, the
+    largest residual (or fitted change) that double-precision arithmetic can make of
+    values that are in fact equal (or a plane)."""
+    y = np.asarray(y, float)
+    return float(y.size * np.finfo(float).eps * np.abs(y).max()) if y.size else 0.0
+
+
 def _lstsq(x, y):
-    """(coefficients, inverse normal matrix or None, RSS) of the least squares x b ~ y."""
+    """(coefficients, inverse normal matrix or None, RSS) of the least squares x b ~ y;
+    (None, None, NaN) when the normal matrix is singular or worse conditioned than
+    ``MAX_CONDITION``."""
     gram = x.T @ x
-    try:
-        inv = np.linalg.inv(gram)
-    except np.linalg.LinAlgError:
+    cond = float(np.linalg.cond(gram))
+    if not math.isfinite(cond) or cond > MAX_CONDITION:
         return None, None, math.nan
+    inv = np.linalg.inv(gram)
     beta = inv @ (x.T @ y)
     resid = y - x @ beta
     return beta, inv, float(resid @ resid)
@@ -74,7 +91,10 @@ def slope_t(points, values, direction, weights=None) -> tuple[float, int]:
 
     ``points`` (n, D), ``values`` (n,), ``direction`` (D,), unit or not (normalised here),
     ``weights`` (n,) multiply the residuals (None: unweighted). dof = n - D - 1; t is NaN
-    when dof < 1, the direction is zero, or the plane is not determined along it.
+    when dof < 1, the direction is zero, the plane is not determined along it
+    (``MAX_CONDITION``), or its change along it over the readings' extent is at rounding
+    level (equal readings: the sign would be the arithmetic's, not the readings'); +-inf
+    when the readings lie on the plane to rounding.
     """
     rel, scale, w, n, dims = _frame(points, weights)
     u = np.asarray(direction, float)
@@ -82,17 +102,21 @@ def slope_t(points, values, direction, weights=None) -> tuple[float, int]:
     norm = float(np.linalg.norm(u))
     if dof < 1 or norm == 0.0:
         return math.nan, max(dof, 0)
-    u = u / (norm * scale)  # the slope along u in the scaled frame
+    u = u / norm  # the slope along u per scaled unit (t does not depend on the unit)
     x = np.hstack([np.ones((n, 1)), rel]) * w[:, None]
-    beta, inv, rss = _lstsq(x, np.asarray(values, float) * w)
+    y = np.asarray(values, float) * w
+    beta, inv, rss = _lstsq(x, y)
     if beta is None:
         return math.nan, dof
     slope = float(u @ beta[1:])
-    var = rss / dof * float(u @ inv[1:, 1:] @ u)
-    if not np.isfinite(var) or var < 0.0 or not np.isfinite(slope):
+    tol = _rounding(y)
+    if not math.isfinite(slope) or abs(slope) <= tol:
         return math.nan, dof
-    if var == 0.0:  # the readings lie exactly on a plane: no noise to weigh the slope against
-        return (math.copysign(math.inf, slope) if slope else math.nan), dof
+    if rss <= tol * tol:
+        return math.copysign(math.inf, slope), dof
+    var = rss / dof * float(u @ inv[1:, 1:] @ u)
+    if not math.isfinite(var) or var <= 0.0:
+        return math.nan, dof
     return slope / math.sqrt(var), dof
 
 
@@ -112,34 +136,74 @@ def curvature_f(points, values, model: str = "isotropic", weights=None
     _, _, rss_quad = _lstsq(quad * w[:, None], y)
     if not (math.isfinite(rss_plane) and math.isfinite(rss_quad)):
         return math.nan, q, dof
-    if rss_quad <= 0.0:
-        return (math.inf if rss_plane > 0.0 else 0.0), q, dof
+    tol = _rounding(y)
+    if rss_plane <= tol * tol:  # a plane to rounding (equal readings): nothing to test
+        return math.nan, q, dof
+    if rss_quad <= tol * tol:  # the quadratic is exact: the curvature is resolved
+        return math.inf, q, dof
     return max(rss_plane - rss_quad, 0.0) / q / (rss_quad / dof), q, dof
 
 
+def simultaneous_t(alpha: float, dims: int, dof: int) -> float:
+    """The critical |t| for a slope along a direction chosen from the same readings:
+    ``sqrt(D F_{alpha; D, dof})`` (Scheffe's simultaneous bound; ``F.isf``, the upper
+    alpha quantile), which every direction's t exceeds together with probability alpha
+    when the plane is flat; inf at alpha 0."""
+    if alpha <= 0.0:
+        return math.inf
+    return math.sqrt(dims * float(fisher_f.isf(alpha, dims, dof)))
+
+
 def downhill(points, values, direction, alpha: float, weights=None) -> bool:
-    """Whether the readings' plane falls along ``direction`` at level ``alpha`` (the
-    one-sided t test of ``slope_t``); False when the test is undefined or ``alpha`` is 0."""
+    """Whether the readings' plane falls along ``direction`` at level ``alpha``, whatever
+    the readings had to do with choosing the direction: ``slope_t``'s t below
+    ``-simultaneous_t``; False when the test is undefined or ``alpha`` is 0."""
     if alpha <= 0.0:
         return False
     t, dof = slope_t(points, values, direction, weights)
     if math.isnan(t):
         return False
-    return t < -float(student_t.ppf(1.0 - alpha, dof))
+    return t < -simultaneous_t(alpha, np.shape(points)[1], dof)
+
+
+def within_readings(points, position) -> bool:
+    """Whether ``position`` lies within the readings' extent: its leverage in the plane's
+    design, ``h0 = x0' (X' X)^-1 x0`` with ``x0 = (1, position - p_bar)``, is at most the
+    largest of the readings' own ``h_ii`` (the regressor-variable hull; Montgomery, Peck &
+    Vining, *Introduction to Linear Regression Analysis*, sec. 3.8, hidden extrapolation).
+    Beyond it the plane's slope is an extrapolation the readings do not test: their
+    curvature test has no power over the distance to it. False when the positions do not
+    determine a plane (``MAX_CONDITION``)."""
+    rel, scale, _, n, _ = _frame(points, None)
+    x = np.hstack([np.ones((n, 1)), rel])
+    gram = x.T @ x
+    cond = float(np.linalg.cond(gram))
+    if not math.isfinite(cond) or cond > MAX_CONDITION:
+        return False
+    inv = np.linalg.inv(gram)
+    centre = np.asarray(points, float).mean(axis=0)
+    x0 = np.concatenate([[1.0], (np.asarray(position, float) - centre) / scale])
+    h_max = float(np.einsum("ij,jk,ik->i", x, inv, x).max())
+    return float(x0 @ inv @ x0) <= h_max
 
 
 def curved(points, values, alpha: float, model: str = "isotropic", weights=None) -> bool:
     """Whether the readings resolve a curvature at level ``alpha`` (``curvature_f``); an
-    undefined test (too few readings) counts as resolved: no evidence of a plain slope."""
+    undefined test (too few readings, or readings equal to rounding) counts as resolved: no
+    evidence of a plain slope."""
     f, q, dof = curvature_f(points, values, model, weights)
-    if not math.isfinite(f):  # NaN: too few readings; inf: the quadratic is exact
+    if not math.isfinite(f):  # NaN: too few or equal readings; inf: an exact quadratic
         return True
-    return f > float(fisher_f.ppf(1.0 - alpha, q, dof))
+    return f > float(fisher_f.isf(alpha, q, dof))
 
 
 def slope_without_curvature(points, values, direction, alpha: float, model: str = "isotropic",
-                            weights=None) -> bool:
-    """The leash's release: the readings fall along ``direction`` (``downhill``) and
-    resolve no curvature (not ``curved``), both at level ``alpha``."""
+                            weights=None, at=None) -> bool:
+    """The leash's release: the step starts within the readings' extent
+    (``within_readings`` of ``at``; None: not checked), and the readings fall along
+    ``direction`` (``downhill``) and resolve no curvature (not ``curved``), both at level
+    ``alpha``."""
+    if at is not None and not within_readings(points, at):
+        return False
     return downhill(points, values, direction, alpha, weights) and \
         not curved(points, values, alpha, model, weights)

@@ -306,7 +306,7 @@ class Vehicle:
         points, values, _ = self.optdata.points_values(self.dims)
         weights = row_weights(values[None], self.ctx.search)
         return slope_without_curvature(points, values, stp, alpha, form,
-                                       None if weights is None else weights[0])
+                                       None if weights is None else weights[0], at=bel)
 
     def _leash(self, bel: list[float], stp: list[float]) -> list[float]:
         """``mission.recovery.indefinite_fit: best_reading``: a fit with no minimum (its
