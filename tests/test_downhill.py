@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.stats import t as student_t
 
 from missionsim import scenario as scenarios
 from missionsim.log import Recorder
@@ -15,8 +14,11 @@ from missionsim.mission.downhill import (
     curvature_f,
     curved,
     downhill,
+    f_upper,
+    simultaneous_t,
     slope_t,
     slope_without_curvature,
+    within_readings,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,11 +50,19 @@ def test_slope_t_on_a_cross_worked_by_hand():
     assert dof == 2 and t == pytest.approx(-2.0 / (math.sqrt(0.2) * d), rel=1e-12)
     t_diag, _ = slope_t(CROSS, cross_values(d), [1.0, 1.0])
     assert t_diag == pytest.approx(-(1.0 / math.sqrt(2.0)) / math.sqrt(0.2), rel=1e-12)
-    # -4.47 against the one-sided critical values on 2 dof: 2.920 (5 %), 6.965 (1 %)
-    assert downhill(CROSS, cross_values(d), [1.0, 0.0], 0.05)
-    assert not downhill(CROSS, cross_values(d), [1.0, 0.0], 0.01)
-    assert student_t.ppf(0.99, 2) == pytest.approx(6.965, abs=1e-3)
-    assert not downhill(CROSS, cross_values(d), [-1.0, 0.0], 0.05)  # uphill
+    # the direction is tested at Scheffe's simultaneous level: |t| > sqrt(D F(alpha; D, dof)),
+    # and F(2, 2) has the upper tail 1 / (1 + x), so F(alpha; 2, 2) = 1 / alpha - 1:
+    # sqrt(2 * 9) = 4.243 at 10 %, sqrt(2 * 19) = 6.164 at 5 %; t = -4.472
+    assert simultaneous_t(0.1, 2, 2) == pytest.approx(math.sqrt(18.0), rel=1e-12)
+    assert simultaneous_t(0.05, 2, 2) == pytest.approx(math.sqrt(38.0), rel=1e-12)
+    assert downhill(CROSS, cross_values(d), [1.0, 0.0], 0.1)
+    assert not downhill(CROSS, cross_values(d), [1.0, 0.0], 0.05)
+    assert not downhill(CROSS, cross_values(d), [-1.0, 0.0], 0.1)  # uphill
+    # F(alpha; 1, 1) = tan^2(pi (1 - alpha) / 2) = 1 / tan^2(pi alpha / 2), exact far
+    # below the alpha at which 1 - alpha rounds to 1
+    for a in (0.05, 1e-20):
+        assert f_upper(a, 1, 1) == pytest.approx(1.0 / math.tan(math.pi * a / 2.0) ** 2, rel=1e-9)
+    assert simultaneous_t(0.0, 3, 16) == math.inf
 
 
 def test_equal_weights_and_a_moved_origin_change_nothing():
@@ -71,16 +81,75 @@ def test_the_test_is_undefined_without_spare_readings_or_noise():
     assert not downhill(CROSS, cross_values(0.0), [1.0, 0.0], 0.0)  # alpha 0: never
 
 
-def test_noise_alone_is_rarely_downhill():
-    """Under the null (a flat field and 3 % multiplicative noise) the test finds a slope
-    along a fixed direction in about alpha of the cases."""
-    rng = np.random.default_rng(7)
-    hits = 0
-    for _ in range(2000):
+@pytest.mark.parametrize("alpha", [0.05, 0.01])
+def test_noise_alone_is_downhill_at_most_alpha_along_a_direction_it_chose(alpha):
+    """The null (a flat field, 3 % multiplicative noise, 20 readings in 3-D, weighted as
+    the fit weighs them) with the direction the readings themselves choose: minus the
+    plane's own gradient, the direction of largest |t|, which any data-chosen direction's
+    rate is bounded by. At Scheffe's level its rate is alpha (|t|^2 / D is then F(D, dof)
+    distributed); at the fixed-direction critical t, t(alpha; 16) = 2.58 at 1 %, it was
+    10.7 %. 4,000 draws: the rate lies within 3.3 binomial standard deviations of alpha
+    (a false failure about once in a thousand)."""
+    rng = np.random.default_rng(11)
+    draws, hits = 4000, 0
+    for _ in range(draws):
         p = rng.uniform(-10.0, 10.0, (20, 3))
         v = 100.0 * (1.0 + 0.03 * rng.standard_normal(20))
-        hits += downhill(p, v, [1.0, 0.0, 0.0], 0.05, weights=1.0 / v)
-    assert 0.03 < hits / 2000 < 0.07
+        w = 1.0 / v
+        x = np.hstack([np.ones((20, 1)), p - p.mean(axis=0)]) * w[:, None]
+        g = np.linalg.lstsq(x, v * w, rcond=None)[0][1:]
+        hits += downhill(p, v, -g, alpha, weights=w)
+    band = 3.3 * math.sqrt(alpha * (1.0 - alpha) / draws)
+    assert abs(hits / draws - alpha) <= band
+
+
+def test_equal_readings_release_nothing():
+    """Equal values: the plane's slope and both residual sums are rounding; its sign is
+    the arithmetic's, so the tests are undefined (NaN) and nothing is released in either
+    direction (before: t = +-inf with rounding's sign, F = 0, released along one)."""
+    p = np.random.default_rng(0).uniform(-1.0, 1.0, (20, 3))
+    v = [0.1] * 20
+    for u in ([1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.3, -1.0]):
+        assert math.isnan(slope_t(p, v, u)[0])
+        assert not slope_without_curvature(p, v, u, 0.01)
+    assert math.isnan(curvature_f(p, v)[0]) and curved(p, v, 0.01)
+
+
+def test_coplanar_readings_leave_the_test_undefined():
+    """Readings on a plane of 3-D space (all at one depth) do not determine the slope
+    across it: the normal matrix is singular, the tests undefined (no bare inverse)."""
+    p = np.random.default_rng(1).uniform(-1.0, 1.0, (20, 3))
+    p[:, 2] = -3700.0
+    v = 100.0 + p[:, 0]
+    assert math.isnan(slope_t(p, v, [0.0, 0.0, 1.0])[0])
+    assert not within_readings(p, [0.0, 0.0, -3700.0])
+
+
+def test_within_readings_is_the_hull_of_the_leverages_worked_by_hand():
+    """The cross: h = 1/5 + x^2 / 2 + y^2 / 2 (sum x^2 = sum y^2 = 2, no cross terms), so
+    h_max = 0.7 at the arms and the hull is the unit disc; the leverage does not change
+    when the positions are moved and scaled together."""
+    assert within_readings(CROSS, [1.0, 0.0]) and within_readings(CROSS, [0.7, 0.7])
+    assert not within_readings(CROSS, [1.1, 0.0]) and not within_readings(CROSS, [0.0, -1.05])
+    far = 25.0 * np.asarray(CROSS) + [-1500.0, 2500.0]
+    assert within_readings(far, [-1500.0 + 17.5, 2500.0 + 17.5])
+    assert not within_readings(far, [-1500.0, 2500.0 + 27.0])
+
+
+def test_a_step_from_beyond_a_tight_cluster_is_not_released():
+    """The case at the source (far ocean drop, run 0): the team's best readings lie
+    within a few metres (their RMS radius 4 m) of each other, a vehicle 30 m away, its
+    repaired step away from them. The plane's slope over the cluster is significant along
+    the step at Scheffe's level, but the vehicle is far outside the readings' extent,
+    where the curvature test has no power: no release; inside the cluster, released."""
+    rng = np.random.default_rng(3)
+    p = rng.normal(0.0, 4.0 / math.sqrt(3.0), (20, 3))
+    v = 400.0 - 12.0 * p[:, 0] + 2.0 * rng.standard_normal(20)  # falling along +x
+    w = 1.0 / v
+    assert downhill(p, v, [1.0, 0.0, 0.0], 0.01, weights=w)
+    assert not slope_without_curvature(p, v, [1.0, 0.0, 0.0], 0.01, weights=w,
+                                       at=[30.0, 0.0, 0.0])
+    assert slope_without_curvature(p, v, [1.0, 0.0, 0.0], 0.01, weights=w, at=[0.5, 0.0, 0.0])
 
 
 IDEAL = {"mission.comms.channel.reception": "sinr", "mission.comms.protocol": {"kind": "ideal"}}
@@ -174,3 +243,36 @@ def test_curvature_f_worked_by_hand():
     assert slope_without_curvature(pts5, v, [-1.0], 0.05, "isotropic")
     assert not slope_without_curvature(pts5, v, [1.0], 0.05, "isotropic")
     assert not slope_without_curvature(pts5, v, [-1.0], 0.0, "isotropic")
+
+
+@pytest.mark.slow
+def test_the_far_drop_releases_no_step_away_from_the_beacon(monkeypatch):
+    """The far ocean drop (SINR, 20 % loss), run 0: at the source the team's best
+    readings collapsed into a cluster of about 4 m RMS radius, and the release at the
+    fixed-direction t level let 22 repaired steps go within 100 m of the beacon, from
+    14-90 m outside the cluster and away from it (median cosine with the beacon's
+    direction -0.89; 3 re-acquisitions, 10,660 s against 10,080 s with the leash as
+    first defined). From within the readings' extent only, at Scheffe's level, every
+    step released there heads for the beacon, and the run is as fast as the leash's."""
+    from missionsim.mission import vehicle as vehicle_mod
+
+    path = ROOT / "scenarios/drop/ocean_drop_far.yaml"
+    sc = scenarios.load(path, NEAR)
+    source = np.asarray(sc.source.position_m)
+    cosines = []
+    released = vehicle_mod.Vehicle._released
+
+    def spy(self, bel, stp):  # the test's view only: the vehicle never sees the source
+        out = released(self, bel, stp)
+        to = source - np.asarray(bel)
+        if out and np.linalg.norm(to) < 100.0:
+            cosines.append(float(np.dot(stp, to) / np.linalg.norm(stp) / np.linalg.norm(to)))
+        return out
+
+    monkeypatch.setattr(vehicle_mod.Vehicle, "_released", spy)
+    s = simulate_mission(sc, 0, Recorder(0))
+    assert s["converged"] and s["reacquisitions"] == 0
+    assert all(c > 0.0 for c in cosines)
+    leashed = simulate_mission(scenarios.load(path, {**NEAR, "mission.recovery.leash_alpha": 0.0}),
+                               0, Recorder(0))
+    assert s["t_converged_s"] <= 1.02 * leashed["t_converged_s"]

@@ -20,21 +20,44 @@ linear regression (e.g. Montgomery & Runger, *Applied Statistics and Probability
 Engineers*, secs. 12-2 and 12-4; Draper & Smith, *Applied Regression Analysis*, the
 extra-sum-of-squares principle):
 
+- **where the evidence holds**: the step starts within the readings' extent, the
+  regressor-variable hull of the plane's design (``within_readings``: the vehicle's
+  leverage ``h0 = x0' (X' X)^-1 x0``, ``x0 = (1, p0 - p_bar)``, at most the readings'
+  largest ``h_ii``; Montgomery, Peck & Vining, *Introduction to Linear Regression
+  Analysis*, sec. 3.8). Both tests weigh the field over the readings only: beyond them the
+  plane's slope is an extrapolation, and the curvature test has no power over the
+  distance to it (a curvature c changes the slope by c d at a distance d, but the
+  readings' values by only c e^2 / 2 over their extent e);
 - **a slope along the step**: the weighted least-squares plane ``v ~ a + g . (p - p_bar)``
-  through the rows, and the one-sided t test of its slope along the step's unit
-  direction u,
-  ``t = (g . u) / se``, ``se^2 = s^2 u' [(X' W X)^-1]_g u``, ``s^2 = RSS_plane / (n - D - 1)``;
-  downhill when ``t < -t_{1 - alpha, n - D - 1}`` (Student's t quantile);
+  through the rows, and its slope along the step's unit direction u,
+  ``t = (g . u) / se``, ``se^2 = s^2 u' [(X' W X)^-1]_g u``, ``s^2 = RSS_plane / nu``,
+  ``nu = n - D - 1``. The step (-g of the isotropic fit) is chosen from the same readings,
+  so the one-sided critical value of a fixed direction, ``t_{alpha; nu}``, does not hold
+  its level: along the plane's own -g, the direction of largest |t|, the null rate at
+  alpha = 1 % is 10.7 % (20 readings in 3-D, flat field, 3 % noise). Over every direction
+  at once, ``max_u t_u^2 = g' [(X' W X)^-1]_g^-1 g / s^2``, which is D times an F(D, nu)
+  variable under a flat field (normal errors; Scheffe, *The Analysis of Variance*, sec.
+  3.5), so ``P(some u has t_u^2 > D F(alpha; D, nu)) = alpha``: downhill when
+  ``t < -sqrt(D F(alpha; D, nu))`` (``simultaneous_t``), a level of at most alpha for any
+  direction chosen from the readings, exactly alpha for the worst one;
 - **no curvature**: the partial F test of the fitted quadratic's curvature terms (the
   model's own form: ``isotropic`` adds one, c2 |p|^2 / 2; ``full`` adds D (D + 1) / 2)
   over the plane,
   ``F = ((RSS_plane - RSS_quad) / q) / (RSS_quad / (n - P))``, q curvature terms, P the
-  quadratic's coefficients; curvature resolved when ``F > F_{1 - alpha; q, n - P}``.
+  quadratic's coefficients; curvature resolved when ``F > F(alpha; q, n - P)``.
 
-The leash lets the repaired step go only when the slope is significant and the curvature
-is not: then the fit's missing minimum is noise on a field the readings show to be a
-slope, and the descent is real. ``alpha = 0`` never lets it go (the critical t value is
-infinite): the leash as first defined.
+The quantiles are upper-tail (``f_upper``, exact at any small alpha). The tests are
+undefined, and release nothing, when the normal matrix is worse conditioned than
+``MAX_CONDITION`` or the readings are equal to rounding (``_rounding``: a slope or a
+residual sum no larger than n eps max |v| has the arithmetic's sign, not the readings').
+
+The leash lets the repaired step go only when the step starts within the readings, the
+slope is significant and the curvature is not: then the fit's missing minimum is noise on
+a field the readings show to be a slope, and the descent is real. At the source the
+team's best readings collapse into a cluster a few metres across (far ocean drop, run 0:
+RMS radius 4 m) while a vehicle 14-90 m from it steps away from it: the first condition
+keeps the leash there. ``alpha = 0`` never lets it go (the critical value is infinite):
+the leash as first defined.
 """
 
 from __future__ import annotations
@@ -42,7 +65,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import f as fisher_f
+from scipy.special import betaincinv
 
 from missionsim.search.quadfit import design_matrix
 
@@ -144,14 +167,23 @@ def curvature_f(points, values, model: str = "isotropic", weights=None
     return max(rss_plane - rss_quad, 0.0) / q / (rss_quad / dof), q, dof
 
 
-def simultaneous_t(alpha: float, dims: int, dof: int) -> float:
-    """The critical |t| for a slope along a direction chosen from the same readings:
-    ``sqrt(D F_{alpha; D, dof})`` (Scheffe's simultaneous bound; ``F.isf``, the upper
-    alpha quantile), which every direction's t exceeds together with probability alpha
-    when the plane is flat; inf at alpha 0."""
+def f_upper(alpha: float, q: int, dof: int) -> float:
+    """The upper-alpha quantile F(alpha; q, dof) of Fisher's F, from the lower tail of
+    X = dof / (dof + q F) ~ Beta(dof / 2, q / 2): ``(dof / q) (1 / x - 1)`` with
+    ``x = I^-1_alpha(dof / 2, q / 2)`` (Abramowitz & Stegun 26.6.2), exact for any small
+    alpha (``scipy.stats.f.isf`` goes through 1 - alpha and is infinite below about 1e-16);
+    inf at alpha 0."""
     if alpha <= 0.0:
         return math.inf
-    return math.sqrt(dims * float(fisher_f.isf(alpha, dims, dof)))
+    x = float(betaincinv(0.5 * dof, 0.5 * q, alpha))
+    return math.inf if x <= 0.0 else dof / q * (1.0 / x - 1.0)
+
+
+def simultaneous_t(alpha: float, dims: int, dof: int) -> float:
+    """The critical |t| for a slope along a direction chosen from the same readings:
+    ``sqrt(D F(alpha; D, dof))`` (Scheffe's simultaneous bound, ``f_upper``), which some
+    direction's t exceeds with probability alpha when the plane is flat; inf at alpha 0."""
+    return math.sqrt(dims * f_upper(alpha, dims, dof))
 
 
 def downhill(points, values, direction, alpha: float, weights=None) -> bool:
@@ -194,7 +226,7 @@ def curved(points, values, alpha: float, model: str = "isotropic", weights=None)
     f, q, dof = curvature_f(points, values, model, weights)
     if not math.isfinite(f):  # NaN: too few or equal readings; inf: an exact quadratic
         return True
-    return f > float(fisher_f.isf(alpha, q, dof))
+    return f > f_upper(alpha, q, dof)
 
 
 def slope_without_curvature(points, values, direction, alpha: float, model: str = "isotropic",

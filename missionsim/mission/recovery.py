@@ -67,7 +67,8 @@ status.
   the repaired step (a local probe whose readings can improve the fit).
   Two refinements (``missionsim.mission.downhill``): ``leash_alpha`` lets the repaired
   step of the isotropic model go when Optdata's readings show a significant slope along
-  it and no curvature (the approach, far from the source, where a negative curvature
+  it and no curvature, and the vehicle is within their extent (the approach, far from
+  the source, where a negative curvature
   estimate is noise and the step is steepest descent); ``probe_remeasure`` lets the
   probe's own readings enter Optdata as re-measurements: under the best-k rule alone a
   fresh reading at the best place is worse than the luckiest draws held there, so the
@@ -171,10 +172,11 @@ class RecoverySpec(Spec):
     leash_alpha: float = Field(
         0.01, ge=0, lt=0.5, description="indefinite_fit: best_reading, isotropic model: "
         "the leash lets the repaired (steepest-descent) step go when Optdata's readings "
-        "show the objective falling along it and resolve no curvature (one-sided t test of "
-        "the weighted least-squares plane's slope, partial F test of the curvature term, "
-        "both at this level: missionsim.mission.downhill); 0 = never (the leash as first "
-        "defined)")
+        "show the objective falling along it and resolve no curvature, from within the "
+        "readings' extent (leverage hull; the weighted least-squares plane's slope at "
+        "Scheffe's simultaneous level for a direction chosen from the readings, partial F "
+        "test of the curvature term, both at this level: missionsim.mission.downhill); "
+        "0 = never (the leash as first defined)")
     probe_remeasure: bool = Field(
         True, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "

@@ -287,8 +287,9 @@ class Vehicle:
         """Whether the leash lets the repaired step ``stp`` go: the vehicle is more than
         ``search.max_step_m`` from the best reading it holds (else the leash keeps the
         step anyway) and its Optdata's readings show the objective falling along ``stp``
-        and resolve no curvature (the t and F tests of ``missionsim.mission.downhill``
-        at ``mission.recovery.leash_alpha``; 0 = never: the leash as first defined).
+        and resolve no curvature, seen from within their extent (the hull, t and F tests
+        of ``missionsim.mission.downhill`` at ``mission.recovery.leash_alpha``; 0 =
+        never: the leash as first defined).
         Only for the isotropic model: every repair of H = c2 I (and the trust region's
         boundary step) keeps the direction of -g, so the repaired step is steepest descent
         and the slope test weighs exactly the direction it takes; the full quadratic's
