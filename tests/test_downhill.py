@@ -258,7 +258,7 @@ def test_the_far_drop_releases_no_step_away_from_the_beacon(monkeypatch):
     from missionsim.mission import vehicle as vehicle_mod
 
     path = ROOT / "scenarios/drop/ocean_drop_far.yaml"
-    sc = scenarios.load(path, NEAR)
+    sc = scenarios.load(path, {**NEAR, "mission.recovery.leash_alpha": 0.01})
     source = np.asarray(sc.source.position_m)
     cosines = []
     released = vehicle_mod.Vehicle._released
