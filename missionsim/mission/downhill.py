@@ -20,21 +20,44 @@ linear regression (e.g. Montgomery & Runger, *Applied Statistics and Probability
 Engineers*, secs. 12-2 and 12-4; Draper & Smith, *Applied Regression Analysis*, the
 extra-sum-of-squares principle):
 
+- **where the evidence holds**: the step starts within the readings' extent, the
+  regressor-variable hull of the plane's design (``within_readings``: the vehicle's
+  leverage ``h0 = x0' (X' X)^-1 x0``, ``x0 = (1, p0 - p_bar)``, at most the readings'
+  largest ``h_ii``; Montgomery, Peck & Vining, *Introduction to Linear Regression
+  Analysis*, sec. 3.8). Both tests weigh the field over the readings only: beyond them the
+  plane's slope is an extrapolation, and the curvature test has no power over the
+  distance to it (a curvature c changes the slope by c d at a distance d, but the
+  readings' values by only c e^2 / 2 over their extent e);
 - **a slope along the step**: the weighted least-squares plane ``v ~ a + g . (p - p_bar)``
-  through the rows, and the one-sided t test of its slope along the step's unit
-  direction u,
-  ``t = (g . u) / se``, ``se^2 = s^2 u' [(X' W X)^-1]_g u``, ``s^2 = RSS_plane / (n - D - 1)``;
-  downhill when ``t < -t_{1 - alpha, n - D - 1}`` (Student's t quantile);
+  through the rows, and its slope along the step's unit direction u,
+  ``t = (g . u) / se``, ``se^2 = s^2 u' [(X' W X)^-1]_g u``, ``s^2 = RSS_plane / nu``,
+  ``nu = n - D - 1``. The step (-g of the isotropic fit) is chosen from the same readings,
+  so the one-sided critical value of a fixed direction, ``t_{alpha; nu}``, does not hold
+  its level: along the plane's own -g, the direction of largest |t|, the null rate at
+  alpha = 1 % is 10.7 % (20 readings in 3-D, flat field, 3 % noise). Over every direction
+  at once, ``max_u t_u^2 = g' [(X' W X)^-1]_g^-1 g / s^2``, which is D times an F(D, nu)
+  variable under a flat field (normal errors; Scheffe, *The Analysis of Variance*, sec.
+  3.5), so ``P(some u has t_u^2 > D F(alpha; D, nu)) = alpha``: downhill when
+  ``t < -sqrt(D F(alpha; D, nu))`` (``simultaneous_t``), a level of at most alpha for any
+  direction chosen from the readings, exactly alpha for the worst one;
 - **no curvature**: the partial F test of the fitted quadratic's curvature terms (the
   model's own form: ``isotropic`` adds one, c2 |p|^2 / 2; ``full`` adds D (D + 1) / 2)
   over the plane,
   ``F = ((RSS_plane - RSS_quad) / q) / (RSS_quad / (n - P))``, q curvature terms, P the
-  quadratic's coefficients; curvature resolved when ``F > F_{1 - alpha; q, n - P}``.
+  quadratic's coefficients; curvature resolved when ``F > F(alpha; q, n - P)``.
 
-The leash lets the repaired step go only when the slope is significant and the curvature
-is not: then the fit's missing minimum is noise on a field the readings show to be a
-slope, and the descent is real. ``alpha = 0`` never lets it go (the critical t value is
-infinite): the leash as first defined.
+The quantiles are upper-tail (``f_upper``, exact at any small alpha). The tests are
+undefined, and release nothing, when the normal matrix is worse conditioned than
+``MAX_CONDITION`` or the readings are equal to rounding (``_rounding``: a slope or a
+residual sum no larger than n eps max |v| has the arithmetic's sign, not the readings').
+
+The leash lets the repaired step go only when the step starts within the readings, the
+slope is significant and the curvature is not: then the fit's missing minimum is noise on
+a field the readings show to be a slope, and the descent is real. At the source the
+team's best readings collapse into a cluster a few metres across (far ocean drop, run 0:
+RMS radius 4 m) while a vehicle 14-90 m from it steps away from it: the first condition
+keeps the leash there. ``alpha = 0`` never lets it go (the critical value is infinite):
+the leash as first defined.
 """
 
 from __future__ import annotations
@@ -42,8 +65,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import f as fisher_f
-from scipy.stats import t as student_t
+from scipy.special import betaincinv
 
 from missionsim.search.quadfit import design_matrix
 
@@ -57,13 +79,31 @@ def _frame(points, weights):
     return rel / scale, scale, w, n, dims
 
 
+#: the largest condition number of a normal matrix X' W X the tests invert: its inverse
+#: then carries a relative error of at most about cond * eps = sqrt(eps) (1.5e-8), far
+#: below the sampling error the tests weigh; worse-conditioned readings (collinear or
+#: coplanar positions in the scaled frame) leave the plane undetermined along some
+#: direction, and the tests undefined.
+MAX_CONDITION = 1.0 / math.sqrt(np.finfo(float).eps)
+
+
+def _rounding(y) -> float:
+    """The rounding level of a least-squares fit to the values ``y``: n eps max |y|, the
+    largest residual (or fitted change) that double-precision arithmetic can make of
+    values that are in fact equal (or a plane)."""
+    y = np.asarray(y, float)
+    return float(y.size * np.finfo(float).eps * np.abs(y).max()) if y.size else 0.0
+
+
 def _lstsq(x, y):
-    """(coefficients, inverse normal matrix or None, RSS) of the least squares x b ~ y."""
+    """(coefficients, inverse normal matrix or None, RSS) of the least squares x b ~ y;
+    (None, None, NaN) when the normal matrix is singular or worse conditioned than
+    ``MAX_CONDITION``."""
     gram = x.T @ x
-    try:
-        inv = np.linalg.inv(gram)
-    except np.linalg.LinAlgError:
+    cond = float(np.linalg.cond(gram))
+    if not math.isfinite(cond) or cond > MAX_CONDITION:
         return None, None, math.nan
+    inv = np.linalg.inv(gram)
     beta = inv @ (x.T @ y)
     resid = y - x @ beta
     return beta, inv, float(resid @ resid)
@@ -74,7 +114,10 @@ def slope_t(points, values, direction, weights=None) -> tuple[float, int]:
 
     ``points`` (n, D), ``values`` (n,), ``direction`` (D,), unit or not (normalised here),
     ``weights`` (n,) multiply the residuals (None: unweighted). dof = n - D - 1; t is NaN
-    when dof < 1, the direction is zero, or the plane is not determined along it.
+    when dof < 1, the direction is zero, the plane is not determined along it
+    (``MAX_CONDITION``), or its change along it over the readings' extent is at rounding
+    level (equal readings: the sign would be the arithmetic's, not the readings'); +-inf
+    when the readings lie on the plane to rounding.
     """
     rel, scale, w, n, dims = _frame(points, weights)
     u = np.asarray(direction, float)
@@ -82,17 +125,21 @@ def slope_t(points, values, direction, weights=None) -> tuple[float, int]:
     norm = float(np.linalg.norm(u))
     if dof < 1 or norm == 0.0:
         return math.nan, max(dof, 0)
-    u = u / (norm * scale)  # the slope along u in the scaled frame
+    u = u / norm  # the slope along u per scaled unit (t does not depend on the unit)
     x = np.hstack([np.ones((n, 1)), rel]) * w[:, None]
-    beta, inv, rss = _lstsq(x, np.asarray(values, float) * w)
+    y = np.asarray(values, float) * w
+    beta, inv, rss = _lstsq(x, y)
     if beta is None:
         return math.nan, dof
     slope = float(u @ beta[1:])
-    var = rss / dof * float(u @ inv[1:, 1:] @ u)
-    if not np.isfinite(var) or var < 0.0 or not np.isfinite(slope):
+    tol = _rounding(y)
+    if not math.isfinite(slope) or abs(slope) <= tol:
         return math.nan, dof
-    if var == 0.0:  # the readings lie exactly on a plane: no noise to weigh the slope against
-        return (math.copysign(math.inf, slope) if slope else math.nan), dof
+    if rss <= tol * tol:
+        return math.copysign(math.inf, slope), dof
+    var = rss / dof * float(u @ inv[1:, 1:] @ u)
+    if not math.isfinite(var) or var <= 0.0:
+        return math.nan, dof
     return slope / math.sqrt(var), dof
 
 
@@ -112,34 +159,83 @@ def curvature_f(points, values, model: str = "isotropic", weights=None
     _, _, rss_quad = _lstsq(quad * w[:, None], y)
     if not (math.isfinite(rss_plane) and math.isfinite(rss_quad)):
         return math.nan, q, dof
-    if rss_quad <= 0.0:
-        return (math.inf if rss_plane > 0.0 else 0.0), q, dof
+    tol = _rounding(y)
+    if rss_plane <= tol * tol:  # a plane to rounding (equal readings): nothing to test
+        return math.nan, q, dof
+    if rss_quad <= tol * tol:  # the quadratic is exact: the curvature is resolved
+        return math.inf, q, dof
     return max(rss_plane - rss_quad, 0.0) / q / (rss_quad / dof), q, dof
 
 
+def f_upper(alpha: float, q: int, dof: int) -> float:
+    """The upper-alpha quantile F(alpha; q, dof) of Fisher's F, from the lower tail of
+    X = dof / (dof + q F) ~ Beta(dof / 2, q / 2): ``(dof / q) (1 / x - 1)`` with
+    ``x = I^-1_alpha(dof / 2, q / 2)`` (Abramowitz & Stegun 26.6.2), exact for any small
+    alpha (``scipy.stats.f.isf`` goes through 1 - alpha and is infinite below about 1e-16);
+    inf at alpha 0."""
+    if alpha <= 0.0:
+        return math.inf
+    x = float(betaincinv(0.5 * dof, 0.5 * q, alpha))
+    return math.inf if x <= 0.0 else dof / q * (1.0 / x - 1.0)
+
+
+def simultaneous_t(alpha: float, dims: int, dof: int) -> float:
+    """The critical |t| for a slope along a direction chosen from the same readings:
+    ``sqrt(D F(alpha; D, dof))`` (Scheffe's simultaneous bound, ``f_upper``), which some
+    direction's t exceeds with probability alpha when the plane is flat; inf at alpha 0."""
+    return math.sqrt(dims * f_upper(alpha, dims, dof))
+
+
 def downhill(points, values, direction, alpha: float, weights=None) -> bool:
-    """Whether the readings' plane falls along ``direction`` at level ``alpha`` (the
-    one-sided t test of ``slope_t``); False when the test is undefined or ``alpha`` is 0."""
+    """Whether the readings' plane falls along ``direction`` at level ``alpha``, whatever
+    the readings had to do with choosing the direction: ``slope_t``'s t below
+    ``-simultaneous_t``; False when the test is undefined or ``alpha`` is 0."""
     if alpha <= 0.0:
         return False
     t, dof = slope_t(points, values, direction, weights)
     if math.isnan(t):
         return False
-    return t < -float(student_t.ppf(1.0 - alpha, dof))
+    return t < -simultaneous_t(alpha, np.shape(points)[1], dof)
+
+
+def within_readings(points, position) -> bool:
+    """Whether ``position`` lies within the readings' extent: its leverage in the plane's
+    design, ``h0 = x0' (X' X)^-1 x0`` with ``x0 = (1, position - p_bar)``, is at most the
+    largest of the readings' own ``h_ii`` (the regressor-variable hull; Montgomery, Peck &
+    Vining, *Introduction to Linear Regression Analysis*, sec. 3.8, hidden extrapolation).
+    Beyond it the plane's slope is an extrapolation the readings do not test: their
+    curvature test has no power over the distance to it. False when the positions do not
+    determine a plane (``MAX_CONDITION``)."""
+    rel, scale, _, n, _ = _frame(points, None)
+    x = np.hstack([np.ones((n, 1)), rel])
+    gram = x.T @ x
+    cond = float(np.linalg.cond(gram))
+    if not math.isfinite(cond) or cond > MAX_CONDITION:
+        return False
+    inv = np.linalg.inv(gram)
+    centre = np.asarray(points, float).mean(axis=0)
+    x0 = np.concatenate([[1.0], (np.asarray(position, float) - centre) / scale])
+    h_max = float(np.einsum("ij,jk,ik->i", x, inv, x).max())
+    return float(x0 @ inv @ x0) <= h_max
 
 
 def curved(points, values, alpha: float, model: str = "isotropic", weights=None) -> bool:
     """Whether the readings resolve a curvature at level ``alpha`` (``curvature_f``); an
-    undefined test (too few readings) counts as resolved: no evidence of a plain slope."""
+    undefined test (too few readings, or readings equal to rounding) counts as resolved: no
+    evidence of a plain slope."""
     f, q, dof = curvature_f(points, values, model, weights)
-    if not math.isfinite(f):  # NaN: too few readings; inf: the quadratic is exact
+    if not math.isfinite(f):  # NaN: too few or equal readings; inf: an exact quadratic
         return True
-    return f > float(fisher_f.ppf(1.0 - alpha, q, dof))
+    return f > f_upper(alpha, q, dof)
 
 
 def slope_without_curvature(points, values, direction, alpha: float, model: str = "isotropic",
-                            weights=None) -> bool:
-    """The leash's release: the readings fall along ``direction`` (``downhill``) and
-    resolve no curvature (not ``curved``), both at level ``alpha``."""
+                            weights=None, at=None) -> bool:
+    """The leash's release: the step starts within the readings' extent
+    (``within_readings`` of ``at``; None: not checked), and the readings fall along
+    ``direction`` (``downhill``) and resolve no curvature (not ``curved``), both at level
+    ``alpha``."""
+    if at is not None and not within_readings(points, at):
+        return False
     return downhill(points, values, direction, alpha, weights) and \
         not curved(points, values, alpha, model, weights)
