@@ -254,11 +254,14 @@ def test_the_far_drop_releases_no_step_away_from_the_beacon(monkeypatch):
     14-90 m outside the cluster and away from it (median cosine with the beacon's
     direction -0.89; 3 re-acquisitions, 10,660 s against 10,080 s with the leash as
     first defined). From within the readings' extent only, at Scheffe's level, every
-    step released there heads for the beacon, and the run is as fast as the leash's."""
+    step released there heads for the beacon, and the run is as fast as the leash's.
+    Found with the probe's readings re-measured (``probe_remeasure``), which the ocean
+    files leave off: without them this run re-acquires 4 times under the release."""
     from missionsim.mission import vehicle as vehicle_mod
 
     path = ROOT / "scenarios/drop/ocean_drop_far.yaml"
-    sc = scenarios.load(path, {**NEAR, "mission.recovery.leash_alpha": 0.01})
+    probe = {"mission.recovery.probe_remeasure": True}
+    sc = scenarios.load(path, {**NEAR, **probe, "mission.recovery.leash_alpha": 0.01})
     source = np.asarray(sc.source.position_m)
     cosines = []
     released = vehicle_mod.Vehicle._released
@@ -274,6 +277,7 @@ def test_the_far_drop_releases_no_step_away_from_the_beacon(monkeypatch):
     s = simulate_mission(sc, 0, Recorder(0))
     assert s["converged"] and s["reacquisitions"] == 0
     assert all(c > 0.0 for c in cosines)
-    leashed = simulate_mission(scenarios.load(path, {**NEAR, "mission.recovery.leash_alpha": 0.0}),
-                               0, Recorder(0))
+    leashed = simulate_mission(
+        scenarios.load(path, {**NEAR, **probe, "mission.recovery.leash_alpha": 0.0}), 0,
+        Recorder(0))
     assert s["t_converged_s"] <= 1.02 * leashed["t_converged_s"]

@@ -317,9 +317,10 @@ def test_a_frozen_fit_in_the_ocean_is_given_up():
     fixed = simulate_mission(sc, 17, rec)
     assert fixed["converged"] and fixed["t_converged_s"] <= 9000.0
     assert reacquired(rec.frame(), "stale") >= 1
-    # with the probe's readings re-measured (probe_remeasure, the default) the fit does
-    # not freeze there at all (6,770 s, no re-acquisition)
-    now = mission("scenarios/ocean/pinger_search.yaml", 17, 9000.0, **IDEAL)
+    # with the probe's readings re-measured (probe_remeasure; off in the ocean file) the
+    # fit does not freeze there at all (6,770 s, no re-acquisition)
+    now = mission("scenarios/ocean/pinger_search.yaml", 17, 9000.0, **IDEAL,
+                  **{"mission.recovery.probe_remeasure": True})
     assert now["converged"] and now["t_converged_s"] <= 9000.0
 
 

@@ -70,7 +70,7 @@ status.
   slope along it and no curvature, and the vehicle is within their extent (the approach,
   far from the source, where a negative curvature estimate is noise and the step is
   steepest descent: docs/mission.md, the leash on the approach);
-  ``probe_remeasure`` (on by default) lets the
+  ``probe_remeasure`` (off by default; on in the bundled pool files) lets the
   probe's own readings enter Optdata as re-measurements: under the best-k rule alone a
   fresh reading at the best place is worse than the luckiest draws held there, so the
   probe could never improve the fit (the 4-AUV drop zone's run 34 on the ideal channel
@@ -123,7 +123,7 @@ MIN_RADIUS_FRACTION = 1.0 / 16.0
 IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.boundary_steps": 8,
                   "mission.recovery.subspace_fit": True,
                   "mission.recovery.indefinite_fit": "best_reading",
-                  "mission.recovery.stale_s": 280.0}
+                  "mission.recovery.stale_s": 280.0, "mission.recovery.probe_remeasure": True}
 
 
 class RecoverySpec(Spec):
@@ -179,11 +179,13 @@ class RecoverySpec(Spec):
         "test of the curvature term, both at this level, e.g. 0.01: "
         "missionsim.mission.downhill); 0 = never, the default (the leash as first defined)")
     probe_remeasure: bool = Field(
-        True, description="indefinite_fit: best_reading: the window after a repaired step "
+        False, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "
         "readings to Optdata as re-measurements (Optdata.remeasure: they replace the worst "
         "row), as after an excitation step; false = the best-k rule (the rule as first "
-        "defined)")
+        "defined), the default: on in the bundled pool files, off in the ocean files, where "
+        "it made paired runs slower and left runs pinned (docs/mission.md, the probe's "
+        "readings)")
     subspace_fit: bool = Field(
         False, description="where the fit of Optdata is not well posed, fit it on the span "
         "its readings determine (missionsim.search.subspace) and step parallel to it; the "

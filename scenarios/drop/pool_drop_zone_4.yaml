@@ -41,7 +41,8 @@ stop:
   max_updates: 500
   max_time_s: 3600.0
 mission:
-  recovery: {progress_cycles: 15, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 280.0}   # docs/mission.md
+  recovery: {progress_cycles: 15, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 280.0,
+             probe_remeasure: true}   # docs/mission.md
   exhaustive: {spacing_m: 2.5, speed_mps: 1.0, lane_axis: x}
   comms:
     channel: {bitrate_bps: 80.0, max_range_m: 2000.0}

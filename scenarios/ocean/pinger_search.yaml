@@ -17,7 +17,7 @@
 # The vehicles keep 20 m above the seabed (depth controller) and near misses closer than
 # 10 m are logged.
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
-# at 6,450 s simulated (427 team updates).
+# at 6,440 s simulated (425 team updates).
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
 #   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24, 39); each line is a row,
 #   reproduced by

@@ -47,7 +47,8 @@ stop:
   max_updates: 1000
   max_time_s: 2400.0
 mission:
-  recovery: {progress_cycles: 15, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 280.0}   # docs/mission.md
+  recovery: {progress_cycles: 15, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 280.0,
+             probe_remeasure: true}   # docs/mission.md
   exhaustive: {spacing_m: 2.5, speed_mps: 1.0, lane_axis: x}
   log_samples: false
   log_buffers: false
