@@ -5,7 +5,8 @@
 # 7.1 km from the beacon (6.4-7.8 km to its corners): the lawnmower must bring someone
 # within 2 km first.
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
-#   docs/mission.md, Convergence rates, rows 9, 27, 31); each line is a row, reproduced by
+#   docs/mission.md, Convergence rates, rows 9, 27, 31, 43); each line is a row, reproduced
+#   by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml FLAGS
 #   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 10,110 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 15 / 100 (0.093-0.233),
@@ -13,6 +14,7 @@
 #     fit 85)
 #   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 10,065 s, no run
 #     pinned
+#   - --losses 0 (main 64943ba): 100 / 100 (0.963-1.000), median 10,070 s, no run pinned
 name: ocean-drop-far
 description: ULB 6-8 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025

@@ -7,12 +7,12 @@
 #   docs/mission.md, Convergence rates, rows 6, 23, 26, 36); each line is a row, reproduced
 #   by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone.yaml FLAGS
-#   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 273 s, no run pinned
-#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 196 s, no run pinned
+#   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 273 s, no run pinned
+#   - --protocols ideal (main c2c5cdb): 100 / 100 (0.963-1.000), median 196 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 77 / 100 (0.678-0.842),
 #     median 420 s, 26 runs pinned (24 blocked); failed: 23 runs, listed in row 26 (stale
 #     fit 23)
-#   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 238 s, no run pinned
+#   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 238 s, no run pinned
 name: pool-drop-zone
 description: thesis pool, 12 AUVs dropped at random in a corner zone, round robin
 seed: 2024

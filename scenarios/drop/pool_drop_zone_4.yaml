@@ -7,11 +7,11 @@
 #   docs/mission.md, Convergence rates, rows 21, 22, 28, 37); each line is a row, reproduced
 #   by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone_4.yaml FLAGS
-#   - --losses 0.2 (main 8d06b51): 100 / 100 (0.963-1.000), median 168 s, no run pinned
-#   - --protocols ideal (main 8d06b51): 100 / 100 (0.963-1.000), median 182 s, no run pinned
+#   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 168 s, no run pinned
+#   - --protocols ideal (main c2c5cdb): 100 / 100 (0.963-1.000), median 182 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 97 / 100 (0.915-0.990),
 #     median 511 s, 4 runs pinned (3 blocked); failed: 73 79 80 (stale fit 3)
-#   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 168 s, no run pinned
+#   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 168 s, no run pinned
 name: pool-drop-zone-4
 description: thesis pool, 4 AUVs dropped at random in a corner zone, round robin
 seed: 2026

@@ -5,12 +5,15 @@
 # sweeps past the light changes from run to run. Event-triggered broadcasts (a round robin
 # of 40 would give each vehicle one turn in 280 s), the re-acquisition rules on.
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
-#   docs/mission.md, Convergence rates, rows 7, 30, 38); each line is a row, reproduced by
+#   docs/mission.md, Convergence rates, rows 7, 30, 38, 40); each line is a row, reproduced
+#   by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/pool_drop_zone_40.yaml FLAGS
-#   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 259 s, no run pinned
-#   - --protocols ideal (runs 0-94, main 6a978af): 95 / 95 (0.961-1.000), median 245 s, no
-#     run pinned
-#   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 255.5 s, no run pinned
+#   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 259 s, no run pinned
+#   - --protocols ideal (main 64943ba): 100 / 100 (0.963-1.000), median 245 s, no run pinned
+#   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 255.5 s, no run pinned
+#   - thesis's rules, --losses 0.2 --rules thesis (runs 0-47, main 1c20079): 9 / 48
+#     (0.102-0.319), median 546 s, 39 runs pinned (39 blocked); failed: 39 runs, listed in
+#     row 40 (stale fit 31, walking away 8)
 name: pool-drop-zone-40
 description: thesis pool, 40 AUVs dropped at random in a corner zone, event-triggered
 seed: 2024

@@ -6,7 +6,7 @@
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
 #   docs/mission.md, Convergence rates, row 18); each line is a row, reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_ideal.yaml FLAGS
-#   - (no flags) (main 6a978af): 100 / 100 (0.963-1.000), median 189 s, no run pinned
+#   - (no flags) (main c2c5cdb): 100 / 100 (0.963-1.000), median 185.5 s, no run pinned
 name: pool-ideal
 description: the thesis pool (Figs. 12-14) with the ideal protocol
 seed: 2003
