@@ -247,6 +247,7 @@ def test_bounds_held_strictly_without_floating_point_warnings(target):
     ("multiplier_guess", "guess", "multiplier_guess must be"),
     ("first_set_slack", -0.1, "first_set_slack must be"),
     ("first_set_slack", float("nan"), "first_set_slack must be"),
+    ("library_multipliers", "zeros", "library_multipliers must be"),
 ])
 def test_bad_options_are_clear_errors(option, value, message):
     with pytest.raises(ValueError, match=message):
@@ -413,13 +414,15 @@ def test_first_qp_working_set_from_the_first_guess_reaches_the_same_minimum():
     """The first QP's working set is the bounds the first guess crawls at (the library's
     optima of short turning steps sit at u3_min): for a 0.11 m step behind, the first
     QP is then settled by the active set instead of the interior point (33 -> 0 IP
-    steps, 7 -> 4 SQP iterations), at the same minimum; the thesis's first guess
-    (u3 = 1) holds nothing, so the thesis rows are unchanged."""
+    steps, 7 -> 4 SQP iterations, with the library's own multipliers), at the same
+    minimum; the thesis's first guess (u3 = 1) holds nothing, so the thesis rows are
+    unchanged."""
     from missionsim.planning.steps import step_from
 
     s = step_from(0.3, 0.1, [-0.1, 0.05, 0.0], -0.2, 1.0, 25)
-    off = DPIPPlanner(nodes=25, first_set_slack=None).plan(s.start, s.target, s.tf)
-    on = DPIPPlanner(nodes=25).plan(s.start, s.target, s.tf)
+    off = DPIPPlanner(nodes=25, first_set_slack=None, library_multipliers="library").plan(
+        s.start, s.target, s.tf)
+    on = DPIPPlanner(nodes=25, library_multipliers="library").plan(s.start, s.target, s.tf)
     assert off.converged and on.converged
     assert on.cost == pytest.approx(off.cost, rel=1e-7)
 
@@ -428,7 +431,47 @@ def test_first_qp_working_set_from_the_first_guess_reaches_the_same_minimum():
 
     assert ip_steps(on) < ip_steps(off) and on.iterations < off.iterations
     row = dict(final=[0, 0, 0, 0, 1], nodes=25, tf=1)
-    for slack in (None, 0.05):
+    for slack in (None, 0.05, 0.15):
         m = DPIPPlanner(nodes=25, u3_max=None, first_guess="thesis",
                         first_set_slack=slack).plan(np.zeros(5), row["final"], 1.0)
         assert m.iterations == 13 and m.converged
+
+
+def test_library_starts_fit_their_multipliers_and_reach_the_same_minima():
+    """``library_multipliers="fit"`` (the default) starts a library start's SQP from the
+    least-squares terminal multipliers at its own controls, not the library's
+    interpolated ones: the first multipliers then make the start's gradient as nearly
+    stationary as any can (checked against the library's), and on random steps both
+    reach the same minima."""
+    from missionsim.planning import dpip as dpip_mod
+    from missionsim.planning.steps import random_steps
+
+    for s in random_steps(np.random.default_rng(3), 6):
+        fit = DPIPPlanner(nodes=s.nodes).plan(s.start, s.target, s.tf)
+        lib = DPIPPlanner(nodes=s.nodes, library_multipliers="library").plan(
+            s.start, s.target, s.tf)
+        assert fit.converged and lib.converged
+        assert fit.cost == pytest.approx(lib.cost, rel=1e-6)
+    # the fitted multipliers minimise the stationarity residual at the first guess
+    s = random_steps(np.random.default_rng(4), 1)[0]
+    p = DPIPPlanner(nodes=s.nodes)
+    disc = p._discretisation(s.tf)
+    lo, hi = p._bounds()
+    tier = p._first_guesses(s.start, s.target, disc.intervals, s.tf, lo, hi)[0][0]
+    assert tier[0][2] == dpip_mod.FIT
+    U = dpip_mod._interior(tier[0][1], lo, hi)
+    _, A, B = disc.jacobians(s.start, U)
+    grad = 2.0 * disc.h * U
+    nu_fit = dpip_mod._start_multipliers(dpip_mod.FIT, "auto", s.start, s.target, A, B, grad)
+    lib = DPIPPlanner(nodes=s.nodes, library_multipliers="library")
+    nu_lib = lib._first_guesses(s.start, s.target, disc.intervals, s.tf, lo, hi)[0][0][0][2]
+    sel = dpip_mod._TERMINAL_SELECTOR
+
+    def residual(nu):
+        lam = dpip_mod._costates(A, sel.T @ nu)
+        return np.linalg.norm(grad + np.einsum("kia,ki->ka", B, lam[1:]))
+
+    assert residual(nu_fit) <= residual(nu_lib) + 1e-12
+    assert residual(nu_fit) <= residual(nu_fit + 1e-3 * np.ones(4))
+    with pytest.raises(ValueError, match="unknown first multipliers"):
+        dpip_mod._start_multipliers("zeros", "auto", s.start, s.target, A, B, grad)

@@ -315,13 +315,14 @@ def test_the_first_guess_working_set_settles_the_first_qp_at_the_same_optimum(
     intervals. With four working sets a stage, an empty first working set does not
     reach the first QP's active set (the interior point settles it); holding the bounds
     the first guess lies within ``GUESS_SLACK`` of, or trying ``LOCAL_TRIES`` = 8
-    working sets, the active set settles it in one solve. Every variant ends at the
-    same minimum, the single solve's."""
+    working sets, the active set settles it in one solve (from the library's own
+    terminal multipliers, ``library_multipliers="library"``, which this QP's Hessian is
+    built from). Every variant ends at the same minimum, the single solve's."""
     from missionsim.planning import dpip_batch
 
     a = np.radians(azimuth_deg)
     s = step_from(0.0, 0.0, [0.1 * np.cos(a), 0.1 * np.sin(a), 0.05], 0.0, 1.0, 25)
-    pl = DPIPPlanner()
+    pl = DPIPPlanner(library_multipliers="library")
     default = pl.plan_many([(s.start, s.target, s.tf)])[0]
     monkeypatch.setattr(dpip_batch, "LOCAL_TRIES", 4)
     monkeypatch.setattr(dpip_batch, "SHIFTED_TRIES", 4)

@@ -182,7 +182,13 @@ class DPIPPlanner:
     of the p90 time, docs/planning.md); ``first_set_slack``: the first QP's working set
     of the active-set solve holds the bounds the first guess lies within this of (m/s;
     None: an empty set, the earlier rule), later QPs start from the previous one's
-    active set (every working set is verified, so this is a start, not an assumption).
+    active set (every working set is verified, so this is a start, not an assumption);
+    ``library_multipliers``: a library start's first terminal multipliers, "fit" (the
+    default: least squares at the start's own controls, :func:`_least_squares_multipliers`)
+    or "library" (the library's, interpolated like the controls; the earlier rule). The
+    interpolated multipliers belong to the corners' optima, not to the interpolated
+    controls, and the first QP's Hessian built from them was more often not convex on
+    the working set (docs/planning.md).
     """
 
     tol: float = 1e-4
@@ -206,7 +212,8 @@ class DPIPPlanner:
     second_order_correction: bool = True
     active_set_tries: int = 4
     local_active_set: bool = True
-    first_set_slack: float | None = 0.05
+    first_set_slack: float | None = 0.15
+    library_multipliers: str = "fit"
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -234,6 +241,9 @@ class DPIPPlanner:
                 and np.isfinite(self.first_set_slack) and self.first_set_slack >= 0):
             raise ValueError(f"first_set_slack must be None or a finite number >= 0 m/s, "
                              f"got {self.first_set_slack!r}")
+        if self.library_multipliers not in ("fit", "library"):
+            raise ValueError(f"library_multipliers must be fit or library, got "
+                             f"{self.library_multipliers!r}")
         if self.first_guess not in ("auto", "multistart", "thesis", "line"):
             raise ValueError(f"first_guess must be auto, multistart, thesis or line, got "
                              f"{self.first_guess!r}")
@@ -366,6 +376,7 @@ class DPIPPlanner:
             return tiers
         warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1)
         lib_tier = [(f"library {i + 1}", w["controls"],
+                     FIT if self.library_multipliers == "fit" else
                      library.world_multipliers(w["nu"], float(start[0])))
                     for i, w in enumerate(warm)]
         if lib_tier and self.explore_steep and _steep(start, target):
@@ -424,24 +435,21 @@ class DPIPPlanner:
         Psi[np.arange(N_TERMINAL), TERMINAL_INDEX] = 1.0
         penalty = 0.0
         goal = target[list(TERMINAL_INDEX)]
-        nu = np.zeros(N_TERMINAL)
         bounds = _Bounds.of(lo, hi, disc.intervals)
         z = None
         rho = 1.0
         inner_total, backtracks, regularised, corrections, shortcuts = 0, 0, 0, 0, 0
         history: list[dict] = []
         X, A, B = disc.jacobians(start, U)
-        if nu0 is not None:
-            nu = np.array(nu0, dtype=float)
-        elif _use_least_squares(self.multiplier_guess, start, target):
-            nu = _least_squares_multipliers(A, B, Psi, 2.0 * h * U @ R.T)
-        reason, converged, it = "", False, 0
-        kkt = {}
-        inertia_memory: dict = {}
         # the first QP's working set: the bounds the first guess lies within
         # first_set_slack of (as plan_many's); later QPs start from the previous one's
         active = None if self.first_set_slack is None or not bounds.size else \
             bounds.slack(U) <= self.first_set_slack
+        nu = _start_multipliers(nu0, self.multiplier_guess, start, target, A, B,
+                                2.0 * h * U @ R.T)
+        reason, converged, it = "", False, 0
+        kkt = {}
+        inertia_memory: dict = {}
         for it in range(1, self.max_iterations + 1):
             psi = X[-1, list(TERMINAL_INDEX)] - goal
             lam = _costates(A, Psi.T @ nu)
@@ -725,6 +733,11 @@ class DPIPPlanner:
 
 
 # ---- helpers ----------------------------------------------------------------------
+#: The first-multiplier marker of a library start whose terminal multipliers are fitted
+#: by least squares at its controls (``library_multipliers="fit"``).
+FIT = "fit"
+#: Psi: the terminal rows (beta, x, y, z) of the state.
+_TERMINAL_SELECTOR = np.eye(N_STATES)[list(TERMINAL_INDEX)]
 #: A start whose feasible iterate's controls are this close (relative to the largest
 #: control) to an already converged start's is converging to the same minimum.
 SAME_MINIMUM = 1e-2
@@ -1098,6 +1111,22 @@ def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
     jac_t = np.array(cols).T                       # (M*3, c)
     nu, *_ = np.linalg.lstsq(jac_t, -grad.ravel(), rcond=None)
     return nu
+
+
+def _start_multipliers(nu0, rule, start, target, A, B, grad) -> np.ndarray:
+    """An SQP run's first terminal multipliers, at its first guess (Jacobians ``A``,
+    ``B``, cost gradient ``grad``): ``nu0`` if given; least squares if ``nu0`` is
+    :data:`FIT` (a library start under ``library_multipliers="fit"``) or
+    ``multiplier_guess`` asks for them (:func:`_use_least_squares`); else zeros."""
+    if isinstance(nu0, str):
+        if nu0 != FIT:
+            raise ValueError(f"unknown first multipliers {nu0!r}")
+        return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
+    if nu0 is not None:
+        return np.array(nu0, dtype=float).reshape(N_TERMINAL)
+    if _use_least_squares(rule, start, target):
+        return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
+    return np.zeros(N_TERMINAL)
 
 
 def _converged(kkt: dict, tol: float, constraint_tol: float) -> bool:

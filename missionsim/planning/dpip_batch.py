@@ -85,9 +85,8 @@ from missionsim.planning.dpip import (
     _inertia_right,
     _inside,
     _interior,
-    _least_squares_multipliers,
     _reachability,
-    _use_least_squares,
+    _start_multipliers,
     _validated,
     _WrongInertia,
 )
@@ -454,10 +453,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         kkt: list[dict] = [{} for _ in range(L)]
         X, A, B = disc.jacobians(start, U)
         for k in range(L):
-            if lanes[k][4] is not None:
-                nu[k] = lanes[k][4]
-            elif _use_least_squares(self.multiplier_guess, start[k], target[k]):
-                nu[k] = _least_squares_multipliers(A[k], B[k], _PSI, 2.0 * h * U[k] @ R.T)
+            nu[k] = _start_multipliers(lanes[k][4], self.multiplier_guess, start[k],
+                                       target[k], A[k], B[k], 2.0 * h * U[k] @ R.T)
         layout = self._layout(disc)
         stopped = np.zeros(L, bool)
         for it in range(1, self.max_iterations + 1):
