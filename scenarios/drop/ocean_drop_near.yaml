@@ -10,7 +10,7 @@
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_near.yaml FLAGS
 #   - --losses 0.2 (main 8d06b51): 100 / 100 (0.963-1.000), median 2,410 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 96 / 100 (0.902-0.984),
-#     median 2,040 s, 17 runs pinned (4 blocked); failed: 9 69 75 82 (stale fit 4)
+#     median 2,040 s, 17 runs pinned (4 blocked); failed: 9 69 75 82 (walking away 4)
 #   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 2,295 s, no run
 #     pinned
 #   - --losses 0 (main 64943ba): 100 / 100 (0.963-1.000), median 2,370 s, no run pinned

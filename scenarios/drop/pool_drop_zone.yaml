@@ -11,7 +11,7 @@
 #   - --protocols ideal (main c2c5cdb): 100 / 100 (0.963-1.000), median 196 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 77 / 100 (0.678-0.842),
 #     median 420 s, 26 runs pinned (24 blocked); failed: 23 runs, listed in row 26 (stale
-#     fit 23)
+#     fit 14, walking away 9)
 #   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 238 s, no run pinned
 name: pool-drop-zone
 description: thesis pool, 12 AUVs dropped at random in a corner zone, round robin

@@ -10,7 +10,8 @@
 #   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 168 s, no run pinned
 #   - --protocols ideal (main c2c5cdb): 100 / 100 (0.963-1.000), median 182 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 97 / 100 (0.915-0.990),
-#     median 511 s, 4 runs pinned (3 blocked); failed: 73 79 80 (stale fit 3)
+#     median 511 s, 4 runs pinned (3 blocked); failed: 73 79 80 (walking away 2, stale fit
+#     1)
 #   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 168 s, no run pinned
 name: pool-drop-zone-4
 description: thesis pool, 4 AUVs dropped at random in a corner zone, round robin

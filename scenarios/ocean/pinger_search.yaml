@@ -33,7 +33,7 @@
 #     median 6,415 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 18 / 100 (0.117-0.267),
 #     median 7,360 s, 87 runs pinned (62 blocked); failed: 82 runs, listed in row 24 (stale
-#     fit 82)
+#     fit 46, walking away 36)
 #   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,385 s, no run pinned
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps

@@ -8,7 +8,8 @@
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_aloha.yaml FLAGS
 #   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 280 s, no run pinned
 #   - thesis's rules, --losses 0.2 --baseline (main a6e7ad5): 73 / 100 (0.636-0.807), median
-#     602 s, 31 runs pinned (29 blocked); failed: 27 runs, listed in row 15 (stale fit 27)
+#     602 s, 31 runs pinned (29 blocked); failed: 27 runs, listed in row 15 (walking away
+#     16, stale fit 11)
 #   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 238 s, no run pinned
 name: pool-aloha
 description: the thesis pool (Figs. 12-14) with the aloha protocol

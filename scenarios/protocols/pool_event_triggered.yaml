@@ -8,7 +8,8 @@
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_event_triggered.yaml FLAGS
 #   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 196 s, no run pinned
 #   - thesis's rules, --losses 0.2 --baseline (main a6e7ad5): 80 / 100 (0.711-0.867), median
-#     441 s, 21 runs pinned (20 blocked); failed: 20 runs, listed in row 17 (stale fit 20)
+#     441 s, 21 runs pinned (20 blocked); failed: 20 runs, listed in row 17 (walking away
+#     15, stale fit 5)
 #   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 189 s, no run pinned
 name: pool-event-triggered
 description: the thesis pool (Figs. 12-14) with the event_triggered protocol

@@ -8,7 +8,8 @@
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios protocols/pool_tdma.yaml FLAGS
 #   - --losses 0.2 (main c2c5cdb): 100 / 100 (0.963-1.000), median 287 s, no run pinned
 #   - thesis's rules, --losses 0.2 --baseline (main a6e7ad5): 77 / 100 (0.678-0.842), median
-#     553 s, 23 runs pinned (22 blocked); failed: 23 runs, listed in row 13 (stale fit 23)
+#     553 s, 23 runs pinned (22 blocked); failed: 23 runs, listed in row 13 (stale fit 14,
+#     walking away 9)
 #   - --losses 0 (main c2c5cdb): 100 / 100 (0.963-1.000), median 231 s, no run pinned
 name: pool-tdma
 description: the thesis pool (Figs. 12-14) with the tdma protocol

@@ -8,11 +8,11 @@
 # is within 5 m of the light.
 # The file keeps the thesis's rules. With the improved rules selected (mission.recovery's
 #   IMPROVED_RULES, as the benchmark does), SINR reception and 20 % loss, runs 0-99 (main
-#   482d908; before IMPROVED_RULES gained mission.recovery.stale_s, not re-measured): 100 / 100
-#   converged (95 % Wilson 0.963-1.000), median 287 s, no run pinned:
+#   c2c5cdb, the present improved rules; rates row 10): 100 / 100 converged (95 % Wilson
+#   0.963-1.000), median 287 s, no run pinned:
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios thesis/pool_light_round_robin.yaml --losses 0.2
 #   Under the file's own (the thesis's) rules, the same runs (the --baseline twin): 83 / 100
-#   (0.745-0.891), median 539 s, every failure a stale fit:
+#   (0.745-0.891), median 539 s; the 17 failures are 12 stale fits and 5 walks away (row 11):
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios thesis/pool_light_round_robin.yaml --losses 0.2 --baseline
 name: thesis-pool-light-round-robin
 description: Savage (2003) III.E, Figs. 12-14 -- exhaustive search, detection, round robin, convergence
