@@ -37,6 +37,23 @@ def test_tidy_names_the_axes_and_reads_the_protocol_kind():
     assert la.tidy(pd.DataFrame({"mission.comms.protocol.kind": ["tdma"]})).protocol[0] == "tdma"
 
 
+def test_a_thinned_ideal_channel_keeps_its_level_in_the_label_and_the_order():
+    cells = ['{"kind": "aloha"}', '{"keep_probability": 0.25, "kind": "ideal"}',
+             '{"kind": "ideal"}', '{"keep_probability": 0.5, "kind": "ideal"}',
+             '{"keep_probability": 0.125, "kind": "ideal", "thinning": "packet"}',
+             '{"keep_probability": 0.125, "kind": "ideal", "thin_from_s": 2300.0}',
+             '{"keep_probability": 1.0, "kind": "ideal"}', '{"kind": "round_robin"}']
+    labels = [la.protocol_label(c) for c in cells]
+    assert labels == ["aloha", "ideal_q0.25", "ideal", "ideal_q0.5", "ideal_q0.125_packet",
+                      "ideal_q0.125_from2300", "ideal", "round_robin"]
+    assert [la.keep_probability(n) for n in labels[:4]] == [1.0, 0.25, 1.0, 0.5]
+    assert la.keep_probability("ideal_q0.125_packet") == 0.125
+    order = la.in_study_order(pd.DataFrame({"protocol": labels[:4] + labels[-1:],
+                                            "team_size": 6}))
+    assert list(order.protocol) == ["ideal", "ideal_q0.5", "ideal_q0.25", "round_robin",
+                                    "aloha"]
+
+
 def test_summary_table_medians_iqr_and_fraction_converged():
     table = la.summary_table(la.tidy(_sweep_frame()))
     assert list(table.protocol) == ["ideal", "ideal", "round_robin", "round_robin"]

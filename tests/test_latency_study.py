@@ -108,3 +108,42 @@ def test_the_new_grids_validate_every_point():
     assert xl["mission.exhaustive.lanes_per_vehicle"] == "2"
     assert xl["mission.min_separation_m"] == "1.0"
     assert set(_sweeps("team_xl")) == {"ideal", "protocols"}
+
+
+def test_the_volume_grid_labels_each_delivery_level_by_its_section_name():
+    """Every thinned ideal channel of ``ocean_volume`` is a point of its own sweep, and
+    its rows get the grid's name for it (so the levels are not pooled as 'ideal')."""
+    from missionsim.analysis.latency import keep_probability, protocol_label
+    from missionsim.batch import sweep as sw
+    from missionsim.studies.latency import GRIDS, VOLUME_LEVELS, _sweeps
+
+    g = GRIDS["ocean_volume"]
+    subs = _sweeps("ocean_volume")
+    assert set(subs) == {"ideal", "protocols"}
+    built = sw.build(g.scenario, subs["protocols"], 1)
+    path = "mission.comms.protocol"
+    labels = [protocol_label(built.cell(path, p.values[path])) for p in built.points]
+    assert labels == [*(f"ideal_q{q:g}" for q in VOLUME_LEVELS), "event_triggered"]
+    assert [keep_probability(n) for n in labels[:-1]] == list(VOLUME_LEVELS)
+    assert all(0 < q < 1 for q in VOLUME_LEVELS) and g.runs >= 20
+    ideal = dict(s.split("=", 1) for s in subs["ideal"])
+    assert ideal[path] == "{kind: ideal}"                 # q = 1: the plain ideal channel
+    rates = dict(s.split("=", 1) for s in subs["protocols"])
+    assert rates["mission.comms.channel.bitrate_bps"] == "1350"
+    assert rates["mission.comms.channel.reception"] == "sinr"
+
+
+def test_the_loss_axis_grid_has_its_own_reference_and_every_loss_at_both_modes():
+    from missionsim.batch import sweep as sw
+    from missionsim.studies.latency import GRIDS, _ideal_settings, _sweeps
+
+    subs = _sweeps("ocean_loss_axis")
+    assert set(subs) == {"ideal", "protocols"}
+    axes = dict(s.split("=", 1) for s in subs["protocols"])
+    assert axes["mission.comms.channel.bitrate_bps"] == "1350,5400"
+    assert axes["mission.comms.channel.loss.probability"] == "0,0.1,0.2"
+    assert len(sw.build(GRIDS["ocean_loss_axis"].scenario, subs["protocols"], 1).points) == 24
+    assert len(_ideal_settings("ocean_loss_axis")) == 6
+    t32 = dict(s.split("=", 1) for s in _sweeps("team_32")["protocols"])
+    assert t32["team.size"] == "32" and t32["mission.exhaustive.lanes_per_vehicle"] == "2"
+    assert t32["mission.min_separation_m"] == "1.0"

@@ -53,11 +53,40 @@ COLUMNS = {"mission.comms.protocol": "protocol", "mission.comms.protocol.kind": 
            "mission.comms.channel.loss.probability": "loss"}
 
 
-def _protocol_kind(cell) -> str:
-    """A swept protocol cell (a kind, or a protocol section as JSON text) -> its kind."""
-    if isinstance(cell, str) and cell.lstrip().startswith("{"):
-        return str(json.loads(cell)["kind"])
-    return str(cell)
+def protocol_label(cell) -> str:
+    """A swept protocol cell (a kind, or a protocol section as JSON text) -> its label.
+
+    The label is the section's kind, except for the ideal channel's thinning ablation
+    (``keep_probability`` q < 1, ``missionsim.comms.ideal``): ``<kind>_q<q>``, with
+    ``_packet`` for one draw per packet and ``_from<t>`` for a thinning that starts at
+    ``thin_from_s`` = t > 0 (``ideal_q0.25``, ``ideal_q0.125_packet``), so that the
+    delivery levels of one grid stay apart.
+    """
+    if not (isinstance(cell, str) and cell.lstrip().startswith("{")):
+        return str(cell)
+    section = json.loads(cell)
+    label = str(section["kind"])
+    q = float(section.get("keep_probability", 1.0))
+    if q < 1.0:
+        label += f"_q{q:g}"
+        if section.get("thinning", "reception") == "packet":
+            label += "_packet"
+        if float(section.get("thin_from_s", 0.0)) > 0.0:
+            label += f"_from{float(section['thin_from_s']):g}"
+    return label
+
+
+def keep_probability(label: str) -> float:
+    """The delivery probability q of a :func:`protocol_label` (1 without a thinning)."""
+    head = label.split("_q", 1)
+    return float(head[1].split("_", 1)[0]) if len(head) == 2 else 1.0
+
+
+def _order(label: str) -> tuple[int, float]:
+    """Sort key of a protocol label: :data:`PROTOCOL_ORDER` by its kind, then the thinned
+    levels of that kind from the most delivered to the least."""
+    rank = {p: i for i, p in enumerate(PROTOCOL_ORDER)}
+    return rank.get(label.split("_q", 1)[0], len(rank)), -keep_probability(label)
 
 
 def tidy(frame: pd.DataFrame) -> pd.DataFrame:
@@ -69,7 +98,7 @@ def tidy(frame: pd.DataFrame) -> pd.DataFrame:
     """
     out = frame.rename(columns={k: v for k, v in COLUMNS.items() if k in frame})
     if "protocol" in out:
-        out["protocol"] = out["protocol"].map(_protocol_kind)
+        out["protocol"] = out["protocol"].map(protocol_label)
     out = out.loc[:, ~out.columns.duplicated()]
     if {"modem_energy_j", "propulsion_energy_j"} <= set(out):
         out["energy_j"] = out["modem_energy_j"] + out["propulsion_energy_j"]
@@ -145,8 +174,7 @@ def ratio_table(table: pd.DataFrame, metric: str = "t_converged_s",
     if reference not in wide:
         raise ValueError(f"no {reference!r} runs to divide by")
     ratios = wide.div(wide[reference], axis=0)
-    cols = [p for p in PROTOCOL_ORDER if p in ratios] + \
-        [p for p in ratios if p not in PROTOCOL_ORDER]
+    cols = sorted(ratios.columns, key=_order)
     return ratios[cols].reset_index()
 
 
@@ -154,10 +182,10 @@ def in_study_order(table: pd.DataFrame) -> pd.DataFrame:
     """``table``'s rows by protocol (:data:`PROTOCOL_ORDER`), then team size, bit rate, loss."""
     if "protocol" not in table:
         return table
-    rank = {p: i for i, p in enumerate(PROTOCOL_ORDER)}
-    order = table["protocol"].map(lambda p: rank.get(p, len(rank)))
+    order = table["protocol"].map(_order)
     keys = [k for k in KEYS[1:] if k in table]
-    return table.assign(_o=order).sort_values(["_o", *keys]).drop(columns="_o") \
+    return table.assign(_o=order.map(lambda o: o[0]), _q=order.map(lambda o: o[1])) \
+        .sort_values(["_o", "_q", *keys], kind="stable").drop(columns=["_o", "_q"]) \
         .reset_index(drop=True)
 
 
@@ -367,6 +395,5 @@ def plot_energy_time(frame: pd.DataFrame, out: str | Path, title: str = "") -> P
 
 
 def _by_protocol(frame: pd.DataFrame):
-    rank = {p: i for i, p in enumerate(PROTOCOL_ORDER)}
-    names = sorted(frame["protocol"].unique(), key=lambda p: rank.get(p, len(rank)))
+    names = sorted(frame["protocol"].unique(), key=_order)
     return [(p, frame[frame["protocol"] == p]) for p in names]

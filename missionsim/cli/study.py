@@ -14,7 +14,8 @@ from missionsim.cli.sweep import EXECUTORS
 LATENCY_SCENARIO = "protocols/latency_base.yaml"
 #: the latency study's grids (``missionsim.studies.latency.GRIDS``; a test keeps them equal)
 GRID_NAMES = ("quick", "default", "full", "team", "scale", "team_large", "ocean",
-              "ocean_axes", "ocean_pair", "ocean_loss", "ocean_rate1", "team_xl")
+              "ocean_axes", "ocean_pair", "ocean_loss", "ocean_rate1", "team_xl", "team_32",
+              "ocean_volume", "ocean_loss_axis")
 
 
 def register(subparsers) -> None:
@@ -36,7 +37,11 @@ def register(subparsers) -> None:
                       "with the ideal reference, all protocols, 3 modem modes, a loss axis; "
                       "ocean_pair = round robin against ideal, 40 paired runs; "
                       "ocean_loss = 20 %% loss at 1,350 and 5,400 bps; ocean_rate1 = "
-                      "506 bps; team_xl = 40 AUVs at the same coverage")
+                      "506 bps; team_xl = 40 AUVs at the same coverage; team_32 = 32 "
+                      "AUVs so; ocean_volume = the ideal channel thinned to 8 delivery "
+                      "levels and the event-triggered protocol at 1,350 bps; "
+                      "ocean_loss_axis = 0, 10 and 20 %% loss at 1,350 and 5,400 bps with "
+                      "the ideal reference")
     p.add_argument("--out", required=True, type=argtypes.output_dir, metavar="DIR",
                    help="output (and resume) folder")
     p.add_argument("--runs", type=argtypes.count, default=None, metavar="N",

@@ -68,7 +68,8 @@ class Grid:
 
     def section(self, protocol: str) -> str:
         """The protocol section this grid sweeps for ``protocol``."""
-        return dict(self.sections).get(protocol, PROTOCOLS[protocol])
+        named = dict(self.sections)
+        return named[protocol] if protocol in named else PROTOCOLS[protocol]
 
 
 #: the ocean's TDMA: one 10 s slot per vehicle, the round robin's turn there (5 s fix + 5 s
@@ -76,6 +77,14 @@ class Grid:
 OCEAN_SECTIONS = (("tdma", "{kind: tdma, slot_s: 10.0, guard_s: 0.5}"),)
 #: the four real protocols, for the ocean grids whose reference comes from a dose study
 OCEAN_REAL = ("round_robin", "tdma", "event_triggered", "aloha")
+#: the delivery levels of the ideal channel's thinning ablation swept by ``ocean_volume``:
+#: each delivery kept with probability q, the kept ones still instant
+#: (``missionsim.comms.ideal``); q = 1 is the plain ideal channel
+VOLUME_LEVELS = (0.0625, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)
+#: the thinned ideal channels as named protocol sections, named as
+#: ``missionsim.analysis.latency.protocol_label`` labels their rows
+THINNED_SECTIONS = tuple((f"ideal_q{q:g}", f"{{kind: ideal, keep_probability: {q:g}}}")
+                         for q in VOLUME_LEVELS)
 #: count near misses under 1 m (a ``near_miss`` row each; logging only, the runs are the
 #: same): beyond 24 vehicles the pool's lanes are closer than that
 CROWDING = ("mission.min_separation_m=1.0",)
@@ -95,7 +104,11 @@ CROWDING = ("mission.min_separation_m=1.0",)
 #: without an ideal channel of their own: their reference is a dose study's instant runs
 #: (``--reference``, :data:`OCEAN_REAL`); ``team_xl`` continues ``team_large`` to 40
 #: vehicles in the same pool, lanes 0.63 m apart, near misses under 1 m counted
-#: (:data:`CROWDING`).
+#: (:data:`CROWDING`), and ``team_32`` fills in 32 vehicles between 24 and 40 the same way.
+#: ``ocean_volume`` sweeps how much the instant ideal channel delivers (thinned to each of
+#: :data:`VOLUME_LEVELS`, and in full) beside the event-triggered protocol at 1,350 bps,
+#: 30 paired runs a point; ``ocean_loss_axis`` is the loss axis (0, 10 and 20 %) at the two
+#: faster modes with the ideal channel as its own reference, all on one commit.
 GRIDS = {
     "quick": Grid(("ideal", "round_robin", "aloha"), (4, 10), (80,), (0.0,), 1),
     "default": Grid(tuple(PROTOCOLS), (4, 10, 40), (80, 5400), (0.0, 0.2), 3),
@@ -123,6 +136,15 @@ GRIDS = {
                         bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS),
     "team_xl": Grid(tuple(PROTOCOLS), (40,), (80,), (0.0,), 20,
                     (*SAME_COVERAGE, "stop.max_time_s=1800", *CROWDING)),
+    "team_32": Grid(tuple(PROTOCOLS), (32,), (80,), (0.0,), 20,
+                    (*SAME_COVERAGE, "stop.max_time_s=1800", *CROWDING)),
+    "ocean_volume": Grid(("ideal", *(name for name, _ in THINNED_SECTIONS),
+                          "event_triggered"), (6,), (1350,), (0.0,), 30,
+                         (*OCEAN_PHYSICS, *CONSTANT_LOSS),
+                         bundled.path("ocean/pinger_search.yaml"), THINNED_SECTIONS),
+    "ocean_loss_axis": Grid(("ideal", *OCEAN_REAL), (6,), (1350, 5400), (0.0, 0.1, 0.2), 20,
+                            (*OCEAN_PHYSICS, *CONSTANT_LOSS),
+                            bundled.path("ocean/pinger_search.yaml"), OCEAN_SECTIONS),
 }
 
 
