@@ -23,6 +23,7 @@ def problems(scenario) -> Iterator[FieldError]:
     if scenario.model == "mission":
         yield from _vehicle_ids(scenario)
         yield from _step_bounds(scenario)
+        yield from _leash_release(scenario)
         yield from _tdma(scenario)
         yield from _lanes(scenario)
 
@@ -80,6 +81,21 @@ def _step_bounds(s) -> Iterator[FieldError]:
                          f"box to the minimiser is the model's best point only for a model "
                          f"isotropic about it); search.model is {s.search.model!r}: use "
                          "'clip'")
+
+
+def _leash_release(s) -> Iterator[FieldError]:
+    """``mission.recovery.leash_alpha`` weighs the repaired step of the isotropic model
+    (steepest descent, the direction its slope test weighs); for any other model the
+    vehicle never releases the leash, so a level above 0 there would be silently
+    ignored."""
+    alpha = getattr(s.mission.recovery, "leash_alpha", 0.0)
+    if alpha > 0.0 and s.search.model != "isotropic":
+        yield FieldError(("mission", "recovery", "leash_alpha"),
+                         f"{alpha:g} needs search.model: isotropic (the release tests the "
+                         "repaired step as steepest descent, which only the isotropic "
+                         "model's repair keeps; the full quadratic's is turned by its "
+                         f"flipped curvatures); search.model is {s.search.model!r}: set "
+                         "leash_alpha: 0")
 
 
 def _vehicle_ids(s) -> Iterator[FieldError]:

@@ -155,23 +155,53 @@ def test_a_step_from_beyond_a_tight_cluster_is_not_released():
 IDEAL = {"mission.comms.channel.reception": "sinr", "mission.comms.protocol": {"kind": "ideal"}}
 
 
-def test_the_full_quadratic_keeps_the_leash():
-    """The 4-AUV drop zone (full quadratic) on the ideal channel, run 34, where the
-    vehicles swing between the best reading and a repaired step: its repaired step is
-    turned by flipped curvature estimates, so the leash holds whatever the level (the
-    events are those of the leash as first defined, leash_alpha 0)."""
-    out = []
-    for alpha in (0.0, 0.01, 0.4):
-        sc = scenarios.load(ROOT / "scenarios/drop/pool_drop_zone_4.yaml",
-                            {"mission.log_samples": False, "stop.max_time_s": 700.0,
-                             "mission.recovery.leash_alpha": alpha, **IDEAL})
-        rec = Recorder(34)
-        simulate_mission(sc, 34, rec)
-        out.append(rec.frame())
-    import pandas as pd
+def test_a_release_that_cannot_act_is_a_load_error():
+    """The release weighs the isotropic model's repaired step (steepest descent); with the
+    full quadratic (the 4-AUV drop zone) or with no leash to release (indefinite_fit:
+    repair) it would be silently ignored, so a level above 0 there is an error at the
+    field's line; level 0 (the default) loads either way."""
+    from missionsim.errors import ScenarioError
 
-    pd.testing.assert_frame_equal(out[0], out[1], check_exact=True)
-    pd.testing.assert_frame_equal(out[0], out[2], check_exact=True)
+    pool = ROOT / "scenarios/drop/pool_drop_zone_4.yaml"
+    with pytest.raises(ScenarioError, match=r"leash_alpha: 0.01 needs search.model: "
+                       r"isotropic.*search.model is 'full'"):
+        scenarios.load(pool, {"mission.recovery.leash_alpha": 0.01})
+    scenarios.load(pool, {"mission.recovery.leash_alpha": 0.0})
+    near = ROOT / "scenarios/drop/ocean_drop_near.yaml"
+    with pytest.raises(ScenarioError, match=r"leash_alpha: 0.4 releases the leash of "
+                       r"indefinite_fit: best_reading, but indefinite_fit is 'repair'"):
+        scenarios.load(near, {"mission.recovery.leash_alpha": 0.4,
+                              "mission.recovery.indefinite_fit": "repair"})
+    scenarios.load(near, {"mission.recovery.leash_alpha": 0.0,
+                          "mission.recovery.indefinite_fit": "repair"})
+
+
+@pytest.mark.parametrize("field", ["leash_alpha", "stale_s", "progress_cycles",
+                                   "boundary_ratio", "excitation_m"])
+@pytest.mark.parametrize("value", [False, True])
+def test_a_boolean_is_no_number(field, value):
+    """YAML's false / true would load as 0 / 1 (leash_alpha: false as level 0): an error."""
+    from missionsim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=rf"recovery.{field}: {str(value).lower()} is "
+                       r"a boolean; this field is a number"):
+        scenarios.load(ROOT / "scenarios/drop/ocean_drop_near.yaml",
+                       {f"mission.recovery.{field}": value})
+
+
+def test_the_error_names_the_file_and_line(tmp_path, capsys):
+    """From the command line: FILE:LINE: field: message, exit 2, nothing run."""
+    from missionsim.cli.main import main
+
+    text = (ROOT / "scenarios/drop/ocean_drop_near.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("indefinite_fit: best_reading,",
+                                "indefinite_fit: best_reading, leash_alpha: false,"))
+    line = next(i for i, s in enumerate(bad.read_text().splitlines(), 1)
+                if "leash_alpha" in s)
+    assert main(["validate", str(bad)]) == 2
+    assert f"{bad}:{line}: mission.recovery.leash_alpha: false is a boolean" in \
+        capsys.readouterr().err
 
 
 @pytest.mark.parametrize("stale_s", [None, 280.0])
