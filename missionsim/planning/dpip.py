@@ -546,7 +546,7 @@ class DPIPPlanner:
             return (f"stopped at SQP iteration {it}: an exploring start's "
                     f"{self.explore_iterations} iterations used without converging")
         gap = float(np.max(np.abs(U - incumbent.controls)))
-        if feasibility <= 1e-3 and gap <= SAME_MINIMUM * max(
+        if feasibility <= SAME_MINIMUM_FEASIBILITY and gap <= SAME_MINIMUM * max(
                 1.0, float(np.max(np.abs(incumbent.controls)))):
             return (f"stopped at SQP iteration {it}: converging to the minimum already "
                     f"found (controls within {gap:.1e})")
@@ -740,7 +740,9 @@ FIT = "fit"
 _TERMINAL_SELECTOR = np.eye(N_STATES)[list(TERMINAL_INDEX)]
 #: A start whose feasible iterate's controls are this close (relative to the largest
 #: control) to an already converged start's is converging to the same minimum.
-SAME_MINIMUM = 1e-2
+SAME_MINIMUM = 0.1
+#: ... once feasible to this (m, rad).
+SAME_MINIMUM_FEASIBILITY = 1e-2
 #: An exploring start feasible to 1e-4 at a cost above this times the cheapest converged
 #: start's is converging to a dearer minimum (``DPIPPlanner._explore_stop``).
 DEARER_MINIMUM = 1.02
