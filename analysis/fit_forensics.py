@@ -1,6 +1,11 @@
 """What each vehicle's fit saw: Optdata rebuilt from the event log, and the fit redone.
 
     python analysis/fit_forensics.py DIR --protocols round_robin,ideal --prefix FF
+    python analysis/fit_forensics.py DIR --protocols ideal,ideal_q0.5,ideal_q0.125 --prefix FV
+
+With more than two groups (e.g. the delivery levels of the thinned ideal channel) it
+prints each metric's median per group and its trend over the groups' order
+(``missionsim.analysis.paired.levels_markdown``).
 
 ``DIR`` holds ``missionsim run`` folders named ``GROUP_RUN`` (as for
 ``analysis/paired_mechanism.py``), each with its ``events.parquet`` (buffer rows logged)

@@ -5,9 +5,13 @@
     python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
 
     python analysis/latency_tables.py rates ROW_DIR [ROW_DIR ...] --reference IDEAL_ROW_DIR
+    python analysis/latency_tables.py volume DIR --prefix V     # --grid ocean_volume
 
 ``rates``: the same paired rows from the row folders of ``benchmarks/convergence_rates.py``
 (``row.json`` and ``runs/r*.json``; the reference is the ideal channel's row folder).
+``volume``: each delivery level of the ideal channel and each protocol of the study, paired
+with the full channel and with the fastest level, then each protocol against every level
+(``missionsim.analysis.volume``).
 ``paired``: every protocol against the ideal channel, run by run
 (``missionsim.analysis.paired``), from the study's ``results.csv``; the ideal runs are the
 study's own, or the d = 0 runs of a dose study (``--reference``) when it has none.
@@ -139,6 +143,49 @@ def _paired_lines(t: pd.DataFrame, prefix: str) -> list[str]:
     return lines
 
 
+def _pair_cells(r, prefix: str = "") -> str:
+    """The paired columns of a row (``missionsim.analysis.volume``) as Markdown cells."""
+    def g(name):
+        return getattr(r, prefix + name)
+
+    if pd.isna(g("pairs")):
+        return "(reference) | | | |"
+    return (f"{g('median_diff_s'):+.1f} [{g('diff_lo_s'):+.1f}, {g('diff_hi_s'):+.1f}] | "
+            f"{int(g('faster'))} / {int(g('slower'))} / {int(g('ties'))} | "
+            f"{g('sign_p'):.2g} | {g('verdict')} |")
+
+
+def volume_rows(folder: Path, prefix: str) -> list[str]:
+    """The delivery-volume tables of a study folder (``--grid ocean_volume``): one row per
+    level and protocol (paired with the full channel and with the fastest level), then
+    each protocol that is not a level paired with every level (``prefix`` + E)."""
+    from missionsim.analysis import volume as vo
+
+    frame = pd.read_csv(folder / "results.csv")
+    t = vo.level_table(frame)
+    pairs = ("median paired difference (s) [95 % CI] | faster / slower / tied | sign test p "
+             "| verdict")
+    lines = [f"| row | channel | q | converged | median time (s) [95 % CI] | median info age (s) "
+             f"| packets received per vehicle-second | near misses | all cooperative (s) | "
+             f"against the full channel: {pairs} | against the fastest level: {pairs} |",
+             "|---" * 17 + "|"]
+    for i, r in enumerate(t.itertuples(), 1):
+        q = "" if pd.isna(r.q) else f"{r.q:g}"
+        name = f"**{r.protocol}** (fastest)" if r.fastest else r.protocol
+        lines.append(f"| {prefix}{i} | {name} | {q} | {r.converged} / {r.runs} | "
+                     f"{r.median_s:.0f} [{r.lo_s:.0f}-{r.hi_s:.0f}] | {r.age_s:.1f} | "
+                     f"{r.rx_per_s:.3f} | {r.near_misses:.0f} | {r.coop_s:.0f} | "
+                     f"{_pair_cells(r, 'full_')} {_pair_cells(r, 'best_')}")
+    others = [p for p in t["protocol"] if not vo.is_level(p)]
+    for protocol in others:
+        lines += ["", f"| row | {protocol} against | q | pairs | {pairs} |",
+                  "|---" * 8 + "|"]
+        for i, r in enumerate(vo.against_levels(frame, protocol).itertuples(), 1):
+            lines.append(f"| {prefix}E{i} | {r.level} | {r.q:g} | {r.pairs} | "
+                         f"{_pair_cells(r)}")
+    return lines
+
+
 def rate_runs(folder: Path) -> pd.DataFrame:
     """One row per run of a convergence-rate row folder: protocol, loss, run, converged,
     convergence and end times, information age."""
@@ -173,7 +220,7 @@ def rates_rows(folders: list[Path], prefix: str, reference: Path) -> list[str]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("kind", choices=("dose", "latency", "paired", "rates"))
+    p.add_argument("kind", choices=("dose", "latency", "paired", "rates", "volume"))
     p.add_argument("folder", type=Path, nargs="+")
     p.add_argument("--prefix", default="R")
     p.add_argument("--ideal-once", action="store_true",
@@ -198,6 +245,8 @@ def main(argv=None) -> int:
         folder, = args.folder
         if args.kind == "paired":
             rows = paired_rows(folder, args.prefix, args.reference, stale)
+        elif args.kind == "volume":
+            rows = volume_rows(folder, args.prefix)
         else:
             if args.kind == "dose" and args.refit:
                 from missionsim import io

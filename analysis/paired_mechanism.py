@@ -25,7 +25,8 @@ the source position of its ``scenario.resolved.yaml``:
 - ``cond``: the median condition estimate of the fits; ``near_misses``: ``near_miss`` rows.
 
 It prints the per-protocol medians over runs and the median paired difference (first
-protocol minus second) as a numbered Markdown table.
+protocol minus second) as a numbered Markdown table; with more than two ``--protocols``
+(e.g. delivery levels) each metric's median per group and its trend over their order.
 """
 
 from __future__ import annotations

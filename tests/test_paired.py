@@ -96,6 +96,19 @@ def test_paired_medians_markdown_numbers_rows_and_differences():
     assert flipped[-1].endswith("| +2 | 1 / 1 |") and len(lines) == 5
 
 
+def test_levels_markdown_gives_each_groups_median_and_the_trend():
+    rows = pd.DataFrame({"group": ["q1", "q2", "q3"] * 3 + ["q1"],
+                         "run": [0, 0, 0, 1, 1, 1, 2, 2, 2, 3],
+                         "t_s": [10.0, 20, 30, 12, 18, 40, 11, 25, 35, 99],
+                         "u": [5.0, 1, 3, 5, 1, 3, 5, 1, 3, 0]})
+    lines = pa.paired_medians_markdown(rows, ("q1", "q2", "q3"),
+                                       {"t_s": "time", "u": "other", "x": "absent"}, "L")
+    assert lines[0] == "groups in order: q1, q2, q3; runs present in every group: 3"
+    # run 3 is in q1 only, so it is left out: medians 11, 20, 35 rise at every step
+    assert lines[-2] == "| L1 | time | 11 | 20 | 35 | +1.00 | 3 |"
+    assert lines[-1] == "| L2 | other | 5 | 1 | 3 | -0.33 | 3 |"
+
+
 def _script(name):
     import importlib.util
     from pathlib import Path

@@ -149,8 +149,11 @@ def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
     present in both, the median paired difference ``minus[0] - minus[1]`` (default:
     ``columns[0] - columns[1]``) and how many pairs' differences are above and below
     zero. A run with a missing metric (e.g. one that never converged) leaves its pair
-    out. The first line names the pairs.
+    out. The first line names the pairs. With more than two ``columns`` the table is
+    :func:`levels_markdown`'s.
     """
+    if len(columns) > 2:
+        return levels_markdown(rows, columns, labels, prefix)
     a, b = columns
     x_name, y_name = minus or columns
     wide = rows.pivot(index="run", columns="group")
@@ -165,4 +168,29 @@ def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
         lines.append(f"| {prefix}{i + 1} | {label} | {col[a].median():.4g} | "
                      f"{col[b].median():.4g} | {diff.median():+.4g} | "
                      f"{int((diff > 0).sum())} / {int((diff < 0).sum())} |")
+    return lines
+
+
+def levels_markdown(rows: pd.DataFrame, columns, labels: dict[str, str],
+                    prefix: str) -> list[str]:
+    """A numbered Markdown table of per-run metrics of several paired groups (e.g. the
+    delivery levels of a thinned channel): one row per metric of ``labels``, one column
+    per group of ``columns`` (in that order) holding the metric's median over the runs
+    present in every group, and Kendall's tau of the group medians against the column
+    order (+1: the metric rises from the first group to the last at every step, -1: it
+    falls). A run with a missing metric leaves the run out of that metric's row."""
+    from scipy.stats import kendalltau
+
+    wide = rows.pivot(index="run", columns="group")
+    groups = list(columns)
+    lines = [f"groups in order: {', '.join(groups)}; runs present in every group: "
+             f"{len(wide.dropna(how='any').index)}", "",
+             "| row | metric | " + " | ".join(groups) + " | Kendall's tau with the order | runs |",
+             "|---" * (len(groups) + 4) + "|"]
+    for i, (m, label) in enumerate((k, v) for k, v in labels.items() if k in rows):
+        col = wide[m][groups].dropna(how="any")
+        meds = [float(col[g].median()) for g in groups]
+        tau = kendalltau(range(len(groups)), meds).statistic if len(col) else math.nan
+        lines.append(f"| {prefix}{i + 1} | {label} | " + " | ".join(f"{v:.4g}" for v in meds)
+                     + f" | {tau:+.2f} | {len(col)} |")
     return lines
