@@ -211,6 +211,35 @@ def test_refuses_a_folder_of_another_sweep(scenario_file, tmp_path):
         sw.run_sweep(sw.build(scenario_file, ["errors.position_m=0"], 2), junk)
 
 
+def test_a_folder_of_other_code_is_refused_naming_the_changed_settings(scenario_file,
+                                                                      tmp_path):
+    """The same sweep on code whose scenarios resolve differently (here: the stored
+    point was written by code without one field and with another default) is refused,
+    and the message names the first changed point and its settings."""
+    import yaml
+
+    out = tmp_path / "out"
+    sweep = sw.build(scenario_file, ["errors.position_m=0,1"], 2)
+    sw.run_sweep(sweep, out)
+    meta = json.loads((out / "sweep.json").read_text())
+    meta["point_hashes"][1] = "0" * 16
+    meta["version"] = "0.0.old"
+    (out / "sweep.json").write_text(json.dumps(meta))
+    stored = out / "points" / "p000001.resolved.yaml"
+    doc = yaml.safe_load(stored.read_text())
+    doc["errors"].pop("heading_deg")
+    doc["errors"]["position_m"] = 7.0
+    stored.write_text(yaml.safe_dump(doc))
+    with pytest.raises(SweepError, match="point_hashes differ") as err:
+        sw.run_sweep(sweep, out)
+    text = str(err.value)
+    assert "point 1 resolves differently" in text and "0.0.old" in text
+    assert "errors.heading_deg (new here" in text
+    assert "errors.position_m: 7.0 -> 1.0" in text
+    assert "not extended by this one" in text
+    assert len(pd.read_csv(out / "results.csv")) == 4       # the stored runs untouched
+
+
 def test_cli_refuses_mismatch_with_exit_2(scenario_file, tmp_path, capsys):
     args = [str(scenario_file), "--set", "errors.position_m=0", "--out", str(tmp_path / "o"),
             "--quiet"]

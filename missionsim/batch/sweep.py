@@ -389,7 +389,8 @@ def run_sweep(sweep: Sweep, out: str | os.PathLike, executor=None, *,
 
     executor = executor or make_executor("serial", 1)
     store = Store(out)
-    store.open({**sweep.meta(), **(extra_meta or {}), "status": "running"})
+    store.open({**sweep.meta(), **(extra_meta or {}), "status": "running"},
+               resolved=lambda i: resolved_yaml(sweep.points[i].scenario))
     try:
         for point in sweep.points:
             store.save_point(point.index, lambda s=point.scenario: resolved_yaml(s))

@@ -47,6 +47,16 @@ def _startup_leftover(entry: Path) -> bool:
     return False
 
 
+def _flat(doc, prefix: str = "") -> dict:
+    """A nested mapping as {dotted path: leaf value} (lists are leaves)."""
+    if not isinstance(doc, dict):
+        return {prefix: doc}
+    out = {}
+    for k, v in doc.items():
+        out.update(_flat(v, f"{prefix}.{k}" if prefix else str(k)))
+    return out
+
+
 def _temporary(entry: Path) -> bool:
     return entry.name.startswith(".") and entry.name.endswith(".tmp")
 
@@ -62,14 +72,17 @@ class Store:
         self._lock = None
 
     # ------------------------------------------------------------ opening, identity
-    def open(self, meta: dict) -> None:
+    def open(self, meta: dict, resolved=None) -> None:
         """Create or reopen the folder for the sweep described by ``meta``.
 
         Refuses a folder holding a different sweep (any ``IDENTITY`` field differs) or
-        something that is not a sweep at all. Safe against a kill at any moment: what a
-        killed start-up can leave before ``sweep.json`` exists (the lock file, empty
-        ``parts/`` or ``events/``, temporary files) is recognised as this command's own
-        and reused, so the rerun proceeds.
+        something that is not a sweep at all. ``resolved(i)``, if given, is this
+        command's resolved YAML of grid point ``i``: when only the point hashes differ
+        (the same command on code whose scenarios resolve differently, e.g. a new
+        field), the refusal names the first point and the settings that changed. Safe
+        against a kill at any moment: what a killed start-up can leave before
+        ``sweep.json`` exists (the lock file, empty ``parts/`` or ``events/``, temporary
+        files) is recognised as this command's own and reused, so the rerun proceeds.
         """
         path = self.root / "sweep.json"
         if self.root.exists() and not self.root.is_dir():
@@ -79,7 +92,7 @@ class Store:
         self._acquire()
         try:  # under the lock: no other sweep changes the folder from here on
             if path.exists():
-                self._check_same(json.loads(path.read_text(encoding="utf-8")), meta)
+                self._check_same(json.loads(path.read_text(encoding="utf-8")), meta, resolved)
             else:
                 self._refuse_foreign(path)
             self._clean_temporaries()
@@ -98,13 +111,38 @@ class Store:
                              f"(found {', '.join(sorted(foreign)[:3])}); choose a new or "
                              "empty --out folder")
 
-    def _check_same(self, old: dict, new: dict) -> None:
+    def _check_same(self, old: dict, new: dict, resolved=None) -> None:
         differ = [k for k in IDENTITY if _canon(old.get(k)) != _canon(json.loads(_canon(new[k])))]
         if differ:
             what = ", ".join(differ)
+            why = self._point_change(old, new, resolved) if differ == ["point_hashes"] else ""
             raise SweepError(f"{self.root}: holds a different sweep ({what} differ from this "
-                             "command's); use another --out folder, or delete this one to "
-                             "start over")
+                             f"command's){why}; use another --out folder, or delete this one "
+                             "to start over")
+
+    def _point_change(self, old: dict, new: dict, resolved) -> str:
+        """Why the point hashes differ: the first changed point's settings, from its stored
+        resolved scenario and this command's (``resolved``); '' when either is missing.
+        The runs stored here are another code's, which this code does not reproduce, so
+        they are never extended by it (a new field's default can change behaviour)."""
+        import yaml
+
+        pairs = zip(old.get("point_hashes") or [], new["point_hashes"], strict=False)
+        first = next((i for i, (a, b) in enumerate(pairs) if a != b), None)
+        stored = self.points / f"p{first:06d}.resolved.yaml" if first is not None else None
+        if resolved is None or stored is None or not stored.is_file():
+            return ""
+        was = _flat(yaml.safe_load(stored.read_text(encoding="utf-8")))
+        now = _flat(yaml.safe_load(resolved(first)))
+        changed = [f"{k} (new here: {now[k]!r})" if k not in was else
+                   f"{k} (no longer known)" if k not in now else f"{k}: {was[k]!r} -> {now[k]!r}"
+                   for k in sorted(set(was) | set(now)) if was.get(k, ...) != now.get(k, ...)]
+        shown = "; ".join(changed[:4]) + (f"; and {len(changed) - 4} more"
+                                          if len(changed) > 4 else "")
+        return (f": point {first} resolves differently with this code (missionsim "
+                f"{new.get('version')}; the stored runs: {old.get('version')}) at {shown}. "
+                "The stored runs are another code's and are not extended by this one: rerun "
+                "with the code that made them to add runs")
 
     def _acquire(self) -> None:
         try:
