@@ -97,6 +97,33 @@ def test_the_control_shift_is_the_single_routines():
         assert np.allclose(shifted[k], ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
+def test_lane_layout_maps_each_problem_with_its_own_interval():
+    """Problems of several tf in one batch: ``LaneLayout``'s stage blocks, constraint
+    rows, gradient and control maps are each problem's own ``banded.Layout``'s (its h),
+    and the control shift uses each problem's h, as ``add_control_diagonal`` does."""
+    rng = np.random.default_rng(8)
+    M, hs = 6, np.array([1.0, 2.0, 3.0, 2.0]) / 6
+    lay = band_stack.LaneLayout(banded.Layout(M, 0.5), hs)
+    K = len(hs)
+    h5 = rng.normal(size=(K, M, 5, 5))
+    A, B = rng.normal(size=(K, M, 5, 5)), rng.normal(size=(K, M, 5, 3))
+    b, v = rng.normal(size=(K, M, 3)), rng.normal(size=(K, 3 * M))
+    E, J = lay.stage_blocks(h5), lay.constraint_rows(A, B)
+    g, du = lay.gradient(b), lay.controls(v)
+    delta = np.array([1e-3, 0.0, 0.5, 2.0])
+    shifted = band_stack.add_control_shift(lay, band_stack.bands(lay, E), delta)
+    for k, h in enumerate(hs):
+        one = banded.Layout(M, h)
+        assert np.allclose(E[k], one.stage_blocks(h5[k]), rtol=1e-14, atol=1e-12)
+        assert np.allclose(J[k], one.constraint_rows(A[k], B[k]), rtol=1e-14, atol=1e-12)
+        assert np.array_equal(g[k], one.gradient(b[k]))
+        assert np.array_equal(du[k], one.controls(v[k]))
+        ref = one.add_control_diagonal(one.hessian_band(E[k]), np.full((M, 3), delta[k]))
+        assert np.allclose(shifted[k], ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    sub = lay.rows([2, 0])
+    assert np.array_equal(sub.controls(v[[2, 0]]), du[[2, 0]])
+
+
 def test_fixed_variables_match_the_banded_fix():
     rng = np.random.default_rng(3)
     K, M = 3, 6

@@ -222,9 +222,12 @@ def inertia_right(fac: Factor, ab: np.ndarray, known: np.ndarray | None = None) 
 def add_control_shift(layout, ab: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """``banded.Layout.add_control_diagonal`` of delta_k I for K problems: the bands of
     H_k + delta_k (sum_j |du_j|^2) in node-angle variables (du_c,j = (v_j[c] -
-    v_{j-1}[c]) / h for the angles, du3_j = v_j[2])."""
+    v_{j-1}[c]) / h_k for the angles, du3_j = v_j[2]); ``layout`` is a
+    ``banded.Layout`` (one h) or a :class:`LaneLayout` of the K problems."""
     ab = ab.copy()
-    M, h2 = layout.M, layout.h * layout.h
+    M = layout.M
+    h = np.broadcast_to(np.asarray(layout.h, float), (len(ab),))
+    h2 = (h * h)[:, None]
     d = np.asarray(delta, float)[:, None]
     ab[:, BAND, 2::3] += d
     s = d / h2
@@ -233,3 +236,60 @@ def add_control_shift(layout, ab: np.ndarray, delta: np.ndarray) -> np.ndarray:
         ab[:, BAND, c:3 * (M - 1):3] += s
         ab[:, BAND - 3, 3 + c::3] -= s
     return ab
+
+
+class LaneLayout:
+    """``banded.Layout``'s maps for K problems of M stages, each with its own interval
+    h_k (the tf of one instant's steps differ: 1, 2 or 3 s by the integration-time
+    rule), so that problems of every tf share one batched QP. The band's index maps
+    depend on M only (``base``, any layout of M stages); T_k, the gradient and the
+    control maps use each problem's 1 / h_k, the single layout's arithmetic per
+    problem (``rows`` gives the maps of a subset)."""
+
+    def __init__(self, base, h: np.ndarray, T: np.ndarray | None = None):
+        self.base, self.M, self.n = base, base.M, base.n
+        self.d_rows, self.d_cols, self.d_src = base.d_rows, base.d_cols, base.d_src
+        self.o_rows, self.o_cols, self.o_src = base.o_rows, base.o_cols, base.o_src
+        self.h = np.asarray(h, float)
+        self.inv_h = 1.0 / self.h
+        if T is None:   # banded.Layout.T per problem
+            T = np.zeros((len(self.h), 5, 6))
+            T[:, 0, 0] = T[:, 1, 1] = T[:, 4, 5] = 1.0
+            T[:, 2, 0], T[:, 2, 3] = -1.0 / self.h, 1.0 / self.h
+            T[:, 3, 1], T[:, 3, 4] = -1.0 / self.h, 1.0 / self.h
+        self.T = T
+
+    def rows(self, idx) -> LaneLayout:
+        return LaneLayout(self.base, self.h[idx], self.T[idx])
+
+    def stage_blocks(self, h5: np.ndarray) -> np.ndarray:
+        """E_k = T_k' h5_k T_k (K, M, 6, 6)."""
+        T = self.T[:, None]
+        return np.swapaxes(T, -1, -2) @ h5 @ T
+
+    def constraint_rows(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """J_k (K, 4, 3M), as ``banded.Layout.constraint_rows``."""
+        M = self.M
+        C = np.concatenate([A[..., 2:5, 0:2], B[..., 2:5, :]], axis=-1)  # (K, M, 3, 5)
+        JB = C @ self.T[:, None]                                        # (K, M, 3, 6)
+        Jp = JB[..., 3:].copy()
+        Jp[..., :-1, :, :] += JB[..., 1:, :, :3]
+        J = np.zeros((len(A), 4, 3 * M))
+        J[:, 1:, :] = np.swapaxes(Jp, -3, -2).reshape(len(A), 3, 3 * M)
+        J[:, 0, 3 * (M - 1) + 1] = 1.0
+        return J
+
+    def gradient(self, b: np.ndarray) -> np.ndarray:
+        """g_k (K, 3M) of the linear terms b_k (K, M, 3)."""
+        g = b.copy()
+        g[..., :-1, 0:2] -= b[..., 1:, 0:2]
+        g[..., 0:2] *= self.inv_h[:, None, None]
+        return g.reshape(len(b), -1)
+
+    def controls(self, v: np.ndarray) -> np.ndarray:
+        """du_k (K, M, 3) from v_k (K, 3M)."""
+        V = v.reshape(len(v), self.M, 3)
+        du = V.copy()
+        du[..., 1:, 0:2] -= V[..., :-1, 0:2]
+        du[..., 0:2] *= self.inv_h[:, None, None]
+        return du

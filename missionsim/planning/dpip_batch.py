@@ -43,7 +43,10 @@ by side as lanes, and a start is compared (cut, same-minimum stop) with the chea
 its problem's starts converged so far, in earlier rounds or in this one as soon as it
 converges; a tier that stops at its first converged start runs its starts one round
 each. One round, the next starts of every problem that still needs one, is one batch.
-Problems are grouped by (nodes, tf), since the discretisation depends on both.
+Problems are grouped by their node count only: the steps of one instant have tf 1, 2
+or 3 s (the integration-time rule), and lanes of every tf run in one lockstep, each
+with its own interval h (each tf's discretisation rolls out its own lanes;
+``band_stack.LaneLayout`` maps the QPs with each lane's 1 / h).
 
 **What it returns.** The single solve settles a QP the active set does not (the
 non-convex ones, mostly) by its interior point; plan_many does so by stages 1-3, which
@@ -164,7 +167,45 @@ def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
     return lam
 
 
-def _cost(h: float, U: np.ndarray, R: np.ndarray) -> np.ndarray:
+class _LaneKernels:
+    """The discretisation kernels for lanes of one node count but several tf: each call
+    on a subset ``rows`` of the lanes runs each tf's ``Discretisation`` on its own lanes
+    (the same arithmetic per lane as alone) and puts the results in lane order."""
+
+    def __init__(self, discs):
+        keys: dict = {}
+        self.group = np.array([keys.setdefault(id(dc), len(keys)) for dc in discs])
+        self.discs = list({id(dc): dc for dc in discs}.values())
+
+    def _each(self, rows, fn, *arrays):
+        rows = np.asarray(rows, int)
+        if len(self.discs) == 1:
+            return fn(self.discs[0], *arrays)
+        g = self.group[rows]
+        parts = [(np.flatnonzero(g == k), dc) for k, dc in enumerate(self.discs)]
+        outs = None
+        for pos, dc in parts:
+            if not pos.size:
+                continue
+            got = fn(dc, *(a[pos] for a in arrays))
+            got = got if isinstance(got, tuple) else (got,)
+            if outs is None:
+                outs = tuple(np.empty((len(rows),) + x.shape[1:]) for x in got)
+            for o, x in zip(outs, got, strict=True):
+                o[pos] = x
+        return outs if len(outs) > 1 else outs[0]
+
+    def rollout(self, rows, start, U):
+        return self._each(rows, lambda dc, s, u: dc.rollout(s, u), start, U)
+
+    def jacobians(self, rows, start, U):
+        return self._each(rows, lambda dc, s, u: dc.jacobians(s, u), start, U)
+
+    def hessians(self, rows, X, U, lam):
+        return self._each(rows, lambda dc, x, u, m: dc.lagrangian_hessians(x, u, m), X, U, lam)
+
+
+def _cost(h, U: np.ndarray, R: np.ndarray) -> np.ndarray:
     return h * np.einsum("lki,ij,lkj->l", U, R, U)
 
 
@@ -183,11 +224,10 @@ class _LaneBounds:
         return w @ self.P
 
 
-def _kkt_errors(disc, X, U, A, B, R, nu, goal, lb: _LaneBounds, z) -> list[dict]:
-    """``dpip._kkt_errors`` for lanes."""
-    h = disc.h
+def _kkt_errors(h, X, U, A, B, R, nu, goal, lb: _LaneBounds, z) -> list[dict]:
+    """``dpip._kkt_errors`` for lanes (intervals ``h`` (L,))."""
     lam = _costates(A, nu @ _PSI)
-    stat = 2.0 * h * U @ R.T + np.einsum("lkia,lki->lka", B, lam[:, 1:])
+    stat = (2.0 * h)[:, None, None] * U @ R.T + np.einsum("lkia,lki->lka", B, lam[:, 1:])
     comp = np.zeros(len(U))
     if lb.b.size:
         stat = stat - lb.scatter(lb.b.sgn * z).reshape(U.shape)
@@ -279,7 +319,8 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
             break
         fixed = count > 0.0
         zw = z_prev[lanes]
-        delta = np.clip(mu_target / np.where(zw > 0, zw, mu_target), 1e-13, 1e-6)
+        mt = mu_target[lanes][:, None]
+        delta = np.clip(mt / np.where(zw > 0, zw, mt), 1e-13, 1e-6)
         abl, Jl = ab[lanes], J[lanes]
         ab_fixed = band_stack.fix(abl, fixed)
         fac = band_stack.factor(ab_fixed, np.where(fixed[:, None, :], 0.0, Jl),
@@ -292,6 +333,7 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
             alive = fac.ok
         pending[lanes[~alive]] = False
         new_work = w.copy()
+        lay = layout.rows(lanes)
         for refined in (False, True):
             values = lb.scatter(np.where(w, sgn * (delta - slack0[lanes]), 0.0))
             gl = g0[lanes] + band_stack.matvec(abl, values)
@@ -303,7 +345,7 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
             pending[lanes[alive & ~finite]] = False
             alive &= finite
             zw_new = sgn * (full @ lb.P.T)                       # per bound entry
-            d = layout.controls(v)
+            d = lay.controls(v)
             s_new = lb.slack(U[lanes] + d)
             violated = ~w & (s_new <= 0.0)
             dropped = w & (zw_new <= 0.0)
@@ -313,7 +355,7 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
             if refined:
                 for k in np.flatnonzero(alive & ~fails):
                     lane = lanes[k]
-                    z_full = mu_target / np.maximum(s_new[k], 1e-300)
+                    z_full = mu_target[lane] / np.maximum(s_new[k], 1e-300)
                     z_full[w[k]] = zw_new[k][w[k]]
                     qps.d[lane], qps.nu[lane], qps.z[lane] = d[k], nu[k], z_full
                     qps.active[lane], qps.ok[lane], qps.iterations[lane] = w[k], True, 1
@@ -321,19 +363,20 @@ def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z,
                     qps.facs[lane] = (fac, k, fixed[k])
                     pending[lane] = False
             else:   # verified: once more with the central-path slacks mu / z
-                delta = np.where(w, np.clip(mu_target / np.where(w, zw_new, 1.0), 1e-13,
-                                            1e-6), delta)
+                delta = np.where(w, np.clip(mt / np.where(w, zw_new, 1.0), 1e-13, 1e-6),
+                                 delta)
             alive &= ~fails
         work[lanes] = new_work
     return convex
 
 
-def _corrections(disc, layout, qps: _QPs, rows, psi_try):
+def _corrections(layout, qps: _QPs, rows, psi_try):
     """Second-order correction steps e (len(rows), M, 3) of the lanes ``rows`` (NaN
     where none can be solved), as ``DPIPPlanner._correction`` solves them: the step's
     QP once more with its last factorisation (the held variables at zero) and the
     rollout's terminal residual."""
-    e = np.full((len(rows), disc.intervals, 3), np.nan)
+    M = layout.M
+    e = np.full((len(rows), M, 3), np.nan)
     by_factor: dict = {}
     for k, r in enumerate(rows):
         if r in qps.facs:
@@ -345,14 +388,14 @@ def _corrections(disc, layout, qps: _QPs, rows, psi_try):
         rows_f = np.array(list(row_to_k))
         ks = np.array(list(row_to_k.values()))
         psi[rows_f] = psi_try[ks]
-        v, _ = band_stack.solve(fac, np.zeros((n, 3 * disc.intervals)), psi)
-        e[ks] = layout.controls(v[rows_f])
+        v, _ = band_stack.solve(fac, np.zeros((n, 3 * M)), psi)
+        e[ks] = layout.rows(np.asarray(rows)[ks]).controls(v[rows_f])
     for k, r in enumerate(rows):
         qp = qps.single.get(r)
         if qp is None or qp.kkt is None or qp.factor is None:
             continue
         try:
-            e[k], _ = qp.kkt.solve(qp.factor, np.zeros((disc.intervals, 3)), psi_try[k])
+            e[k], _ = qp.kkt.solve(qp.factor, np.zeros((M, 3)), psi_try[k])
         except np.linalg.LinAlgError:
             continue
     return e
@@ -395,12 +438,12 @@ class BatchDPIPPlanner(DPIPPlanner):
                 done = [r for _, r in it.tried if r.converged]
                 best_so_far = min(done, key=lambda r: r.cost) if done else None
                 for name, guess, nu0 in it.next():
-                    groups.setdefault((it.disc.nodes, it.disc.tf), []).append(
+                    groups.setdefault(it.disc.nodes, []).append(
                         (it, name, _interior(guess, lo, hi), best_so_far, nu0))
             if not groups:
                 break
             for lanes in groups.values():
-                results = self._solve_lanes(lanes[0][0].disc, lanes, lo, hi, t0)
+                results = self._solve_lanes(lanes, lo, hi, t0)
                 for (it, name, *_), m in zip(lanes, results, strict=True):
                     it.record(name, m)
         wall = time.perf_counter() - t0
@@ -418,9 +461,15 @@ class BatchDPIPPlanner(DPIPPlanner):
         return [replace(m, seconds=per, info={**m.info, "batch_size": len(problems),
                                               "batch_seconds": wall}) for m in out]
 
-    def _solve_lanes(self, disc, lanes, lo, hi, t0) -> list:
-        """``DPIPPlanner._solve`` for every lane of one (nodes, tf) group, in lockstep."""
-        L, M, h = len(lanes), disc.intervals, disc.h
+    def _solve_lanes(self, lanes, lo, hi, t0) -> list:
+        """``DPIPPlanner._solve`` for every lane of one group (the same nodes, any tf), in
+        lockstep: the rollouts, Jacobians and Hessians by each tf's discretisation, the
+        rest with each lane's own interval h (:class:`_LaneKernels`,
+        ``band_stack.LaneLayout``)."""
+        discs = [ln[0].disc for ln in lanes]
+        L, M = len(lanes), discs[0].intervals
+        kern = _LaneKernels(discs)
+        h = np.array([dc.h for dc in discs])
         R = self._weight()
         start = np.array([ln[0].start for ln in lanes])
         target = np.array([ln[0].target for ln in lanes])
@@ -452,13 +501,14 @@ class BatchDPIPPlanner(DPIPPlanner):
         converged = np.zeros(L, bool)
         its = np.zeros(L, int)
         kkt: list[dict] = [{} for _ in range(L)]
-        X, A, B = disc.jacobians(start, U)
+        X, A, B = kern.jacobians(np.arange(L), start, U)
         for k in range(L):
             if lanes[k][4] is not None:
                 nu[k] = lanes[k][4]
             elif _use_least_squares(self.multiplier_guess, start[k], target[k]):
-                nu[k] = _least_squares_multipliers(A[k], B[k], _PSI, 2.0 * h * U[k] @ R.T)
-        layout = self._layout(disc)
+                nu[k] = _least_squares_multipliers(A[k], B[k], _PSI,
+                                                   2.0 * h[k] * U[k] @ R.T)
+        layout = band_stack.LaneLayout(self._layout(discs[0]), h)
         stopped = np.zeros(L, bool)
         for it in range(1, self.max_iterations + 1):
             running = np.flatnonzero(~stopped)
@@ -469,11 +519,14 @@ class BatchDPIPPlanner(DPIPPlanner):
             Ur, Xr, Ar, Br = U[r], X[r], A[r], B[r]
             psi = Xr[:, -1, TI] - goal[r]
             lam = _costates(Ar, nu[r] @ _PSI)
-            Hst = disc.lagrangian_hessians(Xr, Ur, lam[:, 1:])
-            Hst[..., 5:, 5:] += 2.0 * h * R
-            grad = 2.0 * h * Ur @ R.T
-            qps = self._lane_qps(disc, Hst, Ar, Br, grad, Ur, lb, psi, z[r], has_z[r], active[r],
-                       has_active[r], memory, r, from_qp[r])
+            Hst = kern.hessians(r, Xr, Ur, lam[:, 1:])
+            hr = (2.0 * h[r])[:, None, None]
+            Hst[..., 5:, 5:] += hr[..., None] * R
+            grad = hr * Ur @ R.T
+            lay_r = layout.rows(r)
+            qps = self._lane_qps(lay_r, [discs[k] for k in r], Hst, Ar, Br, grad, Ur, lb, psi,
+                                 z[r], has_z[r], active[r], has_active[r], memory, r,
+                                 from_qp[r])
             regularised[r] += qps.shift > 0
             inner[r] += qps.iterations
             shortcuts[r] += np.array([s == "active set" for s in qps.reason], int)
@@ -487,7 +540,7 @@ class BatchDPIPPlanner(DPIPPlanner):
             d = qps.d[q]
             rho[lanes_q] = np.maximum(rho[lanes_q], 1.5 * np.max(np.abs(qps.nu[q]), axis=1) + 1e-6)
             abs_psi = np.abs(psi[q]).sum(axis=1)
-            merit0 = _cost(h, U[lanes_q], R) + rho[lanes_q] * abs_psi
+            merit0 = _cost(h[lanes_q], U[lanes_q], R) + rho[lanes_q] * abs_psi
             slope = np.sum(grad[q] * d, axis=(1, 2)) - rho[lanes_q] * abs_psi
             step = np.ones(len(q))
             U_new = np.full((len(q), M, 3), np.nan)
@@ -498,19 +551,22 @@ class BatchDPIPPlanner(DPIPPlanner):
                     break
                 lanes_s = lanes_q[s]
                 U_try = U[lanes_s] + step[s, None, None] * d[s]
-                X_try = disc.rollout(start[lanes_s], U_try)
+                X_try = kern.rollout(lanes_s, start[lanes_s], U_try)
                 psi_try = X_try[:, -1, TI] - goal[lanes_s]
-                merit = _cost(h, U_try, R) + rho[lanes_s] * np.abs(psi_try).sum(axis=1)
+                merit = _cost(h[lanes_s], U_try, R) + rho[lanes_s] * \
+                    np.abs(psi_try).sum(axis=1)
                 if ls == 0 and self.second_order_correction:
-                    e = _corrections(disc, layout, qps, q[s], psi_try)
+                    e = _corrections(lay_r, qps, q[s], psi_try)
                     U_soc = U_try + e
                     ok = np.isfinite(U_soc).all(axis=(1, 2)) & (U_soc > lo).all(axis=(1, 2)) & \
                         (U_soc < hi).all(axis=(1, 2))
                     if ok.any():
                         k_ok = np.flatnonzero(ok)
-                        X_soc = disc.rollout(start[lanes_s[k_ok]], U_soc[k_ok])
+                        X_soc = kern.rollout(lanes_s[k_ok], start[lanes_s[k_ok]],
+                                             U_soc[k_ok])
                         psi_soc = X_soc[:, -1, TI] - goal[lanes_s[k_ok]]
-                        merit_soc = _cost(h, U_soc[k_ok], R) + rho[lanes_s[k_ok]] * \
+                        merit_soc = _cost(h[lanes_s[k_ok]], U_soc[k_ok], R) + \
+                            rho[lanes_s[k_ok]] * \
                             np.abs(psi_soc).sum(axis=1)
                         better = merit_soc < merit[k_ok]
                         take = k_ok[better]
@@ -539,9 +595,10 @@ class BatchDPIPPlanner(DPIPPlanner):
             z[la] = np.where(has_z[la, None], z[la] + st[:, None] * (qps.z[qa] - z[la]),
                              qps.z[qa])
             has_z[la] = True
-            X[la], A[la], B[la] = disc.jacobians(start[la], U[la])
-            errs = _kkt_errors(disc, X[la], U[la], A[la], B[la], R, nu[la], goal[la], lb, z[la])
-            costs = _cost(h, U[la], R)
+            X[la], A[la], B[la] = kern.jacobians(la, start[la], U[la])
+            errs = _kkt_errors(h[la], X[la], U[la], A[la], B[la], R, nu[la], goal[la], lb,
+                               z[la])
+            costs = _cost(h[la], U[la], R)
             dmax = np.max(np.abs(d[a]), axis=(1, 2))
             for k, lane in enumerate(la):
                 kk = kkt[lane] = errs[k]
@@ -577,21 +634,20 @@ class BatchDPIPPlanner(DPIPPlanner):
                     "regularised_iterations": int(regularised[k]), "nu": nu[k].tolist(),
                     "kkt": {kk: float(v) for kk, v in kkt[k].items()}, "merit_rho": float(rho[k]),
                     "terminal_penalty": 0.0, "history": history[k]}
-            out.append(self._result(disc, start[k], target[k], U[k], int(its[k]),
+            out.append(self._result(discs[k], start[k], target[k], U[k], int(its[k]),
                                        bool(converged[k]), reason[k], t0, info, lo, hi))
         return out
 
-    def _lane_qps(self, disc, Hst, A, B, grad, U, lb, psi, z, has_z, guess, has_guess, memory,
-             qps_lanes, from_qp) -> _QPs:
+    def _lane_qps(self, layout, discs, Hst, A, B, grad, U, lb, psi, z, has_z, guess,
+                  has_guess, memory, qps_lanes, from_qp) -> _QPs:
         """The QPs of the lanes ``qps_lanes`` (indices into the batch's per-lane state).
         ``guess``: the working-set guesses, ``from_qp``: whether each is an earlier QP's
         active set (else the first guess's, :data:`GUESS_SLACK`), which the Levenberg
         ladder then does not hold: a guessed set is no evidence of the QP's inertia, and
         a shift certified with wrongly held bounds would fail in the interior point."""
-        layout = self._layout(disc)
         n, M = U.shape[:2]
         qps = _QPs(n, M, lb.b.size)
-        h = disc.h
+        h = layout.h
         mu_target = 0.1 * self.constraint_tol * h
         if not lb.b.size or lb.b.u3_only:
             E = layout.stage_blocks(Hst[:, :, list(banded.REDUCED)][:, :, :, list(banded.REDUCED)])
@@ -613,13 +669,15 @@ class BatchDPIPPlanner(DPIPPlanner):
                 # barrier, where the held bounds carry large barrier terms), then the
                 # local active-set solve on the shifted QP
                 fixed = ((work[rest].astype(float) @ lb.P) > 0.0) & from_qp[rest, None]
-                delta = self._right_inertia_shifts(layout, ab[rest], J[rest], h,
+                delta = self._right_inertia_shifts(layout.rows(rest), ab[rest], J[rest],
+                                                   h[rest],
                                                    [memory[qps_lanes[r]] for r in rest], fixed)
                 ok = np.isfinite(delta)
                 rest, delta = rest[ok], delta[ok]
                 if rest.size:
                     shifted = ab.copy()
-                    shifted[rest] = band_stack.add_control_shift(layout, ab[rest], delta)
+                    shifted[rest] = band_stack.add_control_shift(layout.rows(rest), ab[rest],
+                                                                 delta)
                     _active_set(self, layout, shifted, *args, lanes=rest, local=True,
                                 tries=SHIFTED_TRIES, trusted=True)
                     qps.shift[rest[qps.batched[rest]]] = delta[qps.batched[rest]]
@@ -631,10 +689,10 @@ class BatchDPIPPlanner(DPIPPlanner):
             qp = None
             if r in found:   # its interior point from the shift found, inertia-checked
                 qp, shift = self._climbing_interior_point(
-                    layout, ab[r], J[r], found[r], memory[lane], grad[r], U[r], lb.b, psi[r],
-                    z[r] if has_z[r] else None, h)
+                    self._layout(discs[r]), ab[r], J[r], found[r], memory[lane], grad[r], U[r],
+                    lb.b, psi[r], z[r] if has_z[r] else None, discs[r].h)
             if qp is None:
-                qp, shift = self._qp_banded(disc, Hst[r], A[r], B[r], grad[r], U[r], lb.b,
+                qp, shift = self._qp_banded(discs[r], Hst[r], A[r], B[r], grad[r], U[r], lb.b,
                                             psi[r], z[r] if has_z[r] else None, memory[lane],
                                             guess[r] if has_guess[r] else None)
             qps.single[r] = qp
@@ -685,6 +743,7 @@ class BatchDPIPPlanner(DPIPPlanner):
         smallest rung in about four tests instead of up to twelve). Each round is one
         batched factorisation and inertia count of the problems still undecided. The
         variables ``fixed`` (len(ab), 3M) bool are held (``band_stack.fix``)."""
+        h = np.broadcast_to(np.asarray(h, float), (len(ab),))
         start = np.array([max(0, m.get("rung", 0) - 1) for m in memories])
         bisect = start == 0
         lo = start - 1                      # highest rung known wrong (-1: none)
@@ -693,8 +752,9 @@ class BatchDPIPPlanner(DPIPPlanner):
         undecided = np.ones(len(ab), bool)
         while undecided.any():
             k = np.flatnonzero(undecided)
-            trial = 1e-3 * h * 4.0 ** test[k]
-            ab_t = band_stack.fix(band_stack.add_control_shift(layout, ab[k], trial), fixed[k])
+            trial = 1e-3 * h[k] * 4.0 ** test[k]
+            lay = layout.rows(k) if isinstance(layout, band_stack.LaneLayout) else layout
+            ab_t = band_stack.fix(band_stack.add_control_shift(lay, ab[k], trial), fixed[k])
             J_t = np.where(fixed[k][:, None, :], 0.0, J[k])
             right = band_stack.inertia_right(band_stack.factor(ab_t, J_t, indefinite=True), ab_t)
             hi[k[right]] = test[k[right]]
