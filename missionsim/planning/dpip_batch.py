@@ -88,9 +88,8 @@ from missionsim.planning.dpip import (
     _inertia_right,
     _inside,
     _interior,
-    _least_squares_multipliers,
     _reachability,
-    _use_least_squares,
+    _start_multipliers,
     _validated,
     _WrongInertia,
 )
@@ -503,11 +502,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         kkt: list[dict] = [{} for _ in range(L)]
         X, A, B = kern.jacobians(np.arange(L), start, U)
         for k in range(L):
-            if lanes[k][4] is not None:
-                nu[k] = lanes[k][4]
-            elif _use_least_squares(self.multiplier_guess, start[k], target[k]):
-                nu[k] = _least_squares_multipliers(A[k], B[k], _PSI,
-                                                   2.0 * h[k] * U[k] @ R.T)
+            nu[k] = _start_multipliers(lanes[k][4], self.multiplier_guess, start[k],
+                                       target[k], A[k], B[k], 2.0 * h[k] * U[k] @ R.T)
         layout = band_stack.LaneLayout(self._layout(discs[0]), h)
         stopped = np.zeros(L, bool)
         for it in range(1, self.max_iterations + 1):
