@@ -9,8 +9,11 @@ dearer or cheaper by more than 1e-4 relative are listed. Prints the median, p90 
 mean solve times, SQP iterations and interior-point steps over all starts, and each
 variant's ratios to the base, with the load average before and after.
 
-Usage: ``python benchmarks/bench_dpip_ab.py [--n 300] [--seed 20261217] [--base JSON]
---variant NAME=JSON [...]``.
+``--radius LOW HIGH`` draws the offsets' lengths from [LOW, HIGH] m instead of the target
+distribution's 0.3-1.5 m (the rest of the distribution as it is).
+
+Usage: ``python benchmarks/bench_dpip_ab.py [--n 300] [--seed 20261217] [--radius LOW HIGH]
+[--base JSON] --variant NAME=JSON [...]``.
 """
 
 from __future__ import annotations
@@ -38,6 +41,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--seed", type=int, default=20261217)
+    ap.add_argument("--radius", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                    help="offset lengths (m) of the steps drawn; default the target "
+                         "distribution's 0.3-1.5 m (e.g. 0.01 0.1 for short steps)")
     ap.add_argument("--base", default="{}", help="JSON options of the base configuration")
     ap.add_argument("--variant", action="append", default=[],
                     help="NAME=JSON options of another configuration")
@@ -49,7 +55,11 @@ def main(argv=None) -> int:
             ap.error(f"--variant {v}: give a new NAME=JSON")
         configs[name] = _options(ap, text, f"--variant {name}")
     print("# load average before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-    steps = random_steps(np.random.default_rng(args.seed), args.n)
+    try:
+        steps = random_steps(np.random.default_rng(args.seed), args.n,
+                             *([args.radius] if args.radius else []))
+    except ValueError as exc:
+        ap.error(f"--radius: {exc}")
     planners: dict = {}
     rows = {name: [] for name in configs}
     for k, step in enumerate(steps):

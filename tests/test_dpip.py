@@ -458,13 +458,14 @@ def test_library_starts_fit_their_multipliers_and_reach_the_same_minima():
     disc = p._discretisation(s.tf)
     lo, hi = p._bounds()
     tier = p._first_guesses(s.start, s.target, disc.intervals, s.tf, lo, hi)[0][0]
-    assert tier[0][2] == dpip_mod.FIT
+    assert isinstance(tier[0][2], dpip_mod.Fitted)
     U = dpip_mod._interior(tier[0][1], lo, hi)
     _, A, B = disc.jacobians(s.start, U)
     grad = 2.0 * disc.h * U
-    nu_fit = dpip_mod._start_multipliers(dpip_mod.FIT, "auto", s.start, s.target, A, B, grad)
+    nu_fit = dpip_mod._start_multipliers(tier[0][2], "auto", s.start, s.target, A, B, grad)
     lib = DPIPPlanner(nodes=s.nodes, library_multipliers="library")
     nu_lib = lib._first_guesses(s.start, s.target, disc.intervals, s.tf, lo, hi)[0][0][0][2]
+    assert np.array_equal(nu_lib, tier[0][2].fallback)   # the retry's multipliers
     sel = dpip_mod._TERMINAL_SELECTOR
 
     def residual(nu):
@@ -473,5 +474,3 @@ def test_library_starts_fit_their_multipliers_and_reach_the_same_minima():
 
     assert residual(nu_fit) <= residual(nu_lib) + 1e-12
     assert residual(nu_fit) <= residual(nu_fit + 1e-3 * np.ones(4))
-    with pytest.raises(ValueError, match="unknown first multipliers"):
-        dpip_mod._start_multipliers("zeros", "auto", s.start, s.target, A, B, grad)

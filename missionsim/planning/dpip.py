@@ -288,6 +288,14 @@ class DPIPPlanner:
                 m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi, t0,
                                 best_so_far, nu0)
                 tried.append((name, m))
+                if not m.converged and best_so_far is None and isinstance(nu0, Fitted) \
+                        and nu0.fallback is not None:
+                    # a library start that failed from its fitted multipliers: once more
+                    # from the library's own (on short steps each rescues starts the
+                    # other loses; docs/planning.md)
+                    m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi,
+                                    t0, None, nu0.fallback)
+                    tried.append((f"{name} (library multipliers)", m))
                 tier_converged |= m.converged
             if tier_converged:
                 break
@@ -375,10 +383,11 @@ class DPIPPlanner:
         if self.first_guess == "multistart":
             return tiers
         warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1)
-        lib_tier = [(f"library {i + 1}", w["controls"],
-                     FIT if self.library_multipliers == "fit" else
-                     library.world_multipliers(w["nu"], float(start[0])))
-                    for i, w in enumerate(warm)]
+        lib_tier = []
+        for i, w in enumerate(warm):
+            nu = library.world_multipliers(w["nu"], float(start[0]))
+            lib_tier.append((f"library {i + 1}", w["controls"],
+                             Fitted(nu) if self.library_multipliers == "fit" else nu))
         if lib_tier and self.explore_steep and _steep(start, target):
             # the first library's 30 deg cells next to the vertical missed the minimum
             # of a steep step that pitches straight towards it (measured:
@@ -733,9 +742,15 @@ class DPIPPlanner:
 
 
 # ---- helpers ----------------------------------------------------------------------
-#: The first-multiplier marker of a library start whose terminal multipliers are fitted
-#: by least squares at its controls (``library_multipliers="fit"``).
-FIT = "fit"
+@dataclass(frozen=True)
+class Fitted:
+    """A start's first terminal multipliers: least squares at its own controls
+    (``library_multipliers="fit"``); ``fallback``: the library's, which ``plan`` runs
+    the start from once more if it fails from the fitted ones."""
+
+    fallback: np.ndarray | None = None
+
+
 #: Psi: the terminal rows (beta, x, y, z) of the state.
 _TERMINAL_SELECTOR = np.eye(N_STATES)[list(TERMINAL_INDEX)]
 #: A start whose feasible iterate's controls are this close (relative to the largest
@@ -1118,11 +1133,9 @@ def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
 def _start_multipliers(nu0, rule, start, target, A, B, grad) -> np.ndarray:
     """An SQP run's first terminal multipliers, at its first guess (Jacobians ``A``,
     ``B``, cost gradient ``grad``): ``nu0`` if given; least squares if ``nu0`` is
-    :data:`FIT` (a library start under ``library_multipliers="fit"``) or
+    :class:`Fitted` (a library start under ``library_multipliers="fit"``) or
     ``multiplier_guess`` asks for them (:func:`_use_least_squares`); else zeros."""
-    if isinstance(nu0, str):
-        if nu0 != FIT:
-            raise ValueError(f"unknown first multipliers {nu0!r}")
+    if isinstance(nu0, Fitted):
         return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
     if nu0 is not None:
         return np.array(nu0, dtype=float).reshape(N_TERMINAL)

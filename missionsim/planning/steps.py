@@ -56,15 +56,20 @@ def step_from(heading, pitch, offset, final_pitch, tf, nodes, origin=(0.0, 0.0, 
     return Step(start, target, tf, int(nodes))
 
 
-def random_step(rng: np.random.Generator) -> Step:
-    """One step drawn from the distribution above."""
+def random_step(rng: np.random.Generator, radius_m=RADIUS_M) -> Step:
+    """One step drawn from the distribution above (``radius_m``: the range of the
+    offset's length, m; the target distribution's by default, e.g. (0.01, 0.1) for the
+    short steps of a search near the source)."""
     direction = rng.normal(size=3)
     direction /= max(np.linalg.norm(direction), 1e-300)
-    radius = rng.uniform(*RADIUS_M)
+    radius = rng.uniform(*radius_m)
     return step_from(rng.uniform(-np.pi, np.pi), rng.uniform(*PITCH_RAD), radius * direction,
                      rng.uniform(*PITCH_RAD), TIMES_S[int(rng.integers(len(TIMES_S)))],
                      int(rng.integers(NODES[0], NODES[1] + 1)), rng.uniform(-50, 50, size=3))
 
 
-def random_steps(rng: np.random.Generator, n: int) -> list[Step]:
-    return [random_step(rng) for _ in range(n)]
+def random_steps(rng: np.random.Generator, n: int, radius_m=RADIUS_M) -> list[Step]:
+    lo, hi = (float(r) for r in radius_m)
+    if not (0.0 <= lo <= hi and np.isfinite(hi)):
+        raise ValueError(f"radius_m must be 0 <= low <= high (finite), got {radius_m!r}")
+    return [random_step(rng, (lo, hi)) for _ in range(n)]
