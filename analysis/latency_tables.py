@@ -157,8 +157,9 @@ def _pair_cells(r, prefix: str = "") -> str:
 
 def volume_rows(folder: Path, prefix: str) -> list[str]:
     """The delivery-volume tables of a study folder (``--grid ocean_volume``): one row per
-    level and protocol (paired with the full channel and with the fastest level), then
-    each protocol that is not a level paired with every level (``prefix`` + E)."""
+    level and protocol paired with the full channel (``prefix``), the same paired with the
+    fastest level (``prefix`` + B), then each protocol that is not a level paired with
+    every level (``prefix`` + E)."""
     from missionsim.analysis import volume as vo
 
     frame = pd.read_csv(folder / "results.csv")
@@ -167,17 +168,22 @@ def volume_rows(folder: Path, prefix: str) -> list[str]:
              "| verdict")
     lines = [f"| row | channel | q | converged | median time (s) [95 % CI] | median info age (s) "
              f"| packets received per vehicle-second | near misses | all cooperative (s) | "
-             f"against the full channel: {pairs} | against the fastest level: {pairs} |",
-             "|---" * 17 + "|"]
+             f"cooperative phase (s) | against the full channel: {pairs} |",
+             "|---" * 14 + "|"]
+    best = t.loc[t["fastest"], "protocol"].iloc[0]
     for i, r in enumerate(t.itertuples(), 1):
         q = "" if pd.isna(r.q) else f"{r.q:g}"
         name = f"**{r.protocol}** (fastest)" if r.fastest else r.protocol
         lines.append(f"| {prefix}{i} | {name} | {q} | {r.converged} / {r.runs} | "
                      f"{r.median_s:.0f} [{r.lo_s:.0f}-{r.hi_s:.0f}] | {r.age_s:.1f} | "
                      f"{r.rx_per_s:.3f} | {r.near_misses:.0f} | {r.coop_s:.0f} | "
-                     f"{_pair_cells(r, 'full_')} {_pair_cells(r, 'best_')}")
-    others = [p for p in t["protocol"] if not vo.is_level(p)]
-    for protocol in others:
+                     f"{r.coop_phase_s:.0f} | {_pair_cells(r, 'full_')}")
+    lines += ["", f"| row | channel | q | against the fastest level ({best}): {pairs} |",
+              "|---" * 7 + "|"]
+    for i, r in enumerate(t.itertuples(), 1):
+        q = "" if pd.isna(r.q) else f"{r.q:g}"
+        lines.append(f"| {prefix}B{i} | {r.protocol} | {q} | {_pair_cells(r, 'best_')}")
+    for protocol in [p for p in t["protocol"] if not vo.is_level(p)]:
         lines += ["", f"| row | {protocol} against | q | pairs | {pairs} |",
                   "|---" * 8 + "|"]
         for i, r in enumerate(vo.against_levels(frame, protocol).itertuples(), 1):

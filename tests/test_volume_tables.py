@@ -49,6 +49,9 @@ def test_the_fastest_level_and_the_pairs_against_the_full_channel_and_it():
     ends = np.array([900.0, 1000, 1100, 1200, 1300, 1400])
     assert t.loc["ideal_q0.5", "rx_per_s"] == pytest.approx(np.median(50.0 / ends))
     assert t.loc["ideal_q0.5", "median_s"] == pytest.approx(1150.0)
+    # the cooperative phase: convergence (the censored run at its end) minus 500 s
+    assert t.loc["ideal_q0.125", "coop_phase_s"] == pytest.approx(
+        np.median([450.0, 650, 650, 850, 850, 1500]))
 
 
 def test_a_protocol_against_every_level():
@@ -60,3 +63,22 @@ def test_a_protocol_against_every_level():
         vo.against_levels(_frame(), "aloha")
     with pytest.raises(ValueError, match="no ideal-channel levels"):
         vo.fastest_level(_frame().query("protocol == 'event_triggered'"))
+
+
+def test_the_volume_tables_script_marks_the_fastest_level(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", Path(__file__).parents[1] / "analysis" / "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    _frame().to_csv(tmp_path / "results.csv", index=False)
+    lines = mod.volume_rows(tmp_path, "V")
+    rows = [ln for ln in lines if ln.startswith("| V")]
+    assert [r.split(" | ")[0] for r in rows] == [
+        "| V1", "| V2", "| V3", "| V4", "| VB1", "| VB2", "| VB3", "| VB4",
+        "| VE1", "| VE2", "| VE3"]
+    assert "**ideal_q0.5** (fastest)" in rows[1] and "(reference)" in rows[0]
+    assert "against the fastest level (ideal_q0.5)" in "".join(lines)
+    assert "| -30.0 [-30.0, -30.0] | 6 / 0 / 0 |" in rows[9]

@@ -12,7 +12,9 @@ its end time, never dropped.
 - :func:`level_table`: per label its q, runs, converged, the censored median time with its
   bootstrap 95 % interval, the median information age, packets received per
   vehicle-second (``receptions`` / team size / run length: the delivery volume actually
-  achieved), near misses and the all-cooperative time; and the paired difference against
+  achieved), near misses, the all-cooperative time and the cooperative phase (convergence,
+  censored, minus all-cooperative: the time the cooperative search itself took); and the
+  paired difference against
   the full channel (q = 1) and against the *fastest level* (the ideal-channel level with
   the lowest censored median). The fastest level is chosen from the same runs it is then
   compared with, so the pairs against it are biased in its favour: a level that ties it is
@@ -73,6 +75,7 @@ def level_table(frame: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
                      "rx_per_s": float(g["_rx"].median()),
                      "near_misses": float(g["near_misses"].median()),
                      "coop_s": float(g["t_all_cooperative_s"].median()),
+                     "coop_phase_s": float((g["_t"] - g["t_all_cooperative_s"]).median()),
                      "fastest": label == best})
     out = pd.DataFrame(rows).set_index("protocol")
     for prefix, ref in (("full_", "ideal"), ("best_", best)):
