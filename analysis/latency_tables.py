@@ -5,7 +5,7 @@
     python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
 
     python analysis/latency_tables.py rates ROW_DIR [ROW_DIR ...] --reference IDEAL_ROW_DIR
-    python analysis/latency_tables.py volume DIR --prefix V     # --grid ocean_volume
+    python analysis/latency_tables.py volume DIR --prefix V [--figure PNG]  # ocean_volume
 
 ``rates``: the same paired rows from the row folders of ``benchmarks/convergence_rates.py``
 (``row.json`` and ``runs/r*.json``; the reference is the ideal channel's row folder).
@@ -237,6 +237,9 @@ def main(argv=None) -> int:
     p.add_argument("--refit", default=None, choices=("pool", "ocean"), metavar="SCALE",
                    help="dose: first rewrite the folder's tables and figure from its "
                    "runs.csv with this code (same runs; SCALE labels the figure)")
+    p.add_argument("--figure", type=Path, default=None, metavar="PNG",
+                   help="volume: also draw time, cooperative phase and near misses against "
+                   "the delivery probability (missionsim.analysis.volume.plot_levels)")
     p.add_argument("--reference-stale", default=None, metavar="S|null",
                    help="paired: the stale-fit give-up (s, or null = off) of the reference "
                    "runs, where the dose study swept it (the latency grid's own value)")
@@ -253,6 +256,10 @@ def main(argv=None) -> int:
             rows = paired_rows(folder, args.prefix, args.reference, stale)
         elif args.kind == "volume":
             rows = volume_rows(folder, args.prefix)
+            if args.figure is not None:
+                from missionsim.analysis.volume import plot_levels
+
+                plot_levels(pd.read_csv(folder / "results.csv"), args.figure)
         else:
             if args.kind == "dose" and args.refit:
                 from missionsim import io

@@ -82,3 +82,8 @@ def test_the_volume_tables_script_marks_the_fastest_level(tmp_path):
     assert "**ideal_q0.5** (fastest)" in rows[1] and "(reference)" in rows[0]
     assert "against the fastest level (ideal_q0.5)" in "".join(lines)
     assert "| -30.0 [-30.0, -30.0] | 6 / 0 / 0 |" in rows[9]
+
+
+def test_the_level_figure_is_written(tmp_path):
+    path = vo.plot_levels(_frame(), tmp_path / "levels.png")
+    assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

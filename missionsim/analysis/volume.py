@@ -97,3 +97,46 @@ def against_levels(frame: pd.DataFrame, protocol: str, seed: int = 0) -> pd.Data
         rows.append({"protocol": protocol, "level": level, "q": keep_probability(level),
                      **t.loc[protocol].to_dict()})
     return pd.DataFrame(rows)
+
+
+def plot_levels(frame: pd.DataFrame, out, title: str = ""):
+    """Three panels against the delivery probability q (log2 axis; q = 1 is the full
+    channel): the censored median convergence time with its bootstrap 95 % interval, the
+    medians of the all-cooperative time and of the cooperative phase, and the median near
+    misses. Each protocol that is not a level is drawn as a horizontal line (its median)
+    with its interval shaded. Written to ``out`` (PNG) atomically."""
+    from missionsim import io
+    from missionsim.analysis.latency import _pyplot
+
+    t = level_table(frame)
+    levels, others = t[t["q"].notna()].sort_values("q"), t[t["q"].isna()]
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    q = levels["q"].to_numpy(float)
+    y = levels["median_s"].to_numpy(float)
+    axes[0].errorbar(q, y, yerr=[y - levels["lo_s"], levels["hi_s"] - y], fmt="o-",
+                     capsize=3, label="ideal channel, each delivery kept with probability q")
+    for (_, r), c in zip(others.iterrows(), ("C1", "C2", "C3", "C4"), strict=False):
+        axes[0].axhline(r["median_s"], color=c, ls="--", label=f"{r['protocol']} (median)")
+        axes[0].axhspan(r["lo_s"], r["hi_s"], color=c, alpha=0.15, lw=0)
+    for _, r in levels.iterrows():
+        axes[0].annotate(f"{r['converged']}/{r['runs']}", (r["q"], r["median_s"]),
+                         fontsize=6, textcoords="offset points", xytext=(3, -9))
+    axes[0].set(ylabel="median convergence time (s)")
+    axes[1].plot(q, levels["coop_s"], "o-", label="all cooperative")
+    axes[1].plot(q, levels["coop_phase_s"], "s-", label="cooperative phase (converged - "
+                 "all cooperative)")
+    axes[1].set(ylabel="median time (s)")
+    axes[2].plot(q, levels["near_misses"], "o-")
+    axes[2].set(ylabel="median near misses a run")
+    for ax in axes:
+        ax.set_xscale("log", base=2)
+        ax.set(xlabel="delivery probability q (log 2 scale; 1 = every reading to everyone)")
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    fig.suptitle(title or "the instant ideal channel thinned to q: medians over paired runs "
+                 "(bootstrap 95 % CIs; non-converged runs at the limit; k/n converged)",
+                 fontsize=10)
+    fig.tight_layout()
+    return io.write_png(out, fig)
