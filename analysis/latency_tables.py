@@ -158,8 +158,9 @@ def _pair_cells(r, prefix: str = "") -> str:
 def volume_rows(folder: Path, prefix: str) -> list[str]:
     """The delivery-volume tables of a study folder (``--grid ocean_volume``): one row per
     level and protocol paired with the full channel (``prefix``), the same paired with the
-    fastest level (``prefix`` + B), then each protocol that is not a level paired with
-    every level (``prefix`` + E)."""
+    fastest level (``prefix`` + B), where the paired time goes (``prefix`` + D:
+    ``missionsim.analysis.volume.decomposition``), then each protocol that is not a level
+    paired with every level (``prefix`` + E)."""
     from missionsim.analysis import volume as vo
 
     frame = pd.read_csv(folder / "results.csv")
@@ -183,6 +184,15 @@ def volume_rows(folder: Path, prefix: str) -> list[str]:
     for i, r in enumerate(t.itertuples(), 1):
         q = "" if pd.isna(r.q) else f"{r.q:g}"
         lines.append(f"| {prefix}B{i} | {r.protocol} | {q} | {_pair_cells(r, 'best_')}")
+    lines += ["", "| row | channel | q | pairs | switch delay: all cooperative, paired "
+              "difference (s) | cooperative phase, paired difference (s) | convergence time, "
+              "paired difference (s) | near misses, paired difference | info age, paired "
+              "difference (s) |", "|---" * 9 + "|"]
+    for i, r in enumerate(vo.decomposition(frame).itertuples(), 1):
+        q = "" if pd.isna(r.q) else f"{r.q:g}"
+        lines.append(f"| {prefix}D{i} | {r.protocol} | {q} | {r.pairs} | "
+                     f"{r.switch_delay_s:+.1f} | {r.phase_diff_s:+.1f} | {r.total_diff_s:+.1f} "
+                     f"| {r.near_miss_diff:+.0f} | {r.age_diff_s:+.1f} |")
     for protocol in [p for p in t["protocol"] if not vo.is_level(p)]:
         lines += ["", f"| row | {protocol} against | q | pairs | {pairs} |",
                   "|---" * 8 + "|"]

@@ -78,10 +78,22 @@ def test_the_volume_tables_script_marks_the_fastest_level(tmp_path):
     rows = [ln for ln in lines if ln.startswith("| V")]
     assert [r.split(" | ")[0] for r in rows] == [
         "| V1", "| V2", "| V3", "| V4", "| VB1", "| VB2", "| VB3", "| VB4",
-        "| VE1", "| VE2", "| VE3"]
+        "| VD1", "| VD2", "| VD3", "| VE1", "| VE2", "| VE3"]
     assert "**ideal_q0.5** (fastest)" in rows[1] and "(reference)" in rows[0]
     assert "against the fastest level (ideal_q0.5)" in "".join(lines)
-    assert "| -30.0 [-30.0, -30.0] | 6 / 0 / 0 |" in rows[9]
+    assert "| -30.0 [-30.0, -30.0] | 6 / 0 / 0 |" in rows[12]
+
+
+def test_the_decomposition_splits_the_paired_time_into_switch_delay_and_phase():
+    frame = _frame()
+    late = (frame.protocol == "ideal_q0.5")
+    frame.loc[late, "t_all_cooperative_s"] = 540.0       # the team turns cooperative 40 s later
+    d = vo.decomposition(frame).set_index("protocol")
+    assert list(d.index) == ["ideal_q0.5", "ideal_q0.125", "event_triggered"]
+    assert d.loc["ideal_q0.5", "switch_delay_s"] == 40.0
+    assert d.loc["ideal_q0.5", "phase_diff_s"] == -140.0  # -100 s in all, 40 s of it later
+    assert d.loc["ideal_q0.5", "total_diff_s"] == -100.0
+    assert d.loc["event_triggered", "pairs"] == 6 and np.isnan(d.loc["event_triggered", "q"])
 
 
 def test_the_level_figure_is_written(tmp_path):

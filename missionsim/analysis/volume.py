@@ -22,6 +22,10 @@ its end time, never dropped.
   clears zero by a margin.
 - :func:`against_levels`: one protocol (e.g. the event-triggered protocol) paired with
   every level.
+- :func:`decomposition`: each label's paired time split into the switch delay (the whole
+  team turns cooperative later) and the cooperative phase's difference.
+- :func:`plot_levels`: time, all-cooperative time, cooperative phase and near misses
+  against q.
 """
 
 from __future__ import annotations
@@ -97,6 +101,35 @@ def against_levels(frame: pd.DataFrame, protocol: str, seed: int = 0) -> pd.Data
         rows.append({"protocol": protocol, "level": level, "q": keep_probability(level),
                      **t.loc[protocol].to_dict()})
     return pd.DataFrame(rows)
+
+
+def decomposition(frame: pd.DataFrame, reference: str = "ideal") -> pd.DataFrame:
+    """Where each label's time goes against ``reference``'s, run by run: the median paired
+    difference of the all-cooperative time (the *switch delay*: how much later the whole
+    team turns to the cooperative search), of the cooperative phase (convergence, censored,
+    minus all-cooperative) and of the convergence time itself (one row per label other
+    than ``reference``, study order; medians of paired differences do not add up exactly).
+    Also the median paired difference of the near misses and of the information age."""
+    frame = frame.assign(_t=censored_times(frame))
+    frame = frame.assign(_phase=frame["_t"] - frame["t_all_cooperative_s"])
+    ref = frame[frame["protocol"] == reference].set_index("run")
+    if ref.empty:
+        raise ValueError(f"no {reference!r} runs to pair with")
+    rows = []
+    for label, g in frame[frame["protocol"] != reference].groupby("protocol", sort=False):
+        g = g.set_index("run")
+        common = g.index.intersection(ref.index)
+        a, b = g.loc[common], ref.loc[common]
+        rows.append({"protocol": label, "q": keep_probability(label) if is_level(label)
+                     else np.nan, "pairs": len(common),
+                     "switch_delay_s": float((a["t_all_cooperative_s"]
+                                              - b["t_all_cooperative_s"]).median()),
+                     "phase_diff_s": float((a["_phase"] - b["_phase"]).median()),
+                     "total_diff_s": float((a["_t"] - b["_t"]).median()),
+                     "near_miss_diff": float((a["near_misses"] - b["near_misses"]).median()),
+                     "age_diff_s": float((a["info_age_mean_s"]
+                                          - b["info_age_mean_s"]).median())})
+    return in_study_order(pd.DataFrame(rows))
 
 
 def plot_levels(frame: pd.DataFrame, out, title: str = ""):
