@@ -106,23 +106,22 @@ def factor(ab: np.ndarray, J: np.ndarray, indefinite: bool = False) -> Factor:
     """
     K, _, n = ab.shape
     pd = np.ones(K, bool)
-    parts, first = [], 0
-    while first < K:   # the problems before a failed one are factorised: go on after it
-        chol, info = lapack.dpbtrf(stacked(ab[first:]), lower=0)
+    # one Fortran-ordered stack factorised in place: the problems before a failed one
+    # are factorised; the failed one's block becomes the identity's and dpbtrf goes on
+    # from the next problem's first column (a column slice of the same array)
+    chol = np.asfortranarray(np.swapaxes(ab, 0, 1).reshape(ab.shape[1], -1))
+    first = 0
+    while first < K:
+        _, info = lapack.dpbtrf(chol[:, first * n:], lower=0, overwrite_ab=1)
         if info < 0:  # pragma: no cover - LAPACK argument error
             raise np.linalg.LinAlgError(f"dpbtrf: LAPACK info {info}")
         if info == 0:
-            parts.append(chol)
             break
         bad = first + (info - 1) // n
         pd[bad] = False
-        if bad > first:
-            parts.append(chol[:, : (bad - first) * n])
-        eye = np.zeros((BAND + 1, n))
-        eye[BAND] = 1.0
-        parts.append(eye)
+        chol[:, bad * n:(bad + 1) * n] = 0.0
+        chol[BAND, bad * n:(bad + 1) * n] = 1.0
         first = bad + 1
-    chol = np.ascontiguousarray(np.concatenate(parts, axis=1))
     singular = np.zeros(K, bool)
     lu_lanes = np.flatnonzero(~pd) if indefinite else np.zeros(0, int)
     lu = piv = None
@@ -171,10 +170,14 @@ def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
     """H_k^-1 rhs_k for rhs (K, n, R): one dpbtrs of the stack, and one dgbtrs of the
     LU stack for the problems factorised by LU."""
     K, n, R = rhs.shape
-    x, info = lapack.dpbtrs(fac.chol, rhs.reshape(K * n, R), lower=0)
-    if info != 0:  # pragma: no cover - LAPACK argument error
-        raise np.linalg.LinAlgError(f"dpbtrs: LAPACK info {info}")
-    x = x.reshape(K, n, R)
+    if fac.lu_lanes.size < K:
+        x, info = lapack.dpbtrs(fac.chol, rhs.reshape(K * n, R), lower=0)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise np.linalg.LinAlgError(f"dpbtrs: LAPACK info {info}")
+        x = x.reshape(K, n, R)
+    else:   # every problem by its LU; laid out in memory as dpbtrs's output (a
+        # lane's later products, e.g. J @ H^-1 J', must not depend on the batch)
+        x = np.empty((K * n, R), order="F").reshape(K, n, R)
     if fac.lu_lanes.size:
         y, info = lapack.dgbtrs(fac.lu, BAND, BAND, rhs[fac.lu_lanes].reshape(-1, R), fac.piv)
         if info != 0:  # pragma: no cover - LAPACK argument error
