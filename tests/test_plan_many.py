@@ -97,6 +97,25 @@ def test_the_control_shift_is_the_single_routines():
         assert np.allclose(shifted[k], ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
+def test_negative_counts_are_the_single_routines():
+    """The batched count of H's non-positive eigenvalues equals
+    ``banded.negative_eigenvalues`` per band, limit included, on DPIP-pattern bands of
+    every inertia and on a band outside the pattern (coupling v_{j-1} with v_{j+1})."""
+    rng = np.random.default_rng(9)
+    K, M = 8, 7
+    layout = banded.Layout(M, 0.1)
+    E, _ = _random_qp(rng, K, M)
+    ab = band_stack.bands(layout, E)
+    for k in range(K):
+        ab[k, banded.BAND, rng.choice(3 * M, size=k, replace=False)] -= 30.0
+    ab[K - 1, 0, 6] = 0.3           # outside the stage pattern
+    for limit in (np.inf, 4):
+        got = band_stack.negative_counts(ab, limit)
+        ref = [banded.negative_eigenvalues(ab[k], M, limit=limit) for k in range(K)]
+        assert got.tolist() == ref
+    assert len(set(band_stack.negative_counts(ab, np.inf).tolist())) > 4
+
+
 def test_lane_layout_maps_each_problem_with_its_own_interval():
     """Problems of several tf in one batch: ``LaneLayout``'s stage blocks, constraint
     rows, gradient and control maps are each problem's own ``banded.Layout``'s (its h),

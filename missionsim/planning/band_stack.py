@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import blas, lapack
 
-from missionsim.planning.banded import BAND, negative_eigenvalues
+from missionsim.planning.banded import BAND, _block_index, _stage_count, negative_eigenvalues
 
 
 def bands(layout, E: np.ndarray) -> np.ndarray:
@@ -216,10 +216,29 @@ def inertia_right(fac: Factor, ab: np.ndarray, known: np.ndarray | None = None) 
         c = fac.J.shape[1]
         S = fac.S[lanes]
         pos = np.sum(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, 1, 2))) > 0.0, axis=1)
-        M = ab.shape[2] // 3
-        neg = np.array([negative_eigenvalues(ab[k], M, limit=c) for k in lanes])
+        neg = negative_counts(ab[lanes], limit=c)
         right[lanes] = (neg + pos == c) & np.isfinite(fac.YJ[lanes]).all(axis=(1, 2))
     return right
+
+
+def negative_counts(ab: np.ndarray, limit: float) -> np.ndarray:
+    """``banded.negative_eigenvalues(ab[k], M, limit)`` for each of K bands (K,): the
+    stage blocks of all K gathered by one fancy index and turned into Python floats
+    at once, then the single routine's recursion per problem (``banded._stage_count``,
+    on the same floats, so the same count); a band outside DPIP's stage pattern goes
+    to ``negative_eigenvalues`` itself."""
+    K, _, n = ab.shape
+    M = n // 3
+    rows, cols = _block_index(M)
+    blocks = ab[:, rows, cols]                                   # (K, M, 18)
+    wide = ab[:, 0, 6::3].any(axis=1) | ab[:, 1, 6::3].any(axis=1) | \
+        ab[:, 0, 7::3].any(axis=1)                               # banded.off_pattern
+    stage = ~wide & ~blocks[:, :, 15:].any(axis=(1, 2))
+    out = np.empty(K, int)
+    for k, b in enumerate(blocks.tolist()):
+        out[k] = _stage_count([r[:9] for r in b], [r[9:] for r in b], M, limit) \
+            if stage[k] else negative_eigenvalues(ab[k], M, limit=limit)
+    return out
 
 
 def add_control_shift(layout, ab: np.ndarray, delta: np.ndarray) -> np.ndarray:
