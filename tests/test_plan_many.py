@@ -360,7 +360,7 @@ def test_the_first_guess_working_set_settles_the_first_qp_at_the_same_optimum(
     """A short turning step (0.1 m, 1 s): its library start crawls at u3_min over most
     intervals. With four working sets a stage, an empty first working set does not
     reach the first QP's active set (the interior point settles it); holding the bounds
-    the first guess lies within ``GUESS_SLACK`` of, or trying ``LOCAL_TRIES`` = 8
+    the first guess lies within ``first_set_slack`` of, or trying ``LOCAL_TRIES`` = 8
     working sets, the active set settles it in one solve (from the library's own
     terminal multipliers, ``library_multipliers="library"``, which this QP's Hessian is
     built from). Every variant ends at the same minimum, the single solve's."""
@@ -373,8 +373,8 @@ def test_the_first_guess_working_set_settles_the_first_qp_at_the_same_optimum(
     monkeypatch.setattr(dpip_batch, "LOCAL_TRIES", 4)
     monkeypatch.setattr(dpip_batch, "SHIFTED_TRIES", 4)
     guessed = pl.plan_many([(s.start, s.target, s.tf)])[0]
-    monkeypatch.setattr(dpip_batch, "GUESS_SLACK", -1.0)     # no bound held at first
-    empty = pl.plan_many([(s.start, s.target, s.tf)])[0]
+    empty = DPIPPlanner(first_set_slack=None).plan_many(      # no bound held at first
+        [(s.start, s.target, s.tf)])[0]
     assert default.converged and guessed.converged and empty.converged
     assert default.info["history"][0]["inner"] == 1          # settled by one solve
     assert guessed.info["history"][0]["inner"] == 1

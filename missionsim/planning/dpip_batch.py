@@ -22,7 +22,7 @@ kernels as the single solve (``Discretisation.rollout``/``jacobians``/
      single routine's block-pivot recursion, per lane), so an accepted step is a strict
      local minimiser of the QP, as in the single solve's local mode (up to
      :data:`LOCAL_TRIES` working sets; the first QP of a start begins from the bounds
-     its first guess lies close to, :data:`GUESS_SLACK`);
+     its first guess lies within the planner's ``first_set_slack``, as in ``plan``);
   3. what is left: the smallest Levenberg shift of the single solve's ladder (1e-3 h
      4^i, in control space) at which the QP with the working-set guess held has the
      right inertia (what the single solve's interior point certifies at its barrier,
@@ -105,13 +105,6 @@ LOCAL_TRIES = 8
 SHIFTED_TRIES = 8
 #: rungs of the single solve's Levenberg ladder (shifts 1e-3 h 4^i, i < LADDER)
 LADDER = 12
-#: The first QP of a start holds the bounds its first guess lies within this slack of
-#: (m/s of u3; 5 u3_min): the library's optima crawl at u3_min over most of a short
-#: turning step (17-23 of 24 intervals held at the first QP's solution on the 10-AUV
-#: pool mission's plans), which the block principal pivoting does not reach from an
-#: empty working set in ``active_set_tries``; a guess is only a starting set, verified
-#: as any working set is (docs/planning.md, batch section).
-GUESS_SLACK = 0.05
 
 
 @dataclass(frozen=True)
@@ -485,8 +478,13 @@ class BatchDPIPPlanner(DPIPPlanner):
         has_z = np.zeros(L, bool)
         active = np.zeros((L, nb), bool)
         has_active = np.zeros(L, bool)
-        if nb:   # the first QP's working set: the bounds the first guess lies close to
-            active[:], has_active[:] = lb.slack(U) <= GUESS_SLACK, True
+        if nb and self.first_set_slack is not None:
+            # the first QP's working set, as the single solve's: the bounds the first
+            # guess lies within ``first_set_slack`` of (the library's optima of short
+            # turning steps crawl at u3_min over most intervals, which block principal
+            # pivoting does not reach from an empty set in a few tries; a guess is only
+            # a starting set, verified as any working set is)
+            active[:], has_active[:] = lb.slack(U) <= self.first_set_slack, True
         from_qp = np.zeros(L, bool)   # the working set is a QP's (not the first guess's)
         rho = np.ones(L)
         inner = np.zeros(L, int)
@@ -638,7 +636,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                   has_guess, memory, qps_lanes, from_qp) -> _QPs:
         """The QPs of the lanes ``qps_lanes`` (indices into the batch's per-lane state).
         ``guess``: the working-set guesses, ``from_qp``: whether each is an earlier QP's
-        active set (else the first guess's, :data:`GUESS_SLACK`), which the Levenberg
+        active set (else the first guess's, ``first_set_slack``), which the Levenberg
         ladder then does not hold: a guessed set is no evidence of the QP's inertia, and
         a shift certified with wrongly held bounds would fail in the interior point."""
         n, M = U.shape[:2]
