@@ -22,10 +22,10 @@
 #   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24, 39); each line is a row,
 #   reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml FLAGS
-#   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
+#   - --losses 0.2 (main 033604c): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
 #   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 6,420 s, no run
 #     pinned
-#   - --protocols tdma --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,475 s,
+#   - --protocols tdma --losses 0.2 (main 033604c): 100 / 100 (0.963-1.000), median 6,475 s,
 #     no run pinned
 #   - --protocols aloha --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,655
 #     s, no run pinned
