@@ -239,3 +239,87 @@ def slope_without_curvature(points, values, direction, alpha: float, model: str 
         return False
     return downhill(points, values, direction, alpha, weights) and \
         not curved(points, values, alpha, model, weights)
+
+
+def gradient_t(points, values, direction, at, weights=None) -> tuple[float, int]:
+    """(t, dof) of the fitted isotropic quadratic's directional derivative at ``at`` along
+    ``direction``: the model ``v ~ a + g . x + c x . x / 2`` (``x = (p - p_bar) / scale``,
+    weighted as the fit), whose gradient at ``x0`` is ``g + c x0``; the derivative along
+    the unit ``u`` is the contrast ``l' beta``, ``l = (0, u, u . x0)``, with
+    ``se^2 = s^2 l' (X' W X)^-1 l``, ``s^2 = RSS / (n - D - 2)``. Unlike the plane's slope
+    it is the slope *at the vehicle*: its error grows with the distance from the readings
+    through the curvature's (``Var c (u . x0)^2``), so an extrapolation the readings do
+    not support loses its significance. NaN as ``slope_t`` (too few readings, a normal
+    matrix worse than ``MAX_CONDITION``, or a derivative at rounding level)."""
+    rel, scale, w, n, dims = _frame(points, weights)
+    u = np.asarray(direction, float)
+    dof = n - dims - 2
+    norm = float(np.linalg.norm(u))
+    if dof < 1 or norm == 0.0:
+        return math.nan, max(dof, 0)
+    u = u / norm
+    x0 = (np.asarray(at, float) - np.asarray(points, float).mean(axis=0)) / scale
+    x = design_matrix(rel, "isotropic") * w[:, None]
+    y = np.asarray(values, float) * w
+    beta, inv, rss = _lstsq(x, y)
+    if beta is None:
+        return math.nan, dof
+    lvec = np.concatenate([[0.0], u, [float(u @ x0)]])
+    deriv = float(lvec @ beta)
+    tol = _rounding(y) * max(1.0, abs(float(u @ x0)))
+    if not math.isfinite(deriv) or abs(deriv) <= tol:
+        return math.nan, dof
+    if rss <= _rounding(y) ** 2:
+        return math.copysign(math.inf, deriv), dof
+    var = rss / dof * float(lvec @ inv @ lvec)
+    if not math.isfinite(var) or var <= 0.0:
+        return math.nan, dof
+    return deriv / math.sqrt(var), dof
+
+
+def plane_gradient(points, values, weights=None) -> np.ndarray | None:
+    """The weighted least-squares plane's gradient ``g`` (D,) in the readings' own units
+    (value per metre); None when the positions do not determine a plane
+    (``MAX_CONDITION``)."""
+    rel, scale, w, n, dims = _frame(points, weights)
+    if n < dims + 1:
+        return None
+    x = np.hstack([np.ones((n, 1)), rel]) * w[:, None]
+    beta, _, _ = _lstsq(x, np.asarray(values, float) * w)
+    return None if beta is None else beta[1:] / scale
+
+
+def plane_descent(points, values, alpha: float, at, weights=None) -> np.ndarray | None:
+    """``leash_step: plane``: the unit direction of the plane's steepest descent, ``-g /
+    |g|``, when the readings support it as the step from ``at``, else None (the leash
+    holds):
+
+    - the readings resolve no curvature (not ``curved``, the isotropic term at ``alpha``):
+      a fit without a minimum whose curvature is not resolved is a plane with noise, so
+      its steepest descent is the plane's, and the unresolved (negative) curvature is
+      dropped instead of extrapolated: the repaired isotropic step at ``x0`` is
+      ``-(g + c x0)``, whose ``-c x0`` pushes away from the readings' centre in
+      proportion to the distance (docs/mission.md, the leash on the approach);
+    - the plane falls along ``-g`` at Scheffe's simultaneous level (``downhill``: the
+      direction is the readings' own);
+    - the vehicle is within the readings' extent (``within_readings``), or, from beyond
+      it, the isotropic quadratic's derivative at ``at`` along ``-g`` (``gradient_t``,
+      whose error grows with the distance through the unresolved curvature's) is
+      negative at the same simultaneous level, ``t < -sqrt(D F(alpha; D, n - D - 2))``:
+      the slope must hold at the vehicle, not only over the readings.
+
+    None as well when ``alpha`` is 0 or a test is undefined (degenerate readings)."""
+    if alpha <= 0.0:
+        return None
+    g = plane_gradient(points, values, weights)
+    if g is None or not np.all(np.isfinite(g)) or not np.any(g):
+        return None
+    down = -g / float(np.linalg.norm(g))
+    if curved(points, values, alpha, "isotropic", weights) or \
+            not downhill(points, values, down, alpha, weights):
+        return None
+    if not within_readings(points, at):
+        t, dof = gradient_t(points, values, down, at, weights)
+        if math.isnan(t) or not t < -simultaneous_t(alpha, np.shape(points)[1], dof):
+            return None
+    return down

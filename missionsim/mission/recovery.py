@@ -181,6 +181,15 @@ class RecoverySpec(Spec):
         "Scheffe's simultaneous level for a direction chosen from the readings, partial F "
         "test of the curvature term, both at this level, e.g. 0.01: "
         "missionsim.mission.downhill); 0 = never, the default (the leash as first defined)")
+    leash_step: Literal["repaired", "plane"] = Field(
+        "repaired", description="leash_alpha: the step the release takes: 'repaired' = the "
+        "repaired model's (steepest descent at the vehicle, -(g + c2 x0)), released from "
+        "within the readings' extent only (the rule as first revised); 'plane' = the "
+        "weighted least-squares plane's steepest descent -g, capped at search.max_step_m, "
+        "released when the readings resolve no curvature, the plane falls along -g, and "
+        "the vehicle is within their extent or the isotropic fit's slope at the vehicle "
+        "along -g is significant (all at leash_alpha; missionsim.mission.downhill."
+        "plane_descent): the unresolved negative curvature is dropped, not extrapolated")
     probe_remeasure: bool = Field(
         False, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "
@@ -227,6 +236,11 @@ class RecoverySpec(Spec):
                              f"{self.indefinite_fit!r} (no leash to release: every repaired "
                              "step is taken): set indefinite_fit: best_reading, or "
                              "leash_alpha: 0")
+        if self.leash_step != "repaired" and self.leash_alpha <= 0.0:
+            raise FieldError("leash_step", f"{self.leash_step!r} is the step the leash's "
+                             "release takes, but leash_alpha is 0 (nothing is released): "
+                             "give leash_alpha a level above 0, or leash_step: repaired "
+                             "(the default)")
         return self
 
 
@@ -245,6 +259,7 @@ class ThesisRecoverySpec(Spec):
     boundary_ratio: ClassVar[float] = 2.0
     indefinite_fit: ClassVar[str] = "repair"
     leash_alpha: ClassVar[float] = 0.0
+    leash_step: ClassVar[str] = "repaired"
     probe_remeasure: ClassVar[bool] = False
     subspace_fit: ClassVar[bool] = False
     excitation_m: ClassVar[None] = None

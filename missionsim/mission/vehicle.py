@@ -52,7 +52,7 @@ from missionsim.comms.channel import make_packet
 from missionsim.field import objective, reading
 from missionsim.memory import MEMORY_POLICIES
 from missionsim.mission.bounded_step import bounded_step
-from missionsim.mission.downhill import slope_without_curvature
+from missionsim.mission.downhill import plane_descent, slope_without_curvature
 from missionsim.mission.manoeuvre import clip_target
 from missionsim.mission.motion import Leg, heading_rotation
 from missionsim.mission.recovery import RECOVERY_POLICIES, expanding_square
@@ -283,31 +283,38 @@ class Vehicle:
         scale = room / norm if norm > room else 1.0
         return [c * scale + along * n for c, n in zip(stp, unobserved.tolist(), strict=True)]
 
-    def _released(self, bel: list[float], stp: list[float]) -> bool:
-        """Whether the leash lets the repaired step ``stp`` go: the vehicle is more than
+    def _released(self, bel: list[float], stp: list[float]) -> list[float] | None:
+        """The step the leash lets go, or None (the leash holds): the vehicle is more than
         ``search.max_step_m`` from the best reading it holds (else the leash keeps the
-        step anyway) and its Optdata's readings show the objective falling along ``stp``
-        and resolve no curvature, seen from within their extent (the hull, t and F tests
-        of ``missionsim.mission.downhill`` at ``mission.recovery.leash_alpha``; 0 =
-        never: the leash as first defined).
-        Only for the isotropic model: every repair of H = c2 I (and the trust region's
-        boundary step) keeps the direction of -g, so the repaired step is steepest descent
-        and the slope test weighs exactly the direction it takes; the full quadratic's
-        repaired step is turned by its flipped curvature estimates, which no slope test
-        confirms."""
-        alpha = self.ctx.mission.recovery.leash_alpha
+        step anyway) and its Optdata's readings support a descent
+        (``missionsim.mission.downhill`` at ``mission.recovery.leash_alpha``; 0 = never:
+        the leash as first defined). ``leash_step: repaired``: the repaired step ``stp``
+        itself (the same list), when the readings fall along it and resolve no curvature,
+        seen from within their extent; ``plane``: the plane's steepest descent capped at
+        ``search.max_step_m`` (a new list; ``downhill.plane_descent``).
+        Only for the isotropic model (the scenario's load refuses a level above 0 for any
+        other): every repair of H = c2 I (and the trust region's boundary step) keeps the
+        direction of -g at the vehicle, so the repaired step is steepest descent and the
+        slope test weighs exactly the direction it takes; the full quadratic's repaired
+        step is turned by its flipped curvature estimates, which no slope test confirms."""
+        rec_spec = self.ctx.mission.recovery
+        alpha = rec_spec.leash_alpha
         best = self.optdata.best()
         form = quadratic_form(self.ctx.search)
         if alpha <= 0.0 or best is None or form != "isotropic":
-            return False
+            return None
         dist2 = sum((b - p) ** 2 for b, p in zip(best[1:1 + self.dims], bel, strict=True))
         cap = self.ctx.search.max_step_m
         if dist2 <= cap * cap:
-            return False
+            return None
         points, values, _ = self.optdata.points_values(self.dims)
         weights = row_weights(values[None], self.ctx.search)
-        return slope_without_curvature(points, values, stp, alpha, form,
-                                       None if weights is None else weights[0], at=bel)
+        weights = None if weights is None else weights[0]
+        if rec_spec.leash_step == "plane":
+            down = plane_descent(points, values, alpha, bel, weights)
+            return None if down is None else (cap * down).tolist()
+        ok = slope_without_curvature(points, values, stp, alpha, form, weights, at=bel)
+        return stp if ok else None
 
     def _leash(self, bel: list[float], stp: list[float]) -> list[float]:
         """``mission.recovery.indefinite_fit: best_reading``: a fit with no minimum (its
@@ -345,13 +352,18 @@ class Vehicle:
         self._remeasuring = False
         refused = rec_spec.refuse_ill_posed and status not in (OK, SUBSPACE)
         # a fit without a minimum: the leash (indefinite_fit: best_reading), unless the
-        # readings show the repaired step downhill: then the step is taken as under 'repair'
-        leashed = (repaired and rec_spec.indefinite_fit == "best_reading"
-                   and not (not refused and self._released(bel, stp)))
+        # readings support a descent: then the released step (the repaired one, or the
+        # plane's steepest descent under leash_step: plane) is taken
+        leashed = repaired and rec_spec.indefinite_fit == "best_reading"
+        released = self._released(bel, stp) if leashed and not refused else None
+        if released is not None:
+            leashed = False
         # the model's own (capped) step, and its cap, for a step solved within the bounds
         model_step, cap_m = True, ctx.search.max_step_m
         if refused or leashed or unobserved is not None:
             model_step = False
+        if released is not None and released is not stp:  # leash_step: plane, a rule's step
+            stp, model_step = released, False
         if refused:
             stp = [0.0] * len(stp)
         elif leashed:
