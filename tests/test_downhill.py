@@ -15,6 +15,9 @@ from missionsim.mission.downhill import (
     curved,
     downhill,
     f_upper,
+    gradient_t,
+    plane_descent,
+    plane_gradient,
     simultaneous_t,
     slope_t,
     slope_without_curvature,
@@ -239,14 +242,17 @@ def test_the_near_ocean_drop_approaches_as_fast_as_the_thesis_rules(run):
     on the readings' evidence the team is within 10 % of the thesis's rules' time."""
     path = ROOT / "scenarios/drop/ocean_drop_near.yaml"
     times = {}
+    plane = {"mission.recovery.leash_alpha": 0.05, "mission.recovery.leash_step": "plane"}
     for name, extra in (("released", {"mission.recovery.leash_alpha": 0.01}),
-                        ("leashed", {}),
+                        ("plane", plane), ("leashed", {}),
                         ("thesis", {"mission.recovery": {}, "mission.step_bounds": "clip"})):
         s = simulate_mission(scenarios.load(path, {**NEAR, **extra}), run, Recorder(run))
         assert s["converged"]
         times[name] = s["t_converged_s"]
     assert times["leashed"] > 1.15 * times["thesis"]  # the slowdown this is about
     assert times["released"] <= 1.10 * times["thesis"]
+    # the plane's steepest descent, its unresolved curvature dropped (leash_step: plane)
+    assert times["plane"] <= times["released"] and times["plane"] <= 1.06 * times["thesis"]
 
 
 def test_curvature_f_worked_by_hand():
@@ -311,3 +317,124 @@ def test_the_far_drop_releases_no_step_away_from_the_beacon(monkeypatch):
         scenarios.load(path, {**NEAR, **probe, "mission.recovery.leash_alpha": 0.0}), 0,
         Recorder(0))
     assert s["t_converged_s"] <= 1.02 * leashed["t_converged_s"]
+
+
+def test_gradient_t_worked_by_hand():
+    """1-D, x = -2..2, v = x except v(0) = 1 (a kink). The isotropic quadratic
+    a + g x + c x^2 / 2: the odd part gives g = 1 (x is orthogonal to 1 and x^2 / 2 on
+    this symmetric design), the even part (0, 0, 1, 0, 0) on (1, x^2 / 2) gives
+    a = 17 / 35, c = -2 / 7, residuals 3, -12, 18, -12, 3 (/ 35), RSS 18 / 35 on 2 degrees
+    of freedom (s^2 = 9 / 35); Var g = s^2 / 10, Var c = s^2 * 5 / 17.5, Cov = 0. Along
+    u = -1 at x0 the derivative is -(g + c x0) with variance s^2 (1 / 10 + x0^2 2 / 7):
+    t = -sqrt(350) / 3 at x0 = 0, and at x0 = 3 (beyond the readings) -(1 / 7) over
+    sqrt(9 / 35 (0.1 + 18 / 7)): the curvature's error makes the far slope insignificant."""
+    pts = [[-2.0], [-1.0], [0.0], [1.0], [2.0]]
+    v = [-2.0, -1.0, 1.0, 1.0, 2.0]
+    t, dof = gradient_t(pts, v, [-1.0], [0.0])
+    assert dof == 2 and t == pytest.approx(-math.sqrt(350.0) / 3.0, rel=1e-9)
+    s2 = 9.0 / 35.0
+    t3, _ = gradient_t(pts, v, [-1.0], [3.0])
+    assert t3 == pytest.approx(-(1.0 / 7.0) / math.sqrt(s2 * (0.1 + 9.0 * 2.0 / 7.0)), rel=1e-9)
+    assert -0.18 < t3 < -0.17
+    t_up, _ = gradient_t(pts, v, [2.0], [0.0])  # the direction is normalised
+    assert t_up == pytest.approx(-t, rel=1e-12)
+    assert math.isnan(gradient_t(pts[:3], v[:3], [1.0], [0.0])[0])  # no spare reading
+    assert math.isnan(gradient_t(pts, [3.0] * 5, [1.0], [0.0])[0])  # equal readings
+
+
+def test_plane_gradient_worked_by_hand():
+    """The plane 5 - 2x + y through the cross: its gradient (-2, 1) in the readings' units,
+    whatever the frame's scaling; collinear positions determine no plane."""
+    g = plane_gradient(CROSS, cross_values(0.0))
+    assert g == pytest.approx([-2.0, 1.0], rel=1e-12)
+    g10 = plane_gradient([[10.0 * a, 10.0 * b] for a, b in CROSS], cross_values(0.0))
+    assert g10 == pytest.approx([-0.2, 0.1], rel=1e-12)
+    assert plane_gradient([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]],
+                          [1.0, 2.0, 3.0, 4.0]) is None
+
+
+def _slope_readings(noise=0.01, curvature=0.0, seed=3):
+    """20 readings in a 30 m cube about the origin of v = 100 + 2 x + curvature |p|^2 / 2,
+    with relative noise (weights 1 / v, as the fit's relative weighting)."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-15.0, 15.0, (20, 3))
+    v = 100.0 + 2.0 * p[:, 0] + 0.5 * curvature * (p * p).sum(axis=1)
+    v = v * (1.0 + noise * rng.standard_normal(20))
+    return p, v, 1.0 / np.abs(v)
+
+
+def test_plane_descent_takes_the_planes_slope_where_the_readings_support_it():
+    """A slope far above the noise: from within the readings the step is the plane's -g
+    (about -x); from 5 m outside their extent the slope at the vehicle still holds; 3 km
+    away the unresolved curvature's error over the distance leaves no evidence (the
+    leash holds). No slope (equal readings, or noise only) and a resolved curvature
+    release nothing, nor does level 0."""
+    p, v, w = _slope_readings()
+    down = plane_descent(p, v, 0.05, [0.0, 0.0, 0.0], w)
+    assert down is not None and down @ [-1.0, 0.0, 0.0] > 0.99
+    assert np.linalg.norm(down) == pytest.approx(1.0)
+    edge = [0.0, 20.0, 0.0]  # 5 m beyond the cube's face
+    assert not within_readings(p, edge)
+    near = plane_descent(p, v, 0.05, edge, w)
+    assert near is not None and near @ [-1.0, 0.0, 0.0] > 0.99
+    # upstream, 3 km along the slope: the curvature's error times 3 km swamps the slope
+    t_far, _ = gradient_t(p, v, down, [3000.0, 0.0, 0.0], w)
+    assert -1.0 < t_far < 0.0
+    assert plane_descent(p, v, 0.05, [3000.0, 0.0, 0.0], w) is None
+    # 3 km to the side: the isotropic model's curvature adds nothing to the slope along
+    # -x there (the derivative along u at x0 is g . u + c u . x0, and u . x0 = 0)
+    assert plane_descent(p, v, 0.05, [0.0, 3000.0, 0.0], w) is not None
+    assert plane_descent(p, v, 0.0, [0.0, 0.0, 0.0], w) is None
+    assert plane_descent(p, np.full(20, 100.0), 0.05, [0.0, 0.0, 0.0], None) is None
+    flat_p, _, _ = _slope_readings()
+    rng = np.random.default_rng(5)
+    flat = 100.0 * (1.0 + 0.03 * rng.standard_normal(20))
+    t_flat, _ = slope_t(flat_p, flat, -plane_gradient(flat_p, flat, 1.0 / flat), 1.0 / flat)
+    assert t_flat > -simultaneous_t(0.01, 3, 16)  # noise only: not significant at 1 %
+    assert plane_descent(flat_p, flat, 0.01, [0.0, 0.0, 0.0], 1.0 / flat) is None
+    pc, vc, wc = _slope_readings(noise=0.001, curvature=0.5)
+    assert curved(pc, vc, 0.05, "isotropic", wc)
+    assert plane_descent(pc, vc, 0.05, [0.0, 0.0, 0.0], wc) is None
+
+
+def test_a_plane_step_without_a_level_is_a_load_error():
+    from missionsim.errors import ScenarioError
+
+    near = ROOT / "scenarios/drop/ocean_drop_near.yaml"
+    with pytest.raises(ScenarioError, match=r"leash_step: 'plane' is the step the leash's "
+                       r"release takes, but leash_alpha is 0"):
+        scenarios.load(near, {"mission.recovery.leash_step": "plane"})
+    scenarios.load(near, {"mission.recovery.leash_step": "plane",
+                          "mission.recovery.leash_alpha": 0.05})
+
+
+@pytest.mark.slow
+def test_the_plane_release_heads_for_the_beacon(monkeypatch):
+    """The far ocean drop (SINR, 20 % loss), run 0, with the plane's steepest descent
+    released at 0.05 (the ocean files' probe rule, best-k): every step released within
+    100 m of the beacon has a positive cosine with the beacon's direction (the repaired
+    step's unresolved curvature pushed away from the readings' cluster there, cosine
+    -0.89), and the run is no slower than with the leash held (10,080 s against 10,120 s;
+    each re-acquires once, by the wall rule)."""
+    from missionsim.mission import vehicle as vehicle_mod
+
+    path = ROOT / "scenarios/drop/ocean_drop_far.yaml"
+    plane = {"mission.recovery.leash_alpha": 0.05, "mission.recovery.leash_step": "plane"}
+    sc = scenarios.load(path, {**NEAR, **plane})
+    source = np.asarray(sc.source.position_m)
+    cosines, released = [], vehicle_mod.Vehicle._released
+
+    def spy(self, bel, stp):  # the test's view only: the vehicle never sees the source
+        out = released(self, bel, stp)
+        to = source - np.asarray(bel)
+        if out is not None and np.linalg.norm(to) < 100.0:
+            cosines.append(float(np.dot(out, to) / np.linalg.norm(out) / np.linalg.norm(to)))
+        return out
+
+    monkeypatch.setattr(vehicle_mod.Vehicle, "_released", spy)
+    s = simulate_mission(sc, 0, Recorder(0))
+    assert s["converged"] and s["reacquisitions"] <= 1
+    assert cosines and all(c > 0.0 for c in cosines)
+    monkeypatch.setattr(vehicle_mod.Vehicle, "_released", released)
+    leashed = simulate_mission(scenarios.load(path, NEAR), 0, Recorder(0))
+    assert s["t_converged_s"] <= leashed["t_converged_s"]

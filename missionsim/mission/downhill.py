@@ -58,6 +58,15 @@ team's best readings collapse into a cluster a few metres across (far ocean drop
 RMS radius 4 m) while a vehicle 14-90 m from it steps away from it: the first condition
 keeps the leash there. ``alpha = 0`` never lets it go (the critical value is infinite):
 the leash as first defined.
+
+``plane_descent`` (``leash_step: plane``) releases a different step: the plane's own
+steepest descent ``-g``. The repaired isotropic step at the vehicle, ``-(g + c x0)``
+(``x0`` from the readings' centroid), carries the unresolved negative curvature's
+``-c x0``, which pushes away from the readings in proportion to the distance. Where no
+curvature is resolved the readings support the plane, and its slope is the step. From
+beyond the readings' extent the hull's yes / no is replaced by ``gradient_t``: the
+isotropic fit's derivative at the vehicle along ``-g``, whose error grows with the
+distance through the curvature's, at the same simultaneous level.
 """
 
 from __future__ import annotations

@@ -69,7 +69,12 @@ status.
   the repaired step of the isotropic model go when Optdata's readings show a significant
   slope along it and no curvature, and the vehicle is within their extent (the approach,
   far from the source, where a negative curvature estimate is noise and the step is
-  steepest descent: docs/mission.md, the leash on the approach);
+  steepest descent: docs/mission.md, the leash on the approach); with ``leash_step:
+  plane`` the released step is the readings' plane's steepest descent, the unresolved
+  negative curvature dropped instead of extrapolated (its repaired step at ``x0``,
+  ``-(g + c2 x0)``, pushes away from the readings in proportion to the distance), and
+  from beyond the readings' extent it needs the slope at the vehicle
+  (``downhill.plane_descent``);
   ``probe_remeasure`` (off by default; on in the bundled pool files) lets the
   probe's own readings enter Optdata as re-measurements: under the best-k rule alone a
   fresh reading at the best place is worse than the luckiest draws held there, so the
