@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import blas, lapack
 
-from missionsim.planning.banded import BAND, negative_eigenvalues
+from missionsim.planning.banded import BAND, _block_index, _stage_count, negative_eigenvalues
 
 
 def bands(layout, E: np.ndarray) -> np.ndarray:
@@ -106,23 +106,22 @@ def factor(ab: np.ndarray, J: np.ndarray, indefinite: bool = False) -> Factor:
     """
     K, _, n = ab.shape
     pd = np.ones(K, bool)
-    parts, first = [], 0
-    while first < K:   # the problems before a failed one are factorised: go on after it
-        chol, info = lapack.dpbtrf(stacked(ab[first:]), lower=0)
+    # one Fortran-ordered stack factorised in place: the problems before a failed one
+    # are factorised; the failed one's block becomes the identity's and dpbtrf goes on
+    # from the next problem's first column (a column slice of the same array)
+    chol = np.asfortranarray(np.swapaxes(ab, 0, 1).reshape(ab.shape[1], -1))
+    first = 0
+    while first < K:
+        _, info = lapack.dpbtrf(chol[:, first * n:], lower=0, overwrite_ab=1)
         if info < 0:  # pragma: no cover - LAPACK argument error
             raise np.linalg.LinAlgError(f"dpbtrf: LAPACK info {info}")
         if info == 0:
-            parts.append(chol)
             break
         bad = first + (info - 1) // n
         pd[bad] = False
-        if bad > first:
-            parts.append(chol[:, : (bad - first) * n])
-        eye = np.zeros((BAND + 1, n))
-        eye[BAND] = 1.0
-        parts.append(eye)
+        chol[:, bad * n:(bad + 1) * n] = 0.0
+        chol[BAND, bad * n:(bad + 1) * n] = 1.0
         first = bad + 1
-    chol = np.ascontiguousarray(np.concatenate(parts, axis=1))
     singular = np.zeros(K, bool)
     lu_lanes = np.flatnonzero(~pd) if indefinite else np.zeros(0, int)
     lu = piv = None
@@ -171,10 +170,14 @@ def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
     """H_k^-1 rhs_k for rhs (K, n, R): one dpbtrs of the stack, and one dgbtrs of the
     LU stack for the problems factorised by LU."""
     K, n, R = rhs.shape
-    x, info = lapack.dpbtrs(fac.chol, rhs.reshape(K * n, R), lower=0)
-    if info != 0:  # pragma: no cover - LAPACK argument error
-        raise np.linalg.LinAlgError(f"dpbtrs: LAPACK info {info}")
-    x = x.reshape(K, n, R)
+    if fac.lu_lanes.size < K:
+        x, info = lapack.dpbtrs(fac.chol, rhs.reshape(K * n, R), lower=0)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise np.linalg.LinAlgError(f"dpbtrs: LAPACK info {info}")
+        x = x.reshape(K, n, R)
+    else:   # every problem by its LU; laid out in memory as dpbtrs's output (a
+        # lane's later products, e.g. J @ H^-1 J', must not depend on the batch)
+        x = np.empty((K * n, R), order="F").reshape(K, n, R)
     if fac.lu_lanes.size:
         y, info = lapack.dgbtrs(fac.lu, BAND, BAND, rhs[fac.lu_lanes].reshape(-1, R), fac.piv)
         if info != 0:  # pragma: no cover - LAPACK argument error
@@ -213,18 +216,40 @@ def inertia_right(fac: Factor, ab: np.ndarray, known: np.ndarray | None = None) 
         c = fac.J.shape[1]
         S = fac.S[lanes]
         pos = np.sum(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, 1, 2))) > 0.0, axis=1)
-        M = ab.shape[2] // 3
-        neg = np.array([negative_eigenvalues(ab[k], M, limit=c) for k in lanes])
+        neg = negative_counts(ab[lanes], limit=c)
         right[lanes] = (neg + pos == c) & np.isfinite(fac.YJ[lanes]).all(axis=(1, 2))
     return right
+
+
+def negative_counts(ab: np.ndarray, limit: float) -> np.ndarray:
+    """``banded.negative_eigenvalues(ab[k], M, limit)`` for each of K bands (K,): the
+    stage blocks of all K gathered by one fancy index and turned into Python floats
+    at once, then the single routine's recursion per problem (``banded._stage_count``,
+    on the same floats, so the same count); a band outside DPIP's stage pattern goes
+    to ``negative_eigenvalues`` itself."""
+    K, _, n = ab.shape
+    M = n // 3
+    rows, cols = _block_index(M)
+    blocks = ab[:, rows, cols]                                   # (K, M, 18)
+    wide = ab[:, 0, 6::3].any(axis=1) | ab[:, 1, 6::3].any(axis=1) | \
+        ab[:, 0, 7::3].any(axis=1)                               # banded.off_pattern
+    stage = ~wide & ~blocks[:, :, 15:].any(axis=(1, 2))
+    out = np.empty(K, int)
+    for k, b in enumerate(blocks.tolist()):
+        out[k] = _stage_count([r[:9] for r in b], [r[9:] for r in b], M, limit) \
+            if stage[k] else negative_eigenvalues(ab[k], M, limit=limit)
+    return out
 
 
 def add_control_shift(layout, ab: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """``banded.Layout.add_control_diagonal`` of delta_k I for K problems: the bands of
     H_k + delta_k (sum_j |du_j|^2) in node-angle variables (du_c,j = (v_j[c] -
-    v_{j-1}[c]) / h for the angles, du3_j = v_j[2])."""
+    v_{j-1}[c]) / h_k for the angles, du3_j = v_j[2]); ``layout`` is a
+    ``banded.Layout`` (one h) or a :class:`LaneLayout` of the K problems."""
     ab = ab.copy()
-    M, h2 = layout.M, layout.h * layout.h
+    M = layout.M
+    h = np.broadcast_to(np.asarray(layout.h, float), (len(ab),))
+    h2 = (h * h)[:, None]
     d = np.asarray(delta, float)[:, None]
     ab[:, BAND, 2::3] += d
     s = d / h2
@@ -233,3 +258,60 @@ def add_control_shift(layout, ab: np.ndarray, delta: np.ndarray) -> np.ndarray:
         ab[:, BAND, c:3 * (M - 1):3] += s
         ab[:, BAND - 3, 3 + c::3] -= s
     return ab
+
+
+class LaneLayout:
+    """``banded.Layout``'s maps for K problems of M stages, each with its own interval
+    h_k (the tf of one instant's steps differ: 1, 2 or 3 s by the integration-time
+    rule), so that problems of every tf share one batched QP. The band's index maps
+    depend on M only (``base``, any layout of M stages); T_k, the gradient and the
+    control maps use each problem's 1 / h_k, the single layout's arithmetic per
+    problem (``rows`` gives the maps of a subset)."""
+
+    def __init__(self, base, h: np.ndarray, T: np.ndarray | None = None):
+        self.base, self.M, self.n = base, base.M, base.n
+        self.d_rows, self.d_cols, self.d_src = base.d_rows, base.d_cols, base.d_src
+        self.o_rows, self.o_cols, self.o_src = base.o_rows, base.o_cols, base.o_src
+        self.h = np.asarray(h, float)
+        self.inv_h = 1.0 / self.h
+        if T is None:   # banded.Layout.T per problem
+            T = np.zeros((len(self.h), 5, 6))
+            T[:, 0, 0] = T[:, 1, 1] = T[:, 4, 5] = 1.0
+            T[:, 2, 0], T[:, 2, 3] = -1.0 / self.h, 1.0 / self.h
+            T[:, 3, 1], T[:, 3, 4] = -1.0 / self.h, 1.0 / self.h
+        self.T = T
+
+    def rows(self, idx) -> LaneLayout:
+        return LaneLayout(self.base, self.h[idx], self.T[idx])
+
+    def stage_blocks(self, h5: np.ndarray) -> np.ndarray:
+        """E_k = T_k' h5_k T_k (K, M, 6, 6)."""
+        T = self.T[:, None]
+        return np.swapaxes(T, -1, -2) @ h5 @ T
+
+    def constraint_rows(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """J_k (K, 4, 3M), as ``banded.Layout.constraint_rows``."""
+        M = self.M
+        C = np.concatenate([A[..., 2:5, 0:2], B[..., 2:5, :]], axis=-1)  # (K, M, 3, 5)
+        JB = C @ self.T[:, None]                                        # (K, M, 3, 6)
+        Jp = JB[..., 3:].copy()
+        Jp[..., :-1, :, :] += JB[..., 1:, :, :3]
+        J = np.zeros((len(A), 4, 3 * M))
+        J[:, 1:, :] = np.swapaxes(Jp, -3, -2).reshape(len(A), 3, 3 * M)
+        J[:, 0, 3 * (M - 1) + 1] = 1.0
+        return J
+
+    def gradient(self, b: np.ndarray) -> np.ndarray:
+        """g_k (K, 3M) of the linear terms b_k (K, M, 3)."""
+        g = b.copy()
+        g[..., :-1, 0:2] -= b[..., 1:, 0:2]
+        g[..., 0:2] *= self.inv_h[:, None, None]
+        return g.reshape(len(b), -1)
+
+    def controls(self, v: np.ndarray) -> np.ndarray:
+        """du_k (K, M, 3) from v_k (K, 3M)."""
+        V = v.reshape(len(v), self.M, 3)
+        du = V.copy()
+        du[..., 1:, 0:2] -= V[..., :-1, 0:2]
+        du[..., 0:2] *= self.inv_h[:, None, None]
+        return du
