@@ -183,7 +183,9 @@ def _h_solve(fac: Factor, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-@functools.lru_cache(maxsize=16)
+# 64 sizes: plans over N = 10-50 (the random steps' range) cycled through 16 entries and
+# rebuilt the index on 186 of 2,846 counts over 300 steps (0.45 ms each)
+@functools.lru_cache(maxsize=64)
 def _block_index(M: int) -> tuple[np.ndarray, np.ndarray]:
     """Where H's stage blocks lie in its upper band storage: (rows, cols) (M, 18), per
     stage j the diagonal block D_j = H[v_j, v_j] (9 entries, row-major, the lower
