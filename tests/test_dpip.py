@@ -474,3 +474,50 @@ def test_library_starts_fit_their_multipliers_and_reach_the_same_minima():
 
     assert residual(nu_fit) <= residual(nu_lib) + 1e-12
     assert residual(nu_fit) <= residual(nu_fit + 1e-3 * np.ones(4))
+
+
+def _short_tf3_steps():
+    """The two 6-7 cm steps in 3 s (of ``test_plan_many``'s short-step generator, seeds
+    0 and 1) whose optimum crawls at u3_min, pitches, dashes on one interval and pitches
+    back; their multi-start CasADi + IPOPT optima (9 first guesses, this discretisation)
+    are 1.354662 and 3.908350."""
+    from missionsim.planning.steps import step_from
+
+    out = []
+    for seed, index in ((0, 0), (1, 5)):
+        rng = np.random.default_rng(100 + seed)
+        for _ in range(index + 1):
+            d = rng.normal(size=3)
+            offset = rng.uniform(0.05, 0.3) * d / np.linalg.norm(d)
+            s = step_from(rng.uniform(-np.pi, np.pi), rng.uniform(-0.5, 0.5), offset,
+                          rng.uniform(-0.5, 0.5), float(rng.choice([1.0, 2.0, 3.0])), 25)
+        out.append(s)
+    return out
+
+
+@pytest.mark.parametrize("which, reference", [(0, 1.354662), (1, 3.908350)])
+def test_the_dash_exploration_finds_the_neighbouring_dash(which, reference):
+    """Which interval carries the dash is a discrete choice; the library start lands on
+    a neighbour of the best one (0.12 % and 0.34 % dearer), and the dash shifted by one
+    interval, towards the smaller bound multiplier, reaches the reference optimum."""
+    s = _short_tf3_steps()[which]
+    assert np.linalg.norm(s.target[2:] - s.start[2:]) < 0.08 and s.tf == 3.0
+    on = DPIPPlanner().plan(s.start, s.target, s.tf)
+    off = DPIPPlanner(explore_dash=False).plan(s.start, s.target, s.tf)
+    assert on.converged and off.converged
+    assert on.cost <= reference * (1 + 1e-6) and off.cost > reference * (1 + 1e-3)
+    assert on.info["start"].startswith("dash shifted")
+    moving = on.controls[:, 2] > 0.01 + 1e-3
+    assert 1 <= moving.sum() <= 2      # the optimum is a crawl and one dash
+
+
+def test_no_dash_exploration_where_the_manoeuvre_flies():
+    """A step of the target distribution flies on most intervals: no dash exploration,
+    the same plan as without it."""
+    from missionsim.planning.steps import random_steps
+
+    for s in random_steps(np.random.default_rng(8), 4):
+        on = DPIPPlanner(nodes=s.nodes).plan(s.start, s.target, s.tf)
+        off = DPIPPlanner(nodes=s.nodes, explore_dash=False).plan(s.start, s.target, s.tf)
+        assert on.converged and not on.info["start"].startswith("dash")
+        assert np.array_equal(on.controls, off.controls)

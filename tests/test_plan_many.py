@@ -187,7 +187,8 @@ def test_plan_many_reaches_the_single_solves_optima(seed, n, aimed):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         for nodes, group in by_nodes.items():
-            pl = DPIPPlanner(nodes=nodes)
+            # plan_many runs no dash exploration (the single solve's explore_dash)
+            pl = DPIPPlanner(nodes=nodes, explore_dash=False)
             many = pl.plan_many([p[:3] for p in group])
             for p, m in zip(group, many, strict=True):
                 one = pl.plan(*p[:3])
@@ -453,8 +454,10 @@ def test_short_turning_steps_in_one_batch_lose_no_reference_optimum(seed):
     or 3 s, N 25, planned in one batch. Each converges, at most 1e-7 relative above the
     single solve's cost, and reaches the multi-start CasADi + IPOPT optimum (within
     1e-4) wherever the single solve does. (Seeds 0 and 1 each hold one 5-8 cm step at
-    tf 3 s where both end 0.1-0.3 % above the reference: the single solve's starts, not
-    the batch; docs/planning.md.)"""
+    tf 3 s where both ended 0.1-0.3 % above the reference: a crawl-and-dash optimum with
+    the dash one interval off, which the single solve's dash exploration now finds and
+    plan_many does not run; so the batch is held to ``plan(explore_dash=False)`` here;
+    docs/planning.md.)"""
     pytest.importorskip("casadi", reason="casadi (dev dependency) not installed")
     from missionsim.planning.optimality import compare, reference_optimum
 
@@ -466,7 +469,7 @@ def test_short_turning_steps_in_one_batch_lose_no_reference_optimum(seed):
         steps.append(step_from(rng.uniform(-np.pi, np.pi), rng.uniform(-0.5, 0.5), offset,
                                rng.uniform(-0.5, 0.5), float(rng.choice([1.0, 2.0, 3.0])),
                                25))
-    pl = DPIPPlanner()
+    pl = DPIPPlanner(explore_dash=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         many = pl.plan_many([(s.start, s.target, s.tf) for s in steps])

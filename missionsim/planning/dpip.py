@@ -188,7 +188,8 @@ class DPIPPlanner:
     or "library" (the library's, interpolated like the controls; the earlier rule). The
     interpolated multipliers belong to the corners' optima, not to the interpolated
     controls, and the first QP's Hessian built from them was more often not convex on
-    the working set (docs/planning.md).
+    the working set (docs/planning.md); ``explore_dash``: for a crawl-and-dash optimum
+    (``_explore_dash``) also explore the dash shifted to the neighbouring intervals.
     """
 
     tol: float = 1e-4
@@ -214,6 +215,7 @@ class DPIPPlanner:
     local_active_set: bool = True
     first_set_slack: float | None = 0.15
     library_multipliers: str = "fit"
+    explore_dash: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -300,6 +302,8 @@ class DPIPPlanner:
             if tier_converged:
                 break
         converged = [(n, r) for n, r in tried if r.converged]
+        if converged and self.explore_dash and initial_controls is None:
+            self._explore_dash(disc, start, target, lo, hi, t0, converged, tried)
         name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
         best.info.update(starts=len(tried), start=name,
                          total_iterations=int(sum(r.iterations for _, r in tried)))
@@ -307,6 +311,44 @@ class DPIPPlanner:
             return replace(best, seconds=time.perf_counter() - t0)
         return replace(self._unsolved(disc, start, target, tiers, tried, lo, hi, t0),
                        seconds=time.perf_counter() - t0)
+
+    def _explore_dash(self, disc, start, target, lo, hi, t0, converged, tried) -> None:
+        """A crawl-and-dash optimum's neighbours: when the cheapest converged manoeuvre
+        moves faster than u3_min + :data:`DASH_MARGIN` on at most :data:`DASH_INTERVALS`
+        intervals (a short step over a long tf crawls at u3_min, pitches to the target's
+        direction, dashes on one interval and pitches back), the same controls shifted
+        one interval earlier and later are explored (the cut and the stops of any
+        exploring start), and the shift goes on in a direction while it finds a cheaper
+        minimum. Why: which interval carries the dash is a discrete choice, and the
+        neighbouring choices are distinct local minima a few tenths of a per cent apart
+        (a 6 cm step in 3 s: 1.356231 against the reference's 1.354662, reached from
+        the next interval; docs/planning.md). Appends to ``converged`` and ``tried``."""
+        _, best = min(converged, key=lambda nr: nr[1].cost)
+        U = best.controls
+        moving = U[:, 2] > lo[2] + DASH_MARGIN
+        if not (0 < int(moving.sum()) <= DASH_INTERVALS and len(U) >= 4):
+            return
+        # the bound multipliers of u3 >= u3_min on the intervals either side of the dash
+        # (stationarity, eq. of _kkt_errors: z_k = 2h R u_k + B_k' lam_{k+1}, u3 row):
+        # the smaller one is the interval closer to moving, tried first
+        _, A, B = disc.jacobians(start, U)
+        lam = _costates(A, _TERMINAL_SELECTOR.T @ np.array(best.info["nu"]))
+        z = (2.0 * disc.h * U @ self._weight().T + np.einsum("kia,ki->ka", B, lam[1:]))[:, 2]
+        first, last = int(np.argmax(moving)), len(U) - 1 - int(np.argmax(moving[::-1]))
+        before = z[first - 1] if first > 0 else np.inf
+        after = z[last + 1] if last + 1 < len(U) else np.inf
+        for direction in ((-1, 1) if before <= after else (1, -1))[:DASH_DIRECTIONS]:
+            base, shift = best, direction
+            while abs(shift) < len(U) // 2:
+                V = np.roll(base.controls, direction, axis=0)
+                V[0 if direction > 0 else -1] = base.controls[0 if direction > 0 else -1]
+                m = self._solve(disc, start, target, _interior(V, lo, hi), lo, hi, t0,
+                                base, np.array(base.info["nu"]))
+                tried.append((f"dash shifted {shift:+d}", m))
+                if not (m.converged and m.cost < base.cost):
+                    break
+                converged.append((f"dash shifted {shift:+d}", m))
+                base, shift = m, shift + direction
 
     def _unsolved(self, disc, start, target, tiers, tried, lo, hi, t0) -> Manoeuvre:
         """The answer when no start converged: phase 1 (:mod:`phase1`) from every first
@@ -753,6 +795,13 @@ class Fitted:
 
 #: Psi: the terminal rows (beta, x, y, z) of the state.
 _TERMINAL_SELECTOR = np.eye(N_STATES)[list(TERMINAL_INDEX)]
+#: A converged manoeuvre faster than u3_min + DASH_MARGIN (m/s) on at most DASH_INTERVALS
+#: intervals crawls and dashes: its neighbours are explored (``_explore_dash``).
+DASH_MARGIN = 1e-3
+DASH_INTERVALS = 2
+#: How many directions of the dash's shift are explored, the one of the smaller bound
+#: multiplier first (measured: it is the cheaper one on 18 of 19 short steps, docs).
+DASH_DIRECTIONS = 1
 #: A start whose feasible iterate's controls are this close (relative to the largest
 #: control) to an already converged start's is converging to the same minimum.
 SAME_MINIMUM = 0.1
