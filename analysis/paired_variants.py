@@ -14,6 +14,8 @@ a path that a pooled folder did not sweep is left out of its rows' labels.
 bootstrap 95 % interval, the ratio of medians, faster / slower / tied, the exact sign
 test; a run that did not converge counts at its end time).
 
+``--only "LABEL;LABEL"`` keeps those variants (and the reference), in that order.
+
 ``--study STUDY_DIR`` instead pairs every protocol of a ``missionsim study latency``
 folder (its ``results.csv``) with the reference variant's runs, by run index (the
 study's own ideal runs are left out): the same rows as ``analysis/latency_tables.py
@@ -66,6 +68,19 @@ def load(folders) -> pd.DataFrame:
     frame = pd.concat([pd.read_csv(Path(f) / "results.csv") for f in folders],
                       ignore_index=True)
     return frame.assign(variant=variants(frame))
+
+
+def only(frame: pd.DataFrame, keep: list[str], reference: str) -> pd.DataFrame:
+    """The rows of the ``reference`` variant and of ``keep``, the variants in that order
+    (an unknown label is an error naming the labels there are)."""
+    known = set(frame["variant"])
+    missing = [v for v in keep if v not in known]
+    if missing:
+        raise SystemExit(f"no variant {missing[0]!r}; variants: {sorted(known)}")
+    order = {v: i for i, v in enumerate([reference, *keep])}
+    sel = frame[frame["variant"].isin(order)]
+    return sel.assign(_o=sel["variant"].map(order)).sort_values("_o", kind="stable") \
+        .drop(columns="_o")
 
 
 def paired_rows(frame: pd.DataFrame, reference: str, seed: int = 0) -> pd.DataFrame:
@@ -142,10 +157,14 @@ def main(argv=None) -> int:
                    help="the variant the others are paired with (its label)")
     p.add_argument("--prefix", default="AB")
     p.add_argument("--list", action="store_true", help="print the variants' labels only")
+    p.add_argument("--only", default=None, metavar="LABEL;LABEL",
+                   help="keep only these variants (and the reference), in this order")
     p.add_argument("--study", type=Path, default=None,
                    help="pair this latency study's protocols with the reference variant")
     args = p.parse_args(argv)
     frame = load(args.folder)
+    if args.only is not None:
+        frame = only(frame, [v.strip() for v in args.only.split(";")], args.reference)
     if args.list:
         print("\n".join(dict.fromkeys(frame["variant"])))
         return 0

@@ -210,6 +210,11 @@ def test_paired_variants_labels_the_swept_sections_and_pairs_by_run(tmp_path):
     assert "| 6 | -65.0 [" in lines[3] and "| 5 / 1 / 0 |" in lines[3]
     with pytest.raises(SystemExit, match="no variant 'aloha'"):
         v.paired_rows(frame, "aloha")
+    kept = v.only(pooled, ["ideal sensor_noise_pct=0.0"], "ideal")
+    assert list(dict.fromkeys(kept["variant"])) == ["ideal", "ideal sensor_noise_pct=0.0"]
+    assert list(dict.fromkeys(v.only(pooled, [], "ideal")["variant"])) == ["ideal"]
+    with pytest.raises(SystemExit, match="no variant 'tdma'"):
+        v.only(pooled, ["tdma"], "ideal")
 
 
 def test_paired_variants_pairs_a_latency_studys_protocols_with_a_variant(tmp_path):
