@@ -4,7 +4,9 @@ Each subsystem owns the pydantic model of its own scenario section (for example
 ``missionsim.comms`` owns ``ChannelSpec``); ``missionsim.scenario`` composes them.
 
 Every float of every section is finite (NaN and infinity are rejected) and no float is
-larger in magnitude than :data:`MAX_MAGNITUDE`, whatever bounds its field declares; the
+larger in magnitude than :data:`MAX_MAGNITUDE`, whatever bounds its field declares; a YAML
+boolean (``true``/``false``) is accepted only by a field whose type admits one, never as the
+1 or 0 a number field would otherwise make of it; the
 physical bounds of positions, speeds, times and levels are in ``missionsim.quantities``.
 A rule that involves several fields raises :class:`FieldError` naming the field it is
 reported at, so the error points at that field's line of the scenario file.
@@ -13,9 +15,9 @@ reported at, so the error points at that field's line of the scenario file.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, field_validator
+from pydantic import BaseModel, ConfigDict, field_validator, model_validator
 
 #: No float in a scenario is larger in magnitude than this (a backstop against overflow:
 #: 1e15 squared or cubed is still far from the float range; physical bounds are tighter).
@@ -45,11 +47,51 @@ def _too_large(value: Any) -> float | None:
     return None
 
 
+def _admits_bool(annotation: Any) -> bool:
+    """Whether a field's type admits ``True``/``False`` anywhere (``bool``, ``Any``, a
+    ``Literal`` of a boolean, or a union or container with such a member)."""
+    if annotation is bool or annotation is Any:
+        return True
+    if get_origin(annotation) is Literal:
+        return any(isinstance(arg, bool) for arg in get_args(annotation))
+    return any(_admits_bool(arg) for arg in get_args(annotation))
+
+
+def _admits_number(annotation: Any) -> bool:
+    if annotation in (int, float):
+        return True
+    return any(_admits_number(arg) for arg in get_args(annotation))
+
+
+def _holds_bool(value: Any) -> bool:
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, list | tuple) and any(_holds_bool(item) for item in value)
+
+
 class Spec(BaseModel):
     """Base for scenario sections: ``extra="forbid"``, frozen, validated defaults, finite."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
                               allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_stray_bool(cls, data: Any) -> Any:
+        """Reject ``true``/``false`` where the field takes no boolean: pydantic's lax mode
+        would read ``size: true`` as 1 and ``max_step_m: false`` as 0.0, which is never
+        what the line says."""
+        if isinstance(data, dict):
+            for key, value in data.items():
+                field = cls.model_fields.get(key) if isinstance(key, str) else None
+                if field is not None and _holds_bool(value) and not _admits_bool(
+                        field.annotation):
+                    given = (str(value).lower() if isinstance(value, bool)
+                             else "a list with a true/false item")
+                    what = ("a number (give the level, count or length)"
+                            if _admits_number(field.annotation) else "no true/false option")
+                    raise FieldError(key, f"{given} is a boolean; this field is {what}")
+        return data
 
     @field_validator("*", mode="after")
     @classmethod

@@ -117,15 +117,12 @@ import math
 from typing import ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from missionsim.registry import Registry, declare
 from missionsim.spec import FieldError, Spec
 
 MIN_RADIUS_FRACTION = 1.0 / 16.0
-#: the options of ``RecoverySpec`` that are numbers (a YAML boolean there is an error)
-NUMERIC_FIELDS = ("progress_cycles", "progress_tol", "spiral_spacing_m", "boundary_steps",
-                  "boundary_ratio", "leash_alpha", "excitation_m", "stale_s")
 #: the improved rules of the bundled pool scenarios, as ``--set`` overrides: what to add to a
 #: scenario that keeps the thesis's rules (``scenarios/thesis/*``) to compare like with like
 IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.boundary_steps": 8,
@@ -221,17 +218,6 @@ class RecoverySpec(Spec):
         "received) last entered this vehicle's Optdata (a fit nothing enters any more); "
         "'measured' = the age of Optdata's most recently measured reading (sample times "
         "carried in the packets: a late-arriving reading is already old when it enters)")
-
-    @field_validator(*NUMERIC_FIELDS, mode="before")
-    @classmethod
-    def _not_a_bool(cls, value):
-        """A count, level or length given as ``true`` / ``false``: YAML's booleans would
-        otherwise load as 1 / 0 (``leash_alpha: false`` as level 0, the leash held),
-        which is never what the line says."""
-        if isinstance(value, bool):
-            raise ValueError(f"{str(value).lower()} is a boolean; this field is a number "
-                             "(give the level, count or length)")
-        return value
 
     @model_validator(mode="after")
     def _leash_alpha_needs_the_leash(self) -> RecoverySpec:
