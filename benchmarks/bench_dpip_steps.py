@@ -15,7 +15,11 @@ how many starts DPIP ran, with the load average before and after.
 options (e.g. ``steep={"explore_steep": true}``), right after the default, against
 the same reference, and reports its rates and times beside the default's.
 
-Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217] [--variant ...]``.
+``--no-reference`` skips the reference (times and convergence only: every drawn step
+counts as feasible; a quick run).
+
+Usage: ``python benchmarks/bench_dpip_steps.py [--n 300] [--seed 20261217] [--no-reference]
+[--variant ...]``.
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--seed", type=int, default=20261217)
+    ap.add_argument("--no-reference", action="store_true",
+                    help="times only: no reference optimum, so no rates (a quick run)")
     ap.add_argument("--variant", action="append", default=[],
                     help="NAME=JSON options of another DPIP configuration to compare")
     args = ap.parse_args(argv)
@@ -55,7 +61,7 @@ def main(argv=None) -> int:
     rows, t_dpip, t_fatrop, infeasible = [], [], [], 0
     starts, iterations = [], []
     for step in random_steps(np.random.default_rng(args.seed), args.n):
-        ref = reference_optimum(step)
+        ref = {"cost": np.nan} if args.no_reference else reference_optimum(step)
         planner = planners.setdefault(step.nodes, DPIPPlanner(nodes=step.nodes))
         planner.prepare(step.tf)  # set-up per (N, tf) not timed, as FATROP's build is not
         m = planner.plan(step.start, step.target, step.tf)
@@ -79,10 +85,15 @@ def main(argv=None) -> int:
             vp.prepare(step.tf)
             mv = vp.plan(step.start, step.target, step.tf)
             e["t"].append(mv.seconds)
-            e["rows"].append(compare(mv, ref))
-            if not e["rows"][-1]["reached"]:
+            e["rows"].append({"converged": mv.converged, "reached": False} if args.no_reference
+                             else compare(mv, ref))
+            if not (args.no_reference or e["rows"][-1]["reached"]):
                 print(f"{name} miss: {step.label()}: cost {mv.cost:.5g} vs reference "
                       f"{ref['cost']:.5g}; {mv.reason[:60]}", flush=True)
+        if args.no_reference:
+            rows.append({"converged": m.converged, "reached": False,
+                         "below_reference": False})
+            continue
         out = compare(m, ref)
         rows.append(out)
         if not out["reached"]:
@@ -93,8 +104,11 @@ def main(argv=None) -> int:
     reach = sum(r["reached"] for r in rows)
     print(f"steps drawn {args.n}: feasible {n}, infeasible {infeasible}")
     below = sum(r["below_reference"] for r in rows)
-    print(f"DPIP converged {conv}/{n} ({100 * conv / n:.1f} %), at the reference optimum "
-          f"{reach}/{n} ({100 * reach / n:.1f} %), below it {below}")
+    if args.no_reference:
+        print(f"DPIP converged {conv}/{n} (no reference taken: --no-reference)")
+    else:
+        print(f"DPIP converged {conv}/{n} ({100 * conv / n:.1f} %), at the reference "
+              f"optimum {reach}/{n} ({100 * reach / n:.1f} %), below it {below}")
     for name, t in (("dpip", t_dpip), ("fatrop (line guess)", t_fatrop)):
         print(f"{name}: median {1e3 * np.median(t):.1f} ms, "
               f"p90 {1e3 * np.percentile(t, 90):.1f} ms")
@@ -102,9 +116,11 @@ def main(argv=None) -> int:
           f"p90 {np.percentile(t_fatrop, 90) / np.percentile(t_dpip, 90):.2f}")
     for name, e in extra.items():
         t = e["t"]
+        reached = "" if args.no_reference else (
+            f", at the reference optimum {sum(r['reached'] for r in e['rows'])}/{n}")
         print(f"variant {name} {variants[name]}: converged "
-              f"{sum(r['converged'] for r in e['rows'])}/{n}, at the reference optimum "
-              f"{sum(r['reached'] for r in e['rows'])}/{n}; median {1e3 * np.median(t):.1f} ms, "
+              f"{sum(r['converged'] for r in e['rows'])}/{n}{reached}; median "
+              f"{1e3 * np.median(t):.1f} ms, "
               f"p90 {1e3 * np.percentile(t, 90):.1f} ms; fatrop/{name}: median "
               f"{np.median(t_fatrop) / np.median(t):.2f}, p90 "
               f"{np.percentile(t_fatrop, 90) / np.percentile(t, 90):.2f}")
