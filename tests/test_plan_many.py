@@ -479,3 +479,45 @@ def test_short_turning_steps_in_one_batch_lose_no_reference_optimum(seed):
                 assert compare(m, ref)["reached"], s.label()
                 reached += 1
     assert reached >= 5
+
+
+# Short steps (seed 401 of 0.01-0.3 m, N 25, tf 3) where plan_many ended far above
+# plan: 97 and 138, where every start fails from its fitted multipliers and plan's
+# retry of the first library start from the library's own converges; 159, where the
+# first library start needs 47 SQP iterations, which the batch cut at the exploring
+# limit (20) once a later sibling converged, and which a stale Levenberg rung (two
+# iterations without a shift in between) sent down another path.
+_SHORT_STEPS = {
+    "every start fails from fitted multipliers (a)": (
+        [2.983352459122676, 0.2592409428854068, 0.0, 0.0, 0.0],
+        [0.0, 0.4429399202605794, -0.004783717272142723, -0.04986067802396019,
+         -0.15124143453784808]),
+    "every start fails from fitted multipliers (b)": (
+        [0.5332448809749364, 0.048565062971904216, 0.0, 0.0, 0.0],
+        [0.0, -0.32357238649791653, 0.06246621665722706, 0.0011278018931440562,
+         -0.10004881842159884]),
+    "the first start converges last": (
+        [0.9715884105422461, 0.04201858930817126, 0.0, 0.0, 0.0],
+        [0.0, -0.0230919966740748, 0.033232851912328415, -0.034618659283461445,
+         -0.25686304923132386]),
+}
+
+
+@pytest.mark.parametrize("case", list(_SHORT_STEPS))
+def test_plan_many_runs_the_starts_by_plans_rules(case):
+    """plan_many keeps plan's minimum (cost within 1e-7 relative, the same start kept)
+    on short steps where its start rules used to differ from plan's: a library start
+    that fails from its fitted multipliers while no earlier start has converged runs
+    once more from the library's; a converged start is the incumbent of the starts
+    after it only (plan runs the ones before it from no incumbent, so they are not
+    cut); the Levenberg ladder starts below the rung of the previous SQP iteration
+    only if that iteration was shifted."""
+    start, target = _SHORT_STEPS[case]
+    pl = DPIPPlanner(nodes=25)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        one = pl.plan(start, target, 3.0)
+        many = pl.plan_many([(start, target, 3.0)])[0]
+    assert one.converged and many.converged
+    assert abs(many.cost - one.cost) <= 1e-7 * one.cost, (many.cost, one.cost)
+    assert many.info["start"] == one.info["start"]

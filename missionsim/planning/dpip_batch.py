@@ -38,11 +38,15 @@ at the shift found (its own inertia checks), else its whole QP routine
 (``DPIPPlanner._qp_banded``). First guesses are the single solve's
 (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then the multi-start
 tiers) with the same rules (tiers, exploring tiers, ``explore_cut``, the stop on a
-minimum already found): every start of an exploring tier runs anyway, so they run side
-by side as lanes, and a start is compared (cut, same-minimum stop) with the cheapest of
-its problem's starts converged so far, in earlier rounds or in this one as soon as it
-converges; a tier that stops at its first converged start runs its starts one round
-each. One round, the next starts of every problem that still needs one, is one batch.
+minimum already found, the retry of a library start that failed from its fitted
+multipliers from the library's own while no start before it has converged): every start
+of an exploring tier runs anyway, so they run side by side as lanes, and a start is
+compared (cut, same-minimum stop) with the cheapest of its problem's starts before it
+(``plan``'s order) converged so far, in earlier rounds or in this one as soon as it
+converges (never with a later one, which ``plan`` runs after it); the retries run in the
+next round, from no incumbent, as ``plan`` runs them; a tier that stops at its first
+converged start runs its starts one round each. One round, the next starts of every
+problem that still needs one, is one batch.
 Problems are grouped by their node count only: the steps of one instant have tf 1, 2
 or 3 s (the integration-time rule), and lanes of every tf run in one lockstep, each
 with its own interval h (each tf's discretisation rolls out its own lanes;
@@ -54,8 +58,12 @@ reach the same QP solution where both are exact (a convex QP; a strict local min
 of a non-convex one may be another of its local solutions) and take a Levenberg-shifted
 step where the single solve's interior point would shift too. So its SQP path can differ
 from ``plan``'s by round-off or a step: tested, it converges where ``plan`` does, to the
-same minimum (costs within 1e-7 relative on random steps; the benchmark also checks it
-against the multi-start reference optimum). It is not bit-identical to ``plan``. Each
+same minimum (costs within 1e-7 relative on random steps of the target distribution; the
+benchmark also checks it against the multi-start reference optimum). On short steps
+(0.01-0.3 m), where most QPs are not convex, a start's path can end at another minimum
+or be stopped by the exploring rules where ``plan``'s is not: 3 of 600 such steps
+differ in cost by more than 1e-6 relative, two dearer (+0.5 %, +1.8e-4), one cheaper
+(-0.5 %). It is not bit-identical to ``plan``. Each
 lane's arithmetic is its own (elementwise or per-lane LAPACK, inertia counts per lane), so
 a problem gets the same bits in any batch (tested), which keeps the mission's event log
 the same planned in batches or one at a time.
@@ -82,6 +90,7 @@ from missionsim.planning.dpip import (
     N_STATES,
     N_TERMINAL,
     DPIPPlanner,
+    Fitted,
     _BandedKKT,
     _Bounds,
     _converged,
@@ -119,28 +128,48 @@ class _Incumbent:
 class _Starts:
     """One problem's first guesses, run in the single solve's order: tier by tier;
     within a tier until one converges (all of it, if the tier explores); a later tier
-    only if none of a tier converged (``DPIPPlanner.plan``)."""
+    only if none of a tier converged; a library start that fails from its fitted
+    multipliers while no start before it has converged once more from the library's
+    (``DPIPPlanner.plan``)."""
 
     def __init__(self, i, start, target, disc, tiers):
         self.i, self.start, self.target, self.disc, self.tiers = i, start, target, disc, tiers
         self.tried: list = []
         self.tier, self.pos, self.tier_converged = 0, 0, False
+        self.retries: list = []      # (name, controls, multipliers) to run once more
+        self.retry_of: dict = {}     # a retry's name -> the name of the start it repeats
 
     def next(self) -> list:
-        """The next (name, controls, multipliers) to run, [] when done: the rest of the
-        tier at once if it explores (every start of it runs anyway; they run side by
-        side as lanes, each stopped early against the cheapest one converged so far,
-        ``_solve_lanes``), else its next start."""
+        """The next (name, controls, multipliers, fresh) to run, [] when done: the
+        retries the last round asked for (``fresh``: from no incumbent, as ``plan``
+        runs them), else the rest of the tier at once if it explores (every start of it
+        runs anyway; they run side by side as lanes, each stopped early against the
+        cheapest one converged so far before it, ``_solve_lanes``), else its next start."""
+        if self.retries:
+            out, self.retries = self.retries, []
+            return [(name, guess, nu, True) for name, guess, nu in out]
         while self.tier < len(self.tiers):
             starts, explore = self.tiers[self.tier]
             if self.pos < len(starts) and not (self.tier_converged and not explore):
-                return list(starts[self.pos:]) if explore else [starts[self.pos]]
+                todo = list(starts[self.pos:]) if explore else [starts[self.pos]]
+                return [(name, guess, nu, False) for name, guess, nu in todo]
             if self.tier_converged:
                 return []
             self.tier, self.pos = self.tier + 1, 0
         return []
 
     def record(self, name, manoeuvre) -> None:
+        if name in self.retry_of:   # listed right after the start it repeats, as plan's
+            k = [n for n, _ in self.tried].index(self.retry_of.pop(name))
+            self.tried.insert(k + 1, (name, manoeuvre))
+            self.tier_converged |= manoeuvre.converged
+            return
+        _, guess, nu0 = self.tiers[self.tier][0][self.pos]
+        if not manoeuvre.converged and isinstance(nu0, Fitted) and nu0.fallback is not None \
+                and not any(r.converged for _, r in self.tried):
+            again = f"{name} (library multipliers)"
+            self.retries.append((again, guess, nu0.fallback))
+            self.retry_of[again] = name
         self.tried.append((name, manoeuvre))
         self.pos += 1
         self.tier_converged |= manoeuvre.converged
@@ -401,8 +430,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         """Plan every (start, target, tf) of ``problems`` at once.
 
         Returns the manoeuvres in the order of ``problems``; each is what
-        ``self.plan(start, target, tf)`` returns (the same controls and states, bit for
-        bit; ``seconds`` is the batch's wall time over K).
+        ``self.plan(start, target, tf)`` returns up to the SQP paths' differences (module
+        docstring: not bit for bit); ``seconds`` is the batch's wall time over K.
         """
         problems = list(problems)
         if not problems:
@@ -429,9 +458,10 @@ class BatchDPIPPlanner(DPIPPlanner):
             for it in items:
                 done = [r for _, r in it.tried if r.converged]
                 best_so_far = min(done, key=lambda r: r.cost) if done else None
-                for name, guess, nu0 in it.next():
+                for name, guess, nu0, fresh in it.next():
                     groups.setdefault(it.disc.nodes, []).append(
-                        (it, name, _interior(guess, lo, hi), best_so_far, nu0))
+                        (it, name, _interior(guess, lo, hi), None if fresh else best_so_far,
+                         nu0))
             if not groups:
                 break
             for lanes in groups.values():
@@ -607,9 +637,12 @@ class BatchDPIPPlanner(DPIPPlanner):
                         f"complementarity {kk['complementarity']:.1e} <= tol {self.tol:g}; "
                         f"final-constraint error {kk['feasibility']:.1e} <= "
                         f"{self.constraint_tol:g}")
+                    # the incumbent of the starts after it (plan runs them after it; the
+                    # ones before it ran from no incumbent or an earlier one)
                     found = _Incumbent(float(costs[k]), U[lane].copy())
                     for sib in siblings[id(lanes[lane][0])]:
-                        if incumbent[sib] is None or found.cost < incumbent[sib].cost:
+                        if sib > lane and (incumbent[sib] is None
+                                           or found.cost < incumbent[sib].cost):
                             incumbent[sib] = found
                 elif incumbent[lane] is not None:   # the single solve's rules
                     why = self._explore_stop(it, history[lane][-1]["cost"],
@@ -696,6 +729,12 @@ class BatchDPIPPlanner(DPIPPlanner):
                 qps.z[r] = qp.z
             if qp.active is not None:
                 qps.active[r] = qp.active
+        for r in range(n):   # the rung of this QP's shift: where the next ladder starts
+            mem = memory[qps_lanes[r]]
+            if qps.shift[r] > 0.0:
+                mem["rung"] = int(round(np.log(qps.shift[r] / (1e-3 * h[r])) / np.log(4.0)))
+            else:
+                mem.pop("rung", None)
         return qps
 
     def _climbing_interior_point(self, layout, ab, J, shift, memory, grad, U, bounds, psi, z,
@@ -731,7 +770,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         QP's KKT matrix has the inertia of a strictly convex QP (``band_stack.
         inertia_right``; NaN where none does). A problem starts one rung below the rung
         that worked for it at its previous SQP iteration (``memories``: its dict,
-        ``"rung"``) and climbs; one that starts at rung 0 is bisected over the rungs
+        ``"rung"``, which ``_lane_qps`` clears after an iteration without a shift) and
+        climbs; one that starts at rung 0 is bisected over the rungs
         instead (a larger shift adds a positive semidefinite term, which keeps a right
         inertia right, so the test is monotone in the rung and bisection finds the same
         smallest rung in about four tests instead of up to twelve). Each round is one
