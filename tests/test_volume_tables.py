@@ -49,6 +49,9 @@ def test_the_fastest_level_and_the_pairs_against_the_full_channel_and_it():
     ends = np.array([900.0, 1000, 1100, 1200, 1300, 1400])
     assert t.loc["ideal_q0.5", "rx_per_s"] == pytest.approx(np.median(50.0 / ends))
     assert t.loc["ideal_q0.5", "median_s"] == pytest.approx(1150.0)
+    # the cooperative phase: convergence (the censored run at its end) minus 500 s
+    assert t.loc["ideal_q0.125", "coop_phase_s"] == pytest.approx(
+        np.median([450.0, 650, 650, 850, 850, 1500]))
 
 
 def test_a_protocol_against_every_level():
@@ -60,3 +63,39 @@ def test_a_protocol_against_every_level():
         vo.against_levels(_frame(), "aloha")
     with pytest.raises(ValueError, match="no ideal-channel levels"):
         vo.fastest_level(_frame().query("protocol == 'event_triggered'"))
+
+
+def test_the_volume_tables_script_marks_the_fastest_level(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", Path(__file__).parents[1] / "analysis" / "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    _frame().to_csv(tmp_path / "results.csv", index=False)
+    lines = mod.volume_rows(tmp_path, "V")
+    rows = [ln for ln in lines if ln.startswith("| V")]
+    assert [r.split(" | ")[0] for r in rows] == [
+        "| V1", "| V2", "| V3", "| V4", "| VB1", "| VB2", "| VB3", "| VB4",
+        "| VD1", "| VD2", "| VD3", "| VE1", "| VE2", "| VE3"]
+    assert "**ideal_q0.5** (fastest)" in rows[1] and "(reference)" in rows[0]
+    assert "against the fastest level (ideal_q0.5)" in "".join(lines)
+    assert "| -30.0 [-30.0, -30.0] | 6 / 0 / 0 |" in rows[12]
+
+
+def test_the_decomposition_splits_the_paired_time_into_switch_delay_and_phase():
+    frame = _frame()
+    late = (frame.protocol == "ideal_q0.5")
+    frame.loc[late, "t_all_cooperative_s"] = 540.0       # the team turns cooperative 40 s later
+    d = vo.decomposition(frame).set_index("protocol")
+    assert list(d.index) == ["ideal_q0.5", "ideal_q0.125", "event_triggered"]
+    assert d.loc["ideal_q0.5", "switch_delay_s"] == 40.0
+    assert d.loc["ideal_q0.5", "phase_diff_s"] == -140.0  # -100 s in all, 40 s of it later
+    assert d.loc["ideal_q0.5", "total_diff_s"] == -100.0
+    assert d.loc["event_triggered", "pairs"] == 6 and np.isnan(d.loc["event_triggered", "q"])
+
+
+def test_the_level_figure_is_written(tmp_path):
+    path = vo.plot_levels(_frame(), tmp_path / "levels.png")
+    assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

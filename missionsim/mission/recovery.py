@@ -69,7 +69,12 @@ status.
   the repaired step of the isotropic model go when Optdata's readings show a significant
   slope along it and no curvature, and the vehicle is within their extent (the approach,
   far from the source, where a negative curvature estimate is noise and the step is
-  steepest descent: docs/mission.md, the leash on the approach);
+  steepest descent: docs/mission.md, the leash on the approach); with ``leash_step:
+  plane`` the released step is the readings' plane's steepest descent, the unresolved
+  negative curvature dropped instead of extrapolated (its repaired step at ``x0``,
+  ``-(g + c2 x0)``, pushes away from the readings in proportion to the distance), and
+  from beyond the readings' extent it needs the slope at the vehicle
+  (``downhill.plane_descent``);
   ``probe_remeasure`` (off by default; on in the bundled pool files) lets the
   probe's own readings enter Optdata as re-measurements: under the best-k rule alone a
   fresh reading at the best place is worse than the luckiest draws held there, so the
@@ -112,15 +117,12 @@ import math
 from typing import ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from missionsim.registry import Registry, declare
 from missionsim.spec import FieldError, Spec
 
 MIN_RADIUS_FRACTION = 1.0 / 16.0
-#: the options of ``RecoverySpec`` that are numbers (a YAML boolean there is an error)
-NUMERIC_FIELDS = ("progress_cycles", "progress_tol", "spiral_spacing_m", "boundary_steps",
-                  "boundary_ratio", "leash_alpha", "excitation_m", "stale_s")
 #: the improved rules of the bundled pool scenarios, as ``--set`` overrides: what to add to a
 #: scenario that keeps the thesis's rules (``scenarios/thesis/*``) to compare like with like
 IMPROVED_RULES = {"mission.recovery.progress_cycles": 15, "mission.recovery.boundary_steps": 8,
@@ -181,6 +183,15 @@ class RecoverySpec(Spec):
         "Scheffe's simultaneous level for a direction chosen from the readings, partial F "
         "test of the curvature term, both at this level, e.g. 0.01: "
         "missionsim.mission.downhill); 0 = never, the default (the leash as first defined)")
+    leash_step: Literal["repaired", "plane"] = Field(
+        "repaired", description="leash_alpha: the step the release takes: 'repaired' = the "
+        "repaired model's (steepest descent at the vehicle, -(g + c2 x0)), released from "
+        "within the readings' extent only (the rule as first revised); 'plane' = the "
+        "weighted least-squares plane's steepest descent -g, capped at search.max_step_m, "
+        "released when the readings resolve no curvature, the plane falls along -g, and "
+        "the vehicle is within their extent or the isotropic fit's slope at the vehicle "
+        "along -g is significant (all at leash_alpha; missionsim.mission.downhill."
+        "plane_descent): the unresolved negative curvature is dropped, not extrapolated")
     probe_remeasure: bool = Field(
         False, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "
@@ -208,17 +219,6 @@ class RecoverySpec(Spec):
         "'measured' = the age of Optdata's most recently measured reading (sample times "
         "carried in the packets: a late-arriving reading is already old when it enters)")
 
-    @field_validator(*NUMERIC_FIELDS, mode="before")
-    @classmethod
-    def _not_a_bool(cls, value):
-        """A count, level or length given as ``true`` / ``false``: YAML's booleans would
-        otherwise load as 1 / 0 (``leash_alpha: false`` as level 0, the leash held),
-        which is never what the line says."""
-        if isinstance(value, bool):
-            raise ValueError(f"{str(value).lower()} is a boolean; this field is a number "
-                             "(give the level, count or length)")
-        return value
-
     @model_validator(mode="after")
     def _leash_alpha_needs_the_leash(self) -> RecoverySpec:
         if self.leash_alpha > 0.0 and self.indefinite_fit != "best_reading":
@@ -227,6 +227,11 @@ class RecoverySpec(Spec):
                              f"{self.indefinite_fit!r} (no leash to release: every repaired "
                              "step is taken): set indefinite_fit: best_reading, or "
                              "leash_alpha: 0")
+        if self.leash_step != "repaired" and self.leash_alpha <= 0.0:
+            raise FieldError("leash_step", f"{self.leash_step!r} is the step the leash's "
+                             "release takes, but leash_alpha is 0 (nothing is released): "
+                             "give leash_alpha a level above 0, or leash_step: repaired "
+                             "(the default)")
         return self
 
 
@@ -245,6 +250,7 @@ class ThesisRecoverySpec(Spec):
     boundary_ratio: ClassVar[float] = 2.0
     indefinite_fit: ClassVar[str] = "repair"
     leash_alpha: ClassVar[float] = 0.0
+    leash_step: ClassVar[str] = "repaired"
     probe_remeasure: ClassVar[bool] = False
     subspace_fit: ClassVar[bool] = False
     excitation_m: ClassVar[None] = None

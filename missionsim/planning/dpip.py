@@ -188,7 +188,8 @@ class DPIPPlanner:
     or "library" (the library's, interpolated like the controls; the earlier rule). The
     interpolated multipliers belong to the corners' optima, not to the interpolated
     controls, and the first QP's Hessian built from them was more often not convex on
-    the working set (docs/planning.md).
+    the working set (docs/planning.md); ``explore_dash``: for a crawl-and-dash optimum
+    (``_explore_dash``) also explore the dash shifted to the neighbouring intervals.
     """
 
     tol: float = 1e-4
@@ -214,6 +215,7 @@ class DPIPPlanner:
     local_active_set: bool = True
     first_set_slack: float | None = 0.15
     library_multipliers: str = "fit"
+    explore_dash: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -288,10 +290,20 @@ class DPIPPlanner:
                 m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi, t0,
                                 best_so_far, nu0)
                 tried.append((name, m))
+                if not m.converged and best_so_far is None and isinstance(nu0, Fitted) \
+                        and nu0.fallback is not None:
+                    # a library start that failed from its fitted multipliers: once more
+                    # from the library's own (on short steps each rescues starts the
+                    # other loses; docs/planning.md)
+                    m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi,
+                                    t0, None, nu0.fallback)
+                    tried.append((f"{name} (library multipliers)", m))
                 tier_converged |= m.converged
             if tier_converged:
                 break
         converged = [(n, r) for n, r in tried if r.converged]
+        if converged and self.explore_dash and initial_controls is None:
+            self._explore_dash(disc, start, target, lo, hi, t0, converged, tried)
         name, best = min(converged, key=lambda nr: nr[1].cost) if converged else tried[0]
         best.info.update(starts=len(tried), start=name,
                          total_iterations=int(sum(r.iterations for _, r in tried)))
@@ -299,6 +311,44 @@ class DPIPPlanner:
             return replace(best, seconds=time.perf_counter() - t0)
         return replace(self._unsolved(disc, start, target, tiers, tried, lo, hi, t0),
                        seconds=time.perf_counter() - t0)
+
+    def _explore_dash(self, disc, start, target, lo, hi, t0, converged, tried) -> None:
+        """A crawl-and-dash optimum's neighbours: when the cheapest converged manoeuvre
+        moves faster than u3_min + :data:`DASH_MARGIN` on at most :data:`DASH_INTERVALS`
+        intervals (a short step over a long tf crawls at u3_min, pitches to the target's
+        direction, dashes on one interval and pitches back), the same controls shifted
+        one interval earlier and later are explored (the cut and the stops of any
+        exploring start), and the shift goes on in a direction while it finds a cheaper
+        minimum. Why: which interval carries the dash is a discrete choice, and the
+        neighbouring choices are distinct local minima a few tenths of a per cent apart
+        (a 6 cm step in 3 s: 1.356231 against the reference's 1.354662, reached from
+        the next interval; docs/planning.md). Appends to ``converged`` and ``tried``."""
+        _, best = min(converged, key=lambda nr: nr[1].cost)
+        U = best.controls
+        moving = U[:, 2] > lo[2] + DASH_MARGIN
+        if not (0 < int(moving.sum()) <= DASH_INTERVALS and len(U) >= 4):
+            return
+        # the bound multipliers of u3 >= u3_min on the intervals either side of the dash
+        # (stationarity, eq. of _kkt_errors: z_k = 2h R u_k + B_k' lam_{k+1}, u3 row):
+        # the smaller one is the interval closer to moving, tried first
+        _, A, B = disc.jacobians(start, U)
+        lam = _costates(A, _TERMINAL_SELECTOR.T @ np.array(best.info["nu"]))
+        z = (2.0 * disc.h * U @ self._weight().T + np.einsum("kia,ki->ka", B, lam[1:]))[:, 2]
+        first, last = int(np.argmax(moving)), len(U) - 1 - int(np.argmax(moving[::-1]))
+        before = z[first - 1] if first > 0 else np.inf
+        after = z[last + 1] if last + 1 < len(U) else np.inf
+        for direction in ((-1, 1) if before <= after else (1, -1))[:DASH_DIRECTIONS]:
+            base, shift = best, direction
+            while abs(shift) < len(U) // 2:
+                V = np.roll(base.controls, direction, axis=0)
+                V[0 if direction > 0 else -1] = base.controls[0 if direction > 0 else -1]
+                m = self._solve(disc, start, target, _interior(V, lo, hi), lo, hi, t0,
+                                base, np.array(base.info["nu"]))
+                tried.append((f"dash shifted {shift:+d}", m))
+                if not (m.converged and m.cost < base.cost):
+                    break
+                converged.append((f"dash shifted {shift:+d}", m))
+                base, shift = m, shift + direction
 
     def _unsolved(self, disc, start, target, tiers, tried, lo, hi, t0) -> Manoeuvre:
         """The answer when no start converged: phase 1 (:mod:`phase1`) from every first
@@ -375,10 +425,11 @@ class DPIPPlanner:
         if self.first_guess == "multistart":
             return tiers
         warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1)
-        lib_tier = [(f"library {i + 1}", w["controls"],
-                     FIT if self.library_multipliers == "fit" else
-                     library.world_multipliers(w["nu"], float(start[0])))
-                    for i, w in enumerate(warm)]
+        lib_tier = []
+        for i, w in enumerate(warm):
+            nu = library.world_multipliers(w["nu"], float(start[0]))
+            lib_tier.append((f"library {i + 1}", w["controls"],
+                             Fitted(nu) if self.library_multipliers == "fit" else nu))
         if lib_tier and self.explore_steep and _steep(start, target):
             # the first library's 30 deg cells next to the vertical missed the minimum
             # of a steep step that pitches straight towards it (measured:
@@ -733,11 +784,24 @@ class DPIPPlanner:
 
 
 # ---- helpers ----------------------------------------------------------------------
-#: The first-multiplier marker of a library start whose terminal multipliers are fitted
-#: by least squares at its controls (``library_multipliers="fit"``).
-FIT = "fit"
+@dataclass(frozen=True)
+class Fitted:
+    """A start's first terminal multipliers: least squares at its own controls
+    (``library_multipliers="fit"``); ``fallback``: the library's, which ``plan`` runs
+    the start from once more if it fails from the fitted ones."""
+
+    fallback: np.ndarray | None = None
+
+
 #: Psi: the terminal rows (beta, x, y, z) of the state.
 _TERMINAL_SELECTOR = np.eye(N_STATES)[list(TERMINAL_INDEX)]
+#: A converged manoeuvre faster than u3_min + DASH_MARGIN (m/s) on at most DASH_INTERVALS
+#: intervals crawls and dashes: its neighbours are explored (``_explore_dash``).
+DASH_MARGIN = 1e-3
+DASH_INTERVALS = 2
+#: How many directions of the dash's shift are explored, the one of the smaller bound
+#: multiplier first (measured: it is the cheaper one on 18 of 19 short steps, docs).
+DASH_DIRECTIONS = 1
 #: A start whose feasible iterate's controls are this close (relative to the largest
 #: control) to an already converged start's is converging to the same minimum.
 SAME_MINIMUM = 0.1
@@ -1118,11 +1182,9 @@ def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
 def _start_multipliers(nu0, rule, start, target, A, B, grad) -> np.ndarray:
     """An SQP run's first terminal multipliers, at its first guess (Jacobians ``A``,
     ``B``, cost gradient ``grad``): ``nu0`` if given; least squares if ``nu0`` is
-    :data:`FIT` (a library start under ``library_multipliers="fit"``) or
+    :class:`Fitted` (a library start under ``library_multipliers="fit"``) or
     ``multiplier_guess`` asks for them (:func:`_use_least_squares`); else zeros."""
-    if isinstance(nu0, str):
-        if nu0 != FIT:
-            raise ValueError(f"unknown first multipliers {nu0!r}")
+    if isinstance(nu0, Fitted):
         return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
     if nu0 is not None:
         return np.array(nu0, dtype=float).reshape(N_TERMINAL)
