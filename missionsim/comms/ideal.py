@@ -3,7 +3,8 @@
 It is the reference against which latency is measured (every reading reaches everyone at
 once), not an upper bound on search speed: at ocean scale a channel that delivers fewer
 rows can be faster (``docs/latency_study.md``, "Why the ideal channel is beaten at ocean
-scale").
+scale"; thinned to a delivery probability of 0.375-0.875 the pinger search is fastest:
+"The delivery volume at which the ocean search is fastest").
 
 What it does: as soon as a node has new data (``notify_new_data``; the packet is taken at
 the end of that instant, so the mission's own bookkeeping finishes first) and again at
