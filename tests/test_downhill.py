@@ -367,8 +367,8 @@ def test_plane_descent_takes_the_planes_slope_where_the_readings_support_it():
     """A slope far above the noise: from within the readings the step is the plane's -g
     (about -x); from 5 m outside their extent the slope at the vehicle still holds; 3 km
     away the unresolved curvature's error over the distance leaves no evidence (the
-    leash holds). No slope (equal readings, or noise only) and a resolved curvature
-    release nothing, nor does level 0."""
+    leash holds). No slope (equal readings, or noise only) releases nothing, nor does
+    level 0."""
     p, v, w = _slope_readings()
     down = plane_descent(p, v, 0.05, [0.0, 0.0, 0.0], w)
     assert down is not None and down @ [-1.0, 0.0, 0.0] > 0.99
@@ -392,9 +392,12 @@ def test_plane_descent_takes_the_planes_slope_where_the_readings_support_it():
     t_flat, _ = slope_t(flat_p, flat, -plane_gradient(flat_p, flat, 1.0 / flat), 1.0 / flat)
     assert t_flat > -simultaneous_t(0.01, 3, 16)  # noise only: not significant at 1 %
     assert plane_descent(flat_p, flat, 0.01, [0.0, 0.0, 0.0], 1.0 / flat) is None
+    # a resolved curvature does not hold the plane's slope back within the readings (it
+    # enters only through the slope at a vehicle beyond them)
     pc, vc, wc = _slope_readings(noise=0.001, curvature=0.5)
     assert curved(pc, vc, 0.05, "isotropic", wc)
-    assert plane_descent(pc, vc, 0.05, [0.0, 0.0, 0.0], wc) is None
+    bowl = plane_descent(pc, vc, 0.05, [0.0, 0.0, 0.0], wc)
+    assert bowl is not None and bowl @ [-1.0, 0.0, 0.0] > 0.9
 
 
 def test_a_plane_step_without_a_level_is_a_load_error():

@@ -62,11 +62,11 @@ the leash as first defined.
 ``plane_descent`` (``leash_step: plane``) releases a different step: the plane's own
 steepest descent ``-g``. The repaired isotropic step at the vehicle, ``-(g + c x0)``
 (``x0`` from the readings' centroid), carries the unresolved negative curvature's
-``-c x0``, which pushes away from the readings in proportion to the distance. Where no
-curvature is resolved the readings support the plane, and its slope is the step. From
-beyond the readings' extent the hull's yes / no is replaced by ``gradient_t``: the
-isotropic fit's derivative at the vehicle along ``-g``, whose error grows with the
-distance through the curvature's, at the same simultaneous level.
+``-c x0``, which pushes away from the readings in proportion to the distance; the
+plane's slope does not. From beyond the readings' extent the hull's yes / no is
+replaced by ``gradient_t``: the isotropic fit's derivative at the vehicle along ``-g``,
+whose error grows with the distance through the curvature's, at the same simultaneous
+level.
 """
 
 from __future__ import annotations
@@ -301,22 +301,26 @@ def plane_gradient(points, values, weights=None) -> np.ndarray | None:
 def plane_descent(points, values, alpha: float, at, weights=None) -> np.ndarray | None:
     """``leash_step: plane``: the unit direction of the plane's steepest descent, ``-g /
     |g|``, when the readings support it as the step from ``at``, else None (the leash
-    holds):
+    holds). The step leaves the fit's curvature out: the repaired isotropic step at
+    ``x0`` is ``-(g + c x0)``, whose unresolved negative ``c`` pushes away from the
+    readings' centre in proportion to the distance (docs/mission.md, the plane's steepest
+    descent). Two conditions:
 
-    - the readings resolve no curvature (not ``curved``, the isotropic term at ``alpha``):
-      a fit without a minimum whose curvature is not resolved is a plane with noise, so
-      its steepest descent is the plane's, and the unresolved (negative) curvature is
-      dropped instead of extrapolated: the repaired isotropic step at ``x0`` is
-      ``-(g + c x0)``, whose ``-c x0`` pushes away from the readings' centre in
-      proportion to the distance (docs/mission.md, the leash on the approach);
     - the plane falls along ``-g`` at Scheffe's simultaneous level (``downhill``: the
       direction is the readings' own);
     - the vehicle is within the readings' extent (``within_readings``), or, from beyond
       it, the isotropic quadratic's derivative at ``at`` along ``-g`` (``gradient_t``,
-      whose error grows with the distance through the unresolved curvature's) is
-      negative at the same simultaneous level, ``t < -sqrt(D F(alpha; D, n - D - 2))``:
-      the slope must hold at the vehicle, not only over the readings.
+      whose estimate carries the fitted curvature's ``c u . x0`` and whose error grows
+      with the distance through the curvature's) is negative at the same simultaneous
+      level, ``t < -sqrt(D F(alpha; D, n - D - 2))``: the slope must hold at the vehicle,
+      not only over the readings.
 
+    No curvature test (unlike ``slope_without_curvature``): within the readings the
+    plane's slope does not depend on the curvature, and beyond them ``gradient_t`` weighs
+    it. On the approach of the ocean drops the partial F test of the curvature rejected
+    at about its level (1.3 % of the near drop's repaired updates at 1 %; the plane's step
+    there had a median cosine of 0.94-0.99 with the beacon's direction, the leash's
+    0.07-0.72), so as a condition it only leashed a random share of good steps.
     None as well when ``alpha`` is 0 or a test is undefined (degenerate readings)."""
     if alpha <= 0.0:
         return None
@@ -324,8 +328,7 @@ def plane_descent(points, values, alpha: float, at, weights=None) -> np.ndarray 
     if g is None or not np.all(np.isfinite(g)) or not np.any(g):
         return None
     down = -g / float(np.linalg.norm(g))
-    if curved(points, values, alpha, "isotropic", weights) or \
-            not downhill(points, values, down, alpha, weights):
+    if not downhill(points, values, down, alpha, weights):
         return None
     if not within_readings(points, at):
         t, dof = gradient_t(points, values, down, at, weights)

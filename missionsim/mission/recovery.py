@@ -191,10 +191,10 @@ class RecoverySpec(Spec):
         "repaired model's (steepest descent at the vehicle, -(g + c2 x0)), released from "
         "within the readings' extent only (the rule as first revised); 'plane' = the "
         "weighted least-squares plane's steepest descent -g, capped at search.max_step_m, "
-        "released when the readings resolve no curvature, the plane falls along -g, and "
-        "the vehicle is within their extent or the isotropic fit's slope at the vehicle "
-        "along -g is significant (all at leash_alpha; missionsim.mission.downhill."
-        "plane_descent): the unresolved negative curvature is dropped, not extrapolated")
+        "released when the plane falls along -g and the vehicle is within the readings' "
+        "extent or the isotropic fit's slope at the vehicle along -g is significant (both "
+        "at leash_alpha; missionsim.mission.downhill.plane_descent): the unresolved "
+        "negative curvature is dropped, not extrapolated")
     probe_remeasure: bool = Field(
         False, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "
