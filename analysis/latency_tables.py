@@ -5,7 +5,7 @@
     python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
 
     python analysis/latency_tables.py rates ROW_DIR [ROW_DIR ...] --reference IDEAL_ROW_DIR
-    python analysis/latency_tables.py volume DIR --prefix V     # --grid ocean_volume
+    python analysis/latency_tables.py volume DIR --prefix V [--figure PNG]  # ocean_volume
 
 ``rates``: the same paired rows from the row folders of ``benchmarks/convergence_rates.py``
 (``row.json`` and ``runs/r*.json``; the reference is the ideal channel's row folder).
@@ -157,8 +157,10 @@ def _pair_cells(r, prefix: str = "") -> str:
 
 def volume_rows(folder: Path, prefix: str) -> list[str]:
     """The delivery-volume tables of a study folder (``--grid ocean_volume``): one row per
-    level and protocol (paired with the full channel and with the fastest level), then
-    each protocol that is not a level paired with every level (``prefix`` + E)."""
+    level and protocol paired with the full channel (``prefix``), the same paired with the
+    fastest level (``prefix`` + B), where the paired time goes (``prefix`` + D:
+    ``missionsim.analysis.volume.decomposition``), then each protocol that is not a level
+    paired with every level (``prefix`` + E)."""
     from missionsim.analysis import volume as vo
 
     frame = pd.read_csv(folder / "results.csv")
@@ -167,17 +169,31 @@ def volume_rows(folder: Path, prefix: str) -> list[str]:
              "| verdict")
     lines = [f"| row | channel | q | converged | median time (s) [95 % CI] | median info age (s) "
              f"| packets received per vehicle-second | near misses | all cooperative (s) | "
-             f"against the full channel: {pairs} | against the fastest level: {pairs} |",
-             "|---" * 17 + "|"]
+             f"cooperative phase (s) | against the full channel: {pairs} |",
+             "|---" * 14 + "|"]
+    best = t.loc[t["fastest"], "protocol"].iloc[0]
     for i, r in enumerate(t.itertuples(), 1):
         q = "" if pd.isna(r.q) else f"{r.q:g}"
         name = f"**{r.protocol}** (fastest)" if r.fastest else r.protocol
         lines.append(f"| {prefix}{i} | {name} | {q} | {r.converged} / {r.runs} | "
                      f"{r.median_s:.0f} [{r.lo_s:.0f}-{r.hi_s:.0f}] | {r.age_s:.1f} | "
                      f"{r.rx_per_s:.3f} | {r.near_misses:.0f} | {r.coop_s:.0f} | "
-                     f"{_pair_cells(r, 'full_')} {_pair_cells(r, 'best_')}")
-    others = [p for p in t["protocol"] if not vo.is_level(p)]
-    for protocol in others:
+                     f"{r.coop_phase_s:.0f} | {_pair_cells(r, 'full_')}")
+    lines += ["", f"| row | channel | q | against the fastest level ({best}): {pairs} |",
+              "|---" * 7 + "|"]
+    for i, r in enumerate(t.itertuples(), 1):
+        q = "" if pd.isna(r.q) else f"{r.q:g}"
+        lines.append(f"| {prefix}B{i} | {r.protocol} | {q} | {_pair_cells(r, 'best_')}")
+    lines += ["", "| row | channel | q | pairs | switch delay: all cooperative, paired "
+              "difference (s) | cooperative phase, paired difference (s) | convergence time, "
+              "paired difference (s) | near misses, paired difference | info age, paired "
+              "difference (s) |", "|---" * 9 + "|"]
+    for i, r in enumerate(vo.decomposition(frame).itertuples(), 1):
+        q = "" if pd.isna(r.q) else f"{r.q:g}"
+        lines.append(f"| {prefix}D{i} | {r.protocol} | {q} | {r.pairs} | "
+                     f"{r.switch_delay_s:+.1f} | {r.phase_diff_s:+.1f} | {r.total_diff_s:+.1f} "
+                     f"| {r.near_miss_diff:+.0f} | {r.age_diff_s:+.1f} |")
+    for protocol in [p for p in t["protocol"] if not vo.is_level(p)]:
         lines += ["", f"| row | {protocol} against | q | pairs | {pairs} |",
                   "|---" * 8 + "|"]
         for i, r in enumerate(vo.against_levels(frame, protocol).itertuples(), 1):
@@ -231,6 +247,9 @@ def main(argv=None) -> int:
     p.add_argument("--refit", default=None, choices=("pool", "ocean"), metavar="SCALE",
                    help="dose: first rewrite the folder's tables and figure from its "
                    "runs.csv with this code (same runs; SCALE labels the figure)")
+    p.add_argument("--figure", type=Path, default=None, metavar="PNG",
+                   help="volume: also draw time, cooperative phase and near misses against "
+                   "the delivery probability (missionsim.analysis.volume.plot_levels)")
     p.add_argument("--reference-stale", default=None, metavar="S|null",
                    help="paired: the stale-fit give-up (s, or null = off) of the reference "
                    "runs, where the dose study swept it (the latency grid's own value)")
@@ -247,6 +266,10 @@ def main(argv=None) -> int:
             rows = paired_rows(folder, args.prefix, args.reference, stale)
         elif args.kind == "volume":
             rows = volume_rows(folder, args.prefix)
+            if args.figure is not None:
+                from missionsim.analysis.volume import plot_levels
+
+                plot_levels(pd.read_csv(folder / "results.csv"), args.figure)
         else:
             if args.kind == "dose" and args.refit:
                 from missionsim import io
