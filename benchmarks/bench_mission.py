@@ -45,12 +45,18 @@ the wall time is longer than the CPU time by roughly the competition for the cor
    time, ``--repeat`` alternating rounds (CPU time, median): ms a plan, SQP iterations
    a plan (every start), plans that ran more than one start, and per step length the
    single solve's ms and iterations (where the in-loop time goes, without the mission
-   around it).
+   around it). ``--record-calls F`` saves the calls flown; ``--replay-calls F`` replays
+   a saved set instead of flying the mission now. The never-converging pool mission is
+   chaotic (a change of one plan changes every later step), so two commits fly
+   different problems; a saved set compares planners on the same ones. Shipped:
+   ``benchmarks/data/pool10_hour_every5th.npz`` (10 AUVs, the hour, every 5th instant:
+   1,010 plans) and ``pool40_900s_every4th.npz`` (40 AUVs, the first 900 s, every 4th:
+   1,242), flown on commit 033604c.
 
 Run: ``python benchmarks/bench_mission.py [--hours H] [--repeat R] [--scale-s S]
 [--reception] [--planners-s S] [--bundled-s S] [--replay-s S]`` (``--reception`` runs
 parts 3 and 4 only, ``--planners-s`` part 5 only, ``--bundled-s`` part 6 only,
-``--replay-s`` part 7 only).
+``--replay-s`` or ``--replay-calls`` part 7 only).
 """
 
 from __future__ import annotations
@@ -288,23 +294,58 @@ def _length_class(problem) -> str:
     return ">= 0.7 m"
 
 
-def replay_table(t_s: float, sizes, repeat: int) -> None:
-    """Part 7: the plans of the DPIP pool mission, solved again batched and one by one."""
-    print(f"\n7. in-loop plans replayed, pool mission of part 5, {t_s:g} simulated s, "
-          f"{repeat} alternating rounds (CPU)")
-    for n in sizes:
-        rec = RecordingPlanner(get_planner("dpip"))
-        simulate_mission(pool_scenario(n, t_s, False, True), 0, Recorder(), planner=rec)
+def save_calls(path: str, calls: list[list]) -> None:
+    """The recorded plan_many calls as one npz (start, target, tf per problem and the
+    index of its call), written atomically."""
+    flat = [(k, p) for k, c in enumerate(calls) for p in c]
+    tmp = path + ".tmp.npz"
+    np.savez_compressed(tmp, call=np.array([k for k, _ in flat]),
+                        start=np.array([p[0] for _, p in flat], float),
+                        target=np.array([p[1] for _, p in flat], float),
+                        tf=np.array([p[2] for _, p in flat], float))
+    os.replace(tmp, path)
+
+
+def load_calls(path: str) -> list[list]:
+    """The calls saved by :func:`save_calls`, in their order."""
+    with np.load(path) as f:
+        call, start, target, tf = f["call"], f["start"], f["target"], f["tf"]
+    calls: list[list] = [[] for _ in range(int(call.max()) + 1 if call.size else 0)]
+    for k, a, b, t in zip(call, start, target, tf, strict=True):
+        calls[int(k)].append((a, b, float(t)))
+    return [c for c in calls if c]
+
+
+def replay_table(t_s: float, sizes, repeat: int, record: str | None = None,
+                 replay: str | None = None) -> None:
+    """Part 7: the plans of the DPIP pool mission, solved again batched and one by one.
+    ``replay``: a file of :func:`save_calls` instead of a mission flown now (the same
+    problems whatever the code: the never-converging pool mission is chaotic, so a
+    change of one plan changes every later step, and the step lengths' mix with it);
+    ``record``: save the calls flown (``{n}`` in the name: the team size)."""
+    print("\n7. in-loop plans replayed, "
+          + (f"from {replay}" if replay else
+             f"pool mission of part 5, {t_s:g} simulated s")
+          + f", {repeat} alternating rounds (CPU)")
+    for n in ([None] if replay else sizes):
+        if replay:
+            calls = load_calls(replay)
+        else:
+            rec = RecordingPlanner(get_planner("dpip"))
+            simulate_mission(pool_scenario(n, t_s, False, True), 0, Recorder(), planner=rec)
+            calls = rec.calls
+            if record:
+                save_calls(record.format(n=n), calls)
         planner = get_planner("dpip")
-        plans = sum(len(c) for c in rec.calls)
+        plans = sum(len(c) for c in calls)
         cpu = {"plan_many": [], "one at a time": []}
         per_class: dict = {}
         for _ in range(repeat):
             c0 = time.process_time()
-            many = [m for c in rec.calls for m in planner.plan_many(c)]
+            many = [m for c in calls for m in planner.plan_many(c)]
             cpu["plan_many"].append(time.process_time() - c0)
             c0 = time.process_time()
-            for c in rec.calls:
+            for c in calls:
                 for p in c:
                     t0 = time.process_time()
                     m = planner.plan(*p)
@@ -315,7 +356,9 @@ def replay_table(t_s: float, sizes, repeat: int) -> None:
         multi = sum(m.info.get("starts", 1) > 1 for m in many)
         failed = sum(not m.converged for m in many)
         base = statistics.median(cpu["one at a time"])
-        print(f"{n} AUVs: {plans} plans in {len(rec.calls)} instants; plan_many: SQP "
+        label = f"{n} AUVs" if n else os.path.basename(replay)
+        print(f"{label}: {plans} plans in {len(calls)} instants; "
+              f"plan_many: SQP "
               f"iterations {its / plans:.2f} a plan (every start), {multi} plans with more "
               f"than one start, {failed} not converged")
         for label, runs in cpu.items():
@@ -352,10 +395,17 @@ def main(argv=None) -> int:
     ap.add_argument("--replay-s", type=float, default=None,
                     help="only part 7: the DPIP pool mission's plans over this many "
                          "simulated s, replayed batched and one at a time")
+    ap.add_argument("--record-calls", default=None,
+                    help="with --replay-s: save the recorded calls to this npz ({n}: "
+                         "the team size)")
+    ap.add_argument("--replay-calls", default=None,
+                    help="only part 7, on the calls of this npz (--record-calls) "
+                         "instead of a mission flown now")
     args = ap.parse_args(argv)
-    if args.replay_s is not None:
+    if args.replay_s is not None or args.replay_calls:
         print(_load())
-        replay_table(args.replay_s, args.planner_sizes, args.repeat)
+        replay_table(args.replay_s or 0.0, args.planner_sizes, args.repeat,
+                     args.record_calls, args.replay_calls)
         print(_load())
         return 0
     if args.bundled_s is not None:
