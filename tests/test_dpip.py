@@ -8,6 +8,7 @@ import pytest
 from missionsim.planning import get_planner, riccati
 from missionsim.planning.discretise import Discretisation
 from missionsim.planning.dpip import DPIPPlanner, thesis_first_guess
+from missionsim.planning.dpip_batch import BatchDPIPPlanner
 from missionsim.planning.thesis_rows import dpip_rows
 
 REFERENCE_COSTS = {  # reference solves: computed independently on this discretisation
@@ -408,6 +409,48 @@ def test_exploring_start_stops_by_the_documented_rules():
     assert "already found" in p._explore_stop(2, 10.1, 1e-3, 1e-3 * far, inc)
     with pytest.raises(ValueError, match="explore_iterations"):
         DPIPPlanner(explore_iterations=0)
+
+
+def test_the_same_minimum_stop_spares_starts_as_close_as_the_measured_winners():
+    """Exploring starts that went on to a cheaper minimum came within 0.045-0.086
+    (relative) of the incumbent's controls while feasible to 1e-2 on short steps
+    (benchmarks/dpip_same_minimum.py, docs/planning.md): the default rule (within 1e-2
+    once feasible to 1e-3) must not stop such an iterate; the wider 0.1 / 1e-2 did."""
+    inc = type("Incumbent", (), {"cost": 10.0, "controls": np.zeros((4, 3))})()
+    near = 0.05 * np.ones((4, 3))
+    p = DPIPPlanner()
+    assert p._explore_stop(2, 10.1, 5e-3, near, inc) == ""     # not yet feasible to 1e-3
+    assert p._explore_stop(2, 10.1, 1e-4, near, inc) == ""     # feasible, but 0.05 away
+    assert "already found" in p._explore_stop(2, 10.1, 1e-4, 0.1 * near, inc)
+    wide = DPIPPlanner(same_minimum=0.1, same_minimum_feasibility=1e-2)
+    assert "already found" in wide._explore_stop(2, 10.1, 5e-3, near, inc)
+    scaled = type("Incumbent", (), {"cost": 10.0, "controls": 2.0 * np.ones((4, 3))})()
+    assert "already found" in p._explore_stop(2, 10.1, 1e-4, scaled.controls + 0.015, scaled)
+    off = DPIPPlanner(same_minimum=None)
+    assert off._explore_stop(2, 10.1, 0.0, inc.controls, inc) == ""
+    for bad in ({"same_minimum": 0.0}, {"same_minimum": float("nan")}, {"same_minimum": True},
+                {"same_minimum_feasibility": None}, {"same_minimum_feasibility": -1e-3}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            DPIPPlanner(**bad)
+    with pytest.raises(ValueError, match="same_minimum"):
+        BatchDPIPPlanner(same_minimum=-1.0)
+
+
+def test_the_same_minimum_stop_keeps_the_cheaper_minimum_of_a_short_step():
+    """A 7 cm step behind (found among 1,400 random 0.01-0.3 m steps; N 32, tf 3):
+    library 1 converges first at 5.609282, library 2 goes on to the optimum 5.609214
+    (multi-start IPOPT, optimality.reference_optimum: 5.609214). The wide rule (0.1 /
+    1e-2) stopped library 2 on its way there, leaving the plan 1.2e-5 dearer."""
+    start = [2.9143814402007786, 0.2853927871944971, 0.0, 0.0, 0.0]
+    target = [0.0, 0.2034030746011225, 0.0333209271009002, 0.013143123362906156,
+              0.06108195114404374]
+    m = DPIPPlanner(nodes=32).plan(start, target, 3.0)
+    assert m.converged and m.cost == pytest.approx(5.609214, abs=1e-6)
+    wide = DPIPPlanner(nodes=32, same_minimum=0.1, same_minimum_feasibility=1e-2).plan(
+        start, target, 3.0)
+    assert wide.converged and wide.cost > m.cost * (1 + 1e-5)     # the stop reaches plan
+    many = BatchDPIPPlanner(nodes=32).plan_many([(start, target, 3.0)])[0]
+    assert many.converged and many.cost == pytest.approx(m.cost, rel=1e-7)
 
 
 def test_first_qp_working_set_from_the_first_guess_reaches_the_same_minimum():

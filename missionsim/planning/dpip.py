@@ -189,7 +189,15 @@ class DPIPPlanner:
     interpolated multipliers belong to the corners' optima, not to the interpolated
     controls, and the first QP's Hessian built from them was more often not convex on
     the working set (docs/planning.md); ``explore_dash``: for a crawl-and-dash optimum
-    (``_explore_dash``) also explore the dash shifted to the neighbouring intervals.
+    (``_explore_dash``) also explore the dash shifted to the neighbouring intervals;
+    ``same_minimum`` / ``same_minimum_feasibility``: an exploring start is stopped as
+    converging to the minimum already found once its final-constraint error is at most
+    ``same_minimum_feasibility`` (m, rad) and its controls are within ``same_minimum``
+    times max(1, the incumbent's largest |control|) of the incumbent's (None: never
+    stopped so). Defaults 1e-2 / 1e-3: starts that went on to a cheaper minimum came
+    within 0.045 of the incumbent (relative) while feasible to 1e-2 on short steps, so
+    the wider 0.1 / 1e-2 stopped winners (docs/planning.md, measured by
+    ``benchmarks/dpip_same_minimum.py``).
     """
 
     tol: float = 1e-4
@@ -216,6 +224,8 @@ class DPIPPlanner:
     first_set_slack: float | None = 0.15
     library_multipliers: str = "fit"
     explore_dash: bool = True
+    same_minimum: float | None = 1e-2
+    same_minimum_feasibility: float = 1e-3
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -230,7 +240,7 @@ class DPIPPlanner:
             _check_int("explore_iterations", self.explore_iterations, 1)
         for name in ("tol", "constraint_tol"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            if not _positive(value):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if not (np.isfinite(self.u3_min) and self.u3_min >= 0):
             raise ValueError(f"u3_min must be finite and >= 0 m/s, got {self.u3_min!r}")
@@ -243,6 +253,12 @@ class DPIPPlanner:
                 and np.isfinite(self.first_set_slack) and self.first_set_slack >= 0):
             raise ValueError(f"first_set_slack must be None or a finite number >= 0 m/s, "
                              f"got {self.first_set_slack!r}")
+        if self.same_minimum is not None and not _positive(self.same_minimum):
+            raise ValueError(f"same_minimum must be None or a finite number > 0, got "
+                             f"{self.same_minimum!r}")
+        if not _positive(self.same_minimum_feasibility):
+            raise ValueError(f"same_minimum_feasibility must be a finite number > 0 (m, rad), "
+                             f"got {self.same_minimum_feasibility!r}")
         if self.library_multipliers not in ("fit", "library"):
             raise ValueError(f"library_multipliers must be fit or library, got "
                              f"{self.library_multipliers!r}")
@@ -477,7 +493,7 @@ class DPIPPlanner:
         Against it this run is stopped early (not converged) once, after
         ``explore_cut_after`` iterations, its cost exceeds ``explore_cut`` times the
         incumbent's, or as soon as it is feasible and its controls are within
-        :data:`SAME_MINIMUM` of the incumbent's (it is then converging to the same
+        ``same_minimum`` of the incumbent's (it is then converging to the same
         minimum, which is already known).
         """
         R = self._weight()
@@ -596,8 +612,10 @@ class DPIPPlanner:
         if self.explore_iterations is not None and it >= self.explore_iterations:
             return (f"stopped at SQP iteration {it}: an exploring start's "
                     f"{self.explore_iterations} iterations used without converging")
+        if self.same_minimum is None:
+            return ""
         gap = float(np.max(np.abs(U - incumbent.controls)))
-        if feasibility <= SAME_MINIMUM_FEASIBILITY and gap <= SAME_MINIMUM * max(
+        if feasibility <= self.same_minimum_feasibility and gap <= self.same_minimum * max(
                 1.0, float(np.max(np.abs(incumbent.controls)))):
             return (f"stopped at SQP iteration {it}: converging to the minimum already "
                     f"found (controls within {gap:.1e})")
@@ -802,11 +820,6 @@ DASH_INTERVALS = 2
 #: How many directions of the dash's shift are explored, the one of the smaller bound
 #: multiplier first (measured: it is the cheaper one on 18 of 19 short steps, docs).
 DASH_DIRECTIONS = 1
-#: A start whose feasible iterate's controls are this close (relative to the largest
-#: control) to an already converged start's is converging to the same minimum.
-SAME_MINIMUM = 0.1
-#: ... once feasible to this (m, rad).
-SAME_MINIMUM_FEASIBILITY = 1e-2
 #: An exploring start feasible to 1e-4 at a cost above this times the cheapest converged
 #: start's is converging to a dearer minimum (``DPIPPlanner._explore_stop``).
 DEARER_MINIMUM = 1.02
@@ -833,6 +846,12 @@ def _off_axis(start, target, cos_limit: float = np.cos(np.pi / 4)) -> bool:
     a, b = float(start[0]), float(start[1])
     nose = np.array([np.cos(a) * np.cos(b), np.sin(a) * np.cos(b), -np.sin(b)])
     return float(nose @ d) < cos_limit * dist
+
+
+def _positive(value) -> bool:
+    """Whether ``value`` is a finite number > 0 (not a bool)."""
+    return (not isinstance(value, bool) and isinstance(value, (int, float, np.floating))
+            and bool(np.isfinite(value)) and value > 0)
 
 
 def _check_int(name: str, value, least: int) -> None:
