@@ -114,4 +114,7 @@ def test_solve_is_refused_at_load_unless_the_model_is_isotropic(tmp_path):
     line = next(i for i, s in enumerate(text.splitlines(), 1) if "step_bounds: solve" in s)
     assert f"near.yaml:{line}:" in str(err.value) and "mission.step_bounds" in str(err.value)
     assert "isotropic" in str(err.value)
-    assert scenarios.load(bad, {"mission.step_bounds": "clip"}).mission.step_bounds == "clip"
+    # the file's leash release (leash_alpha: isotropic only) off as well
+    off = {"mission.step_bounds": "clip", "mission.recovery.leash_alpha": 0.0,
+           "mission.recovery.leash_step": "repaired"}
+    assert scenarios.load(bad, off).mission.step_bounds == "clip"

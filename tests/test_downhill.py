@@ -199,11 +199,11 @@ def test_the_error_names_the_file_and_line(tmp_path, capsys):
     text = (ROOT / "scenarios/drop/ocean_drop_near.yaml").read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.replace("indefinite_fit: best_reading,",
-                                "indefinite_fit: best_reading, leash_alpha: false,"))
+                                "indefinite_fit: best_reading, excitation_m: false,"))
     line = next(i for i, s in enumerate(bad.read_text().splitlines(), 1)
-                if "leash_alpha" in s)
+                if "excitation_m" in s)
     assert main(["validate", str(bad)]) == 2
-    assert f"{bad}:{line}: mission.recovery.leash_alpha: false is a boolean" in \
+    assert f"{bad}:{line}: mission.recovery.excitation_m: false is a boolean" in \
         capsys.readouterr().err
 
 
@@ -242,9 +242,10 @@ def test_the_near_ocean_drop_approaches_as_fast_as_the_thesis_rules(run):
     on the readings' evidence the team is within 10 % of the thesis's rules' time."""
     path = ROOT / "scenarios/drop/ocean_drop_near.yaml"
     times = {}
-    plane = {"mission.recovery.leash_alpha": 0.05, "mission.recovery.leash_step": "plane"}
-    for name, extra in (("released", {"mission.recovery.leash_alpha": 0.01}),
-                        ("plane", plane), ("leashed", {}),
+    for name, extra in (("released", {"mission.recovery.leash_alpha": 0.01,
+                                      "mission.recovery.leash_step": "repaired"}),
+                        ("plane", {}),  # the file's own rule
+                        ("leashed", {"mission.recovery.leash_alpha": 0.0}),
                         ("thesis", {"mission.recovery": {}, "mission.step_bounds": "clip"})):
         s = simulate_mission(scenarios.load(path, {**NEAR, **extra}), run, Recorder(run))
         assert s["converged"]
@@ -297,7 +298,8 @@ def test_the_far_drop_releases_no_step_away_from_the_beacon(monkeypatch):
 
     path = ROOT / "scenarios/drop/ocean_drop_far.yaml"
     probe = {"mission.recovery.probe_remeasure": True}
-    sc = scenarios.load(path, {**NEAR, **probe, "mission.recovery.leash_alpha": 0.01})
+    sc = scenarios.load(path, {**NEAR, **probe, "mission.recovery.leash_alpha": 0.01,
+                               "mission.recovery.leash_step": "repaired"})
     source = np.asarray(sc.source.position_m)
     cosines = []
     released = vehicle_mod.Vehicle._released
@@ -400,15 +402,23 @@ def test_plane_descent_takes_the_planes_slope_where_the_readings_support_it():
     assert bowl is not None and bowl @ [-1.0, 0.0, 0.0] > 0.9
 
 
-def test_a_plane_step_without_a_level_is_a_load_error():
-    from missionsim.errors import ScenarioError
-
+def test_level_0_turns_the_plane_release_off():
+    """leash_alpha 0 is 'never released' whatever leash_step says, so turning the
+    release off by its level (an ablation) loads with either step and gives the leash's
+    events; a level above 0 with the plane step changes them."""
     near = ROOT / "scenarios/drop/ocean_drop_near.yaml"
-    with pytest.raises(ScenarioError, match=r"leash_step: 'plane' is the step the leash's "
-                       r"release takes, but leash_alpha is 0"):
-        scenarios.load(near, {"mission.recovery.leash_step": "plane"})
-    scenarios.load(near, {"mission.recovery.leash_step": "plane",
-                          "mission.recovery.leash_alpha": 0.05})
+    short = {"mission.log_samples": False, "stop.max_time_s": 600.0}
+    frames = []
+    for extra in ({"mission.recovery.leash_alpha": 0.0, "mission.recovery.leash_step": "plane"},
+                  {"mission.recovery.leash_alpha": 0.0, "mission.recovery.leash_step": "repaired"},
+                  {"mission.recovery.leash_alpha": 0.05, "mission.recovery.leash_step": "plane"}):
+        rec = Recorder(0)
+        simulate_mission(scenarios.load(near, {**short, **extra}), 0, rec)
+        frames.append(rec.frame())
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(frames[0], frames[1], check_exact=True)
+    assert not frames[0].equals(frames[2])
 
 
 @pytest.mark.slow
@@ -439,5 +449,6 @@ def test_the_plane_release_heads_for_the_beacon(monkeypatch):
     assert s["converged"] and s["reacquisitions"] <= 1
     assert cosines and all(c > 0.0 for c in cosines)
     monkeypatch.setattr(vehicle_mod.Vehicle, "_released", released)
-    leashed = simulate_mission(scenarios.load(path, NEAR), 0, Recorder(0))
+    leashed = simulate_mission(
+        scenarios.load(path, {**NEAR, "mission.recovery.leash_alpha": 0.0}), 0, Recorder(0))
     assert s["t_converged_s"] <= leashed["t_converged_s"]

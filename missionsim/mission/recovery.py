@@ -191,7 +191,8 @@ class RecoverySpec(Spec):
         "released when the plane falls along -g and the vehicle is within the readings' "
         "extent or the isotropic fit's slope at the vehicle along -g is significant (both "
         "at leash_alpha; missionsim.mission.downhill.plane_descent): the unresolved "
-        "negative curvature is dropped, not extrapolated")
+        "negative curvature is dropped, not extrapolated. At leash_alpha 0 nothing is "
+        "released, whatever the step (0 turns the release off)")
     probe_remeasure: bool = Field(
         False, description="indefinite_fit: best_reading: the window after a repaired step "
         "taken within one step of the best reading (a probe) offers the vehicle's own "
@@ -227,11 +228,6 @@ class RecoverySpec(Spec):
                              f"{self.indefinite_fit!r} (no leash to release: every repaired "
                              "step is taken): set indefinite_fit: best_reading, or "
                              "leash_alpha: 0")
-        if self.leash_step != "repaired" and self.leash_alpha <= 0.0:
-            raise FieldError("leash_step", f"{self.leash_step!r} is the step the leash's "
-                             "release takes, but leash_alpha is 0 (nothing is released): "
-                             "give leash_alpha a level above 0, or leash_step: repaired "
-                             "(the default)")
         return self
 
 

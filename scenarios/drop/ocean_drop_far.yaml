@@ -59,7 +59,7 @@ mission:
   depth_control: true        # pressure sensor + altimeter hold the true depth in the band
   step_bounds: solve         # the step solved within the water box (docs/mission.md)
   min_separation_m: 10.0     # closer than 10 m at a cycle's end: a near_miss row
-  recovery: {progress_cycles: 20, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 400.0}   # docs/mission.md
+  recovery: {progress_cycles: 20, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 400.0, leash_alpha: 0.05, leash_step: plane}   # docs/mission.md
   cycle: {positioning_s: 5.0, sampling_s: 5.0, sample_hz: 5.0}
   exhaustive: {spacing_m: 600.0, speed_mps: 1.5, lane_axis: x}
   planner: straight
