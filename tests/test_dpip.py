@@ -412,7 +412,7 @@ def test_exploring_start_stops_by_the_documented_rules():
 
 
 def test_the_same_minimum_stop_spares_starts_as_close_as_the_measured_winners():
-    """Exploring starts that went on to a cheaper minimum came within 0.045-0.086
+    """Exploring starts that went on to a cheaper minimum came within 0.029-0.064
     (relative) of the incumbent's controls while feasible to 1e-2 on short steps
     (benchmarks/dpip_same_minimum.py, docs/planning.md): the default rule (within 1e-2
     once feasible to 1e-3) must not stop such an iterate; the wider 0.1 / 1e-2 did."""
@@ -436,21 +436,41 @@ def test_the_same_minimum_stop_spares_starts_as_close_as_the_measured_winners():
         BatchDPIPPlanner(same_minimum=-1.0)
 
 
-def test_the_same_minimum_stop_keeps_the_cheaper_minimum_of_a_short_step():
-    """A 7 cm step behind (found among 1,400 random 0.01-0.3 m steps; N 32, tf 3):
-    library 1 converges first at 5.609282, library 2 goes on to the optimum 5.609214
-    (multi-start IPOPT, optimality.reference_optimum: 5.609214). The wide rule (0.1 /
-    1e-2) stopped library 2 on its way there, leaving the plan 1.2e-5 dearer."""
-    start = [2.9143814402007786, 0.2853927871944971, 0.0, 0.0, 0.0]
-    target = [0.0, 0.2034030746011225, 0.0333209271009002, 0.013143123362906156,
-              0.06108195114404374]
-    m = DPIPPlanner(nodes=32).plan(start, target, 3.0)
-    assert m.converged and m.cost == pytest.approx(5.609214, abs=1e-6)
-    wide = DPIPPlanner(nodes=32, same_minimum=0.1, same_minimum_feasibility=1e-2).plan(
-        start, target, 3.0)
-    assert wide.converged and wide.cost > m.cost * (1 + 1e-5)     # the stop reaches plan
-    many = BatchDPIPPlanner(nodes=32).plan_many([(start, target, 3.0)])[0]
-    assert many.converged and many.cost == pytest.approx(m.cost, rel=1e-7)
+SHORT_STEPS_WITH_A_LATER_WINNER = [
+    # start, target, tf, N, options, multi-start IPOPT reference (optimality.reference_optimum),
+    # whether plan_many reaches it too (it runs no dash exploration)
+    pytest.param([2.9143814402007786, 0.2853927871944971, 0.0, 0.0, 0.0],
+                 [0.0, 0.2034030746011225, 0.0333209271009002, 0.013143123362906156,
+                  0.06108195114404374], 3.0, 32, {}, 5.609214099059988, True, id="7cm-behind"),
+    pytest.param([-2.4672710356204255, -0.1945081861223107, 0.0, 0.0, 0.0],
+                 [0.0, -0.3385975719625569, 0.015526592903031402, -0.005733021671073104,
+                  -0.0050046828190158914], 3.0, 35, {"explore_dash": False},
+                 4.68708128053499, False, id="2cm-behind-no-dash"),
+    pytest.param([-0.5072788272463322, 0.12848478902616756, 2.87593894181056,
+                  -23.291794063773608, 35.44650689974583],
+                 [0.0, 0.3146273561935783, 2.88057675377549, -23.31956918224853,
+                  35.451458428773], 3.0, 41, {}, 1.3495798918473185, False, id="3cm-dash"),
+]
+
+
+@pytest.mark.parametrize("start, target, tf, nodes, options, reference, batched",
+                         SHORT_STEPS_WITH_A_LATER_WINNER)
+def test_the_same_minimum_stop_keeps_the_cheaper_minimum_of_a_short_step(
+        start, target, tf, nodes, options, reference, batched):
+    """Short steps (found among random 0.01-0.3 m steps) where the first converged start
+    is not the cheapest and a later one comes within the wide rule's 0.1 (relative) of
+    its controls, feasible to 1e-2, on the way to the optimum: the default rule lets it
+    go on (within 1e-6 of the reference), the wide rule (0.1 / 1e-2) stopped it (1.2e-5,
+    4.7e-4 and 9.2e-5 above the reference); plan_many reaches the first step's minimum
+    with the default rule too."""
+    m = DPIPPlanner(nodes=nodes, **options).plan(start, target, tf)
+    assert m.converged and m.cost <= reference * (1 + 1e-6)
+    wide = DPIPPlanner(nodes=nodes, same_minimum=0.1, same_minimum_feasibility=1e-2,
+                       **options).plan(start, target, tf)
+    assert wide.converged and wide.cost > reference * (1 + 1e-5)   # the stop reaches plan
+    if batched:
+        many = BatchDPIPPlanner(nodes=nodes).plan_many([(start, target, tf)])[0]
+        assert many.converged and many.cost <= reference * (1 + 1e-6)
 
 
 def test_first_qp_working_set_from_the_first_guess_reaches_the_same_minimum():

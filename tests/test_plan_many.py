@@ -97,22 +97,34 @@ def test_the_control_shift_is_the_single_routines():
         assert np.allclose(shifted[k], ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
-def test_negative_counts_are_the_single_routines():
+def test_negative_counts_are_the_single_routines(monkeypatch):
     """The batched count of H's non-positive eigenvalues equals
     ``banded.negative_eigenvalues`` per band, limit included, on DPIP-pattern bands of
-    every inertia and on a band outside the pattern (coupling v_{j-1} with v_{j+1})."""
+    every inertia (no speed coupling between stages, as DPIP's bands: the stage
+    recursion runs on each) and on a band outside the pattern (coupling v_{j-1} with
+    v_{j+1}: the single routine itself)."""
     rng = np.random.default_rng(9)
     K, M = 8, 7
     layout = banded.Layout(M, 0.1)
     E, _ = _random_qp(rng, K, M)
+    E[:, :, 2, 3:] = E[:, :, 3:, 2] = 0.0
     ab = band_stack.bands(layout, E)
     for k in range(K):
         ab[k, banded.BAND, rng.choice(3 * M, size=k, replace=False)] -= 30.0
     ab[K - 1, 0, 6] = 0.3           # outside the stage pattern
+    staged = []
+
+    def stage_count(*args):
+        staged.append(args[-1])
+        return _stage_count(*args)
+
+    _stage_count = band_stack._stage_count
+    monkeypatch.setattr(band_stack, "_stage_count", stage_count)
     for limit in (np.inf, 4):
         got = band_stack.negative_counts(ab, limit)
         ref = [banded.negative_eigenvalues(ab[k], M, limit=limit) for k in range(K)]
         assert got.tolist() == ref
+    assert staged == [np.inf] * (K - 1) + [4] * (K - 1)    # every pattern band, each limit
     assert len(set(band_stack.negative_counts(ab, np.inf).tolist())) > 4
 
 
