@@ -21,11 +21,11 @@ Usage: ``python benchmarks/dpip_same_minimum.py [--n 300] [--seed 305]
 from __future__ import annotations
 
 import argparse
-import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from _steps_cli import load_line
 
 from missionsim.planning.dpip import DPIPPlanner
 from missionsim.planning.steps import random_steps
@@ -76,7 +76,7 @@ def main(argv=None) -> int:
         except ValueError:
             ap.error(f"--rule {text}: give GAP,FEASIBILITY")
         rules.append((gap, feas))
-    print("# load average before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    print(load_line("before"))
     try:
         steps = random_steps(np.random.default_rng(args.seed), args.n, args.radius)
     except ValueError as exc:
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
         hit = [i for i, _, _, its in found if any(f <= feas and g <= gap for f, g in its)]
         print(f"rule gap {gap:g}, feasibility {feas:g}: stops {len(hit)} of {len(found)} "
               f"winners {hit}")
-    print("# load average after: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    print(load_line("after"))
     return 0
 
 

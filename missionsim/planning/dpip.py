@@ -195,8 +195,8 @@ class DPIPPlanner:
     ``same_minimum_feasibility`` (m, rad) and its controls are within ``same_minimum``
     times max(1, the incumbent's largest |control|) of the incumbent's (None: never
     stopped so). Defaults 1e-2 / 1e-3: starts that went on to a cheaper minimum came
-    within 0.045 of the incumbent (relative) while feasible to 1e-2 on short steps, so
-    the wider 0.1 / 1e-2 stopped winners (docs/planning.md, measured by
+    within 0.029 of the incumbent (relative) while feasible to 1e-2 on 7,000 short
+    steps, so the wider 0.1 / 1e-2 stopped some (docs/planning.md, measured by
     ``benchmarks/dpip_same_minimum.py``).
     """
 
