@@ -17,7 +17,7 @@
 # The vehicles keep 20 m above the seabed (depth controller) and near misses closer than
 # 10 m are logged.
 # Run 0 (`missionsim run scenarios/ocean/pinger_search.yaml --run 0 --out DIR`): converged
-# at 6,120 s simulated (394 team updates).
+# at 6,140 s simulated (396 team updates).
 # Measured convergence (SINR reception, runs 0-99, converged with its 95 % Wilson interval;
 #   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24, 39); each line is a row,
 #   reproduced by
@@ -82,6 +82,7 @@ pool:
   seabed_clearance_m: 20.0   # no step target and no true position below 20 m altitude
 mission:
   depth_control: true        # pressure sensor + altimeter hold the true depth in the band
+  step_bounds: solve         # the step solved within the water box (docs/mission.md)
   min_separation_m: 10.0     # closer than 10 m at a cycle's end: a near_miss row
   recovery: {progress_cycles: 20, boundary_steps: 8, subspace_fit: true, indefinite_fit: best_reading, stale_s: 400.0, leash_alpha: 0.05, leash_step: plane}   # docs/mission.md
   cycle: {positioning_s: 5.0, sampling_s: 5.0, sample_hz: 5.0}
