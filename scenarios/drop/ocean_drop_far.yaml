@@ -8,11 +8,11 @@
 #   docs/mission.md, Convergence rates, rows 9, 27, 31, 43); each line is a row, reproduced
 #   by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_far.yaml FLAGS
-#   - --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 10,110 s, no run pinned
+#   - --losses 0.2 (main 376f081): 100 / 100 (0.963-1.000), median 10,080 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 15 / 100 (0.093-0.233),
 #     median 11,110 s, 80 runs pinned (59 blocked); failed: 85 runs, listed in row 27 (stale
 #     fit 53, walking away 32)
-#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 10,065 s, no run
+#   - --protocols ideal (main 376f081): 100 / 100 (0.963-1.000), median 10,045 s, no run
 #     pinned
 #   - --losses 0 (main 64943ba): 100 / 100 (0.963-1.000), median 10,070 s, no run pinned
 name: ocean-drop-far

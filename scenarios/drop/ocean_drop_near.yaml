@@ -8,12 +8,12 @@
 #   docs/mission.md, Convergence rates, rows 8, 25, 29, 42); each line is a row, reproduced
 #   by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios drop/ocean_drop_near.yaml FLAGS
-#   - --losses 0.2 (main 8d06b51): 100 / 100 (0.963-1.000), median 2,410 s, no run pinned
+#   - --losses 0.2 (main 376f081): 100 / 100 (0.963-1.000), median 2,030 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 96 / 100 (0.902-0.984),
 #     median 2,040 s, 17 runs pinned (4 blocked); failed: 9 69 75 82 (walking away 4)
-#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 2,295 s, no run
+#   - --protocols ideal (main 376f081): 100 / 100 (0.963-1.000), median 2,255 s, no run
 #     pinned
-#   - --losses 0 (main 64943ba): 100 / 100 (0.963-1.000), median 2,370 s, no run pinned
+#   - --losses 0 (main d02a3db): 100 / 100 (0.963-1.000), median 1,955 s, no run pinned
 name: ocean-drop-near
 description: ULB 1-2.4 km from a random drop of 8 AUVs, round robin at 80 bps
 seed: 2025

@@ -22,19 +22,19 @@
 #   docs/mission.md, Convergence rates, rows 3, 4, 5, 19, 20, 24, 39); each line is a row,
 #   reproduced by
 #   python benchmarks/convergence_rates.py --out DIR --runs 100 --scenarios ocean/pinger_search.yaml FLAGS
-#   - --losses 0.2 (main 033604c): 100 / 100 (0.963-1.000), median 6,520 s, no run pinned
-#   - --protocols ideal (main 6a978af): 100 / 100 (0.963-1.000), median 6,420 s, no run
+#   - --losses 0.2 (main d02a3db): 100 / 100 (0.963-1.000), median 5,995 s, no run pinned
+#   - --protocols ideal (main d02a3db): 100 / 100 (0.963-1.000), median 6,320 s, no run
 #     pinned
-#   - --protocols tdma --losses 0.2 (main 033604c): 100 / 100 (0.963-1.000), median 6,475 s,
+#   - --protocols tdma --losses 0.2 (main d02a3db): 100 / 100 (0.963-1.000), median 5,980 s,
 #     no run pinned
-#   - --protocols aloha --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,655
+#   - --protocols aloha --losses 0.2 (main d02a3db): 100 / 100 (0.963-1.000), median 6,250
 #     s, no run pinned
-#   - --protocols event_triggered --losses 0.2 (main 1bcf3cf): 100 / 100 (0.963-1.000),
-#     median 6,415 s, no run pinned
+#   - --protocols event_triggered --losses 0.2 (main d02a3db): 100 / 100 (0.963-1.000),
+#     median 5,950 s, no run pinned
 #   - thesis's rules, --losses 0.2 --rules thesis (main ef6d20f): 18 / 100 (0.117-0.267),
 #     median 7,360 s, 87 runs pinned (62 blocked); failed: 82 runs, listed in row 24 (stale
 #     fit 46, walking away 36)
-#   - --losses 0 (main 1bcf3cf): 100 / 100 (0.963-1.000), median 6,385 s, no run pinned
+#   - --losses 0 (main d02a3db): 100 / 100 (0.963-1.000), median 5,900 s, no run pinned
 name: ocean-pinger-search
 description: ULB on a 4,000 m seabed, 6 AUVs dropped kilometres away, round robin at 80 bps
 seed: 447
