@@ -88,6 +88,13 @@ def _frame(points, weights):
     return rel / scale, scale, w, n, dims
 
 
+def _unit(direction):
+    """``direction`` scaled to unit length, None for the zero vector (no direction)."""
+    u = np.asarray(direction, float)
+    norm = float(np.linalg.norm(u))
+    return None if norm == 0.0 else u / norm
+
+
 #: the largest condition number of a normal matrix X' W X the tests invert: its inverse
 #: then carries a relative error of at most about cond * eps = sqrt(eps) (1.5e-8), far
 #: below the sampling error the tests weigh; worse-conditioned readings (collinear or
@@ -129,12 +136,10 @@ def slope_t(points, values, direction, weights=None) -> tuple[float, int]:
     when the readings lie on the plane to rounding.
     """
     rel, scale, w, n, dims = _frame(points, weights)
-    u = np.asarray(direction, float)
+    u = _unit(direction)  # the slope along u per scaled unit (t does not depend on the unit)
     dof = n - dims - 1
-    norm = float(np.linalg.norm(u))
-    if dof < 1 or norm == 0.0:
+    if dof < 1 or u is None:
         return math.nan, max(dof, 0)
-    u = u / norm  # the slope along u per scaled unit (t does not depend on the unit)
     x = np.hstack([np.ones((n, 1)), rel]) * w[:, None]
     y = np.asarray(values, float) * w
     beta, inv, rss = _lstsq(x, y)
@@ -261,12 +266,10 @@ def gradient_t(points, values, direction, at, weights=None) -> tuple[float, int]
     not support loses its significance. NaN as ``slope_t`` (too few readings, a normal
     matrix worse than ``MAX_CONDITION``, or a derivative at rounding level)."""
     rel, scale, w, n, dims = _frame(points, weights)
-    u = np.asarray(direction, float)
+    u = _unit(direction)
     dof = n - dims - 2
-    norm = float(np.linalg.norm(u))
-    if dof < 1 or norm == 0.0:
+    if dof < 1 or u is None:
         return math.nan, max(dof, 0)
-    u = u / norm
     x0 = (np.asarray(at, float) - np.asarray(points, float).mean(axis=0)) / scale
     x = design_matrix(rel, "isotropic") * w[:, None]
     y = np.asarray(values, float) * w
