@@ -18,6 +18,18 @@ picks.
   the worst stored row, which it replaces; no repeats.
 - **Scratch** (4 rows): a received packet's rows before they are sorted into Optdata.
 
+**Own-reading quota** (``own_rows`` q, 0 = off, the thesis): Optdata keeps the vehicle's
+own q best readings whatever the team sends. Of the rows it holds and the one offered,
+it keeps the best ``min(q, own)`` own rows (the reserve) and, in the other
+``capacity - |reserve|`` rows, the best of the rest (received rows and own rows outside
+the reserve); the row left out is the worst of that rest, the offered row on a tie. So
+with q = 0 the rule is the thesis's; a received row never pushes out a reserved own row;
+and while fewer than q own rows are held an own reading always enters (pushing out the
+worst received row). What the quota is for: at ocean scale the fit leans on the leading
+vehicle's readings (20 best rows from its recent track), and a quota makes each fit also
+span the vehicle's own track. The repeat rule below is applied first and is blind to
+origin: a better reading of a held place replaces it, whoever took it.
+
 **Time to live** (``ttl_s``, off by default as in the thesis): a row whose reading was
 measured more than ``ttl_s`` ago (its sample time, carried through packets, not the time
 it was received) is dropped from Optdata at every fix, before the update, so the fit
@@ -42,10 +54,10 @@ import math
 from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from missionsim.registry import Registry, declare
-from missionsim.spec import Spec
+from missionsim.spec import FieldError, Spec
 
 Row = tuple[float, float, float, float]
 
@@ -69,6 +81,17 @@ class MemorySpec(Spec):
         None, gt=0, le=1e8, description="time to live of an Optdata row (s) since its reading "
         "was MEASURED (not received): older rows are dropped at every fix; null = rows never "
         "expire (the thesis)")
+    own_rows: int = Field(
+        0, ge=0, le=10_000, description="own-reading quota: Optdata keeps the vehicle's own "
+        "best readings in up to this many rows, which received rows cannot push out, and an "
+        "own reading enters while fewer are held; 0 = off (the thesis)")
+
+    @model_validator(mode="after")
+    def _quota_fits(self):
+        if self.own_rows > self.optdata_rows:
+            raise FieldError("own_rows", f"{self.own_rows} rows do not fit Optdata "
+                             f"(optdata_rows {self.optdata_rows})")
+        return self
 
 
 class ThesisMemorySpec(Spec):
@@ -80,6 +103,7 @@ class ThesisMemorySpec(Spec):
     scratch_rows: ClassVar[int] = 4
     repeat_cell_m: ClassVar[float] = 0.25  # the project's repeat rule (see above)
     ttl_s: ClassVar[None] = None
+    own_rows: ClassVar[int] = 0
 
 
 class Offer(NamedTuple):
@@ -114,6 +138,8 @@ class _Buffer:
         self.cell = float(repeat_cell_m)
         self.rows: list[Row] = []
         self.times: list[float] = []
+        self.own: list[bool] = []  # per row: the vehicle's own reading (else received)
+        self.own_count = 0
         self._index: dict[tuple, int] = {}
         self._keys: list[tuple] = []
         self._values: list[float] = []
@@ -149,38 +175,56 @@ class _Buffer:
     def _worst(self) -> int:
         return self._values.index(self._worst_value)
 
-    def _replace(self, i: int, row: Row, t: float, key: tuple) -> Offer:
+    def _replace(self, i: int, row: Row, t: float, key: tuple, own: bool = False) -> Offer:
         old, old_t = self.rows[i], self.times[i]
         del self._index[self._keys[i]]
         self._index[key] = i
         self._keys[i] = key
         self.rows[i], self.times[i] = row, float(t)
+        self.own_count += own - self.own[i]
+        self.own[i] = own
         self._values[i] = row[0]
         self._worst_value = max(self._values)
         return Offer(True, old, old_t)
 
-    def remeasure(self, row: Row, t: float, key: tuple | None = None) -> Offer:
+    def victim(self, value: float, own: bool, forced: bool = False) -> int:
+        """The row a newcomer of ``value`` pushes out of the full buffer, or -1 when the
+        newcomer is the one left out (the worst row, the newcomer on a tie; ``forced``:
+        it enters in any case). Optdata's quota overrides this."""
+        worst = self._worst()
+        return worst if forced or value < self._values[worst] else -1
+
+    def _always_enters(self, own: bool) -> bool:
+        """True when a row enters a full buffer whatever its value (Optdata's quota)."""
+        return False
+
+    def remeasure(self, row: Row, t: float, key: tuple | None = None,
+                  own: bool = True) -> Offer:
         """Insert a re-measurement: a row that enters even when it is no better than the
-        worst (which it then replaces). The repeat rule still holds: a row in an occupied
-        cell replaces that cell's row only when better. Used for the readings a vehicle
-        takes to make an unobservable direction of its fit observable
-        (``mission.recovery.excitation_m``), which the best-k rule would refuse."""
+        worst (which it then replaces; under Optdata's quota, the row the quota lets it
+        push out). The repeat rule still holds: a row in an occupied cell replaces that
+        cell's row only when better. Used for the readings a vehicle takes to make an
+        unobservable direction of its fit observable (``mission.recovery.excitation_m``),
+        which the best-k rule would refuse; they are the vehicle's own (``own``)."""
         if not math.isfinite(row[0]):
             return _REJECTED
         if key is None:
             key = self.key(row)
         if key in self._index or len(self.rows) < self.capacity:
-            return self.offer(row, t, key)
-        return self._replace(self._worst(), row, t, key)
+            return self.offer(row, t, key, own)
+        return self._replace(self.victim(row[0], own, True), row, t, key, own)
 
-    def offer(self, row: Row, t: float, key: tuple | None = None) -> Offer:
+    def offer(self, row: Row, t: float, key: tuple | None = None, own: bool = False) -> Offer:
         """Offer one row sampled at ``t``; the III.E.3 rule decides whether it enters.
 
-        ``key`` may be passed when already computed (it must equal ``self.key(row)``).
+        ``key`` may be passed when already computed (it must equal ``self.key(row)``);
+        ``own``: the row is the vehicle's own reading (Optdata's quota), else received.
         """
         # NOTE: fast reject. When full, a row no better than the worst can neither replace
-        # the worst nor a repeat (a repeat must beat its stored row, which is <= worst).
-        if self._worst_value <= row[0] and len(self.rows) >= self.capacity:
+        # the worst nor a repeat (a repeat must beat its stored row, which is <= worst),
+        # unless it is an own row that the quota lets in whatever its value.
+        if (self._worst_value <= row[0] and len(self.rows) >= self.capacity
+                and not (own and self._always_enters(own))):
             return _REJECTED
         if not math.isfinite(row[0]):
             return _REJECTED
@@ -188,22 +232,24 @@ class _Buffer:
             key = self.key(row)
         i = self._index.get(key, -1)
         if i >= 0:
-            return self._replace(i, row, t, key) if row[0] < self.rows[i][0] else _REJECTED
+            return (self._replace(i, row, t, key, own) if row[0] < self.rows[i][0]
+                    else _REJECTED)
         if len(self.rows) < self.capacity:
             self._index[key] = len(self.rows)
             self._keys.append(key)
             self.rows.append(row)
             self.times.append(float(t))
+            self.own.append(own)
+            self.own_count += own
             self._values.append(row[0])
             self._worst_value = max(self._worst_value, row[0])
             return _INSERTED
-        worst = self._worst()
-        if row[0] < self.rows[worst][0]:
-            return self._replace(worst, row, t, key)
-        return _REJECTED
+        victim = self.victim(row[0], own)
+        return _REJECTED if victim < 0 else self._replace(victim, row, t, key, own)
 
     def clear(self) -> None:
         self.rows, self.times, self._values, self._index, self._keys = [], [], [], {}, []
+        self.own, self.own_count = [], 0
         self._worst_value = -math.inf
 
     def expire(self, t_min: float) -> int:
@@ -213,6 +259,8 @@ class _Buffer:
         if dropped:
             self.rows = [self.rows[i] for i in keep]
             self.times = [self.times[i] for i in keep]
+            self.own = [self.own[i] for i in keep]
+            self.own_count = sum(self.own)
             self._keys = [self._keys[i] for i in keep]
             self._values = [r[0] for r in self.rows]
             self._index = {k: i for i, k in enumerate(self._keys)}
@@ -229,7 +277,9 @@ class _Buffer:
 
     def check(self) -> None:
         """Raise AssertionError when an invariant is broken (used by the tests)."""
-        assert len(self.rows) == len(self.times) <= self.capacity, "over capacity"
+        assert len(self.rows) == len(self.times) == len(self.own) <= self.capacity, \
+            "over capacity"
+        assert self.own_count == sum(self.own), "own count out of date"
         keys = [self.key(r) for r in self.rows]
         assert len(set(keys)) == len(keys), "repeated reading"
         assert self._index == {k: i for i, k in enumerate(keys)}, "index out of date"
@@ -253,9 +303,51 @@ class Mylightdata(_Buffer):
 
 
 class Optdata(_Buffer):
-    """The fit's readings: appended while there is room, then only improvements (III.E.3)."""
+    """The fit's readings: appended while there is room, then only improvements (III.E.3);
+    with ``own_rows`` q > 0 the own-reading quota of the module docstring."""
 
     name = "optdata"
+
+    def __init__(self, capacity: int, repeat_cell_m: float = 0.25, own_rows: int = 0):
+        super().__init__(capacity, repeat_cell_m)
+        if not 0 <= int(own_rows) <= self.capacity:
+            raise ValueError(f"own_rows {own_rows} must lie in [0, {self.capacity}]")
+        self.own_rows = int(own_rows)
+
+    def _always_enters(self, own: bool) -> bool:
+        """While fewer than ``own_rows`` own rows are held, an own reading enters."""
+        return own and self.own_count < self.own_rows
+
+    def reserved(self, value: float | None = None, own: bool = False) -> set[int]:
+        """Indices of the held rows in the reserve: the best ``own_rows`` own rows of the
+        held ones and, when ``value`` is given, an offered row (``own``), which takes a
+        place in the reserve only when strictly better than a held own row there; -1
+        stands for the offered row."""
+        q = self.own_rows
+        if not q:
+            return set()
+        vals = self._values
+        cands = sorted((vals[i], 0, i) for i, o in enumerate(self.own) if o)
+        if own and value is not None:
+            cands.append((value, 1, -1))
+            cands.sort()
+        return {i for _, _, i in cands[:q]}
+
+    def victim(self, value: float, own: bool, forced: bool = False) -> int:
+        """Of the rows outside the reserve, the worst (the first of equal ones); -1 when
+        the offered row is itself the worst of them (ties: the offered row) and not
+        forced in."""
+        if not self.own_rows:
+            return super().victim(value, own, forced)
+        keep = self.reserved(value, own)
+        newcomer_stays = forced or -1 in keep
+        victim, worst = -1, (-math.inf if newcomer_stays else value)
+        for i, v in enumerate(self._values):
+            if v > worst and i not in keep:
+                victim, worst = i, v
+        if victim < 0 and newcomer_stays:  # every held row reserved: the worst of them
+            victim = self._worst()
+        return victim
 
     def points_values(self, dims: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(points (n, dims), values (n,), sample times (n,)) for the fit."""
@@ -303,7 +395,7 @@ class Buffers(NamedTuple):
 
 def _buffers(spec) -> Buffers:
     return Buffers(Mylightdata(spec.mylightdata_rows, spec.repeat_cell_m),
-                   Optdata(spec.optdata_rows, spec.repeat_cell_m),
+                   Optdata(spec.optdata_rows, spec.repeat_cell_m, spec.own_rows),
                    Scratch(spec.scratch_rows))
 
 
@@ -315,10 +407,11 @@ def _builtins() -> None:
 #: The memory-policy registry (``mission.memory``, chosen by ``kind``; a section without
 #: one is ``best_k``, so scenarios written before the registry load unchanged). A factory
 #: ``factory(options)`` returns one vehicle's :class:`Buffers`; the vehicle reads the
-#: options' ``ttl_s`` (None: rows never expire) and uses the buffers' methods (``offer``,
-#: ``remeasure``, ``expire``, ``drain``, ``worst_value``: a row no better than a full
-#: buffer's ``worst_value`` is rejected before ``offer`` is called, so a plug-in's Optdata
-#: must keep that meaning). A plug-in::
+#: options' ``ttl_s`` (None: rows never expire) and uses the buffers' methods (``offer``
+#: and ``remeasure`` with ``own``, ``expire``, ``drain``, ``worst_value``, ``own_rows``,
+#: ``own_count``: a row no better than a full buffer's ``worst_value`` is rejected before
+#: ``offer`` is called, unless it is an own row and ``own_count < own_rows``, so a
+#: plug-in's Optdata must keep that meaning). A plug-in::
 #:
 #:     MEMORY_POLICIES.add("mine", MyMemorySpec, lambda spec: Buffers(...))
 MEMORY_POLICIES = Registry("memory policy", key="kind", builtins=_builtins, default="best_k")

@@ -576,7 +576,7 @@ class Vehicle:
         emit = ctx.recorder.emit_fixed
         times, det, rows, log = self._q_t, self._q_det, self._q_rows, self._q_log
         ml, opt = self.mylightdata, self.optdata
-        ml_cap, opt_cap = ml.capacity, opt.capacity
+        ml_cap, opt_cap, quota = ml.capacity, opt.capacity, opt.own_rows
         undetected = math.isnan(ctx.monitor.t_first_detection_s)
         for k in range(i, j):
             if log is not None:
@@ -591,7 +591,8 @@ class Vehicle:
             # NOTE: both buffers' fast reject (memory._Buffer.offer) inlined: most rows
             # are no better than either buffer's worst.
             ml_in = ml.worst_value > val or len(ml.rows) < ml_cap
-            opt_in = opt.worst_value > val or len(opt.rows) < opt_cap or self._remeasuring
+            opt_in = (opt.worst_value > val or len(opt.rows) < opt_cap or self._remeasuring
+                      or (quota and opt.own_count < quota))  # the own-reading quota
             if ml_in or opt_in:
                 self._offer_direct(row, t_k, ml_in, opt_in)
 
@@ -611,7 +612,7 @@ class Vehicle:
                     ctx.notify(self.id, t)
         if opt_in:
             got = (self.optdata.remeasure(row, t, key) if self._remeasuring
-                   else self.optdata.offer(row, t, key))
+                   else self.optdata.offer(row, t, key, True))
             if got.inserted:
                 self._t_entered = t
                 if ctx.mission.log_buffers:
@@ -662,7 +663,7 @@ class Vehicle:
 
     def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks,
                        key=None) -> None:
-        got = self.optdata.offer(row, t_row, key)
+        got = self.optdata.offer(row, t_row, key, origin == self.id)
         if got.inserted:
             self._t_entered = t
         self._log_offer(self.optdata, got, row, t, origin, out)
