@@ -8,11 +8,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
+from missionsim.comms.physics.absorption import FISHER_SIMMONS_PH, FISHER_SIMMONS_SALINITY_PSU
 from missionsim.comms.physics.reflection import SEDIMENTS
 from missionsim.registry import Registry, declare, named_part
-from missionsim.spec import Spec
+from missionsim.spec import FieldError, Spec
 
 Sediment = Literal[tuple(SEDIMENTS)]  # type: ignore[valid-type]
 
@@ -76,12 +77,25 @@ class AcousticsSpec(Spec):
 
     spreading: Literal["spherical", "practical", "cylindrical"] = Field(
         "spherical", description="spreading law of the straight path (k = 2, 1.5, 1)")
-    absorption: Literal["thorp", "francois_garrison"] = Field(
-        "thorp", description="absorption formula (Thorp 1967; Francois & Garrison 1982)")
+    absorption: Literal["thorp", "francois_garrison", "fisher_simmons"] = Field(
+        "thorp", description="absorption formula (Thorp 1967; Francois & Garrison 1982; "
+        "Fisher & Simmons 1977, for salinity 35 and pH 8 only)")
     temperature_c: float = Field(4.0, ge=-2, le=40, description="water temperature (degC), "
-                                 "for Francois-Garrison")
+                                 "for Francois-Garrison and Fisher-Simmons")
     salinity_psu: float = Field(35.0, ge=0, le=45, description="salinity (PSU)")
     ph: float = Field(8.0, ge=6, le=9, description="pH, for Francois-Garrison")
+
+    @model_validator(mode="after")
+    def _fisher_simmons_water(self) -> AcousticsSpec:
+        if self.absorption == "fisher_simmons":
+            for name, fitted in (("salinity_psu", FISHER_SIMMONS_SALINITY_PSU),
+                                 ("ph", FISHER_SIMMONS_PH)):
+                if getattr(self, name) != fitted:
+                    raise FieldError(name, f"{getattr(self, name):g}: absorption "
+                                     f"'fisher_simmons' holds for salinity 35 and pH 8 only "
+                                     f"(Fisher & Simmons 1977); use 'francois_garrison' "
+                                     f"for other water")
+        return self
     water_depth_m: float = Field(
         100.0, gt=0, le=12000, description="water depth (m) of the image model's flat "
         "seabed; the surface is z = 0, depth = -z")

@@ -13,18 +13,20 @@ Each reading is encoded as four 16-bit fixed-point fields: value, x, y, z, i.e.
 positions at 0.25 m resolution over +-8.19 km about the mission origin). Four readings make
 32 bytes, one rate-0 frame. The modem's own addressing (source, destination, rate, frame
 count) travels in the Micro-Modem's cycle-initialisation message, whose time on air is
-counted in ``preamble_s``; so the default application header is 0 bytes. A scenario that
-adds an application header (``header_bytes: 2`` for a sequence number and a reading count)
-pushes the packet into two frames (6.4 s at 80 bps): the channel pads and splits exactly as
-the modem would. The channel delivers the sender's floating-point readings unchanged: the
-encoding fixes the byte count, not a quantisation (0.25 m is far below the navigation error).
+counted in the default ``preamble_s`` (0.5 s, an estimate; ``preamble_s: modem`` takes the
+mode's published probe + null instead, 0.30 s for the PSK rates); so the default
+application header is 0 bytes. A scenario that adds an application header
+(``header_bytes: 2`` for a sequence number and a reading count) pushes the packet into
+two frames (6.4 s at 80 bps): the channel pads and splits exactly as the modem would. The
+channel delivers the sender's floating-point readings unchanged: the encoding fixes the
+byte count, not a quantisation (0.25 m is far below the navigation error).
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from missionsim.comms.acoustics_spec import AcousticsSpec, ModemEnergySpec
 from missionsim.comms.feasibility import slot_problem
@@ -126,9 +128,11 @@ class ChannelSpec(Spec):
     bytes_per_reading: int = Field(
         8, gt=0, le=10_000,
         description="bytes per reading (B): value, x, y, z as 16-bit fixed point")
-    preamble_s: float = Field(
-        0.5, ge=0, le=3600, description="acquisition/preamble and cycle-init time per modem packet "
-        "(s); an estimate, no published figure used")
+    preamble_s: Annotated[float, Field(ge=0, le=3600)] | Literal["modem"] = Field(
+        0.5, description="time on air before each modem packet's data (s): 0.5, an estimate "
+        "of acquisition, preamble and cycle-init; or 'modem', the mode's published figure "
+        "(Micro-Modem PSK rates 1-5: probe + null 0.30 s, WHOI acomms.whoi.edu/micro-modem; "
+        "none for the FH-FSK rate 0)")
     max_range_m: float = Field(
         2000.0, gt=0, le=MAX_EXTENT_M,
         description="beyond this range (m) nothing arrives; an estimate")
@@ -143,6 +147,14 @@ class ChannelSpec(Spec):
     _reception, _reception_options = named_part(lambda: RECEPTION, "reception",
                                                 "reception_options")
 
+    @field_validator("preamble_s", mode="before")
+    @classmethod
+    def _seconds_or_modem(cls, value):
+        if isinstance(value, str) and value != "modem":
+            raise ValueError(f"{value!r}: give seconds (a number) or 'modem' (the mode's "
+                             f"published per-packet overhead)")
+        return value
+
     @model_validator(mode="after")
     def _a_rate_of_the_modem(self) -> ChannelSpec:
         table = self.modes
@@ -150,6 +162,10 @@ class ChannelSpec(Spec):
             raise FieldError("modem_rate", f"modem {self.modem!r} has no rate "
                              f"{self.modem_rate}; its rates: "
                              f"{', '.join(str(r) for r in sorted(table))}")
+        if self.preamble_s == "modem" and table[self.modem_rate].preamble_s is None:
+            raise FieldError("preamble_s", f"'modem': modem {self.modem!r} rate "
+                             f"{self.modem_rate} has no published per-packet overhead; "
+                             f"give preamble_s in seconds (0.5 is the estimate)")
         band_hz = table[self.modem_rate].bandwidth_hz
         if self.reception != "collision" and self.acoustics.centre_khz * 1000 <= band_hz / 2:
             raise FieldError(("acoustics", "centre_khz"), f"{self.acoustics.centre_khz:g} kHz "
@@ -202,7 +218,15 @@ class ChannelSpec(Spec):
         base = self.modes[self.modem_rate]
         return ModemMode(base.rate, base.modulation, self.bitrate_bps, self.frame_bytes,
                          self.frames_per_packet, base.bandwidth_hz, base.ber_curve,
-                         base.coding_gain_db)
+                         base.coding_gain_db, self.packet_preamble_s)
+
+    @property
+    def packet_preamble_s(self) -> float:
+        """Seconds on air before each modem packet's data: ``preamble_s``, or with
+        ``preamble_s: modem`` the mode's published overhead."""
+        if self.preamble_s == "modem":
+            return float(self.modes[self.modem_rate].preamble_s)
+        return float(self.preamble_s)
 
     def payload_bytes(self, n_readings: int) -> int:
         """Bytes a packet of ``n_readings`` readings carries (header + readings)."""
@@ -223,7 +247,7 @@ class ChannelSpec(Spec):
     def airtime_s(self, n_bytes: int) -> float:
         """Time on air (s): padded frame bits / bit rate + one preamble per modem packet."""
         bits = 8 * self.on_air_bytes(n_bytes)
-        return bits / self.bitrate_bps + self.modem_packets(n_bytes) * self.preamble_s
+        return bits / self.bitrate_bps + self.modem_packets(n_bytes) * self.packet_preamble_s
 
     @property
     def max_packet_bytes(self) -> int:

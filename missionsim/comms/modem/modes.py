@@ -17,6 +17,21 @@ coding gain claimed (a conservative choice: the FH-FSK's own coding is not publi
 the sources above); the PSK rates use the rate-1/2 K=7 convolutional code's bound. Eb/N0 is
 SINR x band / bit rate, so the slower PSK rates gain their spreading.
 
+Per-packet overhead (``ModemMode.preamble_s``): WHOI's table of packet burst rates
+(acomms.whoi.edu/micro-modem, "Packet Burst Rate") gives each PSK packet's "Packet Length"
+and its "Signal Length (Probe + Null + Packet)"; for PSK rate 6 they are 2.95 s and 3.25 s,
+so the probe and the null before a PSK packet last **0.30 s**. The PSK modes carry that
+figure; the FH-FSK rate 0 has none (the page's FSK row is not among the figures used), so
+``preamble_s: modem`` is refused for it. The channel's default ``preamble_s`` stays an
+estimate, 0.5 s (``missionsim.comms.spec``).
+
+Codings of the PSK rates (WHOI's own Python interface to the modem, ``pyacomms``,
+``acomms/messageparams.py``, ``Rates``): rate 1 BCH 128:8, rate 2 direct-sequence
+spreading 1/15 (64-byte frames), rate 3 spreading 1/7, rate 4 BCH 64:10, rate 5 Hamming
+14:9, rate 6 spreading 1/15 (6 x 32-byte frames). The bit-error curve used for every PSK
+rate below (a K=7 convolutional code's bound) is therefore a stand-in for these block and
+spreading codes, not the modem's own code: an estimate, like the burst rates of rates 1-4.
+
 Centre frequency: the Micro-Modem runs in bands from 3 to 30 kHz (Freitag et al., "The WHOI
 Micro-Modem", OCEANS 2005); ``centre_khz = 25`` (a 22.5-27.5 kHz band) is an **estimate**
 of the usual band, a scenario parameter.
@@ -40,6 +55,9 @@ class ModemMode:
     bandwidth_hz: float
     ber_curve: str
     coding_gain_db: float = 0.0
+    #: published per-packet overhead before the data (s; probe + null for the PSK
+    #: rates), or None when no figure is used
+    preamble_s: float | None = None
 
     def frame_plan(self, n_bytes: int) -> tuple[int, int, int]:
         """(frames, modem packets, on-air bytes) for ``n_bytes`` of payload."""
@@ -61,14 +79,23 @@ def frame_plan(n_bytes: int, frame_bytes: int, frames_per_packet: int) -> tuple[
 
 _PSK_PACKET_S = 8 * 256 * 8 / 5400.0
 
+#: WHOI's PSK rate-6 row: signal length 3.25 s (probe + null + packet) minus packet
+#: length 2.95 s (acomms.whoi.edu/micro-modem).
+WHOI_PSK_PROBE_NULL_S = round(3.25 - 2.95, 10)
+
 #: Micro-Modem rate -> mode (see the module docstring for the sources and estimates).
 MICRO_MODEM: dict[int, ModemMode] = {
     0: ModemMode(0, "fh_fsk", 80.0, 32, 1, 4000.0, "ncfsk"),
-    1: ModemMode(1, "psk", float(round(3 * 64 * 8 / _PSK_PACKET_S)), 64, 3, 5000.0, "conv_k7"),
-    2: ModemMode(2, "psk", float(round(3 * 64 * 8 / _PSK_PACKET_S)), 64, 3, 5000.0, "conv_k7"),
-    3: ModemMode(3, "psk", float(round(2 * 256 * 8 / _PSK_PACKET_S)), 256, 2, 5000.0, "conv_k7"),
-    4: ModemMode(4, "psk", float(round(2 * 256 * 8 / _PSK_PACKET_S)), 256, 2, 5000.0, "conv_k7"),
-    5: ModemMode(5, "psk", 5400.0, 256, 8, 5000.0, "conv_k7"),
+    1: ModemMode(1, "psk", float(round(3 * 64 * 8 / _PSK_PACKET_S)), 64, 3, 5000.0, "conv_k7",
+                 preamble_s=WHOI_PSK_PROBE_NULL_S),
+    2: ModemMode(2, "psk", float(round(3 * 64 * 8 / _PSK_PACKET_S)), 64, 3, 5000.0, "conv_k7",
+                 preamble_s=WHOI_PSK_PROBE_NULL_S),
+    3: ModemMode(3, "psk", float(round(2 * 256 * 8 / _PSK_PACKET_S)), 256, 2, 5000.0, "conv_k7",
+                 preamble_s=WHOI_PSK_PROBE_NULL_S),
+    4: ModemMode(4, "psk", float(round(2 * 256 * 8 / _PSK_PACKET_S)), 256, 2, 5000.0, "conv_k7",
+                 preamble_s=WHOI_PSK_PROBE_NULL_S),
+    5: ModemMode(5, "psk", 5400.0, 256, 8, 5000.0, "conv_k7",
+                 preamble_s=WHOI_PSK_PROBE_NULL_S),
 }
 
 

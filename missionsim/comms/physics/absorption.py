@@ -1,6 +1,6 @@
 """Absorption of sound in sea water, in dB/km, frequency in kHz.
 
-Two published formulas, selectable by name (:func:`absorption_db_per_km`):
+Three published formulas, selectable by name (:func:`absorption_db_per_km`):
 
 ``thorp`` (Thorp 1967, in the form of Jensen, Kuperman, Porter & Schmidt, *Computational
 Ocean Acoustics*, 2nd ed. 2011, Eq. 1.34 / section 1.5.2), valid near 4 degC and 1 km depth::
@@ -25,6 +25,23 @@ Eqs. 2-4 and the coefficient table): boric acid, magnesium sulphate and pure wat
     alpha = A1 f1 f^2 / (f1^2 + f^2) + A2 P2 f2 f^2 / (f2^2 + f^2) + A3 P3 f^2   [dB/km]
 
 T in degC, S in PSU, D depth in m, f in kHz.
+
+``fisher_simmons`` (Fisher & Simmons, J. Acoust. Soc. Am. 62(3), 558-564, 1977): the same
+three relaxations, fitted for sea water of salinity 35 and pH 8 only, with the pressure
+P in atm (taken as D / 10, as Francois & Garrison do), T_K = T + 273.1, f in Hz::
+
+    A1 = 1.03e-8 + 2.36e-10 T - 5.22e-12 T^2                      [s/m]
+    f1 = 1.32e3 T_K exp(-1700 / T_K)                               [Hz]
+    A2 = 5.62e-8 + 7.52e-10 T                                      [s/m]
+    P2 = 1 - 10.3e-4 P + 3.7e-7 P^2
+    f2 = 1.55e7 T_K exp(-3052 / T_K)                               [Hz]
+    A3 = (55.9 - 2.37 T + 4.77e-2 T^2 - 3.48e-4 T^3) 1e-15         [s^2/m]
+    P3 = 1 - 3.84e-4 P + 7.57e-8 P^2
+    alpha = A1 f1 f^2 / (f1^2 + f^2) + A2 P2 f2 f^2 / (f2^2 + f^2) + A3 P3 f^2   [Np/m]
+
+times 8686 (20 log10 e dB/Np x 1000 m/km) for dB/km. Fisher & Simmons's Table IV gives
+0.52 dB/km at 10 kHz, 4 degC and 500 atm (as quoted in the R package ``oce``,
+``swSoundAbsorption``); this form gives 0.522.
 """
 
 from __future__ import annotations
@@ -59,14 +76,49 @@ def francois_garrison_db_per_km(f_khz, temperature_c: float = 4.0, salinity_psu:
     return boric + mgso4 + a3 * p3 * f2
 
 
-ABSORPTION_MODELS = ("thorp", "francois_garrison")
+#: Neper to decibel (20 log10 e), times 1000 m per km.
+_NP_PER_M_TO_DB_PER_KM = 20.0 * np.log10(np.e) * 1000.0
+
+
+def fisher_simmons_db_per_km(f_khz, temperature_c: float = 4.0, depth_m: float = 1000.0):
+    """Fisher & Simmons (1977) absorption (dB/km) at ``f_khz`` (kHz; scalar or array), for
+    salinity 35 and pH 8."""
+    f2 = np.square(np.asarray(f_khz, dtype=float) * 1000.0)
+    t, p = float(temperature_c), float(depth_m) / 10.0
+    tk = t + 273.1
+    a1 = 1.03e-8 + 2.36e-10 * t - 5.22e-12 * t * t
+    f1 = 1.32e3 * tk * np.exp(-1700.0 / tk)
+    a2 = 5.62e-8 + 7.52e-10 * t
+    p2 = 1.0 - 10.3e-4 * p + 3.7e-7 * p * p
+    f2_relax = 1.55e7 * tk * np.exp(-3052.0 / tk)
+    a3 = (55.9 - 2.37 * t + 4.77e-2 * t * t - 3.48e-4 * t ** 3) * 1e-15
+    p3 = 1.0 - 3.84e-4 * p + 7.57e-8 * p * p
+    np_per_m = (a1 * f1 * f2 / (f1 * f1 + f2)
+                + a2 * p2 * f2_relax * f2 / (f2_relax * f2_relax + f2) + a3 * p3 * f2)
+    return np_per_m * _NP_PER_M_TO_DB_PER_KM
+
+
+#: Fisher & Simmons fitted one water only (Fisher & Simmons 1977).
+FISHER_SIMMONS_SALINITY_PSU = 35.0
+FISHER_SIMMONS_PH = 8.0
+
+ABSORPTION_MODELS = ("thorp", "francois_garrison", "fisher_simmons")
 
 
 def absorption_db_per_km(model: str, f_khz, **water):
-    """Absorption (dB/km) by ``model`` name; ``water`` (temperature_c, salinity_psu,
-    depth_m, ph) is used by ``francois_garrison`` and ignored by ``thorp``."""
+    """Absorption (dB/km) by ``model`` name. ``water`` (temperature_c, salinity_psu,
+    depth_m, ph) is used by ``francois_garrison``; ``fisher_simmons`` uses temperature and
+    depth and holds only for salinity 35 and pH 8 (another water is an error); ``thorp``
+    ignores it."""
     if model == "thorp":
         return thorp_db_per_km(f_khz)
     if model == "francois_garrison":
         return francois_garrison_db_per_km(f_khz, **water)
+    if model == "fisher_simmons":
+        s = water.pop("salinity_psu", FISHER_SIMMONS_SALINITY_PSU)
+        ph = water.pop("ph", FISHER_SIMMONS_PH)
+        if s != FISHER_SIMMONS_SALINITY_PSU or ph != FISHER_SIMMONS_PH:
+            raise ValueError(f"fisher_simmons holds for salinity 35 and pH 8 only (got "
+                             f"{s:g} PSU, pH {ph:g}); use francois_garrison")
+        return fisher_simmons_db_per_km(f_khz, **water)
     raise ValueError(f"unknown absorption model {model!r}; known: {ABSORPTION_MODELS}")

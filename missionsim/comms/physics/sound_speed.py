@@ -8,8 +8,20 @@ T 2-30 degC, S 25-40 PSU, D 0-8,000 m::
 
 Mackenzie's check value: T = 25 degC, S = 35, D = 1,000 m gives 1,550.744 m/s.
 
-TEOS-10 (``gsw.sound_speed``, from in-situ temperature converted to conservative
-temperature) is used when ``method="teos10"`` and the optional ``gsw`` package is installed.
+TEOS-10 (IOC, SCOR & IAPSO, *The international thermodynamic equation of seawater 2010*,
+Manual and Guides 56, UNESCO 2010) through the optional ``gsw`` package (the Gibbs
+SeaWater toolbox, ``pip install 'missionsim[teos10]'``), ``method="teos10"``: depth to sea
+pressure (``gsw.p_from_z``, at the given latitude), practical salinity to Absolute Salinity
+(``gsw.SA_from_SP``, at the given position) and the sound speed from the full Gibbs
+function at in-situ temperature (``gsw.sound_speed_t_exact``). TEOS-10's own check value
+for that function is 1542.615803587414 m/s at SA 34.7118 g/kg, t 28.7856 degC, 10 dbar
+(teos-10.org/pubs/gsw/html/gsw_sound_speed_t_exact.html).
+
+TEOS-10 and Mackenzie agree within 0.51 m/s from the surface to 2,000 m at every
+temperature 2-30 degC and salinity 25-40 PSU, and within 1.04 m/s to 8,000 m for water of
+10 degC or colder (the deep ocean's 1-4 degC); Mackenzie departs by up to 6.3 m/s only for
+warm water at great depth, which the ocean does not hold (grid of 2-30 degC, 25-40 PSU,
+0-8,000 m at the equator, ``tests/test_acoustics_sources.py``).
 """
 
 from __future__ import annotations
@@ -26,18 +38,25 @@ def mackenzie_mps(temperature_c, salinity_psu, depth_m):
             + 1.630e-2 * d + 1.675e-7 * d ** 2 - 1.025e-2 * t * ds - 7.139e-13 * t * d ** 3)
 
 
-def teos10_mps(temperature_c, salinity_psu, depth_m, latitude_deg: float = 0.0,
-               longitude_deg: float = 0.0):
-    """TEOS-10 sound speed (m/s) via ``gsw`` (practical salinity, in-situ temperature)."""
+def _gsw():
     try:
         import gsw
     except ModuleNotFoundError as exc:
         raise ModuleNotFoundError("sound speed method 'teos10' needs the optional 'gsw' "
-                                  "package (pip install gsw)") from exc
+                                  "package: pip install 'missionsim[teos10]'") from exc
+    return gsw
+
+
+def teos10_mps(temperature_c, salinity_psu, depth_m, latitude_deg: float = 0.0,
+               longitude_deg: float = 0.0):
+    """TEOS-10 sound speed (m/s) via ``gsw`` from in-situ temperature (degC, ITS-90),
+    practical salinity (PSU) and depth (m, positive down) at a latitude and longitude."""
+    gsw = _gsw()
+    if np.any(np.asarray(depth_m, dtype=float) < 0):
+        raise ValueError("depth_m must be >= 0 (positive down)")
     p = gsw.p_from_z(-np.asarray(depth_m, dtype=float), latitude_deg)
     sa = gsw.SA_from_SP(salinity_psu, p, longitude_deg, latitude_deg)
-    ct = gsw.CT_from_t(sa, temperature_c, p)
-    return gsw.sound_speed(sa, ct, p)
+    return gsw.sound_speed_t_exact(sa, temperature_c, p)
 
 
 def sound_speed_mps(method: str, temperature_c, salinity_psu, depth_m):
