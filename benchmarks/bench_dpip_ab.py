@@ -16,11 +16,7 @@ distribution's 0.3-1.5 m (the rest of the distribution as it is).
 
 ``--batch K`` solves by ``BatchDPIPPlanner.plan_many`` instead of ``plan``, K consecutive
 steps a batch, all at ``--nodes`` nodes (a planner has one N; default 25), each plan's
-time the batch's wall time over K. There a configuration's JSON may also hold
-``"ladder_from_zero": true``: plan_many's Levenberg ladder (its third QP stage) then
-starts every QP from rung 0, as the single solve's ladder does, instead of one rung
-below the rung its lane took at the previous SQP iteration (a subclass here, measuring
-the rule without changing it).
+time the batch's wall time over K.
 
 Usage: ``python benchmarks/bench_dpip_ab.py [--n 300] [--seed 20261217] [--radius LOW HIGH]
 [--batch K [--nodes N]] [--base JSON] --variant NAME=JSON [...]``.
@@ -40,23 +36,8 @@ from missionsim.planning.dpip_batch import BatchDPIPPlanner
 from missionsim.planning.steps import random_steps
 
 
-class _LadderFromZero(BatchDPIPPlanner):
-    """plan_many with its Levenberg ladder started from rung 0 at every QP: the lane's
-    remembered rung is forgotten before the smallest right shift is sought."""
-
-    def _right_inertia_shifts(self, layout, ab, J, h, memories, fixed):
-        for memory in memories:
-            memory.pop("rung", None)
-        return super()._right_inertia_shifts(layout, ab, J, h, memories, fixed)
-
-
 def _planner(opts: dict, nodes: int, batch: int):
-    opts = dict(opts)
-    zero = bool(opts.pop("ladder_from_zero", False))
-    if zero and not batch:
-        raise ValueError("ladder_from_zero needs --batch (it is plan_many's rule)")
-    cls = (_LadderFromZero if zero else BatchDPIPPlanner) if batch else DPIPPlanner
-    return cls(nodes=nodes, **opts)
+    return (BatchDPIPPlanner if batch else DPIPPlanner)(nodes=nodes, **opts)
 
 
 def _options(ap, text: str, what: str, batch: int) -> dict:

@@ -337,9 +337,9 @@ def test_auto_tf_is_the_rule_for_pool_steps_and_never_too_fast_for_long_ones():
 
 
 def test_the_ladder_finds_the_smallest_rung_with_the_right_inertia():
-    """The Levenberg ladder (bisected from rung 0, climbed from a remembered rung) gives
-    the smallest rung at or above its start whose shifted QP has the right inertia, as a
-    plain rung-by-rung search does."""
+    """The Levenberg ladder (rung 0, then bisected) gives the smallest rung whose
+    shifted QP has the right inertia, as a plain rung-by-rung search from rung 0 does
+    (the single solve's ladder), whatever rung the QP took before (none is kept)."""
     rng = np.random.default_rng(7)
     K, M, h = 9, 6, 0.1
     layout = banded.Layout(M, h)
@@ -349,10 +349,8 @@ def test_the_ladder_finds_the_smallest_rung_with_the_right_inertia():
         ab[k, banded.BAND, rng.choice(3 * M, size=3, replace=False)] -= 0.02 * 4.0 ** k
     fixed = np.zeros((K, 3 * M), bool)
     fixed[:, 2::3] = rng.random((K, M)) < 0.3
-    memories = [{} for _ in range(K)] + [{"rung": 5}]
-    ab, J, fixed = np.concatenate([ab, ab[5:6]]), np.concatenate([J, J[5:6]]), \
-        np.concatenate([fixed, fixed[5:6]])     # lane 5 again, climbing from rung 4
-    delta = DPIPPlanner()._right_inertia_shifts(layout, ab, J, h, memories, fixed)
+    pl = DPIPPlanner()
+    delta = pl._right_inertia_shifts(layout, ab, J, h, fixed)
 
     def right(k, rung):
         a = band_stack.fix(band_stack.add_control_shift(layout, ab[k:k + 1],
@@ -360,14 +358,17 @@ def test_the_ladder_finds_the_smallest_rung_with_the_right_inertia():
         Jk = np.where(fixed[k:k + 1, None, :], 0.0, J[k:k + 1])
         return bool(band_stack.inertia_right(band_stack.factor(a, Jk, indefinite=True), a)[0])
 
-    for k, m in enumerate(memories):
-        first = next((r for r in range(4 if k == K else 0, 12) if right(k, r)), None)
+    firsts = []
+    for k in range(K):
+        first = next((r for r in range(12) if right(k, r)), None)
+        firsts.append(first)
         if first is None:
             assert np.isnan(delta[k])
         else:
-            assert delta[k] == 1e-3 * h * 4.0**first and m["rung"] == first
-    assert len({m.get("rung") for m in memories}) > 3     # several depths exercised
-    assert np.isnan(delta).any() and memories[K]["rung"] == memories[5]["rung"] > 4
+            assert delta[k] == 1e-3 * h * 4.0**first
+    assert len(set(firsts)) > 3 and None in firsts     # several depths, one beyond reach
+    again = pl._right_inertia_shifts(layout, ab[::-1], J[::-1], h, fixed[::-1])
+    assert np.array_equal(again[::-1], delta, equal_nan=True)   # no state between calls
 
 
 @pytest.mark.parametrize("azimuth_deg", [60.0, 90.0])
@@ -528,8 +529,7 @@ def test_plan_many_runs_the_starts_by_plans_rules(case):
     that fails from its fitted multipliers while no earlier start has converged runs
     once more from the library's; a converged start is the incumbent of the starts
     after it only (plan runs the ones before it from no incumbent, so they are not
-    cut); the Levenberg ladder starts below the rung of the previous SQP iteration
-    only if that iteration was shifted."""
+    cut)."""
     start, target = _SHORT_STEPS[case]
     pl = DPIPPlanner(nodes=25)
     with warnings.catch_warnings():
@@ -538,6 +538,29 @@ def test_plan_many_runs_the_starts_by_plans_rules(case):
         many = pl.plan_many([(start, target, 3.0)])[0]
     assert one.converged and many.converged
     assert abs(many.cost - one.cost) <= 1e-7 * one.cost, (many.cost, one.cost)
+    assert many.info["start"] == one.info["start"]
+
+
+# A 12 cm step in 1 s (seed 404, index 193 of benchmarks/dpip_plan_many_agreement.py)
+# whose QPs need a Levenberg shift at most iterations: plan_many's ladder started one
+# rung below its previous iteration's rung, took another shift at SQP iteration 3 and
+# ended at another minimum than plan (14.723399 against 16.407609).
+_LADDER_STEP = ([2.1412003445149086, 0.23262891260895568, 0.0, 0.0, 0.0],
+                [0.0, -0.04299009231536233, 0.008674339780030836, -0.0005484846646336835,
+                 0.1154749458453566], 1.0)
+
+
+def test_plan_many_climbs_the_ladder_from_rung_0_as_plan_does():
+    """Both paths start every QP's Levenberg ladder at rung 0, so on a step where the
+    QPs need shifts at most iterations they take the same shifts and end at the same
+    minimum (cost within 1e-9 relative, the same start kept)."""
+    pl = DPIPPlanner(nodes=25)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        one = pl.plan(*_LADDER_STEP)
+        many = pl.plan_many([_LADDER_STEP])[0]
+    assert one.converged and many.converged
+    assert abs(many.cost - one.cost) <= 1e-9 * one.cost, (many.cost, one.cost)
     assert many.info["start"] == one.info["start"]
 
 

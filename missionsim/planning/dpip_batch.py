@@ -804,8 +804,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                 # local active-set solve on the shifted QP
                 fixed = (work[rest].astype(float) @ lb.P) > 0.0
                 delta = self._right_inertia_shifts(layout.rows(rest), ab[rest], J[rest],
-                                                   h[rest],
-                                                   [memory[qps_lanes[r]] for r in rest], fixed)
+                                                   h[rest], fixed)
                 ok = np.isfinite(delta)
                 rest, delta = rest[ok], delta[ok]
                 if rest.size:
@@ -836,12 +835,6 @@ class BatchDPIPPlanner(DPIPPlanner):
                 qps.z[r] = qp.z
             if qp.active is not None:
                 qps.active[r] = qp.active
-        for r in range(n):   # the rung of this QP's shift: where the next ladder starts
-            mem = memory[qps_lanes[r]]
-            if qps.shift[r] > 0.0:
-                mem["rung"] = int(round(np.log(qps.shift[r] / (1e-3 * h[r])) / np.log(4.0)))
-            else:
-                mem.pop("rung", None)
         return qps
 
     def _climbing_interior_point(self, layout, ab, J, shift, memory, grad, U, bounds, psi, z,
@@ -867,29 +860,24 @@ class BatchDPIPPlanner(DPIPPlanner):
                 return None, shift
             if not qp.ok:
                 return None, shift
-            memory["rung"] = i
             return qp, rungs[i]
         return None, shift
 
-    def _right_inertia_shifts(self, layout, ab, J, h, memories, fixed) -> np.ndarray:
+    def _right_inertia_shifts(self, layout, ab, J, h, fixed) -> np.ndarray:
         """Per problem the smallest shift of the single solve's ladder delta = 1e-3 h
-        4^i (i = 0 .. 11, in control space) at or above its starting rung at which the
-        QP's KKT matrix has the inertia of a strictly convex QP (``band_stack.
-        inertia_right``; NaN where none does). A problem starts one rung below the rung
-        that worked for it at its previous SQP iteration (``memories``: its dict,
-        ``"rung"``, which ``_lane_qps`` clears after an iteration without a shift) and
-        climbs; one that starts at rung 0 is bisected over the rungs
-        instead (a larger shift adds a positive semidefinite term, which keeps a right
-        inertia right, so the test is monotone in the rung and bisection finds the same
-        smallest rung in about four tests instead of up to twelve). Each round is one
-        batched factorisation and inertia count of the problems still undecided. The
-        variables ``fixed`` (len(ab), 3M) bool are held (``band_stack.fix``)."""
+        4^i (i = 0 .. 11, in control space) at which the QP's KKT matrix has the inertia
+        of a strictly convex QP (``band_stack.inertia_right``; NaN where none does).
+        Every QP's ladder starts at rung 0, as the single solve's (``DPIPPlanner.
+        _qp_banded``): rung 0 is tested first, then the rungs are bisected (a larger
+        shift adds a positive semidefinite term, which keeps a right inertia right, so
+        the test is monotone in the rung and bisection finds the smallest right rung in
+        about four tests instead of up to twelve). Each round is one batched
+        factorisation and inertia count of the problems still undecided. The variables
+        ``fixed`` (len(ab), 3M) bool are held (``band_stack.fix``)."""
         h = np.broadcast_to(np.asarray(h, float), (len(ab),))
-        start = np.array([max(0, m.get("rung", 0) - 1) for m in memories])
-        bisect = start == 0
-        lo = start - 1                      # highest rung known wrong (-1: none)
+        lo = np.full(len(ab), -1)           # highest rung known wrong (-1: none)
         hi = np.full(len(ab), LADDER)       # lowest rung known right (LADDER: none)
-        test = start.copy()
+        test = np.zeros(len(ab), int)       # rung 0 first (often right), then bisected
         undecided = np.ones(len(ab), bool)
         while undecided.any():
             k = np.flatnonzero(undecided)
@@ -900,14 +888,6 @@ class BatchDPIPPlanner(DPIPPlanner):
             right = band_stack.inertia_right(band_stack.factor(ab_t, J_t, indefinite=True), ab_t)
             hi[k[right]] = test[k[right]]
             lo[k[~right]] = test[k[~right]]
-            climb = ~bisect[k]
-            undecided[k[climb & right]] = False
-            test[k[climb & ~right]] += 1
-            b = k[~climb]
-            undecided[b[hi[b] - lo[b] <= 1]] = False
-            test[b] = (lo[b] + hi[b]) // 2
-            undecided &= test < LADDER
-        delta = np.where(hi < LADDER, 1e-3 * h * 4.0 ** hi, np.nan)
-        for j in np.flatnonzero(hi < LADDER):
-            memories[j]["rung"] = int(hi[j])
-        return delta
+            undecided[k[hi[k] - lo[k] <= 1]] = False
+            test[k] = (lo[k] + hi[k]) // 2
+        return np.where(hi < LADDER, 1e-3 * h * 4.0 ** hi, np.nan)
