@@ -1,0 +1,78 @@
+"""analysis/channel_trace.py: a run's channel metrics from a hand-made event log."""
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+
+def _script():
+    path = Path(__file__).parents[1] / "analysis" / "channel_trace.py"
+    spec = importlib.util.spec_from_file_location("channel_trace", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _log():
+    nan = math.nan
+    rows = [
+        # two vehicles; vehicle 0 detects and switches at 100 s, vehicle 1 hears at 130 s
+        dict(t=100.0, vehicle=0, event="phase_switch", phase="cooperative"),
+        dict(t=100.0, vehicle=0, event="broadcast_start", airtime_s=2.0),
+        dict(t=102.5, vehicle=1, event="reception", sender=0),
+        dict(t=102.5, vehicle=1, event="scratch_load", t_sampled_s=98.0),
+        dict(t=102.5, vehicle=1, event="scratch_load", t_sampled_s=90.0),
+        dict(t=130.0, vehicle=1, event="phase_switch", phase="cooperative"),
+        dict(t=120.0, vehicle=0, event="broadcast_start", airtime_s=2.0),
+        dict(t=122.5, vehicle=1, event="loss", reason="sinr"),
+        dict(t=125.0, vehicle=1, event="broadcast_start", airtime_s=2.0),
+        dict(t=127.5, vehicle=0, event="loss", reason="half_duplex"),
+        dict(t=150.0, vehicle=0, event="broadcast_start", airtime_s=2.0),
+        dict(t=152.5, vehicle=1, event="reception", sender=0),
+        dict(t=152.5, vehicle=1, event="scratch_load", t_sampled_s=150.0),
+        # updates: vehicle 1's at 110 s is before its switch (searching), not counted
+        dict(t=110.0, vehicle=1, event="update", age_mean_s=99.0),
+        dict(t=140.0, vehicle=1, event="update", age_mean_s=30.0),
+        dict(t=105.0, vehicle=0, event="update", age_mean_s=10.0),
+        dict(t=145.0, vehicle=0, event="update", age_mean_s=20.0),
+    ]
+    frame = pd.DataFrame(rows)
+    for c in ("airtime_s", "t_sampled_s", "age_mean_s"):
+        frame[c] = frame[c].astype(float).fillna(nan)
+    return frame
+
+
+def test_run_metrics_by_hand():
+    ct = _script()
+    m = ct.run_metrics(_log(), t_end_s=200.0, t_first_s=95.0)
+    assert m["broadcasts"] == 4
+    # vehicle 0 starts at 100, 120, 150: gaps 20 and 30; vehicle 1 has one start
+    assert m["interval_s"] == pytest.approx(25.0)
+    assert m["airtime_s"] == 2.0
+    # 8 s on air over 200 - 100 s from the first broadcast
+    assert m["load_erlang"] == pytest.approx(0.08)
+    assert m["deliveries"] == 4
+    assert m["lost_frac"] == pytest.approx(0.5)
+    assert m["half_duplex_frac"] == pytest.approx(0.25)
+    assert m["sinr_frac"] == pytest.approx(0.25)
+    assert m["receptions_per_vs"] == pytest.approx(2 / (2 * 200.0))
+    assert m["readings_per_vs"] == pytest.approx(3 / (2 * 200.0))
+    # arrival ages 4.5, 12.5, 2.5: median 4.5
+    assert m["arrival_age_s"] == pytest.approx(4.5)
+    assert m["news_s"] == pytest.approx(130.0 - 95.0)
+    # cooperative updates: 10, 20 (vehicle 0), 30 (vehicle 1 after 130 s)
+    assert m["coop_age_s"] == pytest.approx(20.0)
+    assert m["coop_phase_s"] == pytest.approx(70.0)
+    assert m["t_s"] == 200.0
+
+
+def test_a_vehicle_that_never_turned_cooperative_leaves_the_news_unknown():
+    ct = _script()
+    log = _log()
+    log = log[~((log["event"] == "phase_switch") & (log["vehicle"] == 1))]
+    m = ct.run_metrics(log, t_end_s=200.0, t_first_s=95.0)
+    assert math.isnan(m["news_s"]) and math.isnan(m["coop_phase_s"])
+    assert m["coop_age_s"] == pytest.approx(15.0)
