@@ -320,17 +320,22 @@ def load_calls(path: str) -> list[list]:
 
 def compare_costs(costs: np.ndarray, converged: np.ndarray, path: str) -> str:
     """plan_many's costs against those saved in ``path`` (``--save-costs`` of another
-    commit on the same calls): how many plans are dearer / cheaper by more than 1e-6
-    relative, the extremes, and the converged counts."""
+    commit on the same calls): among the plans converged in both, how many are dearer /
+    cheaper by more than 1e-6 relative, and the extremes; then the plans that converged
+    before and no longer do (a lost plan is never counted as cheaper), and the reverse."""
     with np.load(path) as f:
-        old, old_ok = f["cost"], f["converged"]
+        old, old_ok = f["cost"], f["converged"].astype(bool)
     if old.shape != costs.shape:
         raise SystemExit(f"{path}: {old.size} plans saved, {costs.size} replayed")
-    rel = (costs - old) / np.abs(old)
-    return (f"  against {path}: dearer > 1e-6 relative {int((rel > 1e-6).sum())} "
-            f"(largest {rel.max():+.2e}), cheaper {int((rel < -1e-6).sum())} (largest "
-            f"{rel.min():+.2e}); converged {int(converged.sum())} / {converged.size} "
-            f"(saved {int(old_ok.sum())})")
+    ok = np.asarray(converged, bool)
+    both = ok & old_ok
+    rel = (costs[both] - old[both]) / np.abs(old[both])
+    hi, lo = (rel.max(), rel.min()) if rel.size else (0.0, 0.0)
+    return (f"  against {path}: of {int(both.sum())} converged in both, dearer > 1e-6 "
+            f"relative {int((rel > 1e-6).sum())} (largest {hi:+.2e}), cheaper "
+            f"{int((rel < -1e-6).sum())} (largest {lo:+.2e}); no longer converged "
+            f"{int((old_ok & ~ok).sum())}, newly converged {int((ok & ~old_ok).sum())}; "
+            f"converged {int(ok.sum())} / {ok.size} (saved {int(old_ok.sum())})")
 
 
 def replay_table(t_s: float, sizes, repeat: int, record: str | None = None,

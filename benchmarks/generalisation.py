@@ -178,11 +178,17 @@ def main(argv: list[str] | None = None) -> int:
         for fam in families:
             v = vs.draw(fam, args.seed, i, ranges)
             scenario = scenario_of(v)
-            if not args.report_only:
-                rate_store.open_row(folder_of(args.out, v), {
-                    "family": fam, "variant": i, "base": v.base, "drawn": v.drawn,
-                    "overrides": overrides(v), "digest": scenario.digest(),
-                    "command": command(v)})
+            try:
+                if args.report_only:   # stored runs are reported only as their own variant
+                    rate_store.check_row(folder_of(args.out, v), scenario.digest())
+                else:
+                    rate_store.open_row(folder_of(args.out, v), {
+                        "family": fam, "variant": i, "base": v.base, "drawn": v.drawn,
+                        "overrides": overrides(v), "digest": scenario.digest(),
+                        "command": command(v)})
+            except ValueError as exc:
+                print(f"generalisation: {exc}", file=sys.stderr)
+                return 2
             todo.append((v, scenario))
     if not args.report_only:
         measure(todo, args.out, args.jobs, args.budget_s)

@@ -27,6 +27,7 @@ def problems(scenario) -> Iterator[FieldError]:
         yield from _tdma(scenario)
         yield from _lanes(scenario)
         yield from _water(scenario)
+        yield from _in_water(scenario)
 
 
 def _start(s) -> Iterator[FieldError]:
@@ -137,6 +138,65 @@ def _water(s) -> Iterator[FieldError]:
                              + (f" (seabed clearance {s.pool.seabed_clearance_m:g} m)"
                                 if axis == "z" else ""))
             return
+
+
+def _in_water(s) -> Iterator[FieldError]:
+    """The mission's vehicles live in the water: every start an explicit, random or
+    surround start can draw, and a corner start's centre, must lie inside the pool, at
+    least ``pool.seabed_clearance_m`` above its floor (the mission would otherwise move
+    the vehicle there before its first step, away from the start the file gives; the
+    thesis's corner ball, centred on the pool's corner, crosses its walls by design), and
+    the source must lie in the pool, floor and surface included (a pinger on the
+    seabed)."""
+    d = s.dims
+    low = list(s.pool.low_m[:d])
+    high = list(s.pool.high_m[:d])
+    if d == 3:
+        low[2] += s.pool.seabed_clearance_m
+    where = (f"the pool spans {tuple(s.pool.low_m[:d])}-{tuple(s.pool.high_m[:d])}"
+             + (f", vehicles at least {s.pool.seabed_clearance_m:g} m above its floor"
+                if d == 3 and s.pool.seabed_clearance_m else ""))
+
+    def outside(lo_pt, hi_pt, floor=low):
+        return next((("xyz"[k], lo_pt[k], hi_pt[k]) for k in range(d)
+                     if lo_pt[k] < floor[k] - 1e-9 or hi_pt[k] > high[k] + 1e-9), None)
+
+    start = s.team.start
+    if start.kind == "explicit":
+        for i, p in enumerate(start.positions_m):
+            if len(p) == d and (bad := outside(p, p)):
+                yield FieldError(("team", "start", "positions_m", i),
+                                 f"{tuple(p)} is outside the water along {bad[0]}: {where}")
+    elif start.kind == "random":
+        if bad := outside(start.low_m, start.high_m):
+            yield FieldError(("team", "start", "low_m" if bad[1] < low["xyz".index(bad[0])]
+                              - 1e-9 else "high_m"),
+                             f"the box {tuple(start.low_m[:d])}-{tuple(start.high_m[:d])} "
+                             f"reaches outside the water along {bad[0]}: {where}")
+    elif start.kind == "corner":   # its centre only: the thesis's corner ball crosses the
+        centre = start.center_m    # pool's walls, and the mission moves those inside
+        if bad := outside(centre, centre):
+            yield FieldError(("team", "start", "center_m"),
+                             f"the corner start's centre {tuple(centre[:d])} is outside "
+                             f"the water along {bad[0]}: {where}")
+    elif start.kind == "surround":
+        centre = start.center_m or s.source.position_m
+        reach = [start.radius_m, start.radius_m, start.depth_jitter_m][:d]
+        lo_pt = [c - r for c, r in zip(centre[:d], reach, strict=True)]
+        hi_pt = [c + r for c, r in zip(centre[:d], reach, strict=True)]
+        if bad := outside(lo_pt, hi_pt):
+            yield FieldError(("team", "start", "radius_m" if bad[0] != "z" else
+                              "depth_jitter_m"),
+                             f"the surround start around {tuple(centre[:d])} reaches "
+                             f"{bad[1]:g}..{bad[2]:g} m along {bad[0]}, outside the water: "
+                             f"{where}")
+    source = getattr(s.source, "position_m", None)
+    if source is not None and len(source) >= d and (
+            bad := outside(source, source, floor=list(s.pool.low_m[:d]))):
+        yield FieldError(("source", "position_m"),
+                         f"{tuple(source[:d])} is outside the pool along {bad[0]}: "
+                         f"the pool spans {tuple(s.pool.low_m[:d])}-"
+                         f"{tuple(s.pool.high_m[:d])}")
 
 
 #: Most lawnmower lanes across the exhaustive area (each lane's offset is kept).

@@ -152,6 +152,10 @@ def _message(err: dict) -> str:
         if err.get("loc") and isinstance(err["loc"][-1], int):
             return "too few items"
         return "required key is missing"
+    if kind == "string_type" and isinstance(err.get("input"), (bool, int, float)):
+        shown = str(err["input"]).lower() if isinstance(err["input"], bool) else err["input"]
+        return (f"expected text, got the {type(err['input']).__name__} {shown}: "
+                "quote it to keep it as text")
     if kind == "int_parsing_size":  # pydantic says "input string" for a float too
         return f"{err.get('input')!r} is too large for a whole number"
     msg = err.get("msg", "invalid")

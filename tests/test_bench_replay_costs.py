@@ -16,6 +16,16 @@ def test_compare_costs_counts_plans_dearer_and_cheaper_beyond_1e_6(tmp_path):
     assert "dearer > 1e-6 relative 1 (largest +5.00e-06)" in line
     assert "cheaper 1 (largest -2.50e-02)" in line
     assert "converged 4 / 4 (saved 3)" in line
+    assert "of 3 converged in both" in line and "newly converged 1" in line
+
+
+def test_a_plan_that_stopped_converging_is_lost_not_cheaper(tmp_path):
+    saved = tmp_path / "old.npz"
+    np.savez(saved, cost=np.array([2.0, 3.0]), converged=np.array([True, True]))
+    line = compare_costs(np.array([1.0, 3.0]), np.array([False, True]), str(saved))
+    assert "cheaper 0 (largest +0.00e+00)" in line
+    assert "no longer converged 1, newly converged 0" in line
+    assert "converged 1 / 2 (saved 2)" in line
 
 
 def test_compare_costs_refuses_another_set(tmp_path):

@@ -94,3 +94,18 @@ def test_a_straggler_cut_by_the_time_limit_is_slow(tmp_path):
     assert not rec["converged"] and rec["pinned_vehicles"] == 0
     assert rec["cause"] == "slow" and {"closing", "stale_fit"} <= set(rec["flags"])
     assert 50.0 < rec["end_distance_m"] < 1000.0
+
+
+def test_report_only_refuses_runs_stored_for_another_draw(tmp_path, capsys):
+    """A folder filled with seed 1's draws is not reported as seed 2's variants: the
+    stored row's scenario digest must be the variant's own, or the command exits 2."""
+    from missionsim.batch import rate_store
+
+    v = vs.draw("pool", 1, 0, vs.Ranges())
+    rate_store.open_row(GEN.folder_of(tmp_path, v),
+                        {"digest": GEN.scenario_of(v).digest(), "variant": 0})
+    args = ["--out", str(tmp_path), "--variants", "1", "--families", "pool", "--report-only"]
+    assert GEN.main([*args, "--seed", "1"]) == 0          # its own draw: reported
+    capsys.readouterr()
+    assert GEN.main([*args, "--seed", "2"]) == 2
+    assert "holds another row (scenario digest" in capsys.readouterr().err

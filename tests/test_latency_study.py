@@ -185,6 +185,15 @@ def test_a_part_of_a_grid_is_the_grid_cut_to_the_chosen_values(tmp_path, capsys)
             select("ocean_loss_axis", **bad)
     with pytest.raises(ValueError, match="only for round_robin at 80 bps"):
         select("ocean_axes", ["tdma"], None, [0.1])
+    # a later loss kept without the grid's first bit rate would run round_robin at 1,350
+    # bps and 20 % loss, a point the grid never sweeps; and one kept without the loss
+    # protocol would run tdma at a later loss
+    for args in ((["round_robin"], [1350], [0.0, 0.2]), (["tdma"], None, [0.0, 0.1])):
+        with pytest.raises(ValueError, match="keep its first loss only"):
+            select("ocean_axes", *args)
+    assert select("ocean_axes") == GRIDS["ocean_axes"]
+    tdma = _sweeps(select("ocean_axes", ["tdma"]))      # all losses: those that apply
+    assert tdma.keys() == {"protocols"} and "loss.probability=0" in tdma["protocols"][-1]
     # the command line: exit 2 with the message, before anything is written
     out = tmp_path / "out"
     for argv, fragment in ((["--protocols", "aloah"], "no protocol aloah"),

@@ -58,6 +58,7 @@ MALFORMED = [
     ("stop:\n  radius_m: -5\n", 2, "stop.radius_m", "greater than 0"),
     ("name: [unclosed\n", 2, "<root>", "YAML syntax error"),
     ("- a list\n- not a mapping\n", 1, "<root>", "mapping"),
+    ("name: 1e3\n", 1, "name", "got the float 1000.0: quote it to keep it as text"),
 ]
 
 
@@ -149,3 +150,34 @@ def test_error_line_of_a_nested_flow_mapping(tmp_path):
         """))
     with pytest.raises(ScenarioError, match=r"flow.yaml:2: errors.heading_deg:"):
         load(f)
+
+
+@pytest.mark.parametrize("text,line,path,fragment", [
+    ("model: mission\npool: {seabed_clearance_m: 3}\nteam:\n  size: 1\n  start:\n"
+     "    kind: explicit\n    positions_m: [[0, 0, -6]]\n", 7, "team.start.positions_m[0]",
+     "(0.0, 0.0, -6.0) is outside the water along z"),
+    ("model: mission\nteam:\n  start:\n    kind: random\n    low_m: [-24, -24, -9]\n"
+     "    high_m: [-14, -14, -2]\n", 5, "team.start.low_m", "reaches outside the water along z"),
+    ("model: mission\nteam:\n  start: {kind: corner, center_m: [30, 25, -6]}\n", 3,
+     "team.start.center_m", "centre (30.0, 25.0, -6.0) is outside the water along x"),
+    ("model: mission\nteam:\n  start: {kind: surround, radius_m: 30}\n", 3,
+     "team.start.radius_m", "reaches -30..30 m along x, outside the water"),
+    ("model: mission\nsource: {kind: light, position_m: [0, 0, -9]}\n", 2,
+     "source.position_m", "(0.0, 0.0, -9.0) is outside the pool along z"),
+])
+def test_a_mission_start_or_source_outside_the_water_is_rejected(tmp_path, text, line, path,
+                                                                   fragment):
+    """The mission model keeps its vehicles in the water: a start the file gives outside
+    it (or below the seabed clearance) would be moved silently, and a source outside the
+    pool could never be found; both are errors at the field, before anything runs."""
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError) as exc:
+        load(f)
+    problem = next(p for p in exc.value.problems if p.path == path)
+    assert problem.line == line and fragment in problem.message
+
+
+def test_the_thesis_corner_ball_may_cross_the_walls_for_the_mission():
+    s = loads("model: mission\n")                  # centre (25, 25, -6): the pool's corner
+    assert s.team.start.kind == "corner" and s.team.start.center_m[0] == s.pool.high_m[0]

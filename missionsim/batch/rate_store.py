@@ -126,19 +126,28 @@ def blocked(events: pd.DataFrame, pinned: list[int],
     return out
 
 
+def check_row(folder: str | Path, digest: str | None) -> bool:
+    """Whether ``folder`` holds a row; ValueError if it holds another row (another
+    scenario digest) than the one of ``digest``."""
+    folder = Path(folder)
+    meta = folder / "row.json"
+    if not meta.exists():
+        return False
+    old = json.loads(meta.read_text())
+    if old.get("digest") != digest:
+        raise ValueError(f"{folder}: holds another row (scenario digest "
+                         f"{old.get('digest')} != {digest}; the "
+                         "overrides or the code's defaults changed): use another --out")
+    return True
+
+
 def open_row(folder: str | Path, identity: dict) -> None:
     """Create the row folder, or check that it holds the same row (same digest)."""
     folder = Path(folder)
-    meta = folder / "row.json"
-    if meta.exists():
-        old = json.loads(meta.read_text())
-        if old.get("digest") != identity.get("digest"):
-            raise ValueError(f"{folder}: holds another row (scenario digest "
-                             f"{old.get('digest')} != {identity.get('digest')}; the "
-                             "overrides or the code's defaults changed): use another --out")
+    if check_row(folder, identity.get("digest")):
         return
     (folder / "runs").mkdir(parents=True, exist_ok=True)
-    io.write_json(meta, identity)
+    io.write_json(folder / "row.json", identity)
 
 
 def done_runs(folder: str | Path) -> set[int]:

@@ -4,7 +4,8 @@ A *variant* is a bundled scenario file (outside ``scenarios/thesis/``) with a se
 dotted-path overrides, exactly what ``missionsim run FILE --set PATH=VALUE ...`` applies,
 so every variant is validated by the normal loader and reproduced by one command.
 Variant ``i`` of root seed ``S`` is drawn from its own stream
-(``numpy.random.default_rng([S, i])``): it depends on ``(S, i)`` only, so a check can be
+(``numpy.random.default_rng([S, i, family])``, the family as a fixed integer key): it
+depends on ``(S, i)`` and the family only, so a check can be
 extended (more variants) or resumed without redrawing the others.
 
 What is drawn (only documented scenario fields):

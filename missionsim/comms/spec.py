@@ -153,7 +153,7 @@ class ChannelSpec(Spec):
         band_hz = table[self.modem_rate].bandwidth_hz
         if self.reception != "collision" and self.acoustics.centre_khz * 1000 <= band_hz / 2:
             raise FieldError(("acoustics", "centre_khz"), f"{self.acoustics.centre_khz:g} kHz "
-                             f"is below half the {band_hz:g} Hz band of rate "
+                             f"is at or below half the {band_hz:g} Hz band of rate "
                              f"{self.modem_rate}: the band would reach below 0 Hz; the "
                              f"centre must be above {band_hz / 2000:g} kHz")
         return self

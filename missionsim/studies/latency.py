@@ -175,14 +175,23 @@ def select(name: str, protocols=None, bitrates_bps=None, losses=None) -> Grid:
     if g.loss_protocols is None:
         return replace(g, protocols=kept, bitrates_bps=rates, losses=kept_losses)
     # the grid runs its later losses for ``loss_protocols`` at its first bit rate only: a
-    # part without the first loss is that sub-grid, or it would sweep points the grid has not
-    if kept_losses[0] != g.losses[0] and (
-            set(kept) - {"ideal"} - set(g.loss_protocols) or rates != g.bitrates_bps[:1]):
+    # part that keeps a later loss must keep one of those protocols and that bit rate (its
+    # loss sub-grid runs at the part's first bit rate), and a part without the first loss
+    # is that sub-grid alone, or it would sweep points the grid has not
+    loss_kept = tuple(p for p in g.loss_protocols if p in kept)
+    if losses is None and not loss_kept:
+        kept_losses = g.losses[:1]
+    first_kept = kept_losses[0] == g.losses[0]
+    if kept_losses[first_kept:] and (
+            not loss_kept or rates[0] != g.bitrates_bps[0]
+            or not first_kept and (set(kept) - {"ideal"} - set(g.loss_protocols)
+                                   or rates != g.bitrates_bps[:1])):
         raise ValueError(f"grid {name} runs losses beyond {g.losses[0]:g} only for "
                          f"{', '.join(g.loss_protocols)} at {g.bitrates_bps[0]:g} bps: "
-                         "keep its first loss, or choose those protocols and that bit rate")
+                         "keep its first loss only, or choose those protocols and that "
+                         "bit rate")
     return replace(g, protocols=kept, bitrates_bps=rates, losses=kept_losses,
-                   loss_protocols=tuple(p for p in g.loss_protocols if p in kept))
+                   loss_protocols=loss_kept)
 
 
 def grid_sets(name: str | Grid, protocols=None, bitrates_bps=None, losses=None
@@ -219,7 +228,7 @@ def _sweeps(grid: str | Grid) -> dict[str, list[str]]:
         out["protocols"] = grid_sets(grid, others)[0]
     elif others:
         out["protocols"] = grid_sets(grid, others, losses=g.losses[:1])[0]
-        if len(g.losses) > 1:
+        if len(g.losses) > 1 and g.loss_protocols:
             out["loss"] = grid_sets(grid, g.loss_protocols, g.bitrates_bps[:1],
                                     g.losses[1:])[0]
     return out
