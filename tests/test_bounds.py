@@ -66,6 +66,7 @@ def test_tdma_clock_skew_infinity_is_a_scenario_error():
 
 def test_the_bounds_leave_room_for_real_values():
     s = loads("source: {kind: pinger, position_m: [3000.0, -2000.0, -4000.0]}\n"
+              "pool: {low_m: [-4000, -4000, -4000], high_m: [4000, 4000, 0]}\n"
               "model: mission\nmission: {current_mps: [1.5, -0.5, 0.0]}\n"
               "stop: {max_time_s: 86400}\n")
     assert s.source.position_m[2] == -4000.0

@@ -88,12 +88,18 @@ def test_hold_fallback_keeps_station():
     assert len(m) > 0 and (m.duration_s == 0).all() and summary["fallbacks"] >= len(m)
 
 
+MARGIN_M = 1.5
+
+
 def _above_surface(keep: bool):
+    """A light 0.3 m under the surface, inside the 1.5 m margin the mission keeps from
+    every face: its steps aim above the margin's plane, and ``keep_in_water`` clips them."""
     doc = {"model": "mission", "seed": 3, "team": {"size": 4, "start": {
         "kind": "surround", "radius_m": 6.0, "center_m": [0.0, 0.0, -1.0]}},
-        "source": {"kind": "light", "position_m": [0.0, 0.0, 4.0]},
+        "source": {"kind": "light", "position_m": [0.0, 0.0, -0.3]},
         "stop": {"max_time_s": 80.0},
-        "mission": {"keep_in_water": keep, "comms": {"protocol": {"kind": "ideal"}},
+        "mission": {"keep_in_water": keep, "water_margin_m": MARGIN_M,
+                    "comms": {"protocol": {"kind": "ideal"}},
                     "exhaustive": {"speed_mps": 0.1}}}
     rec = Recorder(0)
     summary = simulate_mission(scenarios.validate(doc), 0, rec)
@@ -104,11 +110,11 @@ def test_steps_are_clipped_into_the_water():
     summary, df = _above_surface(True)
     m = df[df.event == "manoeuvre_start"]
     assert len(m) > 0 and summary["clipped_steps"] > 0
-    assert (m.target_z <= 0.0).all()
+    assert (m.target_z <= -MARGIN_M + 1e-12).all()
     assert summary["clipped_steps"] == (df.event == "step_clipped").sum()
-    summary, df = _above_surface(False)  # the switch: the light above the water pulls them up
+    summary, df = _above_surface(False)  # the switch: the light pulls them past the margin
     assert summary["clipped_steps"] == 0
-    assert (df[df.event == "manoeuvre_start"].target_z > 0.0).any()
+    assert (df[df.event == "manoeuvre_start"].target_z > -MARGIN_M).any()
 
 
 def test_path_agreement_is_the_distance_after_each_update():

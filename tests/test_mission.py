@@ -203,7 +203,8 @@ def test_positioning_outage_and_burst_loss():
 def test_a_run_that_cannot_converge_says_so():
     far = {"kind": "pinger", "position_m": (50_000.0, 0.0, -4000.0)}
     corner = {"size": 6, "start": {"kind": "corner"}}  # 50 km from the beacon
-    _, summary, _ = run(source=far, team=corner, stop={"max_time_s": 70.0})
+    strip = {"low_m": (-60_000.0, -1000.0, -4000.0), "high_m": (60_000.0, 1000.0, 0.0)}
+    _, summary, _ = run(source=far, team=corner, pool=strip, stop={"max_time_s": 70.0})
     assert not summary["converged"]
     assert "time limit" in summary["reason"] and "never detected" in summary["reason"]
     faults = {"failures": [{"vehicle": v, "t_s": 10.0 + v} for v in range(6)]}

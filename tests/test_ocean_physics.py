@@ -8,7 +8,8 @@ from missionsim.pointmass import RunSpec, simulate
 
 # a light 0.3 m above the pool floor, navigation errors in depth too: without a depth
 # controller the team's true positions sink through the 8 m floor as it homes in
-DEEP = dict(model="mission", seed=5, team={"size": 4, "start": {"kind": "surround"}},
+DEEP = dict(model="mission", seed=5, team={"size": 4, "start": {
+    "kind": "surround", "center_m": [0.0, 0.0, -6.5]}},  # starts 5.5-7.5 m deep, in the water
             source={"kind": "light", "position_m": [0.0, 0.0, -7.7]},
             errors={"position_m": 0.5, "position_axes": "xyz", "heading_deg": 5.0},
             stop={"max_time_s": 300.0, "radius_m": 0.5})
