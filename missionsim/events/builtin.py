@@ -160,6 +160,15 @@ BUILTIN = (
               (Field("other", "int", "-", "the other vehicle"),
                Field("distance_m", "float", "m", "true distance between the two")),
               "mission monitor (mission.min_separation_m)"),
+    EventKind("close_approach", "one passage of two alive vehicles closer than "
+              "mission.min_separation_m, in continuous time, logged at its closest moment "
+              "(vehicle: the lower id)",
+              (Field("other", "int", "-", "the other vehicle"),
+               Field("distance_m", "float", "m", "smallest true distance of the passage"),
+               Field("t_in_s", "float", "s", "when the distance fell below the limit"),
+               Field("t_out_s", "float", "s", "when it was back at the limit (the run's "
+                     "end if it never was)")),
+              "mission monitor (mission.min_separation_m)"),
 )
 
 for _kind in BUILTIN:

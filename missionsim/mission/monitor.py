@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from missionsim.comms.timing import LATE, timeout
+from missionsim.mission.separation import Encounters, held_polyline, speed_bound
 from missionsim.mission.vehicle import COOPERATIVE
 
 if TYPE_CHECKING:
@@ -37,7 +38,16 @@ class Monitor:
     min_separation_m: float = math.inf
     refused_fits: int = 0
     reacquisitions: int = 0
+    #: passages of two vehicles below mission.min_separation_m in continuous time
+    #: (``missionsim.mission.separation``); None when no limit is set
+    encounters: Encounters | None = None
+    _t_checked: float = 0.0
     _round_cycle: int = -1
+
+    def __post_init__(self) -> None:
+        limit = self.ctx.mission.min_separation_m
+        if limit is not None:
+            self.encounters = Encounters(limit)
 
     def on_plan(self, plan) -> None:
         """A step was planned (``missionsim.mission.manoeuvre.StepPlan``)."""
@@ -99,6 +109,50 @@ class Monitor:
             self.near_misses += 1
             self.ctx.recorder.emit(t, alive[i[k]].id, "near_miss", other=alive[j[k]].id,
                                    distance_m=float(pair[k]))
+        self._encounters(t, alive, p)
+
+    def _encounters(self, t: float, alive, here=None) -> None:
+        """Every passage below the limit since the last check, in continuous time: a
+        ``close_approach`` row per encounter as it ends (at its closest moment).
+
+        NOTE (speed): only the vehicles of pairs that could have come within the limit
+        are traced: at ``t`` (positions ``here``) a pair farther apart than the limit plus
+        what both could travel since the last check (``separation.speed_bound``) cannot
+        have, nor can a pair with no encounter under way."""
+        t_a, self._t_checked = self._t_checked, t
+        legs = {v.id: v.take_legs(t) for v in self.ctx.vehicles}
+        enc = self.encounters
+        if here is None:
+            here = np.array([v.position(t) for v in alive])
+        reach = np.array([speed_bound(legs[v.id]) for v in alive]) * (t - t_a)
+        d = np.linalg.norm(here[:, None, :] - here[None, :, :], axis=-1)
+        near = d < enc.limit + reach[:, None] + reach[None, :]
+        np.fill_diagonal(near, False)
+        for a, b in enc.open:
+            ids = [v.id for v in alive]
+            if a in ids and b in ids:
+                near[ids.index(a), ids.index(b)] = True
+        traced = np.flatnonzero(near.any(axis=1))
+        if len(traced) < 2:
+            self._emit_encounters(enc.scan([], [], t_a, t))
+            return
+        band = self.ctx.vehicle_view.depth_band
+        paths = [held_polyline(legs[alive[k].id], t_a, t, band) for k in traced]
+        self._emit_encounters(enc.scan([alive[k].id for k in traced], paths, t_a, t))
+
+    def _emit_encounters(self, found) -> None:
+        for i, j, t_in, t_out, d_min, t_min in found:
+            self.ctx.recorder.emit(t_min, i, "close_approach", other=j, distance_m=d_min,
+                                   t_in_s=t_in, t_out_s=t_out)
+
+    def close(self, t: float) -> None:
+        """The run ended at ``t``: the encounters still under way end there."""
+        if self.encounters is None:
+            return
+        alive = [v for v in self.ctx.vehicles if v.alive]
+        if t > self._t_checked and len(alive) > 1:
+            self._encounters(t, alive)
+        self._emit_encounters(self.encounters.flush(t))
 
     def finish(self, t: float, reason: str) -> None:
         if not self.ctx.done.triggered:

@@ -31,7 +31,7 @@ class Leg:
     """A leg starting at ``t0``: believed and true positions at any later time."""
 
     __slots__ = ("t0", "p_true0", "p_bel0", "rot", "current", "velocity", "times", "disp",
-                 "_rot_t", "_times_list")
+                 "_rot_t", "_times_list", "_speed_bound")
 
     def __init__(self, t0: float, p_true0, p_bel0, rot: np.ndarray, current: np.ndarray,
                  velocity=None, times=None, disp=None):
@@ -46,6 +46,23 @@ class Leg:
         self.times = None if times is None else np.asarray(times, float)
         self._times_list = None if times is None else self.times.tolist()
         self.disp = None if disp is None else np.asarray(disp, float)
+        self._speed_bound = None
+
+    @property
+    def speed_bound_mps(self) -> float:
+        """An upper bound of the true speed on this leg (m/s, computed once): the largest
+        believed speed (the straight leg's, or the manoeuvre's fastest node-to-node
+        segment; the heading rotation keeps lengths) plus the current's."""
+        if self._speed_bound is None:
+            if self.times is None:
+                u = float(np.sqrt(self.velocity @ self.velocity))
+            else:
+                dt = np.diff(self.times)
+                step = np.sqrt((np.diff(self.disp, axis=0) ** 2).sum(axis=1))
+                ok = dt > 0
+                u = float(np.max(step[ok] / dt[ok])) if ok.any() else 0.0
+            self._speed_bound = u + float(np.sqrt(np.sum(np.square(self.current))))
+        return self._speed_bound
 
     @property
     def end_s(self) -> float:

@@ -28,6 +28,10 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
     water), ``bounded_steps`` (steps solved within the water box with a bound active,
     ``mission.step_bounds: solve``), ``near_misses`` (``mission.min_separation_m``) and
     ``min_separation_m`` (the smallest true distance between two alive vehicles at any cycle's end),
+    ``close_approaches`` and ``min_approach_m`` (with ``mission.min_separation_m``: the
+    passages of two alive vehicles below it and the smallest distance of any of them, in
+    continuous time, ``missionsim.mission.separation``; NaN when there was none, and 0
+    and NaN without the limit),
     ``refused_fits`` and ``reacquisitions`` (``mission.recovery``),
     ``failed_vehicles``, ``cooperative_vehicles``, ``t_end_s``, ``team_size``,
     ``modem_energy_j``, ``modem_tx_energy_j`` and ``propulsion_energy_j`` (team totals, J).
@@ -48,6 +52,8 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
     for v in ctx.vehicles:  # samples queued up to the end instant
         v.advance(ctx.env.now)
     mon = ctx.monitor
+    mon.close(float(ctx.env.now))
+    enc = mon.encounters
     if not ctx.done.triggered:
         mon.reason = f"time limit ({t_max:g} s) reached before all vehicles were within " \
                      f"{scenario.stop.radius_m:g} m of the source"
@@ -82,6 +88,8 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
         "near_misses": mon.near_misses,
         "min_separation_m": (mon.min_separation_m if math.isfinite(mon.min_separation_m)
                              else math.nan),
+        "close_approaches": 0 if enc is None else enc.count,
+        "min_approach_m": math.nan if enc is None or not math.isfinite(enc.min_m) else enc.min_m,
         "refused_fits": mon.refused_fits,
         "reacquisitions": mon.reacquisitions,
         "failed_vehicles": [v.id for v in ctx.vehicles if not v.alive],

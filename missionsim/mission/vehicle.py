@@ -104,6 +104,8 @@ class Vehicle:
         self.rng_heading = rngs["heading"]
         start = np.asarray(start, float)
         self.propulsion_j = 0.0
+        # the legs replaced since the monitor last looked (continuous separation check)
+        self.past_legs = [] if ctx.mission.min_separation_m is not None else None
         self._leg = None
         self.leg = Leg(0.0, start, start, np.eye(self.dims), ctx.current)
         self.phase = EXHAUSTIVE
@@ -125,7 +127,17 @@ class Vehicle:
     def leg(self, new: Leg) -> None:
         if self._leg is not None:
             self.propulsion_j += leg_energy_j(self._leg, new.t0, RANGER.diameter_m)
+            if self.past_legs is not None:
+                self.past_legs.append(self._leg)
         self._leg = new
+
+    def take_legs(self, t_b: float) -> list:
+        """The legs flown since the last call and the current one, as ``(leg, start,
+        end)`` up to ``t_b`` (``missionsim.mission.separation``); forgets the past ones."""
+        legs = [*self.past_legs, self._leg]
+        self.past_legs = []
+        ends = [leg.t0 for leg in legs[1:]] + [t_b]
+        return [(leg, leg.t0, end) for leg, end in zip(legs, ends, strict=True)]
 
     def propulsion_energy_j(self, t: float) -> float:
         """Propulsion energy (J) from t = 0 to ``t`` (``missionsim.vehicle.propulsion``)."""
