@@ -744,3 +744,45 @@ def test_the_shifted_retry_in_every_start_plans_one_at_a_time():
     for m, o in zip(many, one, strict=True):
         assert np.array_equal(m.controls, o.controls)
         assert "batch_size" not in m.info
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_interior_points_kkt_verdict_is_the_inertia_at_its_barrier(seed, monkeypatch):
+    """``_BandedKKT.factor`` at a barrier diagonal sig: it raises a wrong inertia iff the
+    KKT matrix at sig (plus the shift) lacks a convex QP's inertia, by the independent
+    stacked count (``band_stack.inertia_right``); a sig at or above one it verified is
+    accepted without another check (adding a positive semidefinite term keeps a right
+    inertia right), and the independent count agrees there too."""
+    from missionsim.planning.dpip import _BandedKKT, _WrongInertia
+
+    rng = np.random.default_rng(seed)
+    M, h, shift = 6, 0.2, 1e-3 * 0.2
+    layout = banded.Layout(M, h)
+    E, J = _random_qp(rng, 1, M)
+    ab = layout.hessian_band(E[0] - 2.5 * np.eye(6))
+    checks = []
+    check = banded.check_inertia
+    monkeypatch.setattr(banded, "check_inertia", lambda *a: checks.append(1) or check(*a))
+
+    def right(sig):
+        band = layout.add_control_diagonal(ab, sig + shift)[None]
+        return bool(band_stack.inertia_right(band_stack.factor(band, J[:1], indefinite=True),
+                                             band)[0])
+
+    seen = {True: 0, False: 0}
+    for _ in range(40):
+        kkt = _BandedKKT(layout, ab, J[0], shift)
+        sig = rng.choice([0.0, 1e-2, 1.0, 1e3], size=(M, 3)) * rng.uniform(0.5, 2.0, (M, 3))
+        try:
+            kkt.factor(sig)
+            ok = True
+        except _WrongInertia:
+            ok = False
+        assert ok == right(sig)
+        seen[ok] += 1
+        if ok:
+            before = len(checks)
+            kkt.factor(sig + rng.uniform(0.0, 5.0, (M, 3)))      # at or above: certified
+            assert len(checks) == before
+            assert right(sig + 5.0)
+    assert seen[True] and seen[False]

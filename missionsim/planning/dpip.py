@@ -1238,25 +1238,25 @@ class _BandedKKT:
         self.layout, self.ab, self.J, self.shift = layout, ab, J, shift
         self._certified = None  # a barrier diagonal at which the KKT inertia was right
         # convex: the caller's verdict on the inertia at a zero barrier diagonal (True:
-        # certified there, so everywhere; False: known wrong, the "zero" try is skipped)
-        self._zero_wrong = convex is False
+        # certified there, so everywhere)
         if convex:
             self._certified = np.zeros((layout.M, 3))
-        # memory (dict shared by the tries of one SQP run): which candidate certified
-        # last time, tried first next time (an ordering only; every use is checked)
-        self._memory = {} if memory is None else memory
+        del memory   # (the callers' SQP-run dict; a QP's certificate is its own)
 
     def factor(self, sig):
         """Factor with the barrier diagonal ``sig`` (M, 3).
 
         If H + sig is not positive definite the KKT inertia must be checked, but adding
         a positive semidefinite term cannot spoil a right inertia: once it holds at some
-        sig_c, it holds for every sig >= sig_c. So we certify a sig_c below the current
-        sig and skip the check while sig stays above it. Candidates, lowest first: zero
-        (then the whole QP is certified at once), 1 on the strongly active entries
-        (sig > 1) and zero elsewhere, half of sig, sig itself. The candidate that worked
-        last (in this SQP run) is tried first. Rigorous, and in an interior point, where
-        active sigma grow and inactive ones fall, rarely repeated.
+        sig_c, it holds for every sig >= sig_c. So a verified sig is kept as the
+        certificate and the check skipped while sig stays above it (a QP the caller
+        knows convex at a zero barrier, ``convex``, is certified at zero). The check is
+        the verdict of the factor just computed (``banded.check_inertia``: H's
+        block-pivot count and the Schur complement's eigenvalues), with no further
+        factorisation. (Lower candidates, factorised and checked first to certify more
+        of the later iterates, gave the same verdicts, the inertia test being monotone
+        in sig, and the same plans bit for bit, at some 40 % more factorisations:
+        docs/planning.md.)
         """
         total = sig + self.shift
         ab = self.layout.add_control_diagonal(self.ab, total)
@@ -1265,33 +1265,12 @@ class _BandedKKT:
         fac = banded.factor(ab, self.J, M, check_inertia=False)
         if fac.kind == "cholesky" or certified:
             return fac
-        kinds = ["zero", "active", "half", "sig"]
-        last = self._memory.get("kind")
-        if last in kinds:
-            kinds = kinds[kinds.index(last):]
-        if self._zero_wrong and kinds[0] == "zero":
-            kinds = kinds[1:]
-        for kind in kinds:
-            if kind == "sig":   # the band just factorised: its verdict from that factor
-                try:
-                    banded.check_inertia(fac, ab, M)
-                except banded.InertiaError as exc:
-                    raise _WrongInertia(str(exc), sig) from None
-                self._certified = sig
-                self._memory["kind"] = kind
-                return fac
-            cand = {"zero": lambda: np.zeros_like(sig),
-                    "active": lambda: np.where(sig > 1.0, 1.0, 0.0),
-                    "half": lambda: 0.5 * sig}[kind]()
-            try:
-                banded.factor(self.layout.add_control_diagonal(self.ab, cand + self.shift),
-                              self.J, M, check_inertia=True)
-            except banded.InertiaError:
-                continue
-            self._certified = cand
-            self._memory["kind"] = kind
-            return fac
-        raise banded.InertiaError("unreachable")  # pragma: no cover
+        try:
+            banded.check_inertia(fac, ab, M)
+        except banded.InertiaError as exc:
+            raise _WrongInertia(str(exc), sig) from None
+        self._certified = sig
+        return fac
 
     def solve(self, fac, b, psi):
         v, nu = banded.solve(fac, self.layout.gradient(b), psi)
