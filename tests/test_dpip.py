@@ -636,16 +636,23 @@ def test_a_step_the_line_search_blocks_is_solved_by_a_shifted_step(
     again with the retry: the cut iteration's QP is solved again with a Levenberg
     shift, the first full step that lowers the merit is taken, and the plan reaches the
     reference optimum; ``"always"`` (the retry in every run) reaches it in one pass.
-    plan_many, whose unsolved problems go to the same rescue, reaches it too."""
-    m = DPIPPlanner(nodes=nodes).plan(start, target, tf)
+    plan_many, whose unsolved problems go to the same rescue, reaches it too. By
+    default a blocked start whose last iterate is feasible and cheaper than any
+    converged one stalls, and its restart (``restart_stalled``) reaches the reference
+    before any rescue pass; in plan_many too."""
+    default = DPIPPlanner(nodes=nodes).plan(start, target, tf)
+    assert default.converged and default.cost <= reference * (1 + 1e-6)
+    assert ", stalled: " in default.info["start"]
+    m = DPIPPlanner(nodes=nodes, restart_stalled=False).plan(start, target, tf)
     assert m.converged and m.cost <= reference * (1 + 1e-6)
     assert m.info["start"].endswith("(rescue)") and m.info["shifted_qps"] > 0
     assert any(h["shift"] > 0 and h["step"] == 1.0 for h in m.info["history"])
     always = DPIPPlanner(nodes=nodes, shifted_retry="always").plan(start, target, tf)
     assert always.converged and always.cost <= reference * (1 + 1e-6)
     assert not always.info["start"].endswith("(rescue)")
-    many = BatchDPIPPlanner(nodes=nodes).plan_many([(start, target, tf)])[0]
-    assert many.converged and many.cost <= reference * (1 + 1e-6)
+    for opts in ({}, {"restart_stalled": False}):
+        many = BatchDPIPPlanner(nodes=nodes, **opts).plan_many([(start, target, tf)])[0]
+        assert many.converged and many.cost <= reference * (1 + 1e-6)
 
 
 @pytest.mark.slow

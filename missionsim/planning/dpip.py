@@ -205,7 +205,12 @@ class DPIPPlanner:
     of a feasible problem no start solved (``_rescue``; every plan a start solves is
     unchanged), "always": in every SQP run (``plan`` only: plan_many's lanes do not run
     it); None turns both off. Measured on short steps, where the line search of a
-    start can stay blocked for all its iterations (docs/planning.md).
+    start can stay blocked for all its iterations (docs/planning.md);
+    ``restart_stalled``: once the first guesses have run, the cheapest start that
+    stalled (unconverged by the iteration limit or a blocked line search, feasible to
+    1e-4, cheaper than every converged start) is restarted from its last iterate with
+    its dash shifted one interval either way, and continued with the shifted retry if
+    its line search was blocked (``_restart_stalled``; plan and plan_many alike).
     """
 
     tol: float = 1e-4
@@ -236,6 +241,7 @@ class DPIPPlanner:
     same_minimum_feasibility: float = 1e-3
     poor_step: float | None = 0.125
     shifted_retry: str = "rescue"
+    restart_stalled: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -270,6 +276,9 @@ class DPIPPlanner:
                                                and self.poor_step < 1.0):
             raise ValueError(f"poor_step must be None or a number in (0, 1), got "
                              f"{self.poor_step!r}")
+        if not isinstance(self.restart_stalled, bool):
+            raise ValueError(f"restart_stalled must be true or false, got "
+                             f"{self.restart_stalled!r}")
         if self.shifted_retry not in ("rescue", "always"):
             raise ValueError(f"shifted_retry must be rescue or always, got "
                              f"{self.shifted_retry!r}")
@@ -334,6 +343,8 @@ class DPIPPlanner:
                 tier_converged |= m.converged
             if tier_converged:
                 break
+        if initial_controls is None:
+            self._restart_stalled(disc, start, target, lo, hi, t0, tried)
         converged = [(n, r) for n, r in tried if r.converged]
         if converged and self.explore_dash and initial_controls is None:
             self._explore_dash(disc, start, target, lo, hi, t0, converged, tried)
@@ -344,6 +355,48 @@ class DPIPPlanner:
             return replace(best, seconds=time.perf_counter() - t0)
         return replace(self._unsolved(disc, start, target, tiers, tried, lo, hi, t0),
                        seconds=time.perf_counter() - t0)
+
+    def _restart_stalled(self, disc, start, target, lo, hi, t0, tried):
+        """A stalled start's way out, once the tiers are done (``restart_stalled``).
+
+        A start *stalls* when it ends unconverged by the iteration limit or a blocked
+        line search at an iterate feasible to :data:`STALL_FEASIBILITY` and cheaper than
+        every converged start (or with none converged): it was descending towards a
+        cheaper minimum than any found, too slowly. Measured on short steps (a 12 cm
+        step in 1 s; docs/planning.md): its last iterate moves the dash of a
+        crawl-and-dash manoeuvre from one interval to the next by steps of 0.004-0.015
+        under a Levenberg shift of 8-30 times the cost Hessian, for 40 iterations. The
+        QP there is not convex once the bounds with negative multipliers are freed, and
+        its directions of negative curvature have speeds of both signs on intervals at
+        u3_min (not feasible directions), while an l-infinity trust region on the same
+        model (Nocedal & Wright sec. 18.5) lowers the merit by at most twice the shifted
+        step's, and a finer Levenberg ladder not at all: the model holds only over a
+        few hundredths, so neither a negative-curvature step nor a trust region gets
+        out. The move is discrete: the cheapest stalled start's last iterate (its
+        multipliers with it) is shifted by one interval either way
+        (:func:`dash_shifted`), and, if its line search was blocked, continued with the
+        Levenberg-shifted retry of ``_shifted_step`` (the rescue pass's rule, for that
+        start alone). Each runs as an exploring start against the cheapest converged
+        one (``_explore_stop``). Appends to ``tried``."""
+        if not self.restart_stalled:
+            return
+        done = [r for _, r in tried if r.converged]
+        best = min(done, key=lambda r: r.cost) if done else None
+        stalled = [(n, r) for n, r in tried if _stalled(r, best)]
+        if not stalled:
+            return
+        name, base = min(stalled, key=lambda nr: nr[1].cost)
+        nu = np.array(base.info["nu"])
+        for direction in (1, -1):
+            m = self._solve(disc, start, target,
+                            _interior(dash_shifted(base.controls, direction), lo, hi), lo, hi,
+                            t0, best, nu)
+            tried.append((f"{name}, stalled: dash shifted {direction:+d}", m))
+        if base.reason.startswith("line search failed") and self.poor_step is not None \
+                and self.shifted_retry != "always" and self.qp_solver == "banded":
+            m = self._solve(disc, start, target, _inside(base.controls, lo, hi), lo, hi, t0,
+                            best, nu, shifted=True)
+            tried.append((f"{name}, stalled: continued with the shifted retry", m))
 
     def _explore_dash(self, disc, start, target, lo, hi, t0, converged, tried) -> None:
         """A crawl-and-dash optimum's neighbours: when the cheapest converged manoeuvre
@@ -617,7 +670,7 @@ class DPIPPlanner:
             merit0 = disc.cost(U, R) + rho * np.abs(psi).sum()
             slope = float(np.sum(grad * d)) - rho * np.abs(psi).sum()
             step, U_new = 1.0, None
-            for _ in range(40):
+            for _ in range(LINE_SEARCH_CUTS + 1):
                 U_try = U + step * d
                 X_try = disc.rollout(start, U_try)
                 psi_try = X_try[-1, list(TERMINAL_INDEX)] - goal
@@ -642,7 +695,8 @@ class DPIPPlanner:
                     d, step = qp.d, 1.0
                     inner_total += qp.iterations
             if U_new is None:
-                reason = f"line search failed at SQP iteration {it}"
+                reason = (f"line search failed at SQP iteration {it} (no step of at least "
+                          f"2^-{LINE_SEARCH_CUTS} of the QP's lowers the merit)")
                 break
             # the QP keeps U + d strictly inside the bounds in exact arithmetic; rounding
             # (a slack of ~1e-13 against u3 = 2.5) can put it an ulp outside: move back
@@ -969,9 +1023,27 @@ DASH_INTERVALS = 2
 #: How many directions of the dash's shift are explored, the one of the smaller bound
 #: multiplier first (measured: it is the cheaper one on 18 of 19 short steps, docs).
 DASH_DIRECTIONS = 1
+#: The line search halves a step at most this many times (2^-20 ~ 1e-6 of the QP's
+#: step); a step that needs more is a blocked line search, not a step. On short steps
+#: the Armijo test's round-off slack (1e-13 of the merit) accepted steps of 2^-32-2^-34
+#: that moved no control by more than 1e-10, iteration after iteration, so such a
+#: start ran to the iteration limit instead of failing (measured: docs/planning.md).
+LINE_SEARCH_CUTS = 20
+#: A start that ends unconverged at an iterate feasible to this (m, rad) and cheaper
+#: than every converged start has stalled (``DPIPPlanner._restart_stalled``).
+STALL_FEASIBILITY = 1e-4
 #: An exploring start feasible to 1e-4 at a cost above this times the cheapest converged
 #: start's is converging to a dearer minimum (``DPIPPlanner._explore_stop``).
 DEARER_MINIMUM = 1.02
+
+
+def _stalled(m: Manoeuvre, best: Manoeuvre | None) -> bool:
+    """Whether the start ``m`` stalled (``DPIPPlanner._restart_stalled``): unconverged by
+    the iteration limit or a blocked line search, feasible to :data:`STALL_FEASIBILITY`,
+    cheaper than ``best`` (the cheapest converged start, or None)."""
+    return (not m.converged and m.reason.startswith(("iteration limit", "line search failed"))
+            and m.constraint_error <= STALL_FEASIBILITY
+            and (best is None or m.cost < best.cost))
 
 
 def dash_shifted(controls: np.ndarray, direction: int) -> np.ndarray:

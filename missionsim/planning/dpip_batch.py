@@ -99,6 +99,7 @@ import numpy as np
 from missionsim.planning import band_stack, banded
 from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
+    LINE_SEARCH_CUTS,
     N_STATES,
     N_TERMINAL,
     DPIPPlanner,
@@ -510,10 +511,14 @@ class BatchDPIPPlanner(DPIPPlanner):
                     groups.setdefault(it.disc.nodes, []).append(
                         (it, name, _interior(guess, lo, hi), None if fresh else best_so_far,
                          nu0, id(it)))
-                if todo or not self.explore_dash:
+                if todo:
                     continue
-                if id(it) not in chains:
-                    chains[id(it)] = self._dash_chains(it, best_so_far, lo)
+                if id(it) not in chains:   # the tiers done: plan's stalled restarts, then dash
+                    self._restart_stalled(it.disc, it.start, it.target, lo, hi, t0, it.tried)
+                    done = [r for _, r in it.tried if r.converged]
+                    best_so_far = min(done, key=lambda r: r.cost) if done else None
+                    chains[id(it)] = self._dash_chains(it, best_so_far, lo) \
+                        if self.explore_dash else []
                 for c in chains[id(it)]:
                     if c.going():
                         groups.setdefault(it.disc.nodes, []).append(c.lane(lo, hi))
@@ -647,7 +652,7 @@ class BatchDPIPPlanner(DPIPPlanner):
             step = np.ones(len(q))
             U_new = np.full((len(q), M, 3), np.nan)
             accepted = np.zeros(len(q), bool)
-            for ls in range(40):
+            for ls in range(LINE_SEARCH_CUTS + 1):
                 s = np.flatnonzero(~accepted)
                 if not s.size:
                     break
@@ -682,7 +687,9 @@ class BatchDPIPPlanner(DPIPPlanner):
                 step[s[~good]] *= 0.5
                 backtracks[lanes_s[~good]] += 1
             for k in np.flatnonzero(~accepted):
-                reason[lanes_q[k]] = f"line search failed at SQP iteration {it}"
+                reason[lanes_q[k]] = (f"line search failed at SQP iteration {it} (no step "
+                                      f"of at least 2^-{LINE_SEARCH_CUTS} of the QP's "
+                                      f"lowers the merit)")
                 stopped[lanes_q[k]] = True
             a = np.flatnonzero(accepted)
             if not a.size:
