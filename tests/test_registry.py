@@ -34,6 +34,12 @@ MISSION = "model: mission\nmission:\n"
      "mission.planner_options.nodes", "less than or equal to 5000"),
     (MISSION + "  planner: dpip\n  planner_options:\n    u3_min: 2.0\n    u3_max: 1.0\n", 4,
      "mission.planner_options", "u3_max must be finite and > u3_min"),
+    (MISSION + "  planner: dpip\n  planner_options:\n    poor_step: 1.0\n", 5,
+     "mission.planner_options.poor_step", "less than 1"),
+    (MISSION + "  planner: dpip\n  planner_options:\n    shifted_retry: sometimes\n", 5,
+     "mission.planner_options.shifted_retry", "'rescue' or 'always'"),
+    (MISSION + "  planner: dpip\n  planner_options: {restart_stalled: maybe}\n", 4,
+     "mission.planner_options.restart_stalled", "bool"),
     (MISSION + "  planner: straight\n  planner_options: {speed_m_s: .nan}\n", 4,
      "mission.planner_options.speed_m_s", "finite"),
     (MISSION + "  comms:\n    protocol: {kind: smoke_signals}\n", 4,
@@ -75,6 +81,11 @@ def test_planner_options_build_the_planner_and_serialise_as_written():
     assert s.model_dump()["mission"]["planner_options"] == {"nodes": 11, "max_iterations": 3}
     planner = PLANNERS.build(s.mission.planner_options, "dpip")
     assert (planner.nodes, planner.max_iterations) == (11, 3)
+    s = loads(MISSION + "  planner: dpip\n  planner_options: {poor_step: null, shifted_retry: "
+              "always, restart_stalled: false}\n")
+    planner = PLANNERS.build(s.mission.planner_options, "dpip")
+    assert (planner.poor_step, planner.shifted_retry, planner.restart_stalled) == \
+        (None, "always", False)
     assert get_planner("straight", speed_m_s=1.5).speed_m_s == 1.5
     with pytest.raises(ValueError):
         get_planner("straight", speed=1.5)

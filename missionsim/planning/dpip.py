@@ -928,7 +928,8 @@ class DPIPPlanner:
                 return self._interior_point(kkt, grad, U, bounds, psi, z, h), \
                     (floor + shifts[i]) * h
             except _WrongInertia as exc:
-                reason = f"Hessian could not be convexified ({exc})"
+                reason = (f"Hessian could not be convexified: the KKT inertia is wrong up to "
+                          f"the ladder's top Levenberg shift {shifts[-1] * h:.3g} ({exc})")
                 i += 1
                 while i < len(shifts) and not _inertia_right(layout, ab, J, exc.sig,
                                                              shifts[i] * h):

@@ -71,6 +71,18 @@ class DPIPOptions(Spec):
         "short step over a long tf; docs/planning.md); false saves its time (on the "
         "recorded pool plans about a fifth of plan_many's) where a step may end a few "
         "tenths of a per cent dearer")
+    poor_step: float | None = Field(
+        0.125, gt=0, lt=1, description="a line-search cut to at most this fraction of the "
+        "SQP step is retried with a Levenberg shift (under shifted_retry); null turns the "
+        "retry and the rescue pass off")
+    shifted_retry: Literal["rescue", "always"] = Field(
+        "rescue", description="where the shifted retry runs: rescue (only in a second pass "
+        "over the starts of a feasible problem no start solved) or always (in every SQP "
+        "run; plan_many then plans one problem at a time)")
+    restart_stalled: bool = Field(
+        True, description="restart the cheapest stalled start (unconverged, feasible, "
+        "cheaper than every converged one) from its last iterate with its dash shifted "
+        "one interval either way (docs/planning.md)")
 
 
 class ShootingOptions(Spec):
