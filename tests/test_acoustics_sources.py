@@ -200,7 +200,9 @@ def test_teos10_by_name_and_error_paths():
         sound_speed.teos10_mps(10.0, 35.0, -5.0)
 
 
-def test_teos10_without_gsw_says_how_to_install(monkeypatch):
+@pytest.fixture
+def without_gsw(monkeypatch):
+    """``import gsw`` fails, as where the optional extra is not installed."""
     import builtins
 
     real_import = builtins.__import__
@@ -211,5 +213,81 @@ def test_teos10_without_gsw_says_how_to_install(monkeypatch):
         return real_import(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", no_gsw)
+
+
+def test_teos10_without_gsw_says_how_to_install(without_gsw):
     with pytest.raises(ModuleNotFoundError, match=r"missionsim\[teos10\]"):
         sound_speed.teos10_mps(10.0, 35.0, 100.0)
+
+
+# -- the channel's sound speed from temperature, salinity and depth -----------------------
+def test_column_mean_of_mackenzie_by_hand():
+    """Mackenzie is a cubic in depth, so its mean over 0..H is exact by hand:
+    a(T, S) + 1.630e-2 H / 2 + 1.675e-7 H^2 / 3 - 7.139e-13 T H^3 / 4."""
+    t, s, h = 4.0, 35.0, 4000.0
+    a = float(sound_speed.mackenzie_mps(t, s, 0.0))
+    by_hand = a + 1.630e-2 * h / 2 + 1.675e-7 * h ** 2 / 3 - 7.139e-13 * t * h ** 3 / 4
+    assert sound_speed.column_mean_mps("mackenzie", t, s, h) == pytest.approx(by_hand,
+                                                                             abs=1e-4)
+
+
+def _two_node_delay(spec, range_m):
+    import simpy
+
+    from missionsim.comms import Channel, make_packet
+    from missionsim.comms.checker import FakeNode
+    from missionsim.log import Recorder
+
+    env = simpy.Environment()
+    nodes = [FakeNode(env, 0, spec, (0.0, 0.0, -50.0)),
+             FakeNode(env, 1, spec, (range_m, 0.0, -50.0))]
+    rec = Recorder()
+    channel = Channel(env, spec, nodes, np.random.default_rng(0), rec)
+    pkt = make_packet(spec, sender=0, seq=1, readings=np.ones((4, 4)),
+                      reading_times=np.zeros(4), t_created=0.0)
+    env.process((lambda: (yield channel.transmit(0, pkt)))())
+    env.run(until=60.0)
+    frame = rec.frame()
+    return float(frame.loc[frame["event"] == "reception", "delay_s"].iloc[0])
+
+
+def test_a_channel_under_mackenzie_delays_by_its_column_speed():
+    spec = ChannelSpec(sound_speed_mps="mackenzie",
+                       acoustics=AcousticsSpec(temperature_c=10.0, water_depth_m=200.0))
+    c = sound_speed.column_mean_mps("mackenzie", 10.0, 35.0, 200.0)
+    assert spec.c_mps == pytest.approx(c) and 1485 < c < 1495
+    assert _two_node_delay(spec, 1000.0) == pytest.approx(1000.0 / c, rel=1e-12)
+    assert spec.max_delay_s == pytest.approx(2000.0 / c)
+    # a number stays a number
+    assert ChannelSpec(sound_speed_mps=1480.0).c_mps == 1480.0
+
+
+def test_a_channel_under_teos10():
+    pytest.importorskip("gsw")
+    ac = AcousticsSpec(temperature_c=3.0, water_depth_m=4000.0)
+    spec = ChannelSpec(sound_speed_mps="teos10", acoustics=ac)
+    assert spec.c_mps == pytest.approx(sound_speed.column_mean_mps(
+        "teos10", 3.0, 35.0, 4000.0, 0.0, 0.0))
+    # the position matters little: 0.13 m/s at 60 N, 40 W for this column
+    assert sound_speed.column_mean_mps("teos10", 3.0, 35.0, 4000.0, 60.0, -40.0) \
+        - spec.c_mps == pytest.approx(0.13, abs=0.01)
+    # the same column by Mackenzie, within the band stated above
+    assert spec.c_mps == pytest.approx(ChannelSpec(sound_speed_mps="mackenzie",
+                                                   acoustics=ac).c_mps, abs=1.04)
+
+
+def test_an_unknown_sound_speed_method_names_file_line_field(tmp_path):
+    f = _mission_file(tmp_path, "      sound_speed_mps: chen_millero\n")
+    with pytest.raises(ScenarioError) as info:
+        load(f)
+    assert str(info.value).startswith(f"{f}:5: mission.comms.channel.sound_speed_mps: ")
+    assert "mackenzie, teos10" in str(info.value)
+
+
+def test_teos10_without_gsw_is_refused_at_load(tmp_path, without_gsw):
+    f = _mission_file(tmp_path, "      sound_speed_mps: teos10\n"
+                      "      acoustics: {water_depth_m: 1234.5}\n")   # not in the cache
+    with pytest.raises(ScenarioError) as info:
+        load(f)
+    assert str(info.value).startswith(f"{f}:5: mission.comms.channel.sound_speed_mps: ")
+    assert "missionsim[teos10]" in str(info.value)

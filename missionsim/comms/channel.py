@@ -290,7 +290,7 @@ class Channel:
         dropped = self._draw_losses(ranges).tolist()
         if self._budget is not None:
             return self._launch_physical(tx, receivers, p0, pos, ranges, dropped)
-        c, air, env, max_r = self.spec.sound_speed_mps, tx.airtime_s, self.env, \
+        c, air, env, max_r = self.spec.c_mps, tx.airtime_s, self.env, \
             self.spec.max_range_m
         count = 0
         # NOTE: plain Python floats in the per-receiver loop; numpy scalars are slower here.

@@ -82,7 +82,7 @@ class LinkBudget:
         ac = channel_spec.acoustics
         self.acoustics = ac
         self.mode = mode
-        self.propagation = make_propagation(ac, channel_spec.sound_speed_mps)
+        self.propagation = make_propagation(ac, channel_spec.c_mps)
         self.noise_db = noise_level_db(ac, mode.bandwidth_hz)
         self.noise = float(db_to_power(self.noise_db))
         self.floor = float(db_to_power(self.noise_db - ac.hearing_floor_db))

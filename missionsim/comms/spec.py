@@ -32,6 +32,7 @@ from missionsim.comms.acoustics_spec import AcousticsSpec, ModemEnergySpec
 from missionsim.comms.feasibility import slot_problem
 from missionsim.comms.modem.modes import ModemMode, frame_plan
 from missionsim.comms.modem.registry import MODEMS, modem_table
+from missionsim.comms.physics.sound_speed import SOUND_SPEED_METHODS, column_mean_mps
 from missionsim.comms.reception_spec import RECEPTION
 from missionsim.quantities import (
     MAX_EXTENT_M,
@@ -109,9 +110,11 @@ class ChannelSpec(Spec):
     energy: ModemEnergySpec = Field(
         default_factory=ModemEnergySpec, description="modem power by state, for the "
         "energy account")
-    sound_speed_mps: float = Field(
-        1500.0, ge=MIN_SOUND_SPEED_MPS, le=MAX_SOUND_SPEED_MPS,
-        description="speed of sound (m/s); 1,480-1,540 in the ocean")
+    sound_speed_mps: (Annotated[float, Field(ge=MIN_SOUND_SPEED_MPS, le=MAX_SOUND_SPEED_MPS)]
+                      | Literal["mackenzie", "teos10"]) = Field(
+        1500.0, description="speed of sound (m/s); 1,480-1,540 in the ocean; or "
+        "'mackenzie' (Mackenzie 1981) or 'teos10' (TEOS-10, the optional gsw): the depth "
+        "mean over the water column at acoustics.temperature_c, salinity_psu, water_depth_m")
     bitrate_bps: float = Field(
         80.0, gt=0, le=1e7, description="modem bit rate (bit/s); Micro-Modem rate 0 (FH-FSK) = 80")
     frame_bytes: int = Field(
@@ -154,6 +157,37 @@ class ChannelSpec(Spec):
             raise ValueError(f"{value!r}: give seconds (a number) or 'modem' (the mode's "
                              f"published per-packet overhead)")
         return value
+
+    @field_validator("sound_speed_mps", mode="before")
+    @classmethod
+    def _speed_or_method(cls, value):
+        if isinstance(value, str) and value not in SOUND_SPEED_METHODS:
+            raise ValueError(f"{value!r}: give m/s (a number) or a method, one of "
+                             f"{', '.join(SOUND_SPEED_METHODS)}")
+        return value
+
+    @model_validator(mode="after")
+    def _a_speed_from_the_water(self) -> ChannelSpec:
+        if isinstance(self.sound_speed_mps, str):
+            try:
+                c = self.c_mps
+            except ModuleNotFoundError as exc:
+                raise FieldError("sound_speed_mps", str(exc)) from None
+            if not MIN_SOUND_SPEED_MPS <= c <= MAX_SOUND_SPEED_MPS:
+                raise FieldError("sound_speed_mps", f"{self.sound_speed_mps} gives {c:.2f} "
+                                 f"m/s, outside {MIN_SOUND_SPEED_MPS:g}-"
+                                 f"{MAX_SOUND_SPEED_MPS:g}")
+        return self
+
+    @property
+    def c_mps(self) -> float:
+        """The channel's sound speed (m/s): ``sound_speed_mps``, or the depth mean of its
+        method over the water column of ``acoustics``."""
+        if isinstance(self.sound_speed_mps, str):
+            ac = self.acoustics
+            return column_mean_mps(self.sound_speed_mps, ac.temperature_c, ac.salinity_psu,
+                                   ac.water_depth_m)
+        return float(self.sound_speed_mps)
 
     @model_validator(mode="after")
     def _a_rate_of_the_modem(self) -> ChannelSpec:
@@ -262,7 +296,7 @@ class ChannelSpec(Spec):
     @property
     def max_delay_s(self) -> float:
         """The longest propagation delay (s): max_range / sound speed."""
-        return self.max_range_m / self.sound_speed_mps
+        return self.max_range_m / self.c_mps
 
 
 class RoundRobinSpec(Spec):

@@ -22,9 +22,18 @@ temperature 2-30 degC and salinity 25-40 PSU, and within 1.04 m/s to 8,000 m for
 10 degC or colder (the deep ocean's 1-4 degC); Mackenzie departs by up to 6.3 m/s only for
 warm water at great depth, which the ocean does not hold (grid of 2-30 degC, 25-40 PSU,
 0-8,000 m at the equator, ``tests/test_acoustics_sources.py``).
+
+A scenario picks either for its channel with ``comms.channel.sound_speed_mps: mackenzie``
+or ``teos10``: the isovelocity speed is then the depth mean over the water column
+(:func:`column_mean_mps`) at ``acoustics.temperature_c``, ``salinity_psu`` and
+``water_depth_m``; TEOS-10 there is evaluated at latitude 0 and longitude 0 (at 60 N,
+40 W a 4,000 m column at 3 degC is 0.13 m/s faster, a 100 m one 0.005 m/s; the functions
+here take the position).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -59,10 +68,29 @@ def teos10_mps(temperature_c, salinity_psu, depth_m, latitude_deg: float = 0.0,
     return gsw.sound_speed_t_exact(sa, temperature_c, p)
 
 
-def sound_speed_mps(method: str, temperature_c, salinity_psu, depth_m):
-    """Sound speed (m/s) by ``method``: ``mackenzie`` or ``teos10``."""
+SOUND_SPEED_METHODS = ("mackenzie", "teos10")
+
+
+def sound_speed_mps(method: str, temperature_c, salinity_psu, depth_m,
+                    latitude_deg: float = 0.0, longitude_deg: float = 0.0):
+    """Sound speed (m/s) by ``method``: ``mackenzie`` or ``teos10`` (which also uses the
+    position; Mackenzie ignores it)."""
     if method == "mackenzie":
         return mackenzie_mps(temperature_c, salinity_psu, depth_m)
     if method == "teos10":
-        return teos10_mps(temperature_c, salinity_psu, depth_m)
+        return teos10_mps(temperature_c, salinity_psu, depth_m, latitude_deg, longitude_deg)
     raise ValueError(f"unknown sound speed method {method!r}; known: mackenzie, teos10")
+
+
+@functools.lru_cache(maxsize=64)
+def column_mean_mps(method: str, temperature_c: float, salinity_psu: float,
+                    water_depth_m: float, latitude_deg: float = 0.0,
+                    longitude_deg: float = 0.0) -> float:
+    """The isovelocity speed of a water column (m/s): the mean of ``method``'s sound speed
+    over depth from the surface to ``water_depth_m`` at one temperature and salinity
+    (trapezoidal rule over 201 depths; the speed is smooth in depth). Cached: a channel
+    asks for it per broadcast."""
+    z = np.linspace(0.0, float(water_depth_m), 201)
+    c = np.asarray(sound_speed_mps(method, temperature_c, salinity_psu, z, latitude_deg,
+                                   longitude_deg), dtype=float)
+    return float(np.sum((c[1:] + c[:-1]) / 2.0) / (len(z) - 1))
