@@ -109,9 +109,10 @@ class AcousticsSpec(Spec):
     noise: Literal["wenz", "knudsen"] = Field(
         "wenz", description="ambient noise: Wenz terms (Coates 1990 / Stojanovic 2007) or "
         "Knudsen by sea state")
-    wind_mps: float = Field(5.0, ge=0, le=60, description="wind speed (m/s), Wenz")
+    wind_mps: float = Field(5.0, ge=0, le=60, description="wind speed (m/s), Wenz; 5 is an "
+                            "estimate of moderate wind")
     shipping: float = Field(0.5, ge=0, le=1, description="shipping activity in [0, 1], "
-                            "Wenz")
+                            "Wenz (Stojanovic 2007's scale); 0.5 is an estimate")
     sea_state: float = Field(2.0, ge=0, le=6, description="sea state, Knudsen")
     threshold_db: float = Field(
         10.0, ge=-20, le=60, description="'threshold' reception: the SINR (dB, over the "

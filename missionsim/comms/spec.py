@@ -332,7 +332,8 @@ class TdmaSpec(ClockedSpec):
         None, gt=0, le=100_000, description="slots per TDMA cycle; None = one per vehicle; slot j "
         "belongs to vehicle j mod N")
     guard_s: float = Field(
-        0.5, ge=0, le=3600, description="guard (s) after the slot start before transmitting")
+        0.5, ge=0, le=3600, description="guard (s) after the slot start before transmitting; "
+        "an estimate")
 
 
 class SlottedAlohaSpec(ClockedSpec):
