@@ -205,7 +205,12 @@ class DPIPPlanner:
     of a feasible problem no start solved (``_rescue``; every plan a start solves is
     unchanged), "always": in every SQP run (``plan`` only: plan_many's lanes do not run
     it); None turns both off. Measured on short steps, where the line search of a
-    start can stay blocked for all its iterations (docs/planning.md).
+    start can stay blocked for all its iterations (docs/planning.md);
+    ``restart_stalled``: once the first guesses have run, the cheapest start that
+    stalled (unconverged by the iteration limit or a blocked line search, feasible to
+    1e-4, cheaper than every converged start) is restarted from its last iterate with
+    its dash shifted one interval either way, and continued with the shifted retry if
+    its line search was blocked (``_restart_stalled``; plan and plan_many alike).
     """
 
     tol: float = 1e-4
@@ -236,6 +241,7 @@ class DPIPPlanner:
     same_minimum_feasibility: float = 1e-3
     poor_step: float | None = 0.125
     shifted_retry: str = "rescue"
+    restart_stalled: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -270,6 +276,9 @@ class DPIPPlanner:
                                                and self.poor_step < 1.0):
             raise ValueError(f"poor_step must be None or a number in (0, 1), got "
                              f"{self.poor_step!r}")
+        if not isinstance(self.restart_stalled, bool):
+            raise ValueError(f"restart_stalled must be true or false, got "
+                             f"{self.restart_stalled!r}")
         if self.shifted_retry not in ("rescue", "always"):
             raise ValueError(f"shifted_retry must be rescue or always, got "
                              f"{self.shifted_retry!r}")
@@ -334,6 +343,8 @@ class DPIPPlanner:
                 tier_converged |= m.converged
             if tier_converged:
                 break
+        if initial_controls is None:
+            self._restart_stalled(disc, start, target, lo, hi, t0, tried)
         converged = [(n, r) for n, r in tried if r.converged]
         if converged and self.explore_dash and initial_controls is None:
             self._explore_dash(disc, start, target, lo, hi, t0, converged, tried)
@@ -344,6 +355,48 @@ class DPIPPlanner:
             return replace(best, seconds=time.perf_counter() - t0)
         return replace(self._unsolved(disc, start, target, tiers, tried, lo, hi, t0),
                        seconds=time.perf_counter() - t0)
+
+    def _restart_stalled(self, disc, start, target, lo, hi, t0, tried):
+        """A stalled start's way out, once the tiers are done (``restart_stalled``).
+
+        A start *stalls* when it ends unconverged by the iteration limit or a blocked
+        line search at an iterate feasible to :data:`STALL_FEASIBILITY` and cheaper than
+        every converged start (or with none converged): it was descending towards a
+        cheaper minimum than any found, too slowly. Measured on short steps (a 12 cm
+        step in 1 s; docs/planning.md): its last iterate moves the dash of a
+        crawl-and-dash manoeuvre from one interval to the next by steps of 0.004-0.015
+        under a Levenberg shift of 8-30 times the cost Hessian, for 40 iterations. The
+        QP there is not convex once the bounds with negative multipliers are freed, and
+        its directions of negative curvature have speeds of both signs on intervals at
+        u3_min (not feasible directions), while an l-infinity trust region on the same
+        model (Nocedal & Wright sec. 18.5) lowers the merit by at most twice the shifted
+        step's, and a finer Levenberg ladder not at all: the model holds only over a
+        few hundredths, so neither a negative-curvature step nor a trust region gets
+        out. The move is discrete: the cheapest stalled start's last iterate (its
+        multipliers with it) is shifted by one interval either way
+        (:func:`dash_shifted`), and, if its line search was blocked, continued with the
+        Levenberg-shifted retry of ``_shifted_step`` (the rescue pass's rule, for that
+        start alone). Each runs as an exploring start against the cheapest converged
+        one (``_explore_stop``). Appends to ``tried``."""
+        if not self.restart_stalled:
+            return
+        done = [r for _, r in tried if r.converged]
+        best = min(done, key=lambda r: r.cost) if done else None
+        stalled = [(n, r) for n, r in tried if _stalled(r, best)]
+        if not stalled:
+            return
+        name, base = min(stalled, key=lambda nr: nr[1].cost)
+        nu = np.array(base.info["nu"])
+        for direction in (1, -1):
+            m = self._solve(disc, start, target,
+                            _interior(dash_shifted(base.controls, direction), lo, hi), lo, hi,
+                            t0, best, nu)
+            tried.append((f"{name}, stalled: dash shifted {direction:+d}", m))
+        if base.reason.startswith("line search failed") and self.poor_step is not None \
+                and self.shifted_retry != "always" and self.qp_solver == "banded":
+            m = self._solve(disc, start, target, _inside(base.controls, lo, hi), lo, hi, t0,
+                            best, nu, shifted=True)
+            tried.append((f"{name}, stalled: continued with the shifted retry", m))
 
     def _explore_dash(self, disc, start, target, lo, hi, t0, converged, tried) -> None:
         """A crawl-and-dash optimum's neighbours: when the cheapest converged manoeuvre
@@ -617,7 +670,7 @@ class DPIPPlanner:
             merit0 = disc.cost(U, R) + rho * np.abs(psi).sum()
             slope = float(np.sum(grad * d)) - rho * np.abs(psi).sum()
             step, U_new = 1.0, None
-            for _ in range(40):
+            for _ in range(LINE_SEARCH_CUTS + 1):
                 U_try = U + step * d
                 X_try = disc.rollout(start, U_try)
                 psi_try = X_try[-1, list(TERMINAL_INDEX)] - goal
@@ -642,7 +695,8 @@ class DPIPPlanner:
                     d, step = qp.d, 1.0
                     inner_total += qp.iterations
             if U_new is None:
-                reason = f"line search failed at SQP iteration {it}"
+                reason = (f"line search failed at SQP iteration {it} (no step of at least "
+                          f"2^-{LINE_SEARCH_CUTS} of the QP's lowers the merit)")
                 break
             # the QP keeps U + d strictly inside the bounds in exact arithmetic; rounding
             # (a slack of ~1e-13 against u3 = 2.5) can put it an ulp outside: move back
@@ -874,7 +928,8 @@ class DPIPPlanner:
                 return self._interior_point(kkt, grad, U, bounds, psi, z, h), \
                     (floor + shifts[i]) * h
             except _WrongInertia as exc:
-                reason = f"Hessian could not be convexified ({exc})"
+                reason = (f"Hessian could not be convexified: the KKT inertia is wrong up to "
+                          f"the ladder's top Levenberg shift {shifts[-1] * h:.3g} ({exc})")
                 i += 1
                 while i < len(shifts) and not _inertia_right(layout, ab, J, exc.sig,
                                                              shifts[i] * h):
@@ -969,9 +1024,27 @@ DASH_INTERVALS = 2
 #: How many directions of the dash's shift are explored, the one of the smaller bound
 #: multiplier first (measured: it is the cheaper one on 18 of 19 short steps, docs).
 DASH_DIRECTIONS = 1
+#: The line search halves a step at most this many times (2^-20 ~ 1e-6 of the QP's
+#: step); a step that needs more is a blocked line search, not a step. On short steps
+#: the Armijo test's round-off slack (1e-13 of the merit) accepted steps of 2^-32-2^-34
+#: that moved no control by more than 1e-10, iteration after iteration, so such a
+#: start ran to the iteration limit instead of failing (measured: docs/planning.md).
+LINE_SEARCH_CUTS = 20
+#: A start that ends unconverged at an iterate feasible to this (m, rad) and cheaper
+#: than every converged start has stalled (``DPIPPlanner._restart_stalled``).
+STALL_FEASIBILITY = 1e-4
 #: An exploring start feasible to 1e-4 at a cost above this times the cheapest converged
 #: start's is converging to a dearer minimum (``DPIPPlanner._explore_stop``).
 DEARER_MINIMUM = 1.02
+
+
+def _stalled(m: Manoeuvre, best: Manoeuvre | None) -> bool:
+    """Whether the start ``m`` stalled (``DPIPPlanner._restart_stalled``): unconverged by
+    the iteration limit or a blocked line search, feasible to :data:`STALL_FEASIBILITY`,
+    cheaper than ``best`` (the cheapest converged start, or None)."""
+    return (not m.converged and m.reason.startswith(("iteration limit", "line search failed"))
+            and m.constraint_error <= STALL_FEASIBILITY
+            and (best is None or m.cost < best.cost))
 
 
 def dash_shifted(controls: np.ndarray, direction: int) -> np.ndarray:
@@ -1238,25 +1311,25 @@ class _BandedKKT:
         self.layout, self.ab, self.J, self.shift = layout, ab, J, shift
         self._certified = None  # a barrier diagonal at which the KKT inertia was right
         # convex: the caller's verdict on the inertia at a zero barrier diagonal (True:
-        # certified there, so everywhere; False: known wrong, the "zero" try is skipped)
-        self._zero_wrong = convex is False
+        # certified there, so everywhere)
         if convex:
             self._certified = np.zeros((layout.M, 3))
-        # memory (dict shared by the tries of one SQP run): which candidate certified
-        # last time, tried first next time (an ordering only; every use is checked)
-        self._memory = {} if memory is None else memory
+        del memory   # (the callers' SQP-run dict; a QP's certificate is its own)
 
     def factor(self, sig):
         """Factor with the barrier diagonal ``sig`` (M, 3).
 
         If H + sig is not positive definite the KKT inertia must be checked, but adding
         a positive semidefinite term cannot spoil a right inertia: once it holds at some
-        sig_c, it holds for every sig >= sig_c. So we certify a sig_c below the current
-        sig and skip the check while sig stays above it. Candidates, lowest first: zero
-        (then the whole QP is certified at once), 1 on the strongly active entries
-        (sig > 1) and zero elsewhere, half of sig, sig itself. The candidate that worked
-        last (in this SQP run) is tried first. Rigorous, and in an interior point, where
-        active sigma grow and inactive ones fall, rarely repeated.
+        sig_c, it holds for every sig >= sig_c. So a verified sig is kept as the
+        certificate and the check skipped while sig stays above it (a QP the caller
+        knows convex at a zero barrier, ``convex``, is certified at zero). The check is
+        the verdict of the factor just computed (``banded.check_inertia``: H's
+        block-pivot count and the Schur complement's eigenvalues), with no further
+        factorisation. (Lower candidates, factorised and checked first to certify more
+        of the later iterates, gave the same verdicts, the inertia test being monotone
+        in sig, and the same plans bit for bit, at some 40 % more factorisations:
+        docs/planning.md.)
         """
         total = sig + self.shift
         ab = self.layout.add_control_diagonal(self.ab, total)
@@ -1265,33 +1338,12 @@ class _BandedKKT:
         fac = banded.factor(ab, self.J, M, check_inertia=False)
         if fac.kind == "cholesky" or certified:
             return fac
-        kinds = ["zero", "active", "half", "sig"]
-        last = self._memory.get("kind")
-        if last in kinds:
-            kinds = kinds[kinds.index(last):]
-        if self._zero_wrong and kinds[0] == "zero":
-            kinds = kinds[1:]
-        for kind in kinds:
-            if kind == "sig":   # the band just factorised: its verdict from that factor
-                try:
-                    banded.check_inertia(fac, ab, M)
-                except banded.InertiaError as exc:
-                    raise _WrongInertia(str(exc), sig) from None
-                self._certified = sig
-                self._memory["kind"] = kind
-                return fac
-            cand = {"zero": lambda: np.zeros_like(sig),
-                    "active": lambda: np.where(sig > 1.0, 1.0, 0.0),
-                    "half": lambda: 0.5 * sig}[kind]()
-            try:
-                banded.factor(self.layout.add_control_diagonal(self.ab, cand + self.shift),
-                              self.J, M, check_inertia=True)
-            except banded.InertiaError:
-                continue
-            self._certified = cand
-            self._memory["kind"] = kind
-            return fac
-        raise banded.InertiaError("unreachable")  # pragma: no cover
+        try:
+            banded.check_inertia(fac, ab, M)
+        except banded.InertiaError as exc:
+            raise _WrongInertia(str(exc), sig) from None
+        self._certified = sig
+        return fac
 
     def solve(self, fac, b, psi):
         v, nu = banded.solve(fac, self.layout.gradient(b), psi)
