@@ -2,6 +2,8 @@
 and their causes, receptions, and how old the shared readings were.
 
     python analysis/channel_trace.py DIR [DIR ...] --reference LABEL --prefix CT
+    python analysis/channel_trace.py --results STUDY_DIR --protocol aloha --bitrates 1350,80 \
+        --prefix CR
 
 ``DIR`` is a ``missionsim sweep`` folder made with ``--events`` (its ``results.csv`` and
 ``events/``); several folders are pooled. Each variant (the protocol section and the bit
@@ -26,6 +28,12 @@ metrics (``PREFIX`` + ``D``: median paired difference). Per run, from the log al
 - ``coop_age_s``: the median information age of the cooperative updates (``age_mean_s``);
 - ``coop_phase_s``: from the last switch to convergence; ``t_s``: the convergence time (a
   run that did not converge counted at its end).
+
+``--results STUDY_DIR`` needs no event log: from a ``missionsim study latency`` folder's
+``results.csv`` it pairs one protocol's runs at two bit rates (the first minus the second)
+on the summary's counts (broadcasts, receptions, losses and their share, information age,
+the news delay and the cooperative phase, packets per vehicle-second, modem transmit
+energy), with ``missionsim.analysis.paired.paired_medians_markdown``.
 """
 
 from __future__ import annotations
@@ -145,13 +153,61 @@ def tables(frame: pd.DataFrame, reference: str, prefix: str) -> list[str]:
     return lines
 
 
+RESULT_LABELS = {
+    "t_s": "convergence time (s)",
+    "broadcasts": "broadcasts",
+    "receptions": "receptions",
+    "losses": "losses (SINR and half duplex)",
+    "lost_frac": "share of deliveries lost",
+    "receptions_per_vs": "packets received per vehicle-second",
+    "info_age_mean_s": "mean information age of the updates (s)",
+    "info_age_max_s": "oldest reading used (s)",
+    "news_s": "first detection to the last vehicle cooperative (s)",
+    "coop_phase_s": "cooperative phase (s)",
+    "modem_tx_energy_j": "modem transmit energy (J)",
+}
+
+
+def results_rows(folder: Path, protocol: str, bitrates, prefix: str) -> list[str]:
+    """Paired medians of one protocol's runs at two bit rates from a study's results."""
+    from missionsim.analysis.paired import paired_medians_markdown
+
+    res = pd.read_csv(Path(folder) / "results.csv")
+    res = res[(res["protocol"] == protocol) & (res["loss"] == 0)
+              & res["bitrate_bps"].isin(bitrates)].copy()
+    if res.empty:
+        raise SystemExit(f"{folder}: no loss-free runs of {protocol!r} at {bitrates}")
+    res["t_s"] = np.where(res["converged"], res["t_converged_s"], res["t_end_s"])
+    deliveries = res["receptions"] + res["losses"]
+    res["lost_frac"] = res["losses"] / deliveries.where(deliveries > 0)
+    res["receptions_per_vs"] = res["receptions"] / (res["team_size"] * res["t_s"])
+    res["news_s"] = res["t_all_cooperative_s"] - res["t_first_detection_s"]
+    res["coop_phase_s"] = res["t_s"] - res["t_all_cooperative_s"]
+    res["group"] = res["bitrate_bps"].map(lambda b: f"{b:g} bps")
+    cols = tuple(f"{b:g} bps" for b in bitrates)
+    rows = res[["group", "run", *RESULT_LABELS]]
+    return paired_medians_markdown(rows, cols, RESULT_LABELS, prefix)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("folder", type=Path, nargs="+")
-    p.add_argument("--reference", required=True, help="the variant every other is paired with")
+    p.add_argument("folder", type=Path, nargs="*")
+    p.add_argument("--reference", help="the variant every other is paired with")
+    p.add_argument("--results", type=Path, default=None, metavar="STUDY_DIR",
+                   help="pair one protocol's runs at two bit rates from a study's results")
+    p.add_argument("--protocol", default="aloha")
+    p.add_argument("--bitrates", default="1350,80", help="two bit rates: first minus second")
     p.add_argument("--prefix", default="CT")
     p.add_argument("--csv", type=Path, default=None, help="also write the per-run metrics here")
     a = p.parse_args(argv)
+    if a.results is not None:
+        rates = [float(b) for b in a.bitrates.split(",")]
+        if len(rates) != 2:
+            p.error("--bitrates: two bit rates")
+        print("\n".join(results_rows(a.results, a.protocol, rates, a.prefix)))
+        return
+    if not a.folder or not a.reference:
+        p.error("give sweep folders with events and --reference, or --results STUDY_DIR")
     frame = load(a.folder)
     if a.csv is not None:
         frame.to_csv(a.csv, index=False)

@@ -18,9 +18,9 @@ starts and error draws at every cell and level). Three tables:
 - ``PREFIX``: each cell and level: runs, converged with its 95 % Wilson interval, the
   median convergence time over every run (a run that did not converge counts at its end
   time, a lower bound) with its bootstrap 95 % interval, the median information age;
-- ``PREFIX`` + ``P``: within each cell, each level against the full channel (q = 1) and
-  the two extreme thinned levels against each other (the lowest minus the highest below
-  1: negative when thinning further is faster), run by run
+- ``PREFIX`` + ``P``: within each cell, each level against the full channel (q = 1,
+  where the cell has it) and the two extreme thinned levels against each other (the
+  lowest minus the highest below 1: negative when thinning further is faster), run by run
   (``missionsim.analysis.paired.paired_stats``);
 - ``PREFIX`` + ``I``: the interaction: for each cell against the baseline cell, the run's
   contrast (lowest level minus highest thinned level, and lowest level minus the full
@@ -186,8 +186,8 @@ def main(argv=None) -> None:
             p.error(f"--fill {item!r}: expected PATH=VALUE")
         fills[path.strip()] = value.strip()
     levels = [float(x) for x in a.levels.split(",")]
-    if 1.0 not in levels or len([q for q in levels if q < 1]) < 1:
-        p.error("--levels needs 1 and at least one thinned level")
+    if len(levels) < 2 or not any(q < 1 for q in levels):
+        p.error("--levels needs two levels, at least one of them thinned (below 1)")
     frame = load(a.folder, fills)
     frame = frame[frame["q"].isin(levels)]
     for lines in (level_rows(frame, levels, a.prefix), contrast_rows(frame, levels, a.prefix),

@@ -76,3 +76,26 @@ def test_a_vehicle_that_never_turned_cooperative_leaves_the_news_unknown():
     m = ct.run_metrics(log, t_end_s=200.0, t_first_s=95.0)
     assert math.isnan(m["news_s"]) and math.isnan(m["coop_phase_s"])
     assert m["coop_age_s"] == pytest.approx(15.0)
+
+
+def test_results_rows_pair_two_bit_rates_by_hand(tmp_path):
+    ct = _script()
+    rows = []
+    for run, (fast, slow) in enumerate([(90.0, 100.0), (95.0, 120.0)]):
+        for bps, t, rec, lost in ((1350.0, fast, 30, 10), (80.0, slow, 20, 5)):
+            rows.append(dict(protocol="aloha", loss=0.0, bitrate_bps=bps, run=run,
+                             converged=True, t_converged_s=t, t_end_s=t, team_size=2,
+                             broadcasts=rec // 2, receptions=rec, losses=lost,
+                             info_age_mean_s=t / 10, info_age_max_s=t,
+                             t_first_detection_s=10.0, t_all_cooperative_s=20.0,
+                             modem_tx_energy_j=1.0))
+    rows.append(dict(rows[0], protocol="round_robin"))  # another protocol: left out
+    pd.DataFrame(rows).to_csv(tmp_path / "results.csv", index=False)
+    lines = ct.results_rows(tmp_path, "aloha", [1350.0, 80.0], "R")
+    assert lines[0].startswith("2 paired runs (1350 bps - 80 bps)")
+    # convergence: 90 - 100 = -10, 95 - 120 = -25: median -17.5, both below zero
+    assert "| R1 | convergence time (s) | 92.5 | 110 | -17.5 | 0 / 2 |" in lines
+    # lost share 10 / 40 = 0.25 against 5 / 25 = 0.2
+    assert "| R5 | share of deliveries lost | 0.25 | 0.2 | +0.05 | 2 / 0 |" in lines
+    # the cooperative phase is the convergence time minus 20 s
+    assert "| R10 | cooperative phase (s) | 72.5 | 90 | -17.5 | 0 / 2 |" in lines

@@ -93,3 +93,14 @@ def test_the_same_run_twice_is_refused(tmp_path):
     b = _write(tmp_path / "b", rows)
     with pytest.raises(SystemExit, match="duplicate runs"):
         rf.main([str(a), str(b), "--levels", "1,0.25"])
+
+
+def test_cells_without_the_full_channel_compare_their_thinned_levels(tmp_path, capsys):
+    rf = _script()
+    a = _write(tmp_path / "a", _rows("clip", 0.0, {0.75: [10, 20], 0.25: [15, 25]}))
+    b = _write(tmp_path / "b", _rows("solve", 0.0, {0.75: [10, 20], 0.25: [5, 15]}))
+    rf.main([str(a), str(b), "--levels", "0.75,0.25", "--prefix", "Z"])
+    out = capsys.readouterr().out
+    assert "q 0.25 against q 1" not in out
+    assert "| ZP1 | step_bounds=clip leash_alpha=0.0 | q 0.25 against q 0.75 | 2 | +5.0" in out
+    assert "t(q 0.25) - t(q 0.75) | 2 | -10.0 [-10.0, -10.0] | 2 / 0 / 0 |" in out
