@@ -13,23 +13,26 @@ Each reading is encoded as four 16-bit fixed-point fields: value, x, y, z, i.e.
 positions at 0.25 m resolution over +-8.19 km about the mission origin). Four readings make
 32 bytes, one rate-0 frame. The modem's own addressing (source, destination, rate, frame
 count) travels in the Micro-Modem's cycle-initialisation message, whose time on air is
-counted in ``preamble_s``; so the default application header is 0 bytes. A scenario that
-adds an application header (``header_bytes: 2`` for a sequence number and a reading count)
-pushes the packet into two frames (6.4 s at 80 bps): the channel pads and splits exactly as
-the modem would. The channel delivers the sender's floating-point readings unchanged: the
-encoding fixes the byte count, not a quantisation (0.25 m is far below the navigation error).
+counted in the default ``preamble_s`` (0.5 s, an estimate; ``preamble_s: modem`` takes the
+mode's published probe + null instead, 0.30 s for the PSK rates); so the default
+application header is 0 bytes. A scenario that adds an application header
+(``header_bytes: 2`` for a sequence number and a reading count) pushes the packet into
+two frames (6.4 s at 80 bps): the channel pads and splits exactly as the modem would. The
+channel delivers the sender's floating-point readings unchanged: the encoding fixes the
+byte count, not a quantisation (0.25 m is far below the navigation error).
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from missionsim.comms.acoustics_spec import AcousticsSpec, ModemEnergySpec
 from missionsim.comms.feasibility import slot_problem
 from missionsim.comms.modem.modes import ModemMode, frame_plan
 from missionsim.comms.modem.registry import MODEMS, modem_table
+from missionsim.comms.physics.sound_speed import SOUND_SPEED_METHODS, column_mean_mps
 from missionsim.comms.reception_spec import RECEPTION
 from missionsim.quantities import (
     MAX_EXTENT_M,
@@ -107,9 +110,11 @@ class ChannelSpec(Spec):
     energy: ModemEnergySpec = Field(
         default_factory=ModemEnergySpec, description="modem power by state, for the "
         "energy account")
-    sound_speed_mps: float = Field(
-        1500.0, ge=MIN_SOUND_SPEED_MPS, le=MAX_SOUND_SPEED_MPS,
-        description="speed of sound (m/s); 1,480-1,540 in the ocean")
+    sound_speed_mps: (Annotated[float, Field(ge=MIN_SOUND_SPEED_MPS, le=MAX_SOUND_SPEED_MPS)]
+                      | Literal["mackenzie", "teos10"]) = Field(
+        1500.0, description="speed of sound (m/s); 1,480-1,540 in the ocean; or "
+        "'mackenzie' (Mackenzie 1981) or 'teos10' (TEOS-10, the optional gsw): the depth "
+        "mean over the water column at acoustics.temperature_c, salinity_psu, water_depth_m")
     bitrate_bps: float = Field(
         80.0, gt=0, le=1e7, description="modem bit rate (bit/s); Micro-Modem rate 0 (FH-FSK) = 80")
     frame_bytes: int = Field(
@@ -126,9 +131,11 @@ class ChannelSpec(Spec):
     bytes_per_reading: int = Field(
         8, gt=0, le=10_000,
         description="bytes per reading (B): value, x, y, z as 16-bit fixed point")
-    preamble_s: float = Field(
-        0.5, ge=0, le=3600, description="acquisition/preamble and cycle-init time per modem packet "
-        "(s); an estimate, no published figure used")
+    preamble_s: Annotated[float, Field(ge=0, le=3600)] | Literal["modem"] = Field(
+        0.5, description="time on air before each modem packet's data (s): 0.5, an estimate "
+        "of acquisition, preamble and cycle-init; or 'modem', the mode's published figure "
+        "(Micro-Modem PSK rates 1-5: probe + null 0.30 s, WHOI acomms.whoi.edu/micro-modem; "
+        "none for the FH-FSK rate 0)")
     max_range_m: float = Field(
         2000.0, gt=0, le=MAX_EXTENT_M,
         description="beyond this range (m) nothing arrives; an estimate")
@@ -143,6 +150,45 @@ class ChannelSpec(Spec):
     _reception, _reception_options = named_part(lambda: RECEPTION, "reception",
                                                 "reception_options")
 
+    @field_validator("preamble_s", mode="before")
+    @classmethod
+    def _seconds_or_modem(cls, value):
+        if isinstance(value, str) and value != "modem":
+            raise ValueError(f"{value!r}: give seconds (a number) or 'modem' (the mode's "
+                             f"published per-packet overhead)")
+        return value
+
+    @field_validator("sound_speed_mps", mode="before")
+    @classmethod
+    def _speed_or_method(cls, value):
+        if isinstance(value, str) and value not in SOUND_SPEED_METHODS:
+            raise ValueError(f"{value!r}: give m/s (a number) or a method, one of "
+                             f"{', '.join(SOUND_SPEED_METHODS)}")
+        return value
+
+    @model_validator(mode="after")
+    def _a_speed_from_the_water(self) -> ChannelSpec:
+        if isinstance(self.sound_speed_mps, str):
+            try:
+                c = self.c_mps
+            except ModuleNotFoundError as exc:
+                raise FieldError("sound_speed_mps", str(exc)) from None
+            if not MIN_SOUND_SPEED_MPS <= c <= MAX_SOUND_SPEED_MPS:
+                raise FieldError("sound_speed_mps", f"{self.sound_speed_mps} gives {c:.2f} "
+                                 f"m/s, outside {MIN_SOUND_SPEED_MPS:g}-"
+                                 f"{MAX_SOUND_SPEED_MPS:g}")
+        return self
+
+    @property
+    def c_mps(self) -> float:
+        """The channel's sound speed (m/s): ``sound_speed_mps``, or the depth mean of its
+        method over the water column of ``acoustics``."""
+        if isinstance(self.sound_speed_mps, str):
+            ac = self.acoustics
+            return column_mean_mps(self.sound_speed_mps, ac.temperature_c, ac.salinity_psu,
+                                   ac.water_depth_m)
+        return float(self.sound_speed_mps)
+
     @model_validator(mode="after")
     def _a_rate_of_the_modem(self) -> ChannelSpec:
         table = self.modes
@@ -150,10 +196,14 @@ class ChannelSpec(Spec):
             raise FieldError("modem_rate", f"modem {self.modem!r} has no rate "
                              f"{self.modem_rate}; its rates: "
                              f"{', '.join(str(r) for r in sorted(table))}")
+        if self.preamble_s == "modem" and table[self.modem_rate].preamble_s is None:
+            raise FieldError("preamble_s", f"'modem': modem {self.modem!r} rate "
+                             f"{self.modem_rate} has no published per-packet overhead; "
+                             f"give preamble_s in seconds (0.5 is the estimate)")
         band_hz = table[self.modem_rate].bandwidth_hz
         if self.reception != "collision" and self.acoustics.centre_khz * 1000 <= band_hz / 2:
             raise FieldError(("acoustics", "centre_khz"), f"{self.acoustics.centre_khz:g} kHz "
-                             f"is below half the {band_hz:g} Hz band of rate "
+                             f"is at or below half the {band_hz:g} Hz band of rate "
                              f"{self.modem_rate}: the band would reach below 0 Hz; the "
                              f"centre must be above {band_hz / 2000:g} kHz")
         return self
@@ -202,7 +252,15 @@ class ChannelSpec(Spec):
         base = self.modes[self.modem_rate]
         return ModemMode(base.rate, base.modulation, self.bitrate_bps, self.frame_bytes,
                          self.frames_per_packet, base.bandwidth_hz, base.ber_curve,
-                         base.coding_gain_db)
+                         base.coding_gain_db, self.packet_preamble_s)
+
+    @property
+    def packet_preamble_s(self) -> float:
+        """Seconds on air before each modem packet's data: ``preamble_s``, or with
+        ``preamble_s: modem`` the mode's published overhead."""
+        if self.preamble_s == "modem":
+            return float(self.modes[self.modem_rate].preamble_s)
+        return float(self.preamble_s)
 
     def payload_bytes(self, n_readings: int) -> int:
         """Bytes a packet of ``n_readings`` readings carries (header + readings)."""
@@ -223,7 +281,7 @@ class ChannelSpec(Spec):
     def airtime_s(self, n_bytes: int) -> float:
         """Time on air (s): padded frame bits / bit rate + one preamble per modem packet."""
         bits = 8 * self.on_air_bytes(n_bytes)
-        return bits / self.bitrate_bps + self.modem_packets(n_bytes) * self.preamble_s
+        return bits / self.bitrate_bps + self.modem_packets(n_bytes) * self.packet_preamble_s
 
     @property
     def max_packet_bytes(self) -> int:
@@ -238,7 +296,7 @@ class ChannelSpec(Spec):
     @property
     def max_delay_s(self) -> float:
         """The longest propagation delay (s): max_range / sound speed."""
-        return self.max_range_m / self.sound_speed_mps
+        return self.max_range_m / self.c_mps
 
 
 class RoundRobinSpec(Spec):
