@@ -1,0 +1,137 @@
+"""Is the ocean physical? Depth band, separation and near misses over many runs.
+
+    python benchmarks/ocean_physics.py --out DIR [--runs 20] [--jobs 2]
+        [--scenarios ocean/pinger_search.yaml,drop/ocean_drop_near.yaml,drop/ocean_drop_far.yaml]
+        [--protocols own,ideal] [--loss 0.2] [--reception sinr]
+
+Runs ``0 .. N-1`` of every scenario under every protocol (``own``: the file's; a kind
+replaces the file's protocol section by that kind's defaults; the ideal channel is
+lossless), with the rates measurement's settings (``--reception``, a constant ``--loss``
+per reception; ``benchmarks/convergence_rates.py``), sample and buffer rows off. From each
+run's event log and summary it takes:
+
+- the depth band: the lowest and highest true z of every fix (``fix`` rows: the held true
+  position), the fixes below the seabed clearance (``pool.low_m`` z +
+  ``pool.seabed_clearance_m``) or above the surface (``pool.high_m`` z), and the step
+  targets below the clearance (``manoeuvre_start`` rows);
+- the separation: the smallest true distance between two vehicles at a cycle's end
+  (``min_separation_m``), the cycle-end near misses (``near_misses``), and in continuous
+  time the passages below ``mission.min_separation_m`` and the closest of them
+  (``close_approaches``, ``min_approach_m``; ``missionsim.mission.separation``).
+
+It prints, and writes to ``DIR/ocean_physics.md`` and ``DIR/ocean_physics.csv`` (one line
+per run), a table per scenario and protocol. A measurement, not a timed test: run it with
+``nice`` (an ocean run takes 2-10 s on one core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from missionsim import io  # noqa: E402
+from missionsim import scenario as sc  # noqa: E402
+from missionsim.log import Recorder  # noqa: E402
+from missionsim.mission import simulate_mission  # noqa: E402
+
+DEFAULT_SCENARIOS = "ocean/pinger_search.yaml,drop/ocean_drop_near.yaml,drop/ocean_drop_far.yaml"
+
+
+def overrides(protocol: str, loss: float, reception: str) -> dict:
+    out = {"mission.log_samples": False, "mission.log_buffers": False,
+           "mission.comms.channel.reception": reception}
+    if protocol != "own":
+        out["mission.comms.protocol"] = {"kind": protocol}
+    if protocol != "ideal" and loss > 0:
+        out["mission.comms.channel.loss"] = {"kind": "constant", "probability": loss}
+    return out
+
+
+def one_run(task) -> dict:
+    """One run's physical checks (module level: a worker process runs it)."""
+    name, protocol, run, loss, reception = task
+    scenario = sc.load(ROOT / "scenarios" / name, overrides(protocol, loss, reception))
+    rec = Recorder(run)
+    s = simulate_mission(scenario, run, rec)
+    ev = rec.frame()
+    floor = float(scenario.pool.low_m[2])
+    clear = floor + float(scenario.pool.seabed_clearance_m)
+    surface = float(scenario.pool.high_m[2])
+    z = ev.loc[ev.event == "fix", "true_z"].to_numpy(float)
+    targets = ev.loc[ev.event == "manoeuvre_start", "target_z"].to_numpy(float)
+    return {"scenario": name, "protocol": protocol, "run": run,
+            "converged": bool(s["converged"]), "t_converged_s": s["t_converged_s"],
+            "fixes": len(z), "min_altitude_m": float(z.min() - floor) if len(z) else math.nan,
+            "max_z_m": float(z.max()) if len(z) else math.nan,
+            "fixes_below_clearance": int((z < clear - 1e-9).sum()),
+            "fixes_above_surface": int((z > surface + 1e-9).sum()),
+            "targets_below_clearance": int((targets < clear - 1e-9).sum()),
+            "clearance_m": float(scenario.pool.seabed_clearance_m),
+            "limit_m": scenario.mission.min_separation_m,
+            "min_separation_m": s["min_separation_m"], "near_misses": s["near_misses"],
+            "close_approaches": s["close_approaches"], "min_approach_m": s["min_approach_m"]}
+
+
+def table(runs: pd.DataFrame) -> str:
+    head = ("| scenario | protocol | runs | converged | min altitude (m) / clearance | "
+            "highest z (m) | fixes below clearance / above surface / targets below | "
+            "closest at a cycle's end (m): min, median | cycle-end near misses: median "
+            "(max) | passages below the limit: median (max) | closest passage (m): min, "
+            "median |")
+    lines = [head, "|" + "---|" * 11]
+    for (name, proto), g in runs.groupby(["scenario", "protocol"], sort=False):
+        lines.append(
+            f"| `{name}` | {proto} | {len(g)} | {int(g.converged.sum())} / {len(g)} | "
+            f"{g.min_altitude_m.min():.3f} / {g.clearance_m.iloc[0]:g} | "
+            f"{g.max_z_m.max():.1f} | {int(g.fixes_below_clearance.sum())} / "
+            f"{int(g.fixes_above_surface.sum())} / {int(g.targets_below_clearance.sum())} "
+            f"of {int(g.fixes.sum())} fixes | {g.min_separation_m.min():.2f}, "
+            f"{g.min_separation_m.median():.2f} | {g.near_misses.median():.0f} "
+            f"({g.near_misses.max():.0f}) | {g.close_approaches.median():.0f} "
+            f"({g.close_approaches.max():.0f}) | {np.nanmin(g.min_approach_m):.2f}, "
+            f"{np.nanmedian(g.min_approach_m):.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", required=True, help="output folder")
+    ap.add_argument("--runs", type=int, default=20, help="runs 0 .. N-1 of every row")
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes")
+    ap.add_argument("--scenarios", default=DEFAULT_SCENARIOS,
+                    help="comma-separated files under scenarios/")
+    ap.add_argument("--protocols", default="own,ideal",
+                    help="own (the file's) or protocol kinds, comma-separated")
+    ap.add_argument("--loss", type=float, default=0.2, help="constant loss per reception")
+    ap.add_argument("--reception", default="sinr", help="mission.comms.channel.reception")
+    args = ap.parse_args(argv)
+    if args.runs < 1 or args.jobs < 1 or not 0 <= args.loss < 1:
+        ap.error("--runs and --jobs must be >= 1 and --loss in [0, 1)")
+    names = [n for n in args.scenarios.split(",") if n]
+    for n in names:  # every file validates before anything runs
+        sc.load(ROOT / "scenarios" / n)
+    tasks = [(n, p, r, args.loss, args.reception) for n in names
+             for p in args.protocols.split(",") for r in range(args.runs)]
+    io.check_dir(args.out)
+    with ProcessPoolExecutor(args.jobs) as pool:
+        runs = pd.DataFrame(list(pool.map(one_run, tasks)))
+    text = table(runs)
+    print(text)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    io.write_csv(out / "ocean_physics.csv", runs)
+    io.write_text(out / "ocean_physics.md", text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
