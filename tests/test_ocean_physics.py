@@ -55,3 +55,35 @@ def test_confined_point_masses_keep_the_seabed_clearance():
     s = scenarios.loads(text)
     trace = simulate(s, [RunSpec(i, 6, 10.0, 20) for i in range(3)], trace=True).trace
     assert trace["z_m"].min() >= -8.0 + 1.5 - 1e-12
+
+
+def test_the_documented_ocean_run_reproduces_and_stays_physical():
+    """Run 0 of the ocean search from its YAML: the header's time and updates exactly, no
+    fix outside [seabed + clearance, surface], no step target below the clearance, and the
+    continuous passages below the separation limit at least as close as any cycle end."""
+    import re
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenarios/ocean/pinger_search.yaml"
+    head = re.search(r"converged\s*\n#\s*at ([\d,]+) s simulated \((\d+) team updates\)",
+                     path.read_text())
+    s = scenarios.load(path)
+    rec = Recorder(0)
+    summary = simulate_mission(s, 0, rec)
+    assert summary["t_converged_s"] == float(head[1].replace(",", ""))
+    assert summary["updates"] == int(head[2])
+    ev = rec.frame()
+    floor, surface = s.pool.low_m[2], s.pool.high_m[2]
+    z = ev.loc[ev.event == "fix", "true_z"]
+    assert len(z) > 3000 and z.min() >= floor + s.pool.seabed_clearance_m - 1e-9
+    assert z.max() <= surface
+    assert (ev.loc[ev.event == "manoeuvre_start", "target_z"]
+            >= floor + s.pool.seabed_clearance_m - 1e-9).all()
+    passages = ev[ev.event == "close_approach"]
+    assert summary["close_approaches"] == len(passages) > 0
+    assert summary["min_approach_m"] <= summary["min_separation_m"] < 10.0
+    near = ev[ev.event == "near_miss"]  # every cycle-end near miss lies in a passage
+    for r in near.itertuples(index=False):
+        mine = passages[(passages.vehicle == r.vehicle) & (passages.other == r.other)
+                        & (passages.t_in_s <= r.t) & (passages.t_out_s >= r.t)]
+        assert len(mine) == 1 and mine.distance_m.iloc[0] <= r.distance_m + 1e-9
