@@ -655,6 +655,38 @@ def test_a_step_the_line_search_blocks_is_solved_by_a_shifted_step(
         assert many.converged and many.cost <= reference * (1 + 1e-6)
 
 
+def test_no_accepted_step_is_cut_below_the_line_search_limit(monkeypatch):
+    """The line search halves a step at most LINE_SEARCH_CUTS times: on a blocked short
+    step (where it used to accept steps of 2^-32, moving no control by 1e-10) every
+    accepted step of every start is at least 2^-20 of its QP step, and a start it
+    blocks ends as a line-search failure."""
+    from missionsim.planning import dpip
+
+    runs = []
+    solve = dpip.DPIPPlanner._solve
+
+    def traced(self, *args, **kwargs):
+        m = solve(self, *args, **kwargs)
+        runs.append(m)
+        return m
+
+    monkeypatch.setattr(dpip.DPIPPlanner, "_solve", traced)
+    # seed 404 index 3 of benchmarks/dpip_plan_many_agreement.py (10 cm in 1 s): its
+    # exploring start accepted steps of 2^-34-2^-33 for 17 iterations
+    start = [1.6232821092606118, -0.46063255843290163, 0.0, 0.0, 0.0]
+    target = [0.0, 0.47973227880991887, 0.02870379070916308, 0.04326257343932638,
+              -0.08372389824304818]
+    m = DPIPPlanner(nodes=25, restart_stalled=False).plan(start, target, 1.0)
+    assert m.converged
+    steps = [h["step"] for r in runs for h in r.info["history"]]
+    assert steps and min(steps) >= 2.0 ** -dpip.LINE_SEARCH_CUTS
+    assert any(r.reason.startswith("line search failed") for r in runs)
+    runs.clear()
+    monkeypatch.setattr(dpip, "LINE_SEARCH_CUTS", 39)     # the earlier 40 tries
+    DPIPPlanner(nodes=25, restart_stalled=False).plan(start, target, 1.0)
+    assert min(h["step"] for r in runs for h in r.info["history"]) < 2.0 ** -30
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("start, target, tf, nodes, reference", BLOCKED_STEPS)
 def test_without_the_shifted_retry_no_start_solves_the_blocked_steps(

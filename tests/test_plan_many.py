@@ -544,7 +544,9 @@ def test_plan_many_runs_the_starts_by_plans_rules(case):
 # A 12 cm step in 1 s (seed 404, index 193 of benchmarks/dpip_plan_many_agreement.py)
 # whose QPs need a Levenberg shift at most iterations: plan_many's ladder started one
 # rung below its previous iteration's rung, took another shift at SQP iteration 3 and
-# ended at another minimum than plan (14.723399 against 16.407609).
+# ended at another minimum than plan (14.723399 against 16.407609). Library 1 crawls
+# under the shifts to the iteration limit at 15.2021, library 2 converges to 16.407609;
+# the multi-start IPOPT reference is 14.678507.
 _LADDER_STEP = ([2.1412003445149086, 0.23262891260895568, 0.0, 0.0, 0.0],
                 [0.0, -0.04299009231536233, 0.008674339780030836, -0.0005484846646336835,
                  0.1154749458453566], 1.0)
@@ -562,6 +564,23 @@ def test_plan_many_climbs_the_ladder_from_rung_0_as_plan_does():
     assert one.converged and many.converged
     assert abs(many.cost - one.cost) <= 1e-9 * one.cost, (many.cost, one.cost)
     assert many.info["start"] == one.info["start"]
+
+
+def test_a_stalled_start_is_restarted_with_its_dash_shifted():
+    """The crawling start stalls (unconverged, feasible, cheaper than the converged
+    one); restarted from its last iterate with the dash one interval later it reaches
+    the reference optimum, in plan and in plan_many; without the restart both keep the
+    dearer minimum."""
+    for opts, cost in (({}, 14.678507), ({"restart_stalled": False}, 16.407609)):
+        pl = DPIPPlanner(nodes=25, **opts)
+        one = pl.plan(*_LADDER_STEP)
+        many = pl.plan_many([_LADDER_STEP])[0]
+        for m in (one, many):
+            assert m.converged and abs(m.cost - cost) <= 1e-6 * cost, (opts, m.cost)
+        assert one.info["start"] == many.info["start"]
+    assert one.info["start"] == "library 2"
+    restarted = DPIPPlanner(nodes=25).plan(*_LADDER_STEP).info["start"]
+    assert restarted == "library 1, stalled: dash shifted +1"
 
 
 # The short steps (0.01-0.3 m, N 25) of benchmarks/dpip_plan_many_agreement.py, seeds
