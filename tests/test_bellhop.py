@@ -102,3 +102,34 @@ def test_a_mission_runs_over_the_ray_model_as_over_the_image_model():
     assert summaries["bellhop"]["receptions"] > 0
     # in the 8 m isovelocity pool every broadcast is heard under either model
     assert summaries["bellhop"]["receptions"] == summaries["image"]["receptions"]
+
+
+def test_a_sound_speed_method_gives_the_ray_model_its_depth_profile():
+    """``sound_speed_mps: mackenzie`` without a profile: the ray model bends in Mackenzie's
+    depth profile (every ray_depth_step_m), the same table as that profile given by hand;
+    an isovelocity model gets the profile's depth mean."""
+    from missionsim.comms import ChannelSpec
+    from missionsim.comms.physics.sound_speed import column_mean_mps, column_profile
+    from missionsim.comms.reception import LinkBudget
+
+    ac = AcousticsSpec(propagation="bellhop", temperature_c=4.0, **GRID)
+    by_method = ChannelSpec(reception="sinr", modem_rate=5, sound_speed_mps="mackenzie",
+                            acoustics=ac)
+    rows = column_profile("mackenzie", 4.0, 35.0, GRID["water_depth_m"],
+                          GRID["ray_depth_step_m"])
+    assert [z for z, _ in rows] == [0.0, 100.0, 200.0, 300.0, 400.0, 500.0]
+    by_hand = ChannelSpec(reception="sinr", modem_rate=5,
+                          sound_speed_mps=by_method.c_mps,
+                          acoustics=ac.model_copy(update={"sound_speed_profile": rows}))
+    src = np.array([0.0, 0.0, -250.0])
+    rcv = np.array([[1000.0, 0.0, -150.0], [1750.0, 0.0, -450.0]])
+    a = LinkBudget(by_method, by_method.mode).propagation.arrivals(src, rcv)
+    b = LinkBudget(by_hand, by_hand.mode).propagation.arrivals(src, rcv)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert by_method.c_mps == pytest.approx(column_mean_mps("mackenzie", 4.0, 35.0, 500.0))
+    # and it differs from the isovelocity table at the same mean speed
+    iso = ChannelSpec(reception="sinr", modem_rate=5, sound_speed_mps=by_method.c_mps,
+                      acoustics=ac)
+    c = LinkBudget(iso, iso.mode).propagation.arrivals(src, rcv)
+    assert not np.array_equal(a[0], c[0])

@@ -38,6 +38,7 @@ from missionsim.comms.modem.ber import (
     packet_error_rate,
 )
 from missionsim.comms.physics.noise import band_level_db, knudsen_psd_db, wenz_psd_db
+from missionsim.comms.physics.sound_speed import column_profile
 from missionsim.comms.propagation import make_propagation
 
 
@@ -74,6 +75,19 @@ def packet_error(signal: float, noise: float, self_interference: float,
     return packet_error_rate(pb, bits), float(power_to_db(sinr.min()))
 
 
+def _with_method_profile(channel_spec):
+    """The acoustics a propagation model gets: as given, except that a ray model without a
+    profile of its own, under a ``sound_speed_mps`` method, gets that method's depth
+    profile (an isovelocity model uses ``c_mps``, the profile's depth mean)."""
+    ac = channel_spec.acoustics
+    if (not isinstance(channel_spec.sound_speed_mps, str) or ac.propagation != "bellhop"
+            or ac.sound_speed_profile is not None):
+        return ac
+    profile = column_profile(channel_spec.sound_speed_mps, ac.temperature_c,
+                             ac.salinity_psu, ac.water_depth_m, ac.ray_depth_step_m)
+    return ac.model_copy(update={"sound_speed_profile": [list(r) for r in profile]})
+
+
 class LinkBudget:
     """The scenario's fixed physical quantities, computed once (noise, absorption,
     reflection tables), and the per-broadcast budget of every link."""
@@ -82,7 +96,8 @@ class LinkBudget:
         ac = channel_spec.acoustics
         self.acoustics = ac
         self.mode = mode
-        self.propagation = make_propagation(ac, channel_spec.c_mps)
+        self.propagation = make_propagation(_with_method_profile(channel_spec),
+                                            channel_spec.c_mps)
         self.noise_db = noise_level_db(ac, mode.bandwidth_hz)
         self.noise = float(db_to_power(self.noise_db))
         self.floor = float(db_to_power(self.noise_db - ac.hearing_floor_db))

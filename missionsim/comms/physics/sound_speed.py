@@ -26,7 +26,10 @@ warm water at great depth, which the ocean does not hold (grid of 2-30 degC, 25-
 A scenario picks either for its channel with ``comms.channel.sound_speed_mps: mackenzie``
 or ``teos10``: the isovelocity speed is then the depth mean over the water column
 (:func:`column_mean_mps`) at ``acoustics.temperature_c``, ``salinity_psu`` and
-``water_depth_m``; TEOS-10 there is evaluated at latitude 0 and longitude 0 (at 60 N,
+``water_depth_m``, and the ray model (``acoustics.propagation: bellhop``) without a
+``sound_speed_profile`` of its own bends in the method's depth profile
+(:func:`column_profile`, every ``ray_depth_step_m``); TEOS-10 there is evaluated at
+latitude 0 and longitude 0 (at 60 N,
 40 W a 4,000 m column at 3 degC is 0.13 m/s faster, a 100 m one 0.005 m/s; the functions
 here take the position).
 """
@@ -80,6 +83,19 @@ def sound_speed_mps(method: str, temperature_c, salinity_psu, depth_m,
     if method == "teos10":
         return teos10_mps(temperature_c, salinity_psu, depth_m, latitude_deg, longitude_deg)
     raise ValueError(f"unknown sound speed method {method!r}; known: mackenzie, teos10")
+
+
+def column_profile(method: str, temperature_c: float, salinity_psu: float,
+                   water_depth_m: float, step_m: float, latitude_deg: float = 0.0,
+                   longitude_deg: float = 0.0) -> tuple[tuple[float, float], ...]:
+    """``((depth m, speed m/s), ...)`` of ``method`` from the surface to ``water_depth_m``
+    every ``step_m`` (and at the bottom), at one temperature and salinity: the
+    depth-dependent speed a ray model bends in (the pressure gradient only)."""
+    z = np.unique(np.append(np.arange(0.0, float(water_depth_m), float(step_m)),
+                            float(water_depth_m)))
+    c = np.asarray(sound_speed_mps(method, temperature_c, salinity_psu, z, latitude_deg,
+                                   longitude_deg), dtype=float)
+    return tuple((float(a), float(b)) for a, b in zip(z, c, strict=True))
 
 
 @functools.lru_cache(maxsize=64)
