@@ -544,7 +544,9 @@ def test_plan_many_runs_the_starts_by_plans_rules(case):
 # A 12 cm step in 1 s (seed 404, index 193 of benchmarks/dpip_plan_many_agreement.py)
 # whose QPs need a Levenberg shift at most iterations: plan_many's ladder started one
 # rung below its previous iteration's rung, took another shift at SQP iteration 3 and
-# ended at another minimum than plan (14.723399 against 16.407609).
+# ended at another minimum than plan (14.723399 against 16.407609). Library 1 crawls
+# under the shifts to the iteration limit at 15.2021, library 2 converges to 16.407609;
+# the multi-start IPOPT reference is 14.678507.
 _LADDER_STEP = ([2.1412003445149086, 0.23262891260895568, 0.0, 0.0, 0.0],
                 [0.0, -0.04299009231536233, 0.008674339780030836, -0.0005484846646336835,
                  0.1154749458453566], 1.0)
@@ -562,6 +564,23 @@ def test_plan_many_climbs_the_ladder_from_rung_0_as_plan_does():
     assert one.converged and many.converged
     assert abs(many.cost - one.cost) <= 1e-9 * one.cost, (many.cost, one.cost)
     assert many.info["start"] == one.info["start"]
+
+
+def test_a_stalled_start_is_restarted_with_its_dash_shifted():
+    """The crawling start stalls (unconverged, feasible, cheaper than the converged
+    one); restarted from its last iterate with the dash one interval later it reaches
+    the reference optimum, in plan and in plan_many; without the restart both keep the
+    dearer minimum."""
+    for opts, cost in (({}, 14.678507), ({"restart_stalled": False}, 16.407609)):
+        pl = DPIPPlanner(nodes=25, **opts)
+        one = pl.plan(*_LADDER_STEP)
+        many = pl.plan_many([_LADDER_STEP])[0]
+        for m in (one, many):
+            assert m.converged and abs(m.cost - cost) <= 1e-6 * cost, (opts, m.cost)
+        assert one.info["start"] == many.info["start"]
+    assert one.info["start"] == "library 2"
+    restarted = DPIPPlanner(nodes=25).plan(*_LADDER_STEP).info["start"]
+    assert restarted == "library 1, stalled: dash shifted +1"
 
 
 # The short steps (0.01-0.3 m, N 25) of benchmarks/dpip_plan_many_agreement.py, seeds
@@ -744,3 +763,45 @@ def test_the_shifted_retry_in_every_start_plans_one_at_a_time():
     for m, o in zip(many, one, strict=True):
         assert np.array_equal(m.controls, o.controls)
         assert "batch_size" not in m.info
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_interior_points_kkt_verdict_is_the_inertia_at_its_barrier(seed, monkeypatch):
+    """``_BandedKKT.factor`` at a barrier diagonal sig: it raises a wrong inertia iff the
+    KKT matrix at sig (plus the shift) lacks a convex QP's inertia, by the independent
+    stacked count (``band_stack.inertia_right``); a sig at or above one it verified is
+    accepted without another check (adding a positive semidefinite term keeps a right
+    inertia right), and the independent count agrees there too."""
+    from missionsim.planning.dpip import _BandedKKT, _WrongInertia
+
+    rng = np.random.default_rng(seed)
+    M, h, shift = 6, 0.2, 1e-3 * 0.2
+    layout = banded.Layout(M, h)
+    E, J = _random_qp(rng, 1, M)
+    ab = layout.hessian_band(E[0] - 2.5 * np.eye(6))
+    checks = []
+    check = banded.check_inertia
+    monkeypatch.setattr(banded, "check_inertia", lambda *a: checks.append(1) or check(*a))
+
+    def right(sig):
+        band = layout.add_control_diagonal(ab, sig + shift)[None]
+        return bool(band_stack.inertia_right(band_stack.factor(band, J[:1], indefinite=True),
+                                             band)[0])
+
+    seen = {True: 0, False: 0}
+    for _ in range(40):
+        kkt = _BandedKKT(layout, ab, J[0], shift)
+        sig = rng.choice([0.0, 1e-2, 1.0, 1e3], size=(M, 3)) * rng.uniform(0.5, 2.0, (M, 3))
+        try:
+            kkt.factor(sig)
+            ok = True
+        except _WrongInertia:
+            ok = False
+        assert ok == right(sig)
+        seen[ok] += 1
+        if ok:
+            before = len(checks)
+            kkt.factor(sig + rng.uniform(0.0, 5.0, (M, 3)))      # at or above: certified
+            assert len(checks) == before
+            assert right(sig + 5.0)
+    assert seen[True] and seen[False]
