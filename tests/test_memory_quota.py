@@ -212,6 +212,7 @@ def test_a_bad_quota_in_a_file_is_reported_at_its_line(tmp_path):
 PROTOCOLS = {"round_robin": {"kind": "round_robin"},
              "tdma": {"kind": "tdma", "slot_s": 7.0, "guard_s": 0.5},
              "aloha": {"kind": "aloha"},
+             "slotted_aloha": {"kind": "slotted_aloha"},
              "event_triggered": {"kind": "event_triggered"},
              "ideal": {"kind": "ideal"}}
 
@@ -301,3 +302,9 @@ def own_rows_at_end(ev, vid):
             if not rows[k]:
                 del rows[k]
     return int(np.sum([sum(v) for v in rows.values()]))
+
+
+def test_every_protocol_kind_is_among_those_checked():
+    from missionsim.comms.spec import PROTOCOLS as KINDS
+
+    assert sorted(PROTOCOLS) == KINDS.names()
