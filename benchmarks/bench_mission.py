@@ -16,11 +16,12 @@
 
 3. Reception models side by side (``--reception``): the same 10-AUV, 1 h mission (sample
    rows off) under ``reception: collision`` and under ``reception: sinr`` with the image
-   model (8 m deep pool, sand bottom), runs alternating, median wall times and their
-   ratio (the target: sinr within 10 % of collision).
+   model (8 m deep pool, sand bottom), runs alternating, median wall and CPU times and
+   their ratios (the target: sinr within 10 % of collision; on a shared machine the CPU
+   ratio is the steadier one).
 4. Scaling under ``sinr`` + image from 10 to 100 AUVs for the round robin and TDMA (cost
-   per AUV-second, ratio to 10 AUVs: flat means linear total cost), and ALOHA and
-   event-triggered, whose growth is reported as measured.
+   per AUV-second by wall and by CPU time, ratio to 10 AUVs: flat means linear total
+   cost), and ALOHA and event-triggered, whose growth is reported as measured.
 
 The machine's load (``os.getloadavg``) is printed before and after: on a shared machine
 the wall time is longer than the CPU time by roughly the competition for the cores.
@@ -182,16 +183,18 @@ def scaling_table(t_s: float) -> None:
 def reception_table(t_s: float, repeat: int) -> None:
     print(f"\n3. reception models, 10 AUVs, {t_s:g} simulated s, sample rows off, "
           f"{repeat} alternating runs each")
-    walls = {"collision": [], "sinr + image": []}
+    runs = {"collision": [], "sinr + image": []}
     for _ in range(repeat):
-        walls["collision"].append(measure(10, t_s, False, True)["wall"])
+        runs["collision"].append(measure(10, t_s, False, True))
         r = measure(10, t_s, False, True, comms={"channel": SINR_POOL})
-        walls["sinr + image"].append(r["wall"])
-    base = statistics.median(walls["collision"])
-    for label, w in walls.items():
-        med = statistics.median(w)
+        runs["sinr + image"].append(r)
+    base = {k: statistics.median(x[k] for x in runs["collision"]) for k in ("wall", "cpu")}
+    for label, rs in runs.items():
+        w = [x["wall"] for x in rs]
+        med, cpu = statistics.median(w), statistics.median(x["cpu"] for x in rs)
         print(f"{label:<14} wall s median {med:.2f} (best {min(w):.2f}, worst {max(w):.2f})"
-              f"  x real time {t_s / med:.0f}  ratio to collision {med / base:.3f}")
+              f"  x real time {t_s / med:.0f}  ratio to collision {med / base['wall']:.3f}"
+              f"  | CPU s median {cpu:.2f}  ratio {cpu / base['cpu']:.3f}")
     print(f"sinr + image losses in the last run: {r['summary']['losses']} of "
           f"{r['summary']['receptions'] + r['summary']['losses']} receptions")
 
@@ -205,20 +208,23 @@ PROTOCOL_SECTIONS = {
 
 
 def sinr_scaling_table(t_s: float) -> None:
-    print(f"\n4. scaling under sinr + image, {t_s:g} simulated s each, sample rows off")
+    print(f"\n4. scaling under sinr + image, {t_s:g} simulated s each, sample rows off "
+          "(per AUV-second and its ratio to 10 AUVs, by wall and by CPU time)")
     print(f"{'protocol':<16}{'AUVs':>5}{'wall s':>9}{'us / sim s / AUV':>18}"
-          f"{'ratio per AUV':>15}{'broadcasts':>12}{'receptions':>12}")
+          f"{'ratio per AUV':>15}{'CPU s':>8}{'CPU ratio':>11}{'broadcasts':>12}"
+          f"{'receptions':>12}")
     for kind, section in PROTOCOL_SECTIONS.items():
         base = None
         for n in (10, 20, 50, 100):
             r = measure(n, t_s, False, False, comms={"channel": SINR_POOL,
                                                      "protocol": section})
             per_auv = r["wall"] / t_s / n
-            base = base or per_auv
+            cpu_auv = r["cpu"] / t_s / n
+            base = base or (per_auv, cpu_auv)
             s = r["summary"]
             print(f"{kind:<16}{n:>5}{r['wall']:>9.2f}{1e6 * per_auv:>18.1f}"
-                  f"{per_auv / base:>15.2f}{s['broadcasts']:>12}"
-                  f"{s['receptions'] + s['losses']:>12}")
+                  f"{per_auv / base[0]:>15.2f}{r['cpu']:>8.2f}{cpu_auv / base[1]:>11.2f}"
+                  f"{s['broadcasts']:>12}{s['receptions'] + s['losses']:>12}")
 
 
 def planner_table(t_s: float, sizes=(10, 40), unbatched: bool = True) -> None:

@@ -22,11 +22,16 @@ run's event log and summary it takes:
 It prints, and writes to ``DIR/ocean_physics.md`` and ``DIR/ocean_physics.csv`` (one line
 per run), a table per scenario and protocol. A measurement, not a timed test: run it with
 ``nice`` (an ocean run takes 2-10 s on one core).
+
+``--stored ROW_DIR [ROW_DIR ...]`` runs nothing: it reads the runs a rates measurement
+stored (``benchmarks/convergence_rates.py``: ``ROW_DIR/runs/rNNNNN.json`` and their
+``fix`` rows), for the columns those keep (no step targets, no passages: '-').
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -81,6 +86,37 @@ def one_run(task) -> dict:
             "close_approaches": s["close_approaches"], "min_approach_m": s["min_approach_m"]}
 
 
+def stored_runs(row_dir: Path) -> list[dict]:
+    """The checks of the runs a rates measurement stored in ``row_dir`` (its folder name:
+    ``SCENARIO__PROTOCOL__LOSS__RULES``, the scenario's first ``_`` a ``/``)."""
+    name, protocol = row_dir.name.split("__")[:2]
+    scenario = sc.load(ROOT / "scenarios" / (name.replace("_", "/", 1) + ".yaml"))
+    floor = float(scenario.pool.low_m[2])
+    clear = floor + float(scenario.pool.seabed_clearance_m)
+    out = []
+    for js in sorted((row_dir / "runs").glob("r*.json")):
+        s = json.loads(js.read_text())["summary"]
+        ev = pd.read_parquet(js.with_name(js.stem + ".events.parquet"),
+                             columns=["event", "true_z"])
+        z = ev.loc[ev.event == "fix", "true_z"].to_numpy(float)
+        out.append({"scenario": f"{name.replace('_', '/', 1)}.yaml", "protocol": protocol,
+                    "run": s["run"], "converged": bool(s["converged"]),
+                    "t_converged_s": s["t_converged_s"], "fixes": len(z),
+                    "min_altitude_m": float(z.min() - floor), "max_z_m": float(z.max()),
+                    "fixes_below_clearance": int((z < clear - 1e-9).sum()),
+                    "fixes_above_surface": int((z > float(scenario.pool.high_m[2])).sum()),
+                    "targets_below_clearance": math.nan,
+                    "clearance_m": float(scenario.pool.seabed_clearance_m),
+                    "limit_m": scenario.mission.min_separation_m,
+                    "min_separation_m": s["min_separation_m"], "near_misses": s["near_misses"],
+                    "close_approaches": math.nan, "min_approach_m": math.nan})
+    return out
+
+
+def _num(x: float, fmt: str) -> str:
+    return "-" if not np.isfinite(x) else format(x, fmt)
+
+
 def table(runs: pd.DataFrame) -> str:
     head = ("| scenario | protocol | runs | converged | min altitude (m) / clearance | "
             "highest z (m) | fixes below clearance / above surface / targets below | "
@@ -89,16 +125,19 @@ def table(runs: pd.DataFrame) -> str:
             "median |")
     lines = [head, "|" + "---|" * 11]
     for (name, proto), g in runs.groupby(["scenario", "protocol"], sort=False):
+        closest = g.min_approach_m.dropna()
         lines.append(
             f"| `{name}` | {proto} | {len(g)} | {int(g.converged.sum())} / {len(g)} | "
             f"{g.min_altitude_m.min():.3f} / {g.clearance_m.iloc[0]:g} | "
             f"{g.max_z_m.max():.1f} | {int(g.fixes_below_clearance.sum())} / "
-            f"{int(g.fixes_above_surface.sum())} / {int(g.targets_below_clearance.sum())} "
-            f"of {int(g.fixes.sum())} fixes | {g.min_separation_m.min():.2f}, "
+            f"{int(g.fixes_above_surface.sum())} / "
+            f"{_num(g.targets_below_clearance.sum(min_count=1), '.0f')} "
+            f"of {int(g.fixes.sum())} fixes | {g.min_separation_m.min():.3f}, "
             f"{g.min_separation_m.median():.2f} | {g.near_misses.median():.0f} "
-            f"({g.near_misses.max():.0f}) | {g.close_approaches.median():.0f} "
-            f"({g.close_approaches.max():.0f}) | {np.nanmin(g.min_approach_m):.2f}, "
-            f"{np.nanmedian(g.min_approach_m):.2f} |")
+            f"({g.near_misses.max():.0f}) | {_num(g.close_approaches.median(), '.0f')} "
+            f"({_num(g.close_approaches.max(), '.0f')}) | "
+            f"{_num(closest.min() if len(closest) else math.nan, '.3f')}, "
+            f"{_num(closest.median() if len(closest) else math.nan, '.2f')} |")
     return "\n".join(lines) + "\n"
 
 
@@ -113,7 +152,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="own (the file's) or protocol kinds, comma-separated")
     ap.add_argument("--loss", type=float, default=0.2, help="constant loss per reception")
     ap.add_argument("--reception", default="sinr", help="mission.comms.channel.reception")
+    ap.add_argument("--stored", nargs="+", metavar="ROW_DIR",
+                    help="read these stored rates rows instead of running")
     args = ap.parse_args(argv)
+    if args.stored:
+        missing = [d for d in args.stored if not (Path(d) / "runs").is_dir()]
+        if missing:
+            ap.error(f"no stored runs (ROW_DIR/runs) in {', '.join(missing)}")
+        runs = pd.DataFrame([r for d in args.stored for r in stored_runs(Path(d))])
+        return _write(runs, args.out)
     if args.runs < 1 or args.jobs < 1 or not 0 <= args.loss < 1:
         ap.error("--runs and --jobs must be >= 1 and --loss in [0, 1)")
     names = [n for n in args.scenarios.split(",") if n]
@@ -124,9 +171,13 @@ def main(argv: list[str] | None = None) -> int:
     io.check_dir(args.out)
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = pd.DataFrame(list(pool.map(one_run, tasks)))
+    return _write(runs, args.out)
+
+
+def _write(runs: pd.DataFrame, out_dir: str) -> int:
     text = table(runs)
     print(text)
-    out = Path(args.out)
+    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     io.write_csv(out / "ocean_physics.csv", runs)
     io.write_text(out / "ocean_physics.md", text)

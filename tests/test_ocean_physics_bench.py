@@ -1,0 +1,33 @@
+"""benchmarks/ocean_physics.py: its table and its error path (the runs are a measurement)."""
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+spec = importlib.util.spec_from_file_location("ocean_physics", ROOT / "benchmarks/ocean_physics.py")
+bench = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(bench)
+
+
+def test_the_table_counts_what_left_the_band_and_the_closest_approaches():
+    runs = pd.DataFrame([
+        dict(scenario="a.yaml", protocol="own", run=r, converged=r < 2, t_converged_s=1.0,
+             fixes=10, min_altitude_m=20.0 + r, max_z_m=-5.0 - r, fixes_below_clearance=r,
+             fixes_above_surface=0, targets_below_clearance=0, clearance_m=20.0,
+             limit_m=10.0, min_separation_m=3.0 - r, near_misses=4 * r,
+             close_approaches=2 * r, min_approach_m=math.nan if r == 0 else 2.5 - r)
+        for r in range(3)])
+    text = bench.table(runs)
+    row = text.splitlines()[2]
+    assert "| 3 | 2 / 3 | 20.000 / 20 | -5.0 | 3 / 0 / 0 of 30 fixes | 1.000, 2.00 |" in row
+    assert "| 4 (8) | 2 (4) | 0.500, 1.00 |" in row
+
+
+def test_stored_rows_must_exist(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        bench.main(["--out", str(tmp_path / "o"), "--stored", str(tmp_path / "nothing")])
+    assert exc.value.code == 2 and "no stored runs" in capsys.readouterr().err
