@@ -418,7 +418,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0, help="simulated hours, part 1")
     ap.add_argument("--repeat", type=int, default=3, help="runs per event table, part 1")
-    ap.add_argument("--scale-s", type=float, default=700.0, help="simulated s per scaling run")
+    ap.add_argument("--scale-s", type=float, default=700.0,
+                    help="simulated s per scaling run (0: none; with --reception, part 3 alone)")
     ap.add_argument("--reception", action="store_true",
                     help="only parts 3 and 4: sinr + image against collision, and scaling")
     ap.add_argument("--planners-s", type=float, default=None,
@@ -471,9 +472,11 @@ def main(argv=None) -> int:
     print(_load())
     if not args.reception:
         speed_table(3600.0 * args.hours, args.repeat)
-        scaling_table(args.scale_s)
+        if args.scale_s > 0:
+            scaling_table(args.scale_s)
     reception_table(3600.0 * args.hours, args.repeat)
-    sinr_scaling_table(args.scale_s)
+    if args.scale_s > 0:  # --scale-s 0: part 3 alone
+        sinr_scaling_table(args.scale_s)
     print(_load())
     return 0
 
