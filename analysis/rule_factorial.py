@@ -22,6 +22,8 @@ starts and error draws at every cell and level). Three tables:
   where the cell has it) and the two extreme thinned levels against each other (the
   lowest minus the highest below 1: negative when thinning further is faster), run by run
   (``missionsim.analysis.paired.paired_stats``);
+- ``PREFIX`` + ``C``: each cell against the baseline cell at each level, run by run (what
+  the rules change at a fixed delivery level);
 - ``PREFIX`` + ``I``: the interaction: for each cell against the baseline cell, the run's
   contrast (lowest level minus highest thinned level, and lowest level minus the full
   channel) minus the same run's contrast in the baseline cell, with the median of those
@@ -144,12 +146,34 @@ def contrast_rows(frame, levels, prefix) -> list[str]:
     return lines
 
 
+def _check_baseline(frame, baseline):
+    if baseline not in set(frame["cell"]):
+        raise SystemExit(f"no baseline cell {baseline!r}; cells: {sorted(frame['cell'].unique())}")
+
+
+def cell_rows(frame, levels, baseline, prefix) -> list[str]:
+    rng = np.random.default_rng(0)
+    _check_baseline(frame, baseline)
+    lines = ["| row | cell | against the baseline cell | q | pairs | median paired difference "
+             "(s) [95 % CI] | faster / slower / tied | sign test p | verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    i = 0
+    for cell in sorted(c for c in frame["cell"].unique() if c != baseline):
+        for q in levels:
+            ta, tb = _times(frame, cell, q), _times(frame, baseline, q)
+            if ta.empty or tb.empty:
+                continue
+            i += 1
+            lines.append(f"| {prefix}C{i} | {cell} | {baseline} | {q:g} | "
+                         + _stat_cells(_pair(ta, tb, rng)))
+    return lines
+
+
 def interaction_rows(frame, levels, baseline, prefix) -> list[str]:
     rng = np.random.default_rng(0)
     thinned = sorted(q for q in levels if q < 1)
     lo_q, hi_q = thinned[0], thinned[-1]
-    if baseline not in set(frame["cell"]):
-        raise SystemExit(f"no baseline cell {baseline!r}; cells: {sorted(frame['cell'].unique())}")
+    _check_baseline(frame, baseline)
     lines = ["| row | cell | against the baseline cell | contrast | pairs | median difference "
              "of the run's contrasts (s) [95 % CI] | lower / higher / tied | sign test p | "
              "verdict |", "|---|---|---|---|---|---|---|---|---|"]
@@ -176,7 +200,7 @@ def main(argv=None) -> None:
     p.add_argument("--fill", action="append", default=[], metavar="PATH=VALUE",
                    help="a rule path's value for folders that did not sweep it")
     p.add_argument("--baseline", default="step_bounds=clip leash_alpha=0.0",
-                   help="the cell the interaction table compares every other cell with")
+                   help="the cell the cell and interaction tables compare every other with")
     p.add_argument("--prefix", default="RF")
     a = p.parse_args(argv)
     fills = {}
@@ -191,6 +215,7 @@ def main(argv=None) -> None:
     frame = load(a.folder, fills)
     frame = frame[frame["q"].isin(levels)]
     for lines in (level_rows(frame, levels, a.prefix), contrast_rows(frame, levels, a.prefix),
+                  cell_rows(frame, levels, a.baseline, a.prefix),
                   interaction_rows(frame, levels, a.baseline, a.prefix)):
         print("\n".join(lines), end="\n\n")
 

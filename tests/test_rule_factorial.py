@@ -104,3 +104,16 @@ def test_cells_without_the_full_channel_compare_their_thinned_levels(tmp_path, c
     assert "q 0.25 against q 1" not in out
     assert "| ZP1 | step_bounds=clip leash_alpha=0.0 | q 0.25 against q 0.75 | 2 | +5.0" in out
     assert "t(q 0.25) - t(q 0.75) | 2 | -10.0 [-10.0, -10.0] | 2 / 0 / 0 |" in out
+
+
+def test_each_cell_against_the_baseline_at_a_fixed_level(tmp_path, capsys):
+    rf = _script()
+    a = _write(tmp_path / "a", _rows("clip", 0.0, {0.75: [100, 200], 0.25: [100, 200]}))
+    b = _write(tmp_path / "b", _rows("clip", 0.05, {0.75: [90, 180], 0.25: [60, 150]}))
+    rf.main([str(a), str(b), "--levels", "0.75,0.25", "--prefix", "K"])
+    out = capsys.readouterr().out
+    # at q 0.75: -10 and -20 (median -15); at q 0.25: -40 and -50 (median -45)
+    assert ("| KC1 | step_bounds=clip leash_alpha=0.05 | step_bounds=clip leash_alpha=0.0 | "
+            "0.75 | 2 | -15.0") in out
+    assert "| KC2 | step_bounds=clip leash_alpha=0.05 | step_bounds=clip leash_alpha=0.0 | " \
+           "0.25 | 2 | -45.0" in out
