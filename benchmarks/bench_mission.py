@@ -51,7 +51,9 @@ the wall time is longer than the CPU time by roughly the competition for the cor
    different problems; a saved set compares planners on the same ones. Shipped:
    ``benchmarks/data/pool10_hour_every5th.npz`` (10 AUVs, the hour, every 5th instant:
    1,010 plans) and ``pool40_900s_every4th.npz`` (40 AUVs, the first 900 s, every 4th:
-   1,242), flown on commit 033604c. ``--save-costs F`` saves plan_many's costs of a
+   1,242), flown on commit 033604c, and ``pool40_hour_every12th.npz`` (40 AUVs, the
+   whole hour, every 12th instant: 1,682 plans, flown on 3bf3b52: the late hour's short
+   steps that dominate the in-loop time). ``--save-costs F`` saves plan_many's costs of a
    replayed set, ``--against F`` compares them with another commit's (plans dearer or
    cheaper by more than 1e-6 relative).
 
