@@ -54,7 +54,7 @@ import math
 from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, model_serializer, model_validator
 
 from missionsim.registry import Registry, declare
 from missionsim.spec import FieldError, Spec
@@ -85,6 +85,16 @@ class MemorySpec(Spec):
         0, ge=0, le=10_000, description="own-reading quota: Optdata keeps the vehicle's own "
         "best readings in up to this many rows, which received rows cannot push out, and an "
         "own reading enters while fewer are held; 0 = off (the thesis)")
+
+    @model_serializer(mode="wrap")
+    def _without_an_unused_quota(self, handler):
+        """NOTE: a quota of 0 (off) is left out of the dump, so every scenario that does
+        not use it keeps the digest (``Scenario.digest``) it had before the field existed,
+        and stored studies and sweeps of it still resume and pair."""
+        data = handler(self)
+        if isinstance(data, dict) and self.own_rows == 0:
+            data.pop("own_rows", None)
+        return data
 
     @model_validator(mode="after")
     def _quota_fits(self):

@@ -308,3 +308,12 @@ def test_every_protocol_kind_is_among_those_checked():
     from missionsim.comms.spec import PROTOCOLS as KINDS
 
     assert sorted(PROTOCOLS) == KINDS.names()
+
+
+def test_an_unused_quota_leaves_the_dump_and_the_digest_as_before():
+    off = scenarios.validate({"model": "mission"})
+    assert "own_rows" not in off.model_dump(mode="json")["mission"]["memory"]
+    on = scenarios.validate({"model": "mission", "mission": {"memory": {"own_rows": 3}}})
+    dumped = on.model_dump(mode="json")
+    assert dumped["mission"]["memory"]["own_rows"] == 3 and on.digest() != off.digest()
+    assert scenarios.validate(dumped).mission.memory.own_rows == 3  # round trip
