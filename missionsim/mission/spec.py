@@ -163,7 +163,9 @@ class MissionSpec(Spec):
         "surface, whatever its position and heading errors; off: the thesis's point motion")
     min_separation_m: float | None = Field(
         None, gt=0, le=1e6, description="two alive vehicles closer than this at a cycle's end "
-        "are a near miss (a 'near_miss' row, counted in the summary); null: not logged")
+        "are a near miss (a 'near_miss' row, counted in the summary), and every passage "
+        "below it in continuous time a 'close_approach' row (summary close_approaches, "
+        "min_approach_m); null: not logged")
     water_margin_m: float = Field(
         0.0, ge=0, le=MAX_EXTENT_M,
         description="distance (m) the clipped target keeps from the pool's faces")
