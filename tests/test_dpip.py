@@ -400,19 +400,31 @@ def test_active_set_qp_gives_up_rather_than_return_an_unverified_guess():
     assert _active_set_qp(layout, bad, J, g, U, bounds, psi, None, full, 1e-11, 5) == (None, False)
 
 
+def _kkt(feasibility, stationarity=0.0):
+    return {"feasibility": feasibility, "stationarity": stationarity}
+
+
 def test_exploring_start_stops_by_the_documented_rules():
     p = DPIPPlanner(explore_cut=1.5, explore_cut_after=3, explore_iterations=20)
     inc = type("Incumbent", (), {"cost": 10.0, "controls": np.zeros((4, 3))})()
     far = np.ones((4, 3))
-    assert p._explore_stop(2, 30.0, 1.0, far, inc) == ""            # too early to cut
-    assert "1.5 x the cheapest" in p._explore_stop(3, 15.1, 1.0, far, inc)
-    assert "dearer minimum" in p._explore_stop(2, 10.3, 1e-5, far, inc)
-    assert p._explore_stop(2, 10.1, 1e-5, far, inc) == ""           # within 1.02
-    assert "20 iterations used" in p._explore_stop(20, 10.1, 1e-2, far, inc)
-    assert "already found" in p._explore_stop(2, 10.1, 1e-3, 1e-3 * far, inc)
+    assert p._explore_stop(2, 30.0, _kkt(1.0), far, inc) == ""            # too early to cut
+    assert "1.5 x the cheapest" in p._explore_stop(3, 15.1, _kkt(1.0), far, inc)
+    assert "dearer minimum" in p._explore_stop(2, 10.3, _kkt(1e-5), far, inc)
+    assert p._explore_stop(2, 10.1, _kkt(1e-5), far, inc) == ""           # within 1.02
+    assert "20 iterations used" in p._explore_stop(20, 10.1, _kkt(1e-2), far, inc)
+    assert "already found" in p._explore_stop(2, 10.1, _kkt(1e-3), 1e-3 * far, inc)
     # feasible and already cheaper than the incumbent: not stopped by the iteration cap
-    assert p._explore_stop(20, 9.9, 1e-5, far, inc) == ""
-    assert "20 iterations used" in p._explore_stop(20, 9.9, 1e-3, far, inc)
+    assert p._explore_stop(20, 9.9, _kkt(1e-5), far, inc) == ""
+    assert "20 iterations used" in p._explore_stop(20, 9.9, _kkt(1e-3), far, inc)
+    # a stalled start's restarts (capped=False) are not stopped by the iteration cap
+    assert p._explore_stop(20, 10.1, _kkt(1e-2), far, inc, capped=False) == ""
+    # feasible and dearer, but not yet near a stationary point: not a dearer minimum
+    # (short steps are feasible after an SQP iteration or two; neighbour_minima)
+    assert p._explore_stop(2, 10.3, _kkt(1e-5, 100.01 * p.tol), far, inc) == ""
+    assert "dearer minimum" in p._explore_stop(2, 10.3, _kkt(1e-5, 99.99 * p.tol), far, inc)
+    old = DPIPPlanner(neighbour_minima=False)
+    assert "dearer minimum" in old._explore_stop(2, 10.3, _kkt(1e-5, 8.3), far, inc)
     with pytest.raises(ValueError, match="explore_iterations"):
         DPIPPlanner(explore_iterations=0)
 
@@ -442,15 +454,15 @@ def test_the_same_minimum_stop_spares_starts_as_close_as_the_measured_winners():
     inc = type("Incumbent", (), {"cost": 10.0, "controls": np.zeros((4, 3))})()
     near = 0.05 * np.ones((4, 3))
     p = DPIPPlanner()
-    assert p._explore_stop(2, 10.1, 5e-3, near, inc) == ""     # not yet feasible to 1e-3
-    assert p._explore_stop(2, 10.1, 1e-4, near, inc) == ""     # feasible, but 0.05 away
-    assert "already found" in p._explore_stop(2, 10.1, 1e-4, 0.1 * near, inc)
+    assert p._explore_stop(2, 10.1, _kkt(5e-3), near, inc) == ""     # not yet feasible to 1e-3
+    assert p._explore_stop(2, 10.1, _kkt(1e-4), near, inc) == ""     # feasible, but 0.05 away
+    assert "already found" in p._explore_stop(2, 10.1, _kkt(1e-4), 0.1 * near, inc)
     wide = DPIPPlanner(same_minimum=0.1, same_minimum_feasibility=1e-2)
-    assert "already found" in wide._explore_stop(2, 10.1, 5e-3, near, inc)
+    assert "already found" in wide._explore_stop(2, 10.1, _kkt(5e-3), near, inc)
     scaled = type("Incumbent", (), {"cost": 10.0, "controls": 2.0 * np.ones((4, 3))})()
-    assert "already found" in p._explore_stop(2, 10.1, 1e-4, scaled.controls + 0.015, scaled)
+    assert "already found" in p._explore_stop(2, 10.1, _kkt(1e-4), scaled.controls + 0.015, scaled)
     off = DPIPPlanner(same_minimum=None)
-    assert off._explore_stop(2, 10.1, 0.0, inc.controls, inc) == ""
+    assert off._explore_stop(2, 10.1, _kkt(0.0), inc.controls, inc) == ""
     for bad in ({"same_minimum": 0.0}, {"same_minimum": float("nan")}, {"same_minimum": True},
                 {"same_minimum_feasibility": None}, {"same_minimum_feasibility": -1e-3}):
         with pytest.raises(ValueError, match=next(iter(bad))):

@@ -722,10 +722,11 @@ def test_a_later_sibling_is_checked_at_the_iterations_it_ran_before_the_incumben
     inc = _Incumbent(2.0, np.zeros((4, 3)))
     far = np.ones((4, 3))                     # never within same_minimum of inc
     reason = ["", ""]
-    early = [(1, 3.5, 0.5, far), (2, 3.5, 0.5, far)]
+    kkt = {"feasibility": 0.5, "stationarity": 1.0}
+    early = [(1, 3.5, kkt, far), (2, 3.5, kkt, far)]
     assert not pl._retro_stop(1, early, inc, reason, 2)
     assert reason[1] == ""
-    late = early + [(3, 3.5, 0.5, far)]       # 3.5 > 1.5 x 2.0 at iteration 3
+    late = early + [(3, 3.5, kkt, far)]       # 3.5 > 1.5 x 2.0 at iteration 3
     assert pl._retro_stop(1, late, inc, reason, 7)
     assert reason[1].startswith("stopped at SQP iteration 3: cost 3.5 > 1.5")
     assert reason[1].endswith("found at iteration 7, when an earlier start converged")
@@ -805,3 +806,30 @@ def test_the_interior_points_kkt_verdict_is_the_inertia_at_its_barrier(seed, mon
             assert len(checks) == before
             assert right(sig + 5.0)
     assert seen[True] and seen[False]
+
+
+@pytest.mark.parametrize("start, target, tf, reference", [
+    # seed 778, step 24 of the short-step agreement benchmark: a 1.6 cm step in 3 s
+    ([-1.9631415528414018, -0.17166845130404595, 0.0, 0.0, 0.0],
+     [0.0, -0.15057825881127895, -0.010079983496209638, 0.009618356198123098,
+      -0.007825289948492273], 3.0, 4.512572),
+    # seed 778, step 145: a 12 cm step in 1 s whose dash spans four intervals
+    ([1.411780689502808, 0.14100782364156916, 0.0, 0.0, 0.0],
+     [0.0, -0.4586510373058691, 0.03480142962929741, 0.11229751840339301,
+      -0.041453368668736085], 1.0, 1.384596),
+])
+def test_the_minimum_reached_does_not_hang_on_round_off(start, target, tf, reference):
+    """Two steps where plan and plan_many parted in the last bits and ended at
+    neighbouring minima (4.512572 against 4.735983, +4.95 %; 1.384597 against
+    1.384800): under ``neighbour_minima`` (the default) both reach the multi-start IPOPT
+    reference (9 of 9 of its first guesses solved), and agree; with the earlier rules
+    they did not (docs/planning.md)."""
+    planner = DPIPPlanner(nodes=25)
+    one = planner.plan(start, target, tf)
+    many = planner.plan_many([(start, target, tf)])[0]
+    assert one.converged and many.converged
+    assert one.cost == pytest.approx(reference, rel=1e-6)
+    assert many.cost == pytest.approx(one.cost, rel=1e-6)
+    old = DPIPPlanner(nodes=25, neighbour_minima=False)
+    costs = (old.plan(start, target, tf).cost, old.plan_many([(start, target, tf)])[0].cost)
+    assert abs(costs[1] - costs[0]) > 1e-4 * costs[0]

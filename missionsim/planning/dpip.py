@@ -210,7 +210,19 @@ class DPIPPlanner:
     stalled (unconverged by the iteration limit or a blocked line search, feasible to
     1e-4, cheaper than every converged start) is restarted from its last iterate with
     its dash shifted one interval either way, and continued with the shifted retry if
-    its line search was blocked (``_restart_stalled``; plan and plan_many alike).
+    its line search was blocked (``_restart_stalled``; plan and plan_many alike);
+    ``neighbour_minima``: the rules that make the minimum a short step ends at less
+    dependent on the round-off of the path that reached it (plan and plan_many alike;
+    docs/planning.md): a start *stalls* also when its QP fails at a feasible iterate, and
+    when it is cheaper than :data:`DEARER_MINIMUM` times the cheapest converged start
+    (``_stalled``), a stalled start's restarts run to ``max_iterations`` (not
+    ``explore_iterations``), the dash exploration takes a manoeuvre moving faster than
+    u3_min on up to a quarter of its intervals (:data:`WIDE_DASH`, not only
+    :data:`DASH_INTERVALS`), an exploring start is stopped as converging to a dearer
+    minimum only once also near a stationary point (``_explore_stop``), and where a
+    library start failed from its fitted multipliers, the converged library starts of
+    that tier are explored from the library's multipliers too (:func:`twin_starts`);
+    false: the earlier rules.
     """
 
     tol: float = 1e-4
@@ -242,6 +254,7 @@ class DPIPPlanner:
     poor_step: float | None = 0.125
     shifted_retry: str = "rescue"
     restart_stalled: bool = True
+    neighbour_minima: bool = True
     name: str = "dpip"
     _cache: dict = field(default_factory=dict, repr=False)
 
@@ -276,9 +289,10 @@ class DPIPPlanner:
                                                and self.poor_step < 1.0):
             raise ValueError(f"poor_step must be None or a number in (0, 1), got "
                              f"{self.poor_step!r}")
-        if not isinstance(self.restart_stalled, bool):
-            raise ValueError(f"restart_stalled must be true or false, got "
-                             f"{self.restart_stalled!r}")
+        for flag in ("restart_stalled", "neighbour_minima"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"{flag} must be true or false, got "
+                                 f"{getattr(self, flag)!r}")
         if self.shifted_retry not in ("rescue", "always"):
             raise ValueError(f"shifted_retry must be rescue or always, got "
                              f"{self.shifted_retry!r}")
@@ -341,6 +355,12 @@ class DPIPPlanner:
                                     t0, None, nu0.fallback)
                     tried.append((f"{name} (library multipliers)", m))
                 tier_converged |= m.converged
+            if explore and self.neighbour_minima:
+                for name, guess, nu0 in twin_starts(tier, tried):
+                    done = [r for _, r in tried if r.converged]
+                    m = self._solve(disc, start, target, _interior(guess, lo, hi), lo, hi,
+                                    t0, min(done, key=lambda r: r.cost), nu0)
+                    tried.append((name, m))
             if tier_converged:
                 break
         if initial_controls is None:
@@ -382,7 +402,8 @@ class DPIPPlanner:
             return
         done = [r for _, r in tried if r.converged]
         best = min(done, key=lambda r: r.cost) if done else None
-        stalled = [(n, r) for n, r in tried if _stalled(r, best)]
+        wide = self.neighbour_minima
+        stalled = [(n, r) for n, r in tried if _stalled(r, best, wide)]
         if not stalled:
             return
         name, base = min(stalled, key=lambda nr: nr[1].cost)
@@ -390,12 +411,12 @@ class DPIPPlanner:
         for direction in (1, -1):
             m = self._solve(disc, start, target,
                             _interior(dash_shifted(base.controls, direction), lo, hi), lo, hi,
-                            t0, best, nu)
+                            t0, best, nu, capped=not wide)
             tried.append((f"{name}, stalled: dash shifted {direction:+d}", m))
         if base.reason.startswith("line search failed") and self.poor_step is not None \
                 and self.shifted_retry != "always" and self.qp_solver == "banded":
             m = self._solve(disc, start, target, _inside(base.controls, lo, hi), lo, hi, t0,
-                            best, nu, shifted=True)
+                            best, nu, shifted=True, capped=not wide)
             tried.append((f"{name}, stalled: continued with the shifted retry", m))
 
     def _explore_dash(self, disc, start, target, lo, hi, t0, converged, tried) -> None:
@@ -431,7 +452,9 @@ class DPIPPlanner:
         B_k' lam_{k+1}, u3 row) marks the interval closer to moving, tried first."""
         U = best.controls
         moving = U[:, 2] > lo[2] + DASH_MARGIN
-        if not (0 < int(moving.sum()) <= DASH_INTERVALS and len(U) >= 4):
+        most = max(DASH_INTERVALS, len(U) * WIDE_DASH) if self.neighbour_minima \
+            else DASH_INTERVALS
+        if not (0 < int(moving.sum()) <= most and len(U) >= 4):
             return ()
         _, A, B = disc.jacobians(start, U)
         lam = _costates(A, _TERMINAL_SELECTOR.T @ np.array(best.info["nu"]))
@@ -606,7 +629,7 @@ class DPIPPlanner:
 
     # ---- the SQP loop ---------------------------------------------------------------
     def _solve(self, disc, start, target, U, lo, hi, t0, incumbent=None,
-               nu0=None, shifted=None) -> Manoeuvre:
+               nu0=None, shifted=None, capped=True) -> Manoeuvre:
         """One SQP run from controls ``U`` (and terminal multipliers ``nu0``).
 
         ``incumbent``: the cheapest manoeuvre another start has converged to, or None.
@@ -616,7 +639,8 @@ class DPIPPlanner:
         ``same_minimum`` of the incumbent's (it is then converging to the same
         minimum, which is already known). ``shifted``: whether a step the line search
         cuts to ``poor_step`` is retried with a Levenberg shift (``_shifted_step``;
-        None: as ``shifted_retry`` says for a first pass).
+        None: as ``shifted_retry`` says for a first pass). ``capped``: whether the
+        ``explore_iterations`` stop applies (``_explore_stop``).
         """
         R = self._weight()
         if shifted is None:
@@ -718,8 +742,8 @@ class DPIPPlanner:
                           f"{self.constraint_tol:g}")
                 break
             if incumbent is not None:
-                reason = self._explore_stop(it, history[-1]["cost"], kkt["feasibility"], U,
-                                            incumbent)
+                reason = self._explore_stop(it, history[-1]["cost"], kkt, U, incumbent,
+                                            capped)
                 if reason:
                     break
         else:
@@ -733,27 +757,36 @@ class DPIPPlanner:
                 "terminal_penalty": penalty, "history": history}
         return self._result(disc, start, target, U, it, converged, reason, t0, info, lo, hi)
 
-    def _explore_stop(self, it, cost, feasibility, U, incumbent) -> str:
-        """Why an exploring start (one run after another start converged to
-        ``incumbent``, with ``cost`` and ``controls``) stops at SQP iteration ``it``, or
-        '' to go on. Measured on the 204 multi-start steps of 900 (seeds 1, 7, 20261217
+    def _explore_stop(self, it, cost, kkt, U, incumbent, capped=True) -> str:
+        """Why an exploring start (one run after another start converged to ``incumbent``,
+        with ``cost``, KKT errors ``kkt`` and controls ``U``) stops at SQP iteration ``it``,
+        or '' to go on. Measured on the 204 multi-start steps of 900 (seeds 1, 7, 20261217
         of :mod:`steps`): the 7 exploring starts that found a cheaper minimum converged
-        within 10 iterations, had costs <= 1.08 x the incumbent's from their third, and
-        <= 1.0004 x once feasible to 1e-4. The ``explore_iterations`` stop spares a start
+        within 10 iterations, had costs <= 1.08 x the incumbent's from their third, and <=
+        1.0004 x once feasible to 1e-4. The ``explore_iterations`` stop spares a start
         already feasible to 1e-4 at a cost below the incumbent's (it runs on to
-        ``max_iterations``): such a start is descending into a cheaper minimum, and the
-        line search of short steps can make it crawl there (a 29 cm step in 3 s: a
-        pitch-loop start feasible to 5e-6 at 6.5128 against the incumbent's 7.5389 after
-        20 iterations, converged to 6.5108 by its 50th; docs/planning.md)."""
+        ``max_iterations``): such a start is descending into a cheaper minimum, and the line
+        search of short steps can make it crawl there (a 29 cm step in 3 s: a pitch-loop
+        start feasible to 5e-6 at 6.5128 against the incumbent's 7.5389 after 20 iterations,
+        converged to 6.5108 by its 50th; docs/planning.md). ``capped`` false: no
+        ``explore_iterations`` stop (a stalled start's restarts). Under ``neighbour_minima``
+        the dearer-minimum stop also needs stationarity within :data:`DEARER_STATIONARITY`
+        times ``tol``: feasibility alone is no sign of a minimum (short steps are feasible
+        to 1e-4 after one or two SQP iterations; starts stopped so at their 1st-3rd
+        iteration at 1.02-1.16 x the incumbent's cost, stationarity 1.1-8.3, went on to
+        minima 0.03-7.5 % below it; docs/planning.md)."""
+        feasibility = kkt["feasibility"]
         if self.explore_cut is not None and it >= self.explore_cut_after \
                 and cost > self.explore_cut * incumbent.cost:
             return (f"stopped at SQP iteration {it}: cost {cost:.4g} > {self.explore_cut:g} "
                     f"x the cheapest converged start's {incumbent.cost:.4g}")
-        if feasibility <= 1e-4 and cost > DEARER_MINIMUM * incumbent.cost:
+        if feasibility <= 1e-4 and cost > DEARER_MINIMUM * incumbent.cost and not (
+                self.neighbour_minima
+                and kkt["stationarity"] > DEARER_STATIONARITY * self.tol):
             return (f"stopped at SQP iteration {it}: feasible to {feasibility:.0e} at cost "
                     f"{cost:.4g} > {DEARER_MINIMUM:g} x the cheapest converged start's "
                     f"{incumbent.cost:.4g} (converging to a dearer minimum)")
-        if self.explore_iterations is not None and it >= self.explore_iterations \
+        if capped and self.explore_iterations is not None and it >= self.explore_iterations \
                 and not (feasibility <= 1e-4 and cost < incumbent.cost):
             return (f"stopped at SQP iteration {it}: an exploring start's "
                     f"{self.explore_iterations} iterations used without converging")
@@ -1021,6 +1054,13 @@ SHIFTED_RUNGS = tuple(range(12))
 #: intervals crawls and dashes: its neighbours are explored (``_explore_dash``).
 DASH_MARGIN = 1e-3
 DASH_INTERVALS = 2
+#: Under ``neighbour_minima``: a manoeuvre moving faster than u3_min + DASH_MARGIN on at
+#: most this fraction of its intervals (and at least on DASH_INTERVALS) has its dash
+#: explored: a dash of 4 intervals and the same one interval later were both minima of
+#: a 12 cm step in 1 s, 0.015 % apart; the cheaper neighbours found on 2,850 short steps
+#: moved on 3-6 of 24 intervals, and a half instead of a quarter doubled the added SQP
+#: iterations on the 0.3-1.5 m distribution for no cheaper plan (docs/planning.md).
+WIDE_DASH = 0.25
 #: How many directions of the dash's shift are explored, the one of the smaller bound
 #: multiplier first (measured: it is the cheaper one on 18 of 19 short steps, docs).
 DASH_DIRECTIONS = 1
@@ -1036,15 +1076,43 @@ STALL_FEASIBILITY = 1e-4
 #: An exploring start feasible to 1e-4 at a cost above this times the cheapest converged
 #: start's is converging to a dearer minimum (``DPIPPlanner._explore_stop``).
 DEARER_MINIMUM = 1.02
+#: ... and, under ``neighbour_minima``, stationary to within this times ``tol``.
+DEARER_STATIONARITY = 100.0
 
 
-def _stalled(m: Manoeuvre, best: Manoeuvre | None) -> bool:
+def _stalled(m: Manoeuvre, best: Manoeuvre | None, wide: bool = False) -> bool:
     """Whether the start ``m`` stalled (``DPIPPlanner._restart_stalled``): unconverged by
     the iteration limit or a blocked line search, feasible to :data:`STALL_FEASIBILITY`,
-    cheaper than ``best`` (the cheapest converged start, or None)."""
-    return (not m.converged and m.reason.startswith(("iteration limit", "line search failed"))
+    cheaper than ``best`` (the cheapest converged start, or None). ``wide``
+    (``neighbour_minima``): also a failed QP, and cheaper than :data:`DEARER_MINIMUM`
+    times ``best``: the exploring stops' own bound on a dearer minimum, since whether a
+    start stalling 0.05 % above a converged one ends above or below it is round-off
+    (measured: docs/planning.md)."""
+    why = ("iteration limit", "line search failed") + (("QP subproblem failed",) if wide
+                                                        else ())
+    bound = DEARER_MINIMUM if wide else 1.0
+    return (not m.converged and m.reason.startswith(why)
             and m.constraint_error <= STALL_FEASIBILITY
-            and (best is None or m.cost < best.cost))
+            and (best is None or m.cost < bound * best.cost))
+
+
+def twin_starts(tier, tried) -> list:
+    """The library starts of ``tier`` (name, controls, multipliers) to explore once more
+    from the library's multipliers (``neighbour_minima``; ``DPIPPlanner.plan`` and
+    plan_many alike): where a start of the tier failed from its fitted multipliers (its
+    retry ran), every start of it that converged from its fitted ones and was not
+    retried. Why: on such steps the two multiplier guesses of one start lead to
+    different minima (docs/planning.md), and which of them runs depended on whether
+    the first start converged, i.e. on round-off; with both run for every converged
+    library start the plan no longer does."""
+    runs = dict(tried)
+    retried = [n for n, _, nu in tier if isinstance(nu, Fitted)
+               and f"{n} (library multipliers)" in runs]
+    if not retried:
+        return []
+    return [(f"{n} (library multipliers)", g, nu.fallback) for n, g, nu in tier
+            if isinstance(nu, Fitted) and nu.fallback is not None and n in runs
+            and runs[n].converged and f"{n} (library multipliers)" not in runs]
 
 
 def dash_shifted(controls: np.ndarray, direction: int) -> np.ndarray:

@@ -117,6 +117,7 @@ from missionsim.planning.dpip import (
     _validated,
     _WrongInertia,
     dash_shifted,
+    twin_starts,
 )
 
 TI = list(TERMINAL_INDEX)
@@ -148,12 +149,14 @@ class _Starts:
     multipliers while no start before it has converged once more from the library's
     (``DPIPPlanner.plan``)."""
 
-    def __init__(self, i, start, target, disc, tiers):
+    def __init__(self, i, start, target, disc, tiers, twins=False):
         self.i, self.start, self.target, self.disc, self.tiers = i, start, target, disc, tiers
         self.tried: list = []
         self.tier, self.pos, self.tier_converged = 0, 0, False
         self.retries: list = []      # (name, controls, multipliers) to run once more
         self.retry_of: dict = {}     # a retry's name -> the name of the start it repeats
+        self.twins = twins           # ``neighbour_minima``: explore ``twin_starts``
+        self.twin_names: set = set()  # the twins asked for (run after the tier's starts)
 
     def next(self) -> list:
         """The next (name, controls, multipliers, fresh) to run, [] when done: the
@@ -169,12 +172,23 @@ class _Starts:
             if self.pos < len(starts) and not (self.tier_converged and not explore):
                 todo = list(starts[self.pos:]) if explore else [starts[self.pos]]
                 return [(name, guess, nu, False) for name, guess, nu in todo]
+            if explore and self.twins and self.pos >= len(starts):
+                # plan's twins after an exploring tier, side by side, against the tier's
+                # cheapest converged start (none are asked for twice: they are in tried)
+                todo = [t for t in twin_starts(starts, self.tried)
+                        if t[0] not in self.twin_names]
+                if todo:
+                    self.twin_names.update(t[0] for t in todo)
+                    return [(name, guess, nu, False) for name, guess, nu in todo]
             if self.tier_converged:
                 return []
             self.tier, self.pos = self.tier + 1, 0
         return []
 
     def record(self, name, manoeuvre) -> None:
+        if name in self.twin_names:
+            self.tried.append((name, manoeuvre))
+            return
         if name in self.retry_of:   # listed right after the start it repeats, as plan's
             k = [n for n, _ in self.tried].index(self.retry_of.pop(name))
             self.tried.insert(k + 1, (name, manoeuvre))
@@ -501,7 +515,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                                       _interior(tiers[0][0][0][1], lo, hi), 0, False,
                                       verdict, t0, {"infeasible": True}, lo, hi)
                 continue
-            items.append(_Starts(i, start, target, disc, tiers))
+            items.append(_Starts(i, start, target, disc, tiers, self.neighbour_minima))
         chains: dict = {}   # id(problem) -> its dash chains, made when its tiers are done
         while True:
             groups: dict = {}
@@ -718,7 +732,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                                       "d_max": float(dmax[k]), "kkt": max(kk.values()),
                                       "cost": float(costs[k]), **kk})
                 if watch[lane]:
-                    past[lane].append((it, float(costs[k]), kk["feasibility"], U[lane].copy()))
+                    past[lane].append((it, float(costs[k]), kk, U[lane].copy()))
                 if _converged(kk, self.tol, self.constraint_tol):
                     converged[lane] = stopped[lane] = True
                     reason[lane] = (
@@ -737,8 +751,8 @@ class BatchDPIPPlanner(DPIPPlanner):
                                                                      reason, it):
                                 stopped[sib] = True
                 elif incumbent[lane] is not None:   # the single solve's rules
-                    why = self._explore_stop(it, history[lane][-1]["cost"],
-                                             kk["feasibility"], U[lane], incumbent[lane])
+                    why = self._explore_stop(it, history[lane][-1]["cost"], kk, U[lane],
+                                             incumbent[lane])
                     if why:
                         stopped[lane], reason[lane] = True, why
         out = []
@@ -763,11 +777,11 @@ class BatchDPIPPlanner(DPIPPlanner):
         each of its iterations against the cheapest of them converged; here they run side
         by side, and an earlier sibling that converges only at iteration ``now`` becomes
         the incumbent then. So its iterations so far (``past``: iteration, cost,
-        final-constraint error, controls) are checked against it
+        KKT errors, controls) are checked against it
         (``DPIPPlanner._explore_stop``), and the lane stops now if one of them fails
         (the reason says at which iteration ``plan`` would have stopped it)."""
-        for it, cost, feasibility, U in past:
-            why = self._explore_stop(it, cost, feasibility, U, incumbent)
+        for it, cost, kkt, U in past:
+            why = self._explore_stop(it, cost, kkt, U, incumbent)
             if why:
                 reason[lane] = f"{why}; found at iteration {now}, when an earlier start converged"
                 return True

@@ -83,6 +83,10 @@ class DPIPOptions(Spec):
         True, description="restart the cheapest stalled start (unconverged, feasible, "
         "cheaper than every converged one) from its last iterate with its dash shifted "
         "one interval either way (docs/planning.md)")
+    neighbour_minima: bool = Field(
+        True, description="the rules that make the minimum a short step ends at less "
+        "dependent on round-off: wider stalls and dash exploration, and a library start's "
+        "twin from the library's multipliers (docs/planning.md); false: the earlier rules")
 
 
 class ShootingOptions(Spec):
