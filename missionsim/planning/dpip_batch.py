@@ -41,7 +41,9 @@ at the shift found (its own inertia checks), else its whole QP routine
 (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then the multi-start
 tiers) with the same rules (tiers, exploring tiers, ``explore_cut``, the stop on a
 minimum already found, the retry of a library start that failed from its fitted
-multipliers from the library's own while no start before it has converged, the restart
+multipliers from the library's own while no start before it has converged, then the
+converged library starts' twins from the library's multipliers (``twin_starts``, under
+``neighbour_minima``; one round after the tier's retries, side by side), the restart
 of a stalled start once a problem's tiers are done (``_restart_stalled``, the single
 solve's routine, run for that problem alone), and the
 dash exploration of a crawl-and-dash optimum, ``explore_dash``, each direction's chain
