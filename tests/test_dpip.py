@@ -735,3 +735,38 @@ def test_the_shifted_retry_changes_nothing_where_no_step_is_cut(row):
         assert np.array_equal(on.controls, off.controls)
     else:
         assert on.info["shifted_qps"] > 0 and on.cost <= off.cost * (1 + 1e-8)
+
+
+def test_stalls_and_twins_under_neighbour_minima():
+    """Hand-made starts: which count as stalled (``_stalled``) with and without the wider
+    rule, and which library starts get a twin from the library's multipliers
+    (``twin_starts``: only where a start of the tier was retried, only converged starts
+    not yet retried)."""
+    from types import SimpleNamespace as M
+
+    from missionsim.planning.dpip import Fitted, _stalled, twin_starts
+
+    best = M(converged=True, cost=10.0)
+    qp = M(converged=False, reason="QP subproblem failed at SQP iteration 4: ...",
+           constraint_error=1e-5, cost=9.0)
+    near = M(converged=False, reason="iteration limit 50 reached", constraint_error=1e-6,
+             cost=10.1)
+    loose = M(converged=False, reason="iteration limit 50 reached", constraint_error=1e-3,
+              cost=9.0)
+    assert not _stalled(qp, best) and _stalled(qp, best, True)
+    assert not _stalled(near, best) and _stalled(near, best, True)        # 10.1 < 1.02 x 10
+    assert not _stalled(M(**{**vars(near), "cost": 10.3}), best, True)     # above 1.02 x 10
+    assert not _stalled(loose, best, True)                                  # not feasible
+    assert _stalled(near, None, True) and _stalled(near, None)
+    g1, g2, g3 = np.zeros((4, 3)), np.ones((4, 3)), 2 * np.ones((4, 3))
+    nu1, nu2, nu3 = np.zeros(4), np.ones(4), 2 * np.ones(4)
+    tier = [("library 1", g1, Fitted(nu1)), ("library 2", g2, Fitted(nu2)),
+            ("library 3", g3, Fitted(nu3))]
+    failed = M(converged=False)
+    tried = [("library 1", failed), ("library 1 (library multipliers)", failed),
+             ("library 2", best), ("library 3", failed)]
+    twins = twin_starts(tier, tried)
+    assert [(n, g is g2, nu is nu2) for n, g, nu in twins] == \
+        [("library 2 (library multipliers)", True, True)]
+    assert twin_starts(tier, [("library 1", best), ("library 2", best)]) == []  # no retry
+    assert twin_starts(tier, tried + [("library 2 (library multipliers)", failed)]) == []

@@ -40,6 +40,8 @@ MISSION = "model: mission\nmission:\n"
      "mission.planner_options.shifted_retry", "'rescue' or 'always'"),
     (MISSION + "  planner: dpip\n  planner_options: {restart_stalled: maybe}\n", 4,
      "mission.planner_options.restart_stalled", "bool"),
+    (MISSION + "  planner: dpip\n  planner_options: {neighbour_minima: 2}\n", 4,
+     "mission.planner_options.neighbour_minima", "bool"),
     (MISSION + "  planner: straight\n  planner_options: {speed_m_s: .nan}\n", 4,
      "mission.planner_options.speed_m_s", "finite"),
     (MISSION + "  comms:\n    protocol: {kind: smoke_signals}\n", 4,
@@ -82,10 +84,10 @@ def test_planner_options_build_the_planner_and_serialise_as_written():
     planner = PLANNERS.build(s.mission.planner_options, "dpip")
     assert (planner.nodes, planner.max_iterations) == (11, 3)
     s = loads(MISSION + "  planner: dpip\n  planner_options: {poor_step: null, shifted_retry: "
-              "always, restart_stalled: false}\n")
+              "always, restart_stalled: false, neighbour_minima: false}\n")
     planner = PLANNERS.build(s.mission.planner_options, "dpip")
-    assert (planner.poor_step, planner.shifted_retry, planner.restart_stalled) == \
-        (None, "always", False)
+    assert (planner.poor_step, planner.shifted_retry, planner.restart_stalled,
+            planner.neighbour_minima) == (None, "always", False, False)
     assert get_planner("straight", speed_m_s=1.5).speed_m_s == 1.5
     with pytest.raises(ValueError):
         get_planner("straight", speed=1.5)
