@@ -151,14 +151,17 @@ def _in_water(s) -> Iterator[FieldError]:
     d = s.dims
     low = list(s.pool.low_m[:d])
     high = list(s.pool.high_m[:d])
+    span = f"the pool spans {tuple(s.pool.low_m[:d])}-{tuple(s.pool.high_m[:d])}"
     if d == 3:
         low[2] += s.pool.seabed_clearance_m
-    where = (f"the pool spans {tuple(s.pool.low_m[:d])}-{tuple(s.pool.high_m[:d])}"
-             + (f", vehicles at least {s.pool.seabed_clearance_m:g} m above its floor"
-                if d == 3 and s.pool.seabed_clearance_m else ""))
+    where = span + (f", vehicles at least {s.pool.seabed_clearance_m:g} m above its floor"
+                    if d == 3 and s.pool.seabed_clearance_m else "")
 
     def outside(lo_pt, hi_pt, floor=low):
-        return next((("xyz"[k], lo_pt[k], hi_pt[k]) for k in range(d)
+        """The first axis on which [lo_pt, hi_pt] leaves [floor, high]: (its name, whether
+        it leaves below, lo, hi), or None."""
+        return next((("xyz"[k], lo_pt[k] < floor[k] - 1e-9, lo_pt[k], hi_pt[k])
+                     for k in range(d)
                      if lo_pt[k] < floor[k] - 1e-9 or hi_pt[k] > high[k] + 1e-9), None)
 
     start = s.team.start
@@ -169,8 +172,7 @@ def _in_water(s) -> Iterator[FieldError]:
                                  f"{tuple(p)} is outside the water along {bad[0]}: {where}")
     elif start.kind == "random":
         if bad := outside(start.low_m, start.high_m):
-            yield FieldError(("team", "start", "low_m" if bad[1] < low["xyz".index(bad[0])]
-                              - 1e-9 else "high_m"),
+            yield FieldError(("team", "start", "low_m" if bad[1] else "high_m"),
                              f"the box {tuple(start.low_m[:d])}-{tuple(start.high_m[:d])} "
                              f"reaches outside the water along {bad[0]}: {where}")
     elif start.kind == "corner":   # its centre only: the thesis's corner ball crosses the
@@ -188,15 +190,13 @@ def _in_water(s) -> Iterator[FieldError]:
             yield FieldError(("team", "start", "radius_m" if bad[0] != "z" else
                               "depth_jitter_m"),
                              f"the surround start around {tuple(centre[:d])} reaches "
-                             f"{bad[1]:g}..{bad[2]:g} m along {bad[0]}, outside the water: "
+                             f"{bad[2]:g}..{bad[3]:g} m along {bad[0]}, outside the water: "
                              f"{where}")
     source = getattr(s.source, "position_m", None)
     if source is not None and len(source) >= d and (
             bad := outside(source, source, floor=list(s.pool.low_m[:d]))):
         yield FieldError(("source", "position_m"),
-                         f"{tuple(source[:d])} is outside the pool along {bad[0]}: "
-                         f"the pool spans {tuple(s.pool.low_m[:d])}-"
-                         f"{tuple(s.pool.high_m[:d])}")
+                         f"{tuple(source[:d])} is outside the pool along {bad[0]}: {span}")
 
 
 #: Most lawnmower lanes across the exhaustive area (each lane's offset is kept).
