@@ -719,8 +719,7 @@ class DPIPPlanner:
                     d, step = qp.d, 1.0
                     inner_total += qp.iterations
             if U_new is None:
-                reason = (f"line search failed at SQP iteration {it} (no step of at least "
-                          f"2^-{LINE_SEARCH_CUTS} of the QP's lowers the merit)")
+                reason = line_search_failure(it)
                 break
             # the QP keeps U + d strictly inside the bounds in exact arithmetic; rounding
             # (a slack of ~1e-13 against u3 = 2.5) can put it an ulp outside: move back
@@ -1078,6 +1077,12 @@ STALL_FEASIBILITY = 1e-4
 DEARER_MINIMUM = 1.02
 #: ... and, under ``neighbour_minima``, stationary to within this times ``tol``.
 DEARER_STATIONARITY = 100.0
+
+
+def line_search_failure(iteration: int) -> str:
+    """The reason a start stops when no cut of its SQP step passes (both paths)."""
+    return (f"line search failed at SQP iteration {iteration} (no step of at least "
+            f"2^-{LINE_SEARCH_CUTS} of the QP's lowers the merit)")
 
 
 def _stalled(m: Manoeuvre, best: Manoeuvre | None, wide: bool = False) -> bool:

@@ -119,6 +119,7 @@ from missionsim.planning.dpip import (
     _validated,
     _WrongInertia,
     dash_shifted,
+    line_search_failure,
     twin_starts,
 )
 
@@ -705,9 +706,7 @@ class BatchDPIPPlanner(DPIPPlanner):
                 step[s[~good]] *= 0.5
                 backtracks[lanes_s[~good]] += 1
             for k in np.flatnonzero(~accepted):
-                reason[lanes_q[k]] = (f"line search failed at SQP iteration {it} (no step "
-                                      f"of at least 2^-{LINE_SEARCH_CUTS} of the QP's "
-                                      f"lowers the merit)")
+                reason[lanes_q[k]] = line_search_failure(it)
                 stopped[lanes_q[k]] = True
             a = np.flatnonzero(accepted)
             if not a.size:
