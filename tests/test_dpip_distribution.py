@@ -3,11 +3,18 @@
 The reference is CasADi + IPOPT from several first guesses on DPIP's own discretisation
 (:mod:`missionsim.planning.optimality`); a step no reference start solves is infeasible
 under the speed bound and left out (``assume``).
+
+What the default suite guarantees does not rest on Hypothesis's draws, which change with
+constants anywhere in the loaded source (Hypothesis mixes the literals of every local
+module it sees into its draws, so even the set of test modules imported before this one
+changes them): the steps of :data:`HARD_STEPS` (``@example``) and a sample drawn from the
+project's own generator with a fixed seed run every time; Hypothesis's draws (database
+off) explore beyond them.
 """
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from missionsim.planning.dpip import DPIPPlanner
@@ -28,9 +35,25 @@ steps = st.builds(
     st.sampled_from(["rule", 1.0, 2.0, 3.0]), st.integers(10, 50))
 
 
-def _check(step):
+#: Steps the default once missed (cost 1e-4 or more above the reference optimum), each
+#: with what it exposed. Steep steps whose optimum is a shape only the library cell's
+#: light corners hold (``DPIPPlanner.steep_shapes``): a start pitched up over a target 1 m
+#: down and slightly behind (8.3635 against 8.0832: it dives past the vertical and turns
+#: away from the target's side), and two of the 600 steep steps it was measured on.
+HARD_STEPS = (
+    step_from(-2.5, 0.5, (0.0, 0.124, 0.992), 0.0, 3.0, 10),
+    step_from(1.7532, 0.3258, (-0.1014, -0.3369, -0.8017), -0.2972, 3.0, 11),
+    step_from(2.4663, -0.1799, (-0.0081, -0.1330, -0.5128), -0.3893, 2.0, 14),
+)
+#: The fixed sample of the default suite: the project's generator, its own seed.
+SEEDED_STEPS = tuple(random_steps(np.random.default_rng(20261218), 3))
+
+
+def _check(step, leave_out=assume):
+    """DPIP's plan of ``step`` against the reference (``leave_out(False)`` for a step
+    the reference finds infeasible)."""
     ref = reference_optimum(step)
-    assume(ref is not None)
+    leave_out(ref is not None)
     m = DPIPPlanner(nodes=step.nodes).plan(step.start, step.target, step.tf)
     out = compare(m, ref)
     assert m.converged, f"{step.label()}: {m.reason}"
@@ -39,12 +62,35 @@ def _check(step):
     return out
 
 
-@settings(max_examples=6, deadline=None, derandomize=True,
+def _hard(test):
+    for step in reversed(HARD_STEPS):
+        test = example(step)(test)
+    return test
+
+
+@settings(max_examples=4, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(steps)
+@_hard
 def test_random_step_converges_to_the_reference_optimum(step):
     out = _check(step)
     assert out["reached"], f"{step.label()}: cost {out['cost']} vs {out['reference_cost']}"
+
+
+@pytest.mark.parametrize("step", SEEDED_STEPS, ids=lambda s: s.label())
+def test_seeded_step_converges_to_the_reference_optimum(step):
+    out = _check(step, lambda feasible: feasible or pytest.skip("infeasible step"))
+    assert out["reached"], f"{step.label()}: cost {out['cost']} vs {out['reference_cost']}"
+
+
+def test_the_hard_steps_need_the_light_shapes():
+    """Without the steep cells' light shapes (the earlier rule) the first hard step ends
+    at the dearer minimum: the examples above test the rule, not luck."""
+    step = HARD_STEPS[0]
+    ref = reference_optimum(step)
+    old = compare(DPIPPlanner(nodes=step.nodes, steep_shapes="none").plan(
+        step.start, step.target, step.tf), ref)
+    assert old["converged"] and old["relative_gap"] > 0.03
 
 
 @pytest.mark.slow

@@ -153,12 +153,14 @@ def test_starts_come_cheapest_predicted_shape_first():
     assert starts[0]["controls"][0, 0] < 0 < starts[1]["controls"][0, 0]
 
 
-def _naive_warm_starts(body, tf, nodes, L):
+def _naive_warm_starts(body, tf, nodes, L, light="none"):
     """The warm starts one corner at a time, written plainly from the module's
     description: the cell's 32 corners by weight (stable), a corner joining the first
     shape within SHAPE_TOL_RAD of its seed, each shape the weighted mean of its corners'
     optima, resampled by time integrals, time-scaled, stretched beyond the grid, mirrored
-    for a right-side target; shapes lighter than MIN_WEIGHT dropped unless first."""
+    for a right-side target; shapes lighter than MIN_WEIGHT, unless first, dropped
+    (``light`` "none"), kept if predicted cheaper than a heavy one ("cheaper") or kept
+    ("all"); (controls, nu, cost, light) each, in the order of the groups."""
     b0, ahead, left, down, bf = body
     horizontal = np.hypot(ahead, left)
     radius = np.hypot(horizontal, down)
@@ -186,11 +188,13 @@ def _naive_warm_starts(body, tf, nodes, L):
             groups.append({"seed": sig, "members": [(w, idx)]})
     scale, stretch = lib.LIBRARY_TF_S / tf, max(1.0, radius / lib.RADIUS_M[-1])
     out = []
-    for g in groups:
+    for position, g in enumerate(groups):
         ws = np.array([w for w, _ in g["members"]])
-        if ws.sum() < lib.MIN_WEIGHT and out:
+        is_light = bool(ws.sum() < lib.MIN_WEIGHT and position > 0)
+        if is_light and light == "none":
             continue
-        ws = ws / ws.sum()
+        # a weightless shape (kept under "cheaper" or "all"): the plain mean
+        ws = ws / ws.sum() if ws.sum() > 0 else np.full(len(ws), 1.0 / len(ws))
         U = sum(w * L.controls[i] for w, (_, i) in zip(ws, g["members"], strict=True))
         nu = sum(w * L.nu[i] for w, (_, i) in zip(ws, g["members"], strict=True))
         cost = sum(w * L.cost[i] for w, (_, i) in zip(ws, g["members"], strict=True))
@@ -204,7 +208,10 @@ def _naive_warm_starts(body, tf, nodes, L):
         if left < 0:
             U[:, 0] *= -1
             nu = nu * [1, 1, -1, 1]
-        out.append((U, nu, cost * scale * stretch**2))
+        out.append((U, nu, cost * scale * stretch**2, is_light))
+    if light == "cheaper":
+        top = max(c for _, _, c, is_light in out if not is_light)
+        out = [o for o in out if not o[3] or o[2] < top]
     return out
 
 
@@ -215,7 +222,8 @@ def test_warm_starts_match_a_corner_by_corner_reference():
     side (mirrored), beyond the grid's longest offset, every node count and tf."""
     L = lib.load()
     rng = np.random.default_rng(5)
-    seen = {"several shapes": 0, "mirrored": 0, "stretched": 0}
+    seen = {"several shapes": 0, "mirrored": 0, "stretched": 0, "light kept": 0,
+            "light dropped": 0}
     for t in range(150):
         body = np.array([rng.uniform(-0.6, 0.6), *rng.normal(size=3) *
                          rng.choice([0.05, 0.3, 1.0, 2.0]), rng.uniform(-0.6, 0.6)])
@@ -224,14 +232,20 @@ def test_warm_starts_match_a_corner_by_corner_reference():
         if t % 11 == 0:
             body[2] = 0.0
         tf, nodes = float(rng.choice([1.0, 2.0, 3.0])), int(rng.integers(3, 51))
+        for light in lib.LIGHT_SHAPES:
+            got = lib.warm_starts(body, tf, nodes, L, light=light)
+            ref = _naive_warm_starts(body, tf, nodes, L, light)
+            assert len(got) == len(ref)
+            ref.sort(key=lambda r: (r[3], r[2]))   # the heavy first, each by cost
+            for g, (U, nu, cost, is_light) in zip(got, ref, strict=True):
+                np.testing.assert_allclose(g["controls"], U, rtol=1e-12, atol=1e-12)
+                np.testing.assert_allclose(g["nu"], nu, rtol=1e-12, atol=1e-12)
+                assert g["cost"] == pytest.approx(cost, rel=1e-12)
+                assert g["light"] == is_light
+            seen["light kept"] += light == "cheaper" and any(g["light"] for g in got)
+            seen["light dropped"] += light == "cheaper" and len(got) < len(
+                _naive_warm_starts(body, tf, nodes, L, "all"))
         got = lib.warm_starts(body, tf, nodes, L)
-        ref = _naive_warm_starts(body, tf, nodes, L)
-        assert len(got) == len(ref)
-        ref.sort(key=lambda r: r[2])
-        for g, (U, nu, cost) in zip(got, ref, strict=True):
-            np.testing.assert_allclose(g["controls"], U, rtol=1e-12, atol=1e-12)
-            np.testing.assert_allclose(g["nu"], nu, rtol=1e-12, atol=1e-12)
-            assert g["cost"] == pytest.approx(cost, rel=1e-12)
         seen["several shapes"] += len(got) > 1
         seen["mirrored"] += body[2] < 0
         seen["stretched"] += np.linalg.norm(body[1:4]) > lib.RADIUS_M[-1]

@@ -191,7 +191,16 @@ class DPIPPlanner:
     above or below the horizontal also explore the pitch loop towards it with the
     library's starts (off by default since the library has 15 deg cells next to the
     vertical: on 900 random steps it changed no cost by more than 1e-4 and cost a third
-    of the p90 time, docs/planning.md); ``first_set_slack``: the first QP's working set
+    of the p90 time, docs/planning.md; nor on 600 steep ones); ``steep_shapes``: for
+    such a steep target, what the library's query does with the shapes of its cell
+    lighter than :data:`library.MIN_WEIGHT` (:func:`library.warm_starts`' ``light``):
+    "cheaper" (the default) explores, after the heavy shapes, those predicted cheaper
+    than one of them; "all" every one; "none" none (the earlier rule). Measured on 600
+    random steep steps (seeds 1 and 7): "none" ended above the minimum "cheaper" found
+    on 7 (0.1-2.5 %; on 100 of them with the reference, 99 -> 100 at it), "cheaper"
+    and "all" found the same 7, at +28-31 % and +54-57 % SQP iterations on those steep
+    steps; no cost moved on 900 steps of the whole distribution (docs/planning.md);
+    ``first_set_slack``: the first QP's working set
     of the active-set solve holds the bounds the first guess lies within this of (m/s;
     None: an empty set, the earlier rule), later QPs start from the previous one's
     active set (every working set is verified, so this is a start, not an assumption);
@@ -254,6 +263,7 @@ class DPIPPlanner:
     explore_cut_after: int = 3
     explore_iterations: int | None = 20
     explore_steep: bool = False
+    steep_shapes: str = "cheaper"
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
@@ -314,6 +324,9 @@ class DPIPPlanner:
         if self.library_multipliers not in ("fit", "library"):
             raise ValueError(f"library_multipliers must be fit or library, got "
                              f"{self.library_multipliers!r}")
+        if self.steep_shapes not in library.LIGHT_SHAPES:
+            raise ValueError(f"steep_shapes must be one of {', '.join(library.LIGHT_SHAPES)}, "
+                             f"got {self.steep_shapes!r}")
         if self.first_guess not in ("auto", "multistart", "thesis", "line"):
             raise ValueError(f"first_guess must be auto, multistart, thesis or line, got "
                              f"{self.first_guess!r}")
@@ -595,7 +608,9 @@ class DPIPPlanner:
                  (guesses.LazyStarts(second_tier), False)]
         if self.first_guess == "multistart":
             return tiers
-        warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1)
+        warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1,
+                                   light=self.steep_shapes if _steep(start, target)
+                                   else "none")
         lib_tier = []
         for i, w in enumerate(warm):
             nu = library.world_multipliers(w["nu"], float(start[0]))

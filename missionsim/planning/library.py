@@ -60,6 +60,11 @@ SHAPE_TOL_RAD = 0.75
 #: Starts of a shape lighter than this share of the cell's weight are not returned.
 MIN_WEIGHT = 0.1
 
+#: What :func:`warm_starts` may do with the shapes lighter than MIN_WEIGHT (its
+#: ``light``): leave them out, keep those predicted cheaper than a kept heavy shape, or
+#: keep every one.
+LIGHT_SHAPES = ("none", "cheaper", "all")
+
 PATH = Path(__file__).with_name("data") / "manoeuvres.npz"
 
 
@@ -217,7 +222,8 @@ def _shapes_of_cell(body, axes, corners, strides, controls, nus, costs, shapes, 
     :func:`warm_starts`). The 32 corners in weight order (stable); a corner joins the
     first shape whose seed (its first corner) is within ``shape_tol`` of its signature
     on every component; each shape's start is the weight-normalised mean of its
-    corners, resampled, time-scaled and stretched, mirrored for a right-side target; a
+    corners (their plain mean if they weigh nothing, which only a zero ``min_weight``
+    keeps), resampled, time-scaled and stretched, mirrored for a right-side target; a
     shape lighter than ``min_weight`` is left out unless it is the first."""
     lower, frac, mirrored, radius = _cell(body, axes)
     stretch = radius / axes[2][-1] if radius > axes[2][-1] else 1.0
@@ -300,14 +306,28 @@ def _shapes_of_cell(body, axes, corners, strides, controls, nus, costs, shapes, 
     return out_u[:G], out_nu[:G], out_w[:G], out_shape[:G], out_cost[:G]
 
 
-def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> list[dict]:
+def warm_starts(body, tf: float, nodes: int, library: Library | None = None,
+                light: str = "none") -> list[dict]:
     """Near-optimal starts for the problem with body-frame target ``body`` (see
     :func:`body_frame`), final time ``tf`` (s) and ``nodes`` nodes.
 
     A list, cheapest predicted cost first (then heaviest), of ``{"controls": (nodes-1,
     3), "nu": (4,) in the body frame (beta, ahead, left, down), "weight": share of the
     cell, "shape": (3,), "cost": the shape's corners' optimal costs interpolated and
-    time-scaled}``; empty if the library is not installed. Why by cost: in a cell
+    time-scaled, "light": whether the shape weighs less than :data:`MIN_WEIGHT`}``;
+    empty if the library is not installed. ``light`` says what becomes of the shapes
+    lighter than :data:`MIN_WEIGHT` (other than the heaviest corner's, always kept):
+    "none" leaves them out; "cheaper" keeps those predicted cheaper than a kept heavy
+    shape; "all" keeps them all; the light shapes kept come after the heavy ones (each
+    group by predicted cost). Why keep any: a shape of optimum that holds only at the
+    cell's far corners can still be the query's optimum where borders between local
+    minima cross the cell, as they do next to the vertical (a start pitched up 0.5 rad
+    over a target 1 m down, slightly behind: the cell's heavy corners turn towards the
+    target or dive without turning, the optimum dives past the vertical and turns the
+    other way, 3.5 % cheaper, a shape only the cell's weightless corners hold;
+    docs/planning.md). Why after the heavy ones: a light shape's prediction comes from
+    far corners and is often far too low; run first, with no converged start to stop it,
+    it ran 50 iterations on recorded pool steps. Why by cost: in a cell
     between the zero move (whose optimum turns a full circle) and 0.3 m the circle's
     corners weigh most, yet for a 2-10 cm step in 1 s its start is the dearer minimum
     or does not converge in 50 iterations, while the 0.3 m corners' shape converges in
@@ -322,14 +342,22 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None) -> 
         if not available():
             return []
         library = load()
+    if light not in LIGHT_SHAPES:
+        raise ValueError(f"light must be one of {', '.join(LIGHT_SHAPES)}, got {light!r}")
     controls, nus, costs, shapes = library.flat
     edges, grid = _resample_grids(controls.shape[1], nodes - 1)
     U, nu, weight, shape, cost = _shapes_of_cell(
         np.asarray(body, float), AXES, _CORNERS, _STRIDES, controls, nus, costs, shapes,
-        edges, grid, LIBRARY_TF_S / float(tf), SHAPE_TOL_RAD, MIN_WEIGHT)
+        edges, grid, LIBRARY_TF_S / float(tf), SHAPE_TOL_RAD,
+        MIN_WEIGHT if light == "none" else 0.0)
+    heavy = weight >= MIN_WEIGHT
+    heavy[:1] = True             # the heaviest corner's shape: always kept
+    keep = np.ones(len(weight), bool)
+    if light == "cheaper" and len(weight):
+        keep = heavy | (cost < cost[heavy].max())
     out = [{"controls": U[g], "nu": nu[g], "weight": float(weight[g]), "shape": shape[g],
-            "cost": float(cost[g])} for g in range(len(weight))]
-    out.sort(key=lambda s: (s["cost"], -s["weight"]))
+            "cost": float(cost[g]), "light": not heavy[g]} for g in np.flatnonzero(keep)]
+    out.sort(key=lambda s: (s["light"], s["cost"], -s["weight"]))
     return out
 
 
