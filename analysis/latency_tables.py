@@ -5,7 +5,7 @@
     python analysis/latency_tables.py paired DIR [--reference DOSE_DIR] --prefix Q
     python analysis/latency_tables.py crowding DIR --prefix TXC  # near misses, closest pairs
     python analysis/latency_tables.py rerun NEW_DIR OLD_DIR --prefix SC [--common]
-        [--changed-csv CSV]
+        [--changed-csv CSV]            # two latency grids, or two dose studies
 
     python analysis/latency_tables.py rates ROW_DIR [ROW_DIR ...] --reference IDEAL_ROW_DIR
     python analysis/latency_tables.py volume DIR --prefix V [--figure PNG]  # ocean_volume
@@ -19,7 +19,8 @@ with the full channel and with the fastest level, then each protocol against eve
 ``loss``: each protocol's runs with loss against its own runs without loss at the same bit
 rate, run by run (``missionsim.analysis.paired.loss_table``), from the pooled
 ``results.csv`` of study folders made by one commit (e.g. parts of one grid).
-``rerun``: the same grid on two commits, run by run: which runs changed, and how.
+``rerun``: the same grid, or the same dose study (folders with ``runs.csv`` and no
+``results.csv``), on two commits, run by run: which runs changed, and how.
 ``paired``: every protocol against the ideal channel, run by run
 (``missionsim.analysis.paired``), from the study's ``results.csv``; the ideal runs are the
 study's own, or the d = 0 runs of a dose study (``--reference``) when it has none.
@@ -197,29 +198,81 @@ def crowding_rows(folder: Path, prefix: str) -> list[str]:
 RUN_KEYS = ["protocol", "team_size", "bitrate_bps", "loss", "run"]
 
 
-def changed_runs(new: pd.DataFrame, old: pd.DataFrame, common: bool = False
-                 ) -> pd.DataFrame:
+def changed_runs(new: pd.DataFrame, old: pd.DataFrame, common: bool = False,
+                 keys: list[str] | None = None) -> pd.DataFrame:
     """The runs of two studies' ``results.csv`` (the same grid on two commits) that differ
     in any column both have (the run's own wall time and the table's repeated ideal rows
     aside), one row per run with both commits' values (``_new``, ``_old``). ``common``:
-    compare the runs both hold (a sample re-run with ``--runs``), not refuse the pair."""
-    new, old = new.drop_duplicates(RUN_KEYS), old.drop_duplicates(RUN_KEYS)
-    both = new.merge(old, on=RUN_KEYS, suffixes=("_new", "_old"), validate="one_to_one")
+    compare the runs both hold (a sample re-run with ``--runs``), not refuse the pair.
+    ``keys``: the columns that name a run (default :data:`RUN_KEYS`; a dose study's are
+    :func:`dose_keys`)."""
+    keys = keys or RUN_KEYS
+    new, old = new.drop_duplicates(keys), old.drop_duplicates(keys)
+    both = new.merge(old, on=keys, suffixes=("_new", "_old"), validate="one_to_one")
     if not common and (len(both) != len(new) or len(both) != len(old)):
         raise SystemExit(f"the two studies hold different runs ({len(new)} and {len(old)} "
                          f"rows, {len(both)} in common): not the same grid")
-    shared = [c for c in new.columns if c in old.columns and c not in RUN_KEYS
+    shared = [c for c in new.columns if c in old.columns and c not in keys
               and c != "wall_time_s"]
     differ = pd.Series(False, index=both.index)
     for c in shared:
         a, b = both[f"{c}_new"], both[f"{c}_old"]
         differ |= ~((a == b) | (a.isna() & b.isna()))
-    ideal = both["protocol"] == "ideal"    # one set of runs repeated at every setting
     out = both[differ]
-    out = pd.concat([out[out.protocol != "ideal"], out[ideal[differ]].drop_duplicates(
-        ["team_size", "run"])])
-    return out[RUN_KEYS + [f"{c}_{w}" for c in ("converged", "t_end_s", "reacquisitions")
-                           for w in ("new", "old")]].reset_index(drop=True)
+    if "protocol" in keys:    # the ideal channel: one set of runs repeated at every setting
+        ideal = out["protocol"] == "ideal"
+        out = pd.concat([out[~ideal], out[ideal].drop_duplicates(["team_size", "run"])])
+    cols = [f"{c}_{w}" for c in ("converged", "t_end_s", "reacquisitions") if c in shared
+            for w in ("new", "old")]
+    return out[keys + cols].reset_index(drop=True)
+
+
+def dose_keys(new: pd.DataFrame, old: pd.DataFrame) -> list[str]:
+    """The columns that name a run of a dose study's ``runs.csv``, in both folders (older
+    ones did not record the stale-fit give-up)."""
+    return [k for k in ("ttl_s", "stale_s", "delay_s", "run") if k in new and k in old]
+
+
+def dose_rerun_rows(new_dir: Path, old_dir: Path, prefix: str, common: bool = False
+                    ) -> list[str]:
+    """The same dose study on two commits, run by run: per point (time to live, stale-fit
+    give-up, delay) the runs that changed in any column, those whose convergence or time
+    changed, those that converge only now or only before, the new times of the former; a
+    last row counts every run (of those both hold, with ``common``)."""
+    new, old = (pd.read_csv(d / "runs.csv") for d in (new_dir, old_dir))
+    keys = dose_keys(new, old)
+    d = changed_runs(new, old, common, keys)
+    if common:
+        new = new.merge(old[keys], on=keys)
+    timed = ~((d.converged_new == d.converged_old) & (d.t_end_s_new == d.t_end_s_old))
+    stale = "stale_s" in keys
+    lines = ["| row | time to live | stale-fit give-up | d (s) | runs | changed in any column "
+             "| convergence or time changed | converge now, not before | converged before, "
+             "not now | their time now (s), median [range] |", "|---" * 10 + "|"]
+    point = keys[:-1]    # the rules off before on, then by delay
+
+    def at(frame, p):
+        mask = pd.Series(True, index=frame.index)
+        for k, v in p.items():
+            mask &= frame[k].isna() if pd.isna(v) else frame[k] == v
+        return mask
+
+    points = new[point].drop_duplicates().sort_values(point, na_position="first")
+    for i, p in enumerate(points.to_dict("records"), 1):
+        mask = at(d, p)
+        g, c, t = new[at(new, p)], d[mask], timed[mask]
+        gained = c[c.converged_new & ~c.converged_old].t_end_s_new
+        times = f"{gained.median():g} [{gained.min():g}-{gained.max():g}]" if len(gained) \
+            else "-"
+        lines.append(f"| {prefix}{i} | {_rule(p['ttl_s'])} | "
+                     f"{_rule(p['stale_s']) if stale else 'not recorded'} | "
+                     f"{p['delay_s']:g} | {len(g)} | {len(c)} | {int(t.sum())} | "
+                     f"{len(gained)} | {int((~c.converged_new & c.converged_old).sum())} | "
+                     f"{times} |")
+    lines.append(f"| {prefix}{len(lines) - 1} | all | | | {len(new)} | {len(d)} | "
+                 f"{int(timed.sum())} | {int((d.converged_new & ~d.converged_old).sum())} | "
+                 f"{int((~d.converged_new & d.converged_old).sum())} | |")
+    return lines
 
 
 def rerun_rows(new_dir: Path, old_dir: Path, prefix: str, common: bool = False
@@ -425,12 +478,16 @@ def main(argv=None) -> int:
     if args.kind == "rerun":
         if len(args.folder) != 2:
             p.error("rerun needs two folders: NEW_DIR OLD_DIR")
-        rows = rerun_rows(*args.folder, args.prefix, args.common)
+        dose = not (args.folder[0] / "results.csv").is_file()   # a dose study's runs.csv
+        rows = (dose_rerun_rows if dose else rerun_rows)(*args.folder, args.prefix,
+                                                         args.common)
         if args.changed_csv is not None:
             from missionsim import io
 
+            frames = [pd.read_csv(f / ("runs.csv" if dose else "results.csv"))
+                      for f in args.folder]
             io.write_csv(args.changed_csv, changed_runs(
-                *(pd.read_csv(f / "results.csv") for f in args.folder), args.common))
+                *frames, args.common, dose_keys(*frames) if dose else None))
     elif args.kind == "rates":
         if args.reference is None:
             p.error("rates needs --reference (the ideal channel's row folder)")

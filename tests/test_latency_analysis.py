@@ -399,3 +399,45 @@ def test_age_panels_draw_the_ideal_channels_repeated_rows_once():
     assert ideal[0][0]["t_censored_median_s"] == 115.0      # (110 + 120) / 2
     other = la.distinct_points(table[table.protocol == "round_robin"])
     assert [tag for _, tag in other] == ["bps=80", "bps=5400"]
+
+
+def test_the_docs_tables_script_compares_a_dose_study_rerun_run_by_run(tmp_path):
+    """Two commits' runs of one dose study: a run whose time changed, one whose energy
+    alone changed, one that converges only now; an older folder without the stale-fit
+    give-up is compared on the keys both hold."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", Path(__file__).parents[1] / "analysis" / "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    old = pd.DataFrame([{"delay_s": d, "ttl_s": t, "run": r, "converged": True,
+                         "t_end_s": 200.0 + d + r, "modem_energy_j": 1.0}
+                        for t in (np.nan, 140.0) for d in (0.0, 70.0) for r in range(3)])
+    new = old.assign(stale_s=280.0)
+    new.loc[(new.delay_s == 0) & new.ttl_s.isna() & (new.run == 1), "t_end_s"] = 150.0
+    new.loc[(new.delay_s == 70) & new.ttl_s.isna() & (new.run == 2), "modem_energy_j"] = 2.0
+    lost = (new.delay_s == 70) & (new.ttl_s == 140) & (new.run == 0)
+    old.loc[lost, ["converged", "t_end_s"]] = [False, 2400.0]
+    for name, frame in (("new", new), ("old", old)):
+        (tmp_path / name).mkdir()
+        frame.to_csv(tmp_path / name / "runs.csv", index=False)
+    assert mod.dose_keys(new, old) == ["ttl_s", "delay_s", "run"]
+    lines = mod.dose_rerun_rows(tmp_path / "new", tmp_path / "old", "DC")
+    assert lines[2] == "| DC1 | off | not recorded | 0 | 3 | 1 | 1 | 0 | 0 | - |"
+    assert lines[3] == "| DC2 | off | not recorded | 70 | 3 | 1 | 0 | 0 | 0 | - |"
+    assert lines[4] == "| DC3 | on (140 s) | not recorded | 0 | 3 | 0 | 0 | 0 | 0 | - |"
+    assert lines[5] == ("| DC4 | on (140 s) | not recorded | 70 | 3 | 1 | 1 | 1 | 0 | "
+                        "270 [270-270] |")
+    assert lines[6] == "| DC5 | all | | | 12 | 3 | 2 | 1 | 0 | |"
+    # a sample (run 0 only) against the whole old study: the runs both hold
+    new[new.run == 0].to_csv(tmp_path / "new" / "runs.csv", index=False)
+    with pytest.raises(SystemExit, match="not the same grid"):
+        mod.dose_rerun_rows(tmp_path / "new", tmp_path / "old", "DC")
+    assert mod.dose_rerun_rows(tmp_path / "new", tmp_path / "old", "DC", common=True)[-1] \
+        == "| DC5 | all | | | 4 | 1 | 1 | 1 | 0 | |"
+    # the command line tells the two kinds of folder apart by their tables
+    assert mod.main(["rerun", str(tmp_path / "new"), str(tmp_path / "old"), "--prefix", "DC",
+                     "--common", "--changed-csv", str(tmp_path / "changed.csv")]) == 0
+    assert len(pd.read_csv(tmp_path / "changed.csv")) == 1
