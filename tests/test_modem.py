@@ -64,7 +64,9 @@ def test_ber_curves_are_monotone_and_ordered():
     g = 10 ** (np.linspace(-5, 15, 81) / 10)
     for curve in ber.BER_CURVES:
         pb = ber.bit_error_rate(curve, g)
-        assert np.all(np.diff(pb) <= 0) and np.all((pb >= 0) & (pb <= 0.5))
+        # the block codes' per-bit equivalents of a word error reach 1 where words are lost
+        top = 1.0 if curve.endswith(("_hard", "_soft")) else 0.5
+        assert np.all(np.diff(pb) <= 0) and np.all((pb >= 0) & (pb <= top)), curve
     # at 8 dB: coded PSK beats PSK beats non-coherent FSK
     g8 = 10 ** 0.8
     assert ber.ber_conv_k7(g8) < ber.ber_psk(g8) < ber.ber_ncfsk(g8)
@@ -82,3 +84,25 @@ def test_packet_error_rate_by_hand():
 def test_ebn0_from_snr():
     # rate 0: 4 kHz band, 80 bps: Eb/N0 = SNR + 17 dB
     assert 10 * math.log10(ber.ebn0_from_snr(1.0, 4000, 80)) == pytest.approx(16.99, abs=0.01)
+
+
+def test_psk_decoding_option_picks_the_curves_and_bad_values_are_file_line_errors():
+    from missionsim.comms.spec import ChannelSpec
+    from missionsim.errors import ScenarioError
+    from missionsim.scenario import loads
+
+    # pyacomms names each PSK rate's code; the default decodes them with hard decisions
+    assert {r: m.ber_curve for r, m in MICRO_MODEM.items()} == {
+        0: "ncfsk", 1: "bch_128_8_hard", 2: "psk", 3: "psk", 4: "bch_64_10_hard",
+        5: "hamming_14_9_hard"}
+    soft = ChannelSpec(modem_rate=4, modem_options={"psk_decoding": "soft"}).mode
+    assert soft.ber_curve == "bch_64_10_soft" and soft.bitrate_bps == 1350
+    k7 = ChannelSpec(bitrate_bps=5400, modem_options={"psk_decoding": "conv_k7"}).mode
+    assert k7.rate == 5 and k7.ber_curve == "conv_k7"
+    assert ChannelSpec(modem_rate=0, modem_options={"psk_decoding": "soft"}).mode.ber_curve \
+        == "ncfsk"
+    text = ("model: mission\nmission:\n  comms:\n    channel:\n      modem_rate: 5\n"
+            "      modem_options: {psk_decoding: turbo}\n")
+    with pytest.raises(ScenarioError, match=r"^s\.yaml:6: mission\.comms\.channel\."
+                                            r"modem_options\.psk_decoding: "):
+        loads(text, "s.yaml")

@@ -15,11 +15,12 @@ from missionsim.log import Recorder
 SL = 185.0
 
 
-def spec_for(rule="sinr", rate=0, **acoustics):
+def spec_for(rule="sinr", rate=0, modem_options=None, **acoustics):
     ac = dict(source_level_db=SL, centre_khz=25.0, propagation="straight",
               absorption="thorp", noise="wenz", wind_mps=5.0, shipping=0.5)
     ac.update(acoustics)
-    return ChannelSpec(reception=rule, modem_rate=rate, acoustics=ac)
+    extra = {} if modem_options is None else {"modem_options": modem_options}
+    return ChannelSpec(reception=rule, modem_rate=rate, acoustics=ac, **extra)
 
 
 def alpha25():
@@ -68,18 +69,36 @@ def test_two_nodes_sinr_is_the_link_budget():
     assert row.delay_s == pytest.approx(3000 / 1500)
 
 
-def test_two_nodes_at_the_edge_per_and_the_empirical_loss_agree():
+def _q(x):
+    return 0.5 * math.erfc(x / math.sqrt(2))
+
+
+def _hamming_14_9_hard_per(g, n_bits):
+    """Rate 5's Hamming 14:9 by hand: a code bit is wrong with p = Q(sqrt(2 (9/14) g)); a
+    word with two or more wrong bits of 14 is lost; the frame has n_bits / 9 words."""
+    p = _q(math.sqrt(2 * 9 / 14 * g))
+    word = 1 - (1 - p) ** 14 - 14 * p * (1 - p) ** 13
+    return 1 - (1 - word) ** (n_bits / 9)
+
+
+def _conv_k7_per(g, n_bits):
+    pb = sum(b * _q(math.sqrt(2 * 0.5 * d * g))
+             for d, b in zip((10, 12, 14, 16, 18), (36, 211, 1404, 11633, 77433), strict=True))
+    return 1 - (1 - min(pb, 0.5)) ** n_bits
+
+
+@pytest.mark.parametrize("options, per_of", [
+    (None, _hamming_14_9_hard_per),                        # the default: its own code, hard
+    ({"psk_decoding": "conv_k7"}, _conv_k7_per),           # the earlier stand-in
+])
+def test_two_nodes_at_the_edge_per_and_the_empirical_loss_agree(options, per_of):
     # rate 5 (coded PSK, 2048 bits on air for one 256-byte frame). Put the receiver where the
     # PER is about one half, by hand: find r with PER(r) in (0.2, 0.8), then count.
-    spec = spec_for("sinr", rate=5)
+    spec = spec_for("sinr", rate=5, modem_options=options)
     nb = noise_db(5000.0)
 
     def per_at(r):
-        g = 10 ** ((level(r) - nb) / 10) * 5000 / 5400
-        pb = sum(b * 0.5 * math.erfc(math.sqrt(2 * 0.5 * d * g) / math.sqrt(2))
-                 for d, b in zip((10, 12, 14, 16, 18), (36, 211, 1404, 11633, 77433),
-                                 strict=True))
-        return 1 - (1 - min(pb, 0.5)) ** 2048
+        return per_of(10 ** ((level(r) - nb) / 10) * 5000 / 5400, 2048)
 
     r = next(r for r in np.arange(2000.0, 30000.0, 10.0) if per_at(r) > 0.5)
     p = per_at(r)
@@ -205,10 +224,10 @@ def test_same_seed_same_outcomes():
 
 
 def test_channel_fast_path_equals_the_vector_formula():
-    from missionsim.comms.modem.ber import bit_error_rate, bit_error_rate_scalar
+    from missionsim.comms.modem.ber import BER_CURVES, bit_error_rate, bit_error_rate_scalar
     from missionsim.comms.reception import LinkBudget, packet_error
 
-    for curve in ("ncfsk", "psk", "conv_k7"):
+    for curve in BER_CURVES:
         for g in (0.0, 0.3, 1.0, 3.0, 10.0, 40.0):
             assert bit_error_rate_scalar(curve, g, 1.5) == pytest.approx(
                 float(bit_error_rate(curve, g, 1.5)), rel=1e-12, abs=1e-300)

@@ -11,6 +11,19 @@
   tabulated in Proakis & Salehi 2008, section 8.6 and Table 8.3-1), capped at 1/2.
   Asymptotic coding gain ``10 log10(R d_free) = 7.0 dB``.
 
+- ``<code>_hard``, ``<code>_soft`` for the Micro-Modem's PSK block codes
+  (``bch_128_8``, ``bch_64_10``, ``hamming_14_9``, :mod:`missionsim.comms.modem.block_codes`):
+  coherent PSK under hard-decision bounded-distance, or soft-decision maximum-likelihood,
+  decoding. They return the **per-information-bit equivalent** of the word error,
+  ``1 - (1 - P_w)^(1 / k)``, so that the PER below (a product over the frame's bits) is
+  exactly the probability that some word of the frame fails; it can exceed 1/2 where words
+  almost surely fail.
+
+Spreading (the Micro-Modem's rates 2 and 3: direct sequence 1/15 and 1/7) adds processing
+gain but no coding gain: correlating a bit's chips coherently gives uncoded PSK at the
+bit's Eb/N0 (Proakis & Salehi 2008, sec. 12.2), and the gain is already in
+``Eb/N0 = SINR B / Rb`` (B the band, Rb the user bit rate), so those rates use ``psk``.
+
 ``coding_gain_db`` (any curve) shifts the curve left: ``Pb(Eb/N0 * 10^(G/10))``, the usual
 way to stand a code whose weight spectrum is not published.
 
@@ -25,11 +38,22 @@ import math
 import numpy as np
 from scipy.special import erfc
 
+from missionsim.comms.modem.block_codes import (
+    BLOCK_CODES,
+    DECODINGS,
+    per_bit_equivalent,
+    per_bit_equivalent_scalar,
+    word_error_hard,
+    word_error_scalar,
+    word_error_soft,
+)
+
 _K7_DISTANCES = np.array([10.0, 12.0, 14.0, 16.0, 18.0])
 _K7_BIT_WEIGHTS = np.array([36.0, 211.0, 1404.0, 11633.0, 77433.0])
 _K7_RATE = 0.5
 
-BER_CURVES = ("ncfsk", "psk", "conv_k7")
+BER_CURVES = ("ncfsk", "psk", "conv_k7",
+              *(f"{code}_{how}" for code in BLOCK_CODES for how in DECODINGS))
 
 
 def q_function(x):
@@ -54,7 +78,20 @@ def ber_conv_k7(ebn0):
     return np.minimum(terms.sum(axis=-1), 0.5)
 
 
-_CURVES = {"ncfsk": ber_ncfsk, "psk": ber_psk, "conv_k7": ber_conv_k7}
+def _block_curve(code, hard: bool):
+    word = word_error_hard if hard else word_error_soft
+
+    def curve(ebn0):
+        return per_bit_equivalent(word(code, ebn0), code.k)
+
+    return curve
+
+
+#: block-code curve name -> (code, hard?)
+_BLOCK = {f"{name}_{how}": (code, how == "hard")
+          for name, code in BLOCK_CODES.items() for how in DECODINGS}
+_CURVES = {"ncfsk": ber_ncfsk, "psk": ber_psk, "conv_k7": ber_conv_k7,
+           **{name: _block_curve(*spec) for name, spec in _BLOCK.items()}}
 
 
 def bit_error_rate(curve: str, ebn0, coding_gain_db: float = 0.0):
@@ -98,4 +135,7 @@ def bit_error_rate_scalar(curve: str, ebn0: float, coding_gain_db: float = 0.0) 
         return _q(math.sqrt(2.0 * g))
     if curve == "conv_k7":
         return min(sum(b * _q(math.sqrt(c * g)) for c, b in _K7_PAIRS), 0.5)
+    if curve in _BLOCK:
+        code, hard = _BLOCK[curve]
+        return per_bit_equivalent_scalar(word_error_scalar(code, hard, g), code.k)
     raise ValueError(f"unknown bit-error curve {curve!r}; known: {BER_CURVES}")

@@ -9,13 +9,20 @@ burst rate is user bits over packet time). The burst rates of rates 1-4 are **es
 derived from those statements: the rate-5 packet (8 x 256 B = 16,384 bits) lasts
 16,384 / 5,400 = 3.03 s, and rates 1-4 are taken to fill the same 3.03 s: 3 x 64 B in
 3.03 s = 506 bps (rates 1 and 2), 2 x 256 B = 1,350 bps (rates 3 and 4). The published
-modem distinguishes rates 1/2 and 3/4 by their coding; lacking the figures, each pair is
-modelled alike.
+modem distinguishes rates 1/2 and 3/4 by their coding: each pair shares a bit rate here
+(no figure tells them apart) and differs in its error curve (below).
 
 Bit-error curves (``missionsim.comms.modem.ber``): rate 0 is non-coherent FSK with no
 coding gain claimed (a conservative choice: the FH-FSK's own coding is not published in
-the sources above); the PSK rates use the rate-1/2 K=7 convolutional code's bound. Eb/N0 is
-SINR x band / bit rate, so the slower PSK rates gain their spreading.
+the sources above). Each PSK rate follows its own code, as WHOI's ``pyacomms`` names it
+(below): rate 1 BCH 128:8, rate 4 BCH 64:10 and rate 5 Hamming 14:9 by their word errors
+under hard-decision bounded-distance decoding (:mod:`missionsim.comms.modem.block_codes`;
+``soft`` gives the soft-decision maximum-likelihood bound, the other end of the bracket);
+rates 2 and 3, spread 1/15 and 1/7, as uncoded PSK at the bit's Eb/N0 (spreading is
+processing gain, already in Eb/N0 = SINR x band / bit rate, and no coding gain).
+``conv_k7`` gives every PSK rate the rate-1/2 K=7 convolutional code's bound instead, the
+stand-in this table used before the codes' curves were derived (kept to reproduce earlier
+results). The decoding is the modem's option ``psk_decoding`` (``channel.modem_options``).
 
 Per-packet overhead (``ModemMode.preamble_s``): WHOI's table of packet burst rates
 (acomms.whoi.edu/micro-modem, "Packet Burst Rate") gives each PSK packet's "Packet Length"
@@ -28,9 +35,10 @@ estimate, 0.5 s (``missionsim.comms.spec``).
 Codings of the PSK rates (WHOI's own Python interface to the modem, ``pyacomms``,
 ``acomms/messageparams.py``, ``Rates``): rate 1 BCH 128:8, rate 2 direct-sequence
 spreading 1/15 (64-byte frames), rate 3 spreading 1/7, rate 4 BCH 64:10, rate 5 Hamming
-14:9, rate 6 spreading 1/15 (6 x 32-byte frames). The bit-error curve used for every PSK
-rate below (a K=7 convolutional code's bound) is therefore a stand-in for these block and
-spreading codes, not the modem's own code: an estimate, like the burst rates of rates 1-4.
+14:9, rate 6 spreading 1/15 (6 x 32-byte frames; not modelled). Each code's curve follows
+from its definition; how well the modem's receiver attains it (equalisation, Doppler,
+implementation loss) is not published in our sources, so the hard and soft curves are the
+bracket, not a measurement.
 
 Centre frequency: the Micro-Modem runs in bands from 3 to 30 kHz (Freitag et al., "The WHOI
 Micro-Modem", OCEANS 2005); ``centre_khz = 25`` (a 22.5-27.5 kHz band) is an **estimate**
@@ -83,20 +91,34 @@ _PSK_PACKET_S = 8 * 256 * 8 / 5400.0
 #: length 2.95 s (acomms.whoi.edu/micro-modem).
 WHOI_PSK_PROBE_NULL_S = round(3.25 - 2.95, 10)
 
-#: Micro-Modem rate -> mode (see the module docstring for the sources and estimates).
-MICRO_MODEM: dict[int, ModemMode] = {
-    0: ModemMode(0, "fh_fsk", 80.0, 32, 1, 4000.0, "ncfsk"),
-    1: ModemMode(1, "psk", float(round(3 * 64 * 8 / _PSK_PACKET_S)), 64, 3, 5000.0, "conv_k7",
-                 preamble_s=WHOI_PSK_PROBE_NULL_S),
-    2: ModemMode(2, "psk", float(round(3 * 64 * 8 / _PSK_PACKET_S)), 64, 3, 5000.0, "conv_k7",
-                 preamble_s=WHOI_PSK_PROBE_NULL_S),
-    3: ModemMode(3, "psk", float(round(2 * 256 * 8 / _PSK_PACKET_S)), 256, 2, 5000.0, "conv_k7",
-                 preamble_s=WHOI_PSK_PROBE_NULL_S),
-    4: ModemMode(4, "psk", float(round(2 * 256 * 8 / _PSK_PACKET_S)), 256, 2, 5000.0, "conv_k7",
-                 preamble_s=WHOI_PSK_PROBE_NULL_S),
-    5: ModemMode(5, "psk", 5400.0, 256, 8, 5000.0, "conv_k7",
-                 preamble_s=WHOI_PSK_PROBE_NULL_S),
+#: ``psk_decoding`` -> the curve of each PSK rate (rates 1-5)
+PSK_CURVES: dict[str, dict[int, str]] = {
+    **{how: {1: f"bch_128_8_{how}", 2: "psk", 3: "psk", 4: f"bch_64_10_{how}",
+             5: f"hamming_14_9_{how}"} for how in ("hard", "soft")},
+    "conv_k7": dict.fromkeys(range(1, 6), "conv_k7"),
 }
+
+
+def micro_modem_table(psk_decoding: str = "hard") -> dict[int, ModemMode]:
+    """Micro-Modem rate -> mode, the PSK rates' curves under ``psk_decoding`` (``hard``,
+    ``soft`` or ``conv_k7``; see the module docstring for the sources and estimates)."""
+    try:
+        curves = PSK_CURVES[psk_decoding]
+    except KeyError:
+        raise ValueError(f"unknown PSK decoding {psk_decoding!r}; known: "
+                         f"{tuple(PSK_CURVES)}") from None
+    rates_bps = {1: 3 * 64 * 8, 2: 3 * 64 * 8, 3: 2 * 256 * 8, 4: 2 * 256 * 8}
+    table = {0: ModemMode(0, "fh_fsk", 80.0, 32, 1, 4000.0, "ncfsk")}
+    for rate, (frame, frames) in {1: (64, 3), 2: (64, 3), 3: (256, 2), 4: (256, 2),
+                                  5: (256, 8)}.items():
+        bps = 5400.0 if rate == 5 else float(round(rates_bps[rate] / _PSK_PACKET_S))
+        table[rate] = ModemMode(rate, "psk", bps, frame, frames, 5000.0, curves[rate],
+                                preamble_s=WHOI_PSK_PROBE_NULL_S)
+    return table
+
+
+#: Micro-Modem rate -> mode, with the default decoding (hard decisions).
+MICRO_MODEM: dict[int, ModemMode] = micro_modem_table()
 
 
 def micro_modem(rate: int) -> ModemMode:

@@ -6,30 +6,42 @@ the modem in ``channel.modem``, default ``micro_modem``, and gives a plug-in's o
 ModemMode}`` (``factory(options)``); ``channel.modem_rate`` picks one of its rates, which
 sets the bit rate, framing, band and bit-error curve (``missionsim.comms.modem.modes``).
 
-Built in: ``micro_modem``, the WHOI Micro-Modem's rates 0-5. A new modem registers
-``MODEMS.add(name, OptionsModel, factory)`` (see :mod:`missionsim.registry` for
-third-party plug-ins); its modes' ``ber_curve`` must be a curve of
+Built in: ``micro_modem``, the WHOI Micro-Modem's rates 0-5; its option ``psk_decoding``
+(``hard``, the default, ``soft`` or ``conv_k7``) picks the PSK rates' error curves. A new
+modem registers ``MODEMS.add(name, OptionsModel, factory)`` (see :mod:`missionsim.registry`
+for third-party plug-ins); its modes' ``ber_curve`` must be a curve of
 ``missionsim.comms.modem.ber``.
 """
 
 from __future__ import annotations
 
+from typing import Literal
+
+from pydantic import Field
+
 from missionsim.registry import Registry, declare
 from missionsim.spec import Spec
 
 
-class NoModemOptions(Spec):
-    """A modem without options of its own."""
+class MicroModemOptions(Spec):
+    """The WHOI Micro-Modem's options."""
+
+    psk_decoding: Literal["hard", "soft", "conv_k7"] = Field(
+        "hard", description="how the PSK rates' codes are decoded: hard (hard-decision "
+        "bounded-distance: BCH 128:8, BCH 64:10, Hamming 14:9; the spread rates 2 and 3 "
+        "as uncoded PSK), soft (soft-decision maximum likelihood, union bound) or conv_k7 "
+        "(every PSK rate by the rate-1/2 K=7 convolutional code's bound, the earlier "
+        "stand-in)")
 
 
 def _micro_modem(options) -> dict:
-    from missionsim.comms.modem.modes import MICRO_MODEM
+    from missionsim.comms.modem.modes import micro_modem_table
 
-    return dict(MICRO_MODEM)
+    return micro_modem_table(options.psk_decoding)
 
 
 def _builtins() -> None:
-    declare(MODEMS, [("micro_modem", NoModemOptions, _micro_modem)])
+    declare(MODEMS, [("micro_modem", MicroModemOptions, _micro_modem)])
 
 
 MODEMS = Registry("modem", key=None, builtins=_builtins)
