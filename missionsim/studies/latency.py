@@ -39,10 +39,14 @@ PROTOCOLS = {
     "aloha": "{kind: aloha}",
 }
 
-#: the ocean grid's channel (the dose study's ocean scale uses the same)
+#: the ocean grid's channel (the dose study's ocean scale uses the same); the PSK rates'
+#: error curve pinned to the K=7 stand-in its documented tables were measured with (the
+#: Micro-Modem's default is now each code's own curve: docs/comms.md, "The PSK error
+#: curves"; rate 0 is unaffected)
 OCEAN_PHYSICS = ("mission.comms.channel.reception=sinr",
                  "mission.comms.channel.acoustics.propagation=image",
-                 "mission.comms.channel.acoustics.water_depth_m=4000")
+                 "mission.comms.channel.acoustics.water_depth_m=4000",
+                 "mission.comms.channel.modem_options={psk_decoding: conv_k7}")
 #: the ocean scenario has no loss section; the loss axis needs its kind
 CONSTANT_LOSS = ("mission.comms.channel.loss.kind=constant",)
 #: same coverage per vehicle: every vehicle has two lanes whatever the team size (the lane
