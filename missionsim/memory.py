@@ -148,6 +148,9 @@ class _Buffer:
         self.cell = float(repeat_cell_m)
         self.rows: list[Row] = []
         self.times: list[float] = []
+        # per row: when it entered the buffer (the clock of an offer's ``now``); a row
+        # that replaced another entered then
+        self.entered: list[float] = []
         self.own: list[bool] = []  # per row: the vehicle's own reading (else received)
         self.own_count = 0
         self._index: dict[tuple, int] = {}
@@ -185,12 +188,14 @@ class _Buffer:
     def _worst(self) -> int:
         return self._values.index(self._worst_value)
 
-    def _replace(self, i: int, row: Row, t: float, key: tuple, own: bool = False) -> Offer:
+    def _replace(self, i: int, row: Row, t: float, key: tuple, own: bool = False,
+                 now: float | None = None) -> Offer:
         old, old_t = self.rows[i], self.times[i]
         del self._index[self._keys[i]]
         self._index[key] = i
         self._keys[i] = key
         self.rows[i], self.times[i] = row, float(t)
+        self.entered[i] = float(t if now is None else now)
         self.own_count += own - self.own[i]
         self.own[i] = own
         self._values[i] = row[0]
@@ -209,26 +214,30 @@ class _Buffer:
         return False
 
     def remeasure(self, row: Row, t: float, key: tuple | None = None,
-                  own: bool = True) -> Offer:
+                  own: bool = True, now: float | None = None) -> Offer:
         """Insert a re-measurement: a row that enters even when it is no better than the
         worst (which it then replaces; under Optdata's quota, the row the quota lets it
         push out). The repeat rule still holds: a row in an occupied cell replaces that
         cell's row only when better. Used for the readings a vehicle takes to make an
         unobservable direction of its fit observable (``mission.recovery.excitation_m``),
-        which the best-k rule would refuse; they are the vehicle's own (``own``)."""
+        which the best-k rule would refuse; they are the vehicle's own (``own``);
+        ``now`` as in :meth:`offer`."""
         if not math.isfinite(row[0]):
             return _REJECTED
         if key is None:
             key = self.key(row)
         if key in self._index or len(self.rows) < self.capacity:
-            return self.offer(row, t, key, own)
-        return self._replace(self.victim(row[0], own, True), row, t, key, own)
+            return self.offer(row, t, key, own, now)
+        return self._replace(self.victim(row[0], own, True), row, t, key, own, now)
 
-    def offer(self, row: Row, t: float, key: tuple | None = None, own: bool = False) -> Offer:
+    def offer(self, row: Row, t: float, key: tuple | None = None, own: bool = False,
+              now: float | None = None) -> Offer:
         """Offer one row sampled at ``t``; the III.E.3 rule decides whether it enters.
 
         ``key`` may be passed when already computed (it must equal ``self.key(row)``);
-        ``own``: the row is the vehicle's own reading (Optdata's quota), else received.
+        ``own``: the row is the vehicle's own reading (Optdata's quota), else received;
+        ``now``: the time of the offer, kept as the row's entry time when it enters
+        (None: ``t``, an own reading offered as it is taken).
         """
         # NOTE: fast reject. When full, a row no better than the worst can neither replace
         # the worst nor a repeat (a repeat must beat its stored row, which is <= worst),
@@ -242,23 +251,25 @@ class _Buffer:
             key = self.key(row)
         i = self._index.get(key, -1)
         if i >= 0:
-            return (self._replace(i, row, t, key, own) if row[0] < self.rows[i][0]
+            return (self._replace(i, row, t, key, own, now) if row[0] < self.rows[i][0]
                     else _REJECTED)
         if len(self.rows) < self.capacity:
             self._index[key] = len(self.rows)
             self._keys.append(key)
             self.rows.append(row)
             self.times.append(float(t))
+            self.entered.append(float(t if now is None else now))
             self.own.append(own)
             self.own_count += own
             self._values.append(row[0])
             self._worst_value = max(self._worst_value, row[0])
             return _INSERTED
         victim = self.victim(row[0], own)
-        return _REJECTED if victim < 0 else self._replace(victim, row, t, key, own)
+        return _REJECTED if victim < 0 else self._replace(victim, row, t, key, own, now)
 
     def clear(self) -> None:
         self.rows, self.times, self._values, self._index, self._keys = [], [], [], {}, []
+        self.entered = []
         self.own, self.own_count = [], 0
         self._worst_value = -math.inf
 
@@ -269,6 +280,7 @@ class _Buffer:
         if dropped:
             self.rows = [self.rows[i] for i in keep]
             self.times = [self.times[i] for i in keep]
+            self.entered = [self.entered[i] for i in keep]
             self.own = [self.own[i] for i in keep]
             self.own_count = sum(self.own)
             self._keys = [self._keys[i] for i in keep]
@@ -276,6 +288,13 @@ class _Buffer:
             self._index = {k: i for i, k in enumerate(self._keys)}
             self._worst_value = max(self._values) if self._values else -math.inf
         return dropped
+
+    def mean_entry_age(self, t: float) -> float:
+        """The mean, over the rows held, of the time since each entered (s; NaN when
+        empty): how long the rows a fit uses have on average been in it, however many
+        rows churn through its worst places."""
+        n = len(self.entered)
+        return t - sum(self.entered) / n if n else math.nan
 
     def best(self) -> Row | None:
         """The row with the best (lowest) value, or None when empty."""
@@ -287,8 +306,8 @@ class _Buffer:
 
     def check(self) -> None:
         """Raise AssertionError when an invariant is broken (used by the tests)."""
-        assert len(self.rows) == len(self.times) == len(self.own) <= self.capacity, \
-            "over capacity"
+        assert len(self.rows) == len(self.times) == len(self.entered) == len(self.own) \
+            <= self.capacity, "over capacity"
         assert self.own_count == sum(self.own), "own count out of date"
         keys = [self.key(r) for r in self.rows]
         assert len(set(keys)) == len(keys), "repeated reading"

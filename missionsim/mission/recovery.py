@@ -217,11 +217,13 @@ class RecoverySpec(Spec):
         None, gt=0, le=1e8, description="re-acquire (reason 'stale') at an update whose "
         "Optdata's newest row is older than this (s) on the clock stale_clock; null = never "
         "(the thesis)")
-    stale_clock: Literal["entered", "measured"] = Field(
+    stale_clock: Literal["entered", "measured", "entered_mean"] = Field(
         "entered", description="stale_s's clock: 'entered' = the time since a row (own or "
         "received) last entered this vehicle's Optdata (a fit nothing enters any more); "
         "'measured' = the age of Optdata's most recently measured reading (sample times "
-        "carried in the packets: a late-arriving reading is already old when it enters)")
+        "carried in the packets: a late-arriving reading is already old when it enters); "
+        "'entered_mean' = the mean over Optdata's rows of the time since each entered (a "
+        "fit held by old rows while fresh ones churn through its worst places)")
 
     @model_validator(mode="after")
     def _leash_alpha_needs_the_leash(self) -> RecoverySpec:
@@ -320,15 +322,19 @@ class Progress:
             return "reacquire"
         return "hold"
 
-    def stale(self, measured_age_s: float, entered_age_s: float) -> bool:
+    def stale(self, measured_age_s: float, entered_age_s: float,
+              mean_entered_age_s: float = math.nan) -> bool:
         """Whether the fit is stale: the age on the clock ``stale_clock`` is more than
         ``stale_s`` (False when the rule is off, or the age is NaN). ``measured_age_s``:
         the age of Optdata's most recently measured reading; ``entered_age_s``: the time
-        since a row last entered Optdata. The caller asks only when Optdata holds rows."""
+        since a row last entered Optdata; ``mean_entered_age_s``: the mean over Optdata's
+        rows of the time since each entered (never below ``entered_age_s``). The caller
+        asks only when Optdata holds rows."""
         s = self.spec.stale_s
         if s is None:
             return False
-        age = entered_age_s if self.spec.stale_clock == "entered" else measured_age_s
+        age = {"entered": entered_age_s, "measured": measured_age_s,
+               "entered_mean": mean_entered_age_s}[self.spec.stale_clock]
         return age > s
 
     def give_up(self) -> str:

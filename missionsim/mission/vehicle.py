@@ -196,7 +196,7 @@ class Vehicle:
         if self.phase == COOPERATIVE:  # no phase switch possible: record as it happens
             opt, log = self.optdata, self.ctx.mission.log_buffers
             for row, t_row in self.scratch.positives():
-                got = opt.offer(row, t_row)
+                got = opt.offer(row, t_row, None, False, t)
                 if got.inserted:
                     self._t_entered = t
                     if log:
@@ -367,7 +367,8 @@ class Vehicle:
         else:
             age_mean = age_max = math.nan
         # a stale fit (mission.recovery.stale_s, on the clock stale_clock)
-        stale = n > 0 and self.progress.stale(float(ages.min()), t - self._t_entered)
+        stale = n > 0 and self.progress.stale(float(ages.min()), t - self._t_entered,
+                                              self.optdata.mean_entry_age(t))
         bel, stp = p_bel.tolist(), step.tolist()
         rec_spec = ctx.mission.recovery
         self._remeasuring = False
@@ -707,7 +708,7 @@ class Vehicle:
 
     def _offer_optdata(self, row, t_row: float, t: float, origin: int, out, checks,
                        key=None) -> None:
-        got = self.optdata.offer(row, t_row, key, origin == self.id)
+        got = self.optdata.offer(row, t_row, key, origin == self.id, t)
         if got.inserted:
             self._t_entered = t
         self._log_offer(self.optdata, got, row, t, origin, out)
