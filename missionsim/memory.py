@@ -35,6 +35,12 @@ measured more than ``ttl_s`` ago (its sample time, carried through packets, not 
 it was received) is dropped from Optdata at every fix, before the update, so the fit
 is made of readings near where the team is now rather than the best ever heard.
 
+**Entry times.** Beside its sample time each row keeps when it *entered* the buffer (the
+offer's ``now``: a received reading enters when it is received, an own reading when it is
+taken; a row that replaces another, as the worst or as a repeat, entered then).
+``Optdata.mean_entry_age`` is the stale-fit clock ``mission.recovery.stale_clock:
+entered_mean``.
+
 **Repeats.** Two rows are the same reading when their believed positions fall in the same
 cell of a grid of ``repeat_cell_m`` (default 0.25 m, about one sample's travel at 1 m/s
 and 5 Hz; 0 means *exactly* the same position). A repeat never adds a row; when it is
@@ -437,7 +443,8 @@ def _builtins() -> None:
 #: one is ``best_k``, so scenarios written before the registry load unchanged). A factory
 #: ``factory(options)`` returns one vehicle's :class:`Buffers`; the vehicle reads the
 #: options' ``ttl_s`` (None: rows never expire) and uses the buffers' methods (``offer``
-#: and ``remeasure`` with ``own``, ``expire``, ``drain``, ``worst_value``, ``own_rows``,
+#: and ``remeasure`` with ``own`` and ``now``, ``expire``, ``drain``, ``mean_entry_age``,
+#: ``worst_value``, ``own_rows``,
 #: ``own_count``: a row no better than a full buffer's ``worst_value`` is rejected before
 #: ``offer`` is called, unless it is an own row and ``own_count < own_rows``, so a
 #: plug-in's Optdata must keep that meaning). A plug-in::

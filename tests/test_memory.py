@@ -173,3 +173,31 @@ def test_the_thesis_memory_gives_the_events_of_the_defaults():
         simulate_mission(sc, 0, rec)
         frames.append(rec.frame())
     pd.testing.assert_frame_equal(frames[0], frames[1], check_exact=True)
+
+
+def test_each_row_keeps_when_it_entered_and_the_mean_entry_age_follows():
+    """Entry times by hand: a row enters at the offer's ``now`` (a received reading,
+    sampled earlier) or at its sample time (an own reading, ``now`` omitted); a row that
+    replaces another, as the worst or as a repeat, entered when it replaced it; a
+    re-measurement likewise; the time to live and a wipe keep the entry times aligned."""
+    buf = Optdata(3, 0.25)
+    assert np.isnan(buf.mean_entry_age(0.0))  # empty: no age
+    buf.offer(row(5.0, 0.0), t=0.0)  # own, entered at 0
+    buf.offer(row(4.0, 1.0), t=2.0, now=10.0)  # received at 10, measured at 2
+    buf.offer(row(3.0, 2.0), t=12.0)
+    assert buf.entered == [0.0, 10.0, 12.0] and buf.times == [0.0, 2.0, 12.0]
+    assert buf.mean_entry_age(20.0) == pytest.approx(20.0 - 22.0 / 3.0)
+    buf.offer(row(1.0, 3.0), t=5.0, now=30.0)  # replaces the worst (5.0, entered at 0)
+    assert buf.entered == [30.0, 10.0, 12.0]
+    buf.offer(row(0.5, 1.01), t=31.0)  # a better repeat of the row at x = 1
+    assert buf.entered == [30.0, 31.0, 12.0]
+    assert not buf.offer(row(9.0, 8.0), t=32.0, now=33.0).inserted  # refused: no change
+    assert buf.remeasure(row(9.0, 8.0), t=34.0, now=35.0).inserted  # the worst (3.0) out
+    assert buf.entered == [30.0, 31.0, 35.0]
+    buf.check()
+    assert buf.mean_entry_age(40.0) == pytest.approx(40.0 - 32.0)
+    assert buf.expire(6.0) == 1  # measured at 5, entered at 30: dropped by its sample time
+    assert buf.entered == [31.0, 35.0] and buf.times == [31.0, 34.0]
+    buf.check()
+    buf.clear()
+    assert buf.entered == [] and np.isnan(buf.mean_entry_age(50.0))

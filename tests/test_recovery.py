@@ -74,7 +74,11 @@ def test_a_fit_is_stale_when_nothing_has_entered_optdata_for_stale_s():
     assert not p.stale(1e6, math.nan)  # no entry recorded: never
     m = Progress(RecoverySpec(stale_s=280.0, stale_clock="measured"), 1.0)
     assert m.stale(280.5, 0.0) and not m.stale(280.0, 1e6)
-    assert not Progress(RecoverySpec(), 1.0).stale(1e9, 1e9)  # off: never
+    # the mean entry age: old rows hold the fit although a fresh one entered 1 s ago
+    e = Progress(RecoverySpec(stale_s=280.0, stale_clock="entered_mean"), 1.0)
+    assert e.stale(0.0, 1.0, 280.5) and not e.stale(1e6, 1e6, 280.0)
+    assert not e.stale(0.0, 1.0)  # no mean given (NaN): never
+    assert not Progress(RecoverySpec(), 1.0).stale(1e9, 1e9, 1e9)  # off: never
 
 
 def test_stale_clock_is_validated_with_its_place():
@@ -404,3 +408,94 @@ def test_the_wall_rule_alone_frees_the_pinned_vehicles():
     at = set(zip(left.t, left.vehicle, strict=True))
     assert not any(k in at for k in zip(cut.t, cut.vehicle, strict=True))
     assert summary["clipped_steps"] == len(cut[cut.event == "step_clipped"])
+
+
+# -- old rows that hold the fit while fresh ones churn (the mission fuzzer's pool class) --
+def _fuzz_case(seed, index, max_time_s, clock):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import mission_fuzz
+
+    from missionsim.batch import fuzz
+
+    case = fuzz.draw(seed, index)
+    sc = mission_fuzz.scenario_of(case, {"stop.max_time_s": max_time_s,
+                                         "mission.log_buffers": True,
+                                         "mission.recovery.stale_clock": clock})
+    rec = Recorder(0)
+    return sc, simulate_mission(sc, 0, rec), rec.frame()
+
+
+def _held_by_old_rows(sc, summary, events):
+    """The failure: not converged, rows still entering to the end (the 'entered' clock
+    never reaches stale_s), while the fit's rows are on average older than stale_s."""
+    assert not summary["converged"]
+    stale_s = sc.mission.recovery.stale_s
+    ins = events[(events.event == "buffer_insert") & (events.buffer == "optdata")]
+    last = events.t.max()
+    assert (ins.t > last - stale_s / 2).sum() > 0  # fresh rows entered lately ...
+    ups = events[(events.event == "update") & (events.t > last - stale_s)]
+    assert ups.age_mean_s.median() > stale_s  # ... beside rows older than stale_s
+
+
+def test_old_rows_holding_the_fit_are_given_up_on_the_mean_entry_age():
+    """Mission fuzz seed 2, case 202 (``drop/pool_drop_zone``, 8 AUVs, event-triggered,
+    position error 1.61 m, the general quadratic): the team found the light at 121 s and
+    then held 5-6 m out against a 5 m radius. The fit's rows are the lowest readings ever
+    taken (true range 3.5-4.4 m) at believed positions off by up to 1.61 m a fix; fresh
+    readings keep entering its worst places, so the 'entered' clock never reaches
+    stale_s (0 re-acquisitions in 900 s), while the mean age of its rows passes it. On the
+    'entered_mean' clock the vehicles give such fits up and the team converges (714 s)."""
+    sc, before, events = _fuzz_case(2, 202, 900.0, "entered")
+    _held_by_old_rows(sc, before, events)
+    assert before["reacquisitions"] == 0
+    _, after, events = _fuzz_case(2, 202, 900.0, "entered_mean")
+    assert after["converged"] and after["t_converged_s"] <= 900.0
+    assert reacquired(events, "stale") >= 1
+
+
+@pytest.mark.slow
+def test_old_rows_held_the_ideal_channels_team_7_m_out():
+    """Mission fuzz seed 1, case 131 (``protocols/pool_ideal``, 9 AUVs, position error
+    1.65 m, heading error 28 deg): held about 7 m out on the 'entered' clock (1,000 s),
+    converged on 'entered_mean' (896 s)."""
+    sc, before, events = _fuzz_case(1, 131, 1000.0, "entered")
+    _held_by_old_rows(sc, before, events)
+    _, after, events = _fuzz_case(1, 131, 1000.0, "entered_mean")
+    assert after["converged"] and after["t_converged_s"] <= 1000.0
+    assert reacquired(events, "stale") >= 1
+
+
+@pytest.mark.parametrize("path, run, max_time_s", [
+    ("scenarios/protocols/pool_ideal.yaml", 0, 150.0),  # received rows in both phases
+    ("scenarios/drop/pool_drop_zone_4.yaml", 34, 400.0),  # + the probe's re-measurements
+])
+def test_every_path_into_optdata_keeps_the_entry_time_it_logs(path, run, max_time_s):
+    """The entry times the mean-age clock reads agree with the log on every path a row
+    takes into Optdata (an own sample in either phase, a received packet in either phase,
+    a re-measurement): each row held at the end entered at the time of its last
+    ``buffer_insert`` row, never before its sample time."""
+    from missionsim.mission.build import build_mission
+
+    sc = scenarios.load(ROOT / path, {"mission.log_samples": False,
+                                      "mission.log_buffers": True,
+                                      "mission.comms.protocol": {"kind": "ideal"}})
+    rec = Recorder(run)
+    ctx = build_mission(sc, run, rec)
+    ctx.env.run(until=max_time_s)
+    for v in ctx.vehicles:
+        v.advance(ctx.env.now)
+    events = rec.frame()
+    ins = events[(events.event == "buffer_insert") & (events.buffer == "optdata")]
+    held = 0
+    for v in ctx.vehicles:
+        mine = ins[ins.vehicle == v.id]
+        for r, t_in, t_meas in zip(v.optdata.rows, v.optdata.entered, v.optdata.times,
+                                   strict=True):
+            same = mine[(mine.value == r[0]) & (mine.x == r[1]) & (mine.y == r[2])
+                        & (mine.z == r[3])]
+            assert len(same) and same.t.iloc[-1] == t_in and t_in >= t_meas
+            held += 1
+        assert v.optdata.mean_entry_age(ctx.env.now) >= ctx.env.now - v._t_entered
+    assert held >= 20 * len(ctx.vehicles) // 2

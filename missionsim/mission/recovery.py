@@ -103,7 +103,14 @@ status.
   probe's readings are refused by the same best-k rule). Unlike ``memory.ttl_s`` (an age
   since measured) nothing is forgotten while rows are still entering: on the ``entered``
   clock a fit is given up only after ``stale_s`` without an insertion (whether the rows
-  that did enter improved it is not judged).
+  that did enter improved it is not judged). ``stale_clock: entered_mean`` (opt-in) reads
+  the mean, over Optdata's rows, of the time since each entered: the best-k rule keeps
+  the luckiest old rows while fresh ones still churn through its worst places, and a
+  trickle of entries resets the ``entered`` clock but hardly moves the mean. Under large
+  position errors (1.6 m) the general quadratic fitted to such rows held pool teams 5-9 m
+  from the light with rows entering every few seconds and the rows' mean age past
+  ``stale_s`` (docs/mission.md, the mission fuzzer). The mean entry age is never below the
+  ``entered`` clock's age, so this clock fires whenever that one does, and earlier.
 
 All off by default (``progress_cycles: null``, ``refuse_ill_posed: false``,
 ``trust_radius: false``, ``boundary_steps: null``, ``subspace_fit: false``,
