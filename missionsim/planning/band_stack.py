@@ -509,16 +509,10 @@ class LaneLayout:
         return J
 
     def gradient(self, b: np.ndarray) -> np.ndarray:
-        """g_k (K, 3M) of the linear terms b_k (K, M, 3)."""
-        g = b.copy()
-        g[..., :-1, 0:2] -= b[..., 1:, 0:2]
-        g[..., 0:2] *= self.inv_h[:, None, None]
-        return g.reshape(len(b), -1)
+        """g_k (K, 3M) of the linear terms b_k (K, M, 3) (``banded.node_gradients``)."""
+        return banded.node_gradients(np.ascontiguousarray(b, float), self.h)
 
     def controls(self, v: np.ndarray) -> np.ndarray:
-        """du_k (K, M, 3) from v_k (K, 3M)."""
-        V = v.reshape(len(v), self.M, 3)
-        du = V.copy()
-        du[..., 1:, 0:2] -= V[..., :-1, 0:2]
-        du[..., 0:2] *= self.inv_h[:, None, None]
-        return du
+        """du_k (K, M, 3) from v_k (K, 3M) (``banded.node_controls_many``)."""
+        return banded.node_controls_many(
+            np.ascontiguousarray(np.asarray(v, float).reshape(len(v), -1)), self.h)

@@ -132,19 +132,90 @@ class Layout:
         return J
 
     def gradient(self, b: np.ndarray) -> np.ndarray:
-        """g (3M,) of the linear term sum_k b_k' du_k."""
-        g = b.copy()
-        g[..., :-1, 0:2] -= b[..., 1:, 0:2]
-        g[..., 0:2] *= 1.0 / self.h
-        return g.reshape(b.shape[:-2] + (-1,))
+        """g (3M,) of the linear term sum_k b_k' du_k (b (..., M, 3) -> (..., 3M);
+        :func:`node_gradient`)."""
+        b = np.asarray(b, float)
+        lead = b.shape[:-2]
+        g = node_gradients(np.ascontiguousarray(b.reshape(-1, self.M, 3)),
+                           np.full(int(np.prod(lead, dtype=int)), self.h))
+        return g.reshape(lead + (-1,))
 
     def controls(self, v: np.ndarray) -> np.ndarray:
-        """du (M, 3) from v."""
-        V = v.reshape(v.shape[:-1] + (self.M, 3))
-        du = V.copy()
-        du[..., 1:, 0:2] -= V[..., :-1, 0:2]
-        du[..., 0:2] *= 1.0 / self.h
-        return du
+        """du (M, 3) from v (..., 3M) -> (..., M, 3); :func:`node_controls`."""
+        v = np.asarray(v, float)
+        lead = v.shape[:-1]
+        du = node_controls_many(np.ascontiguousarray(v.reshape(-1, 3 * self.M)),
+                                np.full(int(np.prod(lead, dtype=int)), self.h))
+        return du.reshape(lead + (self.M, 3))
+
+
+# ---- the node-angle maps: the one definition every path uses ---------------------------
+@njit
+def node_gradient(b: np.ndarray, h: float) -> np.ndarray:
+    """g (M, 3), the linear term sum_k b_k' du_k in the node-angle variables v: with
+    du_c,k = (v_k[c] - v_{k-1}[c]) / h for the angles (c = 0, 1) and du3_k = v_k[2],
+    g_k[c] = (b_k[c] - b_{k+1}[c]) / h (b_M = 0) and g_k[2] = b_k[2]. Compiled; the
+    single solve's interior point and active set, plan_many's lanes and :class:`Layout`
+    all map through it (and :func:`node_controls`), so every path has the same bits."""
+    M = b.shape[0]
+    inv_h = 1.0 / h
+    g = b.copy()
+    for j in range(M - 1):
+        g[j, 0] -= b[j + 1, 0]
+        g[j, 1] -= b[j + 1, 1]
+    for j in range(M):
+        g[j, 0] *= inv_h
+        g[j, 1] *= inv_h
+    return g
+
+
+@njit
+def node_controls(v: np.ndarray, M: int, h: float) -> np.ndarray:
+    """du (M, 3) from the node-angle variables v (3M,): du_c,k = (v_k[c] - v_{k-1}[c]) /
+    h for the angles (v_{-1} = 0), du3_k = v_k[2]. Compiled (see :func:`node_gradient`)."""
+    inv_h = 1.0 / h
+    V = v.reshape(M, 3)
+    du = V.copy()
+    for j in range(1, M):
+        du[j, 0] -= V[j - 1, 0]
+        du[j, 1] -= V[j - 1, 1]
+    for j in range(M):
+        du[j, 0] *= inv_h
+        du[j, 1] *= inv_h
+    return du
+
+
+@njit
+def node_gradients(b: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """:func:`node_gradient` of K problems, each with its own interval: b (K, M, 3),
+    h (K,) -> (K, 3M)."""
+    K, M = b.shape[0], b.shape[1]
+    out = np.empty((K, 3 * M))
+    for k in range(K):
+        out[k] = node_gradient(b[k], h[k]).ravel()
+    return out
+
+
+@njit
+def node_controls_many(v: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """:func:`node_controls` of K problems: v (K, 3M), h (K,) -> (K, M, 3)."""
+    K, M = v.shape[0], v.shape[1] // 3
+    out = np.empty((K, M, 3))
+    for k in range(K):
+        out[k] = node_controls(v[k], M, h[k])
+    return out
+
+
+@njit
+def scatter(idx: np.ndarray, w: np.ndarray, n: int) -> np.ndarray:
+    """The flat control-space vector sum_i w_i e_{idx_i} (n,) of the bound entries'
+    weights ``w`` (``np.bincount``'s order of sums): how a bound's multiplier or barrier
+    term reaches its control. Compiled; the interior point, the KKT errors of both paths
+    and the bounds' maps use it."""
+    out = np.zeros(n)
+    for i in range(idx.size):
+        out[idx[i]] += w[i]
+    return out
 
 
 @njit

@@ -52,6 +52,7 @@ from missionsim.planning.timing import body_offset
 from missionsim.vehicle.params import RANGER
 
 N_STATES, N_CONTROLS, N_TERMINAL = 5, 3, len(TERMINAL_INDEX)
+TI = list(TERMINAL_INDEX)
 
 
 def thesis_first_guess(start, target, intervals: int) -> np.ndarray:
@@ -146,8 +147,8 @@ class _Bounds:
         return self.sgn * (U.ravel()[self.idx] - self.c)
 
     def scatter(self, w) -> np.ndarray:
-        """The flat (M*3,) control-space vector sum_i w_i e_{idx_i}."""
-        return np.bincount(self.idx, weights=w, minlength=self.n)
+        """The flat (M*3,) control-space vector sum_i w_i e_{idx_i} (``banded.scatter``)."""
+        return banded.scatter(self.idx, np.ascontiguousarray(w, float), self.n)
 
 
 @dataclass
@@ -346,17 +347,14 @@ class DPIPPlanner:
         were tried, ``info["start"]``: the one kept; ``iterations`` are that start's).
         """
         t0 = time.perf_counter()
-        start, target, tf = _validated(start, target, tf)
-        disc = self._discretisation(tf)
         lo, hi = self._bounds()
-        verdict = _reachability(start, target, disc, lo, hi)
+        (start, target, tf, disc, tiers, verdict), = self.set_up(
+            [(start, target, tf)], lo, hi, guesses=initial_controls is None)
         if initial_controls is not None:
             nu0 = None if initial_multipliers is None else \
                 np.asarray(initial_multipliers, float).reshape(N_TERMINAL)
             tiers = [([("given", np.array(initial_controls, dtype=float).reshape(
                 disc.intervals, 3), nu0)], False)]
-        else:
-            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
         if verdict:
             return self._result(disc, start, target, _interior(tiers[0][0][0][1], lo, hi),
                                 0, False, verdict, t0, {"infeasible": True}, lo, hi)
@@ -570,9 +568,36 @@ class DPIPPlanner:
                          total_iterations=int(sum(r.iterations for _, r in tried)))
         return best
 
-    def _first_guesses(self, start, target, intervals, tf, lo, hi) -> list:
+    def set_up(self, problems, lo, hi, guesses: bool = True) -> list[tuple]:
+        """What ``plan`` and plan_many do for each of K problems (start, target, tf)
+        before any SQP: (start, target, tf) validated (:func:`_validated_many`), the
+        discretisation, the first guesses' tiers (``_first_guesses``; None unless
+        ``guesses``) and the reachability verdict ('' or why the target is out of
+        reach: :func:`_reachability_many`), one tuple a problem. The geometry of every
+        problem (its distance, whether it is steep or off the nose, its body frame)
+        and the library's queries are computed for all K at once."""
+        starts, targets, tfs = _validated_many(problems)
+        discs = [self._discretisation(tf) for tf in tfs]
+        verdicts = _reachability_many(starts, targets, tfs, discs, lo, hi)
+        tiers = [None] * len(tfs)
+        if guesses:
+            steep, off_axis = _directions(starts, targets)
+            warm = [None] * len(tfs)
+            if self.first_guess == "auto":
+                warm = library.warm_starts_many(
+                    library.body_frame(starts, targets), tfs, self.nodes, None,
+                    [self.steep_shapes if s else "none" for s in steep])
+            tiers = [self._first_guesses(starts[k], targets[k], discs[k].intervals,
+                                         tfs[k], lo, hi, (steep[k], off_axis[k], warm[k]))
+                     for k in range(len(tfs))]
+        return [(starts[k], targets[k], float(tfs[k]), discs[k], tiers[k], verdicts[k])
+                for k in range(len(tfs))]
+
+    def _first_guesses(self, start, target, intervals, tf, lo, hi, known=None) -> list:
         """The first guesses of ``first_guess`` in tiers, tried in order:
-        [([(name, controls, terminal multipliers or None), ...], explore), ...].
+        [([(name, controls, terminal multipliers or None), ...], explore), ...]
+        (``known``: (steep, off axis, the library's warm starts) if computed already,
+        as :meth:`set_up` does for K problems at once).
 
         Within a tier the starts run until one converges, or all of them (keeping the
         cheapest converged) if ``explore``; a later tier runs only if none of a tier
@@ -602,21 +627,26 @@ class DPIPPlanner:
                      guesses.turn_fly_turn_guess(start, target, intervals, tf, lo, hi), None),
                     ("turn other side", np.tile([other, 0.0, 1.0], (intervals, 1)), None)]
 
+        if known is None:
+            steep, off_axis = (bool(v[0]) for v in _directions(start[None], target[None]))
+            warm = None
+        else:
+            steep, off_axis, warm = known
         # built when first read (guesses.LazyStarts): after the library's starts they
         # run only if none of those converged
-        tiers = [(guesses.LazyStarts(first_tier), _off_axis(start, target)),
+        tiers = [(guesses.LazyStarts(first_tier), bool(off_axis)),
                  (guesses.LazyStarts(second_tier), False)]
         if self.first_guess == "multistart":
             return tiers
-        warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1,
-                                   light=self.steep_shapes if _steep(start, target)
-                                   else "none")
+        if warm is None:
+            warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1,
+                                       light=self.steep_shapes if steep else "none")
         lib_tier = []
         for i, w in enumerate(warm):
             nu = library.world_multipliers(w["nu"], float(start[0]))
             lib_tier.append((f"library {i + 1}", w["controls"],
                              Fitted(nu) if self.library_multipliers == "fit" else nu))
-        if lib_tier and self.explore_steep and _steep(start, target):
+        if lib_tier and self.explore_steep and steep:
             # the first library's 30 deg cells next to the vertical missed the minimum
             # of a steep step that pitches straight towards it (measured:
             # docs/planning.md): explore that pitch loop too (optional since)
@@ -652,7 +682,7 @@ class DPIPPlanner:
         return lo, hi
 
     def _weight(self) -> np.ndarray:
-        return np.eye(3) if self.weight is None else np.asarray(self.weight, float)
+        return _IDENTITY if self.weight is None else np.asarray(self.weight, float)
 
     # ---- the SQP loop ---------------------------------------------------------------
     def _solve(self, disc, start, target, U, lo, hi, t0, incumbent=None,
@@ -1068,6 +1098,9 @@ class Fitted:
     fallback: np.ndarray | None = None
 
 
+#: R's default (read-only: shared by every plan)
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
 #: The Levenberg ladder of the banded QP (``DPIPPlanner._interior_ladder``): shifts
 #: 1e-3 h 4^i (i = 0 .. 11) after none.
 _RUNGS = np.array([0.0] + [1e-3 * 4.0 ** i for i in range(12)])
@@ -1155,27 +1188,31 @@ def dash_shifted(controls: np.ndarray, direction: int) -> np.ndarray:
     return V
 
 
-def _steep(start, target, sin_limit: float = np.sin(np.radians(60.0))) -> bool:
-    """Whether the offset is more than 60 degrees above or below the horizontal."""
-    d = np.asarray(target[2:5], float) - np.asarray(start[2:5], float)
-    dist = float(np.linalg.norm(d))
-    return dist > 0.0 and abs(float(d[2])) > sin_limit * dist
+def _directions(starts, targets, sin_steep: float = np.sin(np.radians(60.0)),
+                cos_off: float = np.cos(np.pi / 4)) -> tuple[np.ndarray, np.ndarray]:
+    """(steep, off axis) of K problems (starts, targets (K, 5)), bool (K,) each.
+
+    *Steep*: the offset more than 60 degrees above or below the horizontal (the library's
+    15 deg cells next to the vertical). *Off axis*: the target more than 45 degrees off
+    the start's nose direction; there the problem has several local minima, one per way
+    of bringing the nose round (turn left or right, pitch over the top or under;
+    measured: docs/planning.md), and a single start lands in the nearest, not always the
+    cheapest. A zero offset is neither."""
+    starts = np.asarray(starts, float)
+    targets = np.asarray(targets, float)
+    d = targets[:, 2:5] - starts[:, 2:5]
+    dist = np.linalg.norm(d, axis=1)
+    a, b = starts[:, 0], starts[:, 1]
+    nose = np.stack([np.cos(a) * np.cos(b), np.sin(a) * np.cos(b), -np.sin(b)], axis=1)
+    moving = dist > 0.0
+    return (moving & (np.abs(d[:, 2]) > sin_steep * dist),
+            moving & (np.einsum("ki,ki->k", nose, d) < cos_off * dist))
 
 
-def _off_axis(start, target, cos_limit: float = np.cos(np.pi / 4)) -> bool:
-    """Whether the target lies more than 45 degrees off the start's nose direction.
-
-    There the problem has several local minima, one per way of bringing the nose round
-    (turn left or right, pitch over the top or under; measured: docs/planning.md), and a
-    single start lands in the nearest, not always the cheapest.
-    """
-    d = np.asarray(target[2:5], float) - np.asarray(start[2:5], float)
-    dist = float(np.linalg.norm(d))
-    if dist == 0.0:
-        return False
-    a, b = float(start[0]), float(start[1])
-    nose = np.array([np.cos(a) * np.cos(b), np.sin(a) * np.cos(b), -np.sin(b)])
-    return float(nose @ d) < cos_limit * dist
+def _steep(start, target) -> bool:
+    """Whether one problem is steep (:func:`_directions`)."""
+    return bool(_directions(np.asarray(start, float)[None],
+                            np.asarray(target, float)[None])[0][0])
 
 
 def _positive(value) -> bool:
@@ -1205,25 +1242,66 @@ def _validated(start, target, tf):
     return start, target, tf
 
 
-def _reachability(start, target, disc, lo, hi) -> str:
-    """A reason string if the target is provably out of reach under the bounds, else ''.
+def _validated_many(problems) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K problems (start, target, tf) as starts, targets (K, 5) and tfs (K,), each
+    checked as :func:`_validated` checks one (its ValueError, for the first bad one)."""
+    problems = list(problems)
+    try:
+        starts = np.array([p[0] for p in problems], float).reshape(len(problems), -1)
+        targets = np.array([p[1] for p in problems], float).reshape(len(problems), -1)
+        tfs = np.array([p[2] for p in problems], float).reshape(len(problems))
+        ok = starts.shape[1:] == (5,) and targets.shape[1:] == (5,)
+    except (ValueError, TypeError):
+        ok = False
+    if ok:
+        good = (np.isfinite(starts).all(axis=1) & np.isfinite(targets[:, TI]).all(axis=1)
+                & np.isfinite(tfs) & (tfs > 0))
+        ok = bool(good.all())
+    if not ok:   # the first bad problem's own message (or arrays of ragged good ones)
+        checked = [_validated(*p) for p in problems]
+        starts = np.array([c[0] for c in checked]).reshape(len(problems), 5)
+        targets = np.array([c[1] for c in checked]).reshape(len(problems), 5)
+        tfs = np.array([c[2] for c in checked], float).reshape(len(problems))
+    return starts, targets, tfs
+
+
+def _reachability_many(starts, targets, tfs, discs, lo, hi) -> list[str]:
+    """A reason string per problem (K) if its target is provably out of reach under the
+    bounds, else ''.
 
     Three certificates: the straight-line distance beyond u3_max tf; a pitch change
     beyond the pitch-rate bound times tf; and the support bound of :mod:`reach` (the
     most the discretised vehicle can cover along the target's direction, which counts
-    the turn the first interval must make from the start's nose).
+    the turn the first interval must make from the start's nose), run only where it
+    can decide (:func:`reach.needs_bound`).
     """
-    tf = disc.tf
-    dist = float(np.linalg.norm(target[2:5] - start[2:5]))
-    vmax = hi[2]
-    if np.isfinite(vmax) and dist > vmax * tf * (1.0 + 1e-12):
-        return (f"unreachable: distance {dist:.3g} m exceeds max speed {vmax:g} m/s x "
-                f"tf {tf:g} s")
-    dbeta = float(target[1] - start[1])
-    rate = hi[1] if dbeta > 0 else -lo[1]
-    if np.isfinite(rate) and abs(dbeta) > rate * tf * (1.0 + 1e-12):
-        return f"unreachable: pitch change {dbeta:.3g} rad exceeds pitch-rate bound x tf"
-    return reach.infeasible_reason(start, target, tf, disc.nodes, disc.substeps, lo, hi)
+    dist = np.linalg.norm(targets[:, 2:5] - starts[:, 2:5], axis=1)
+    vmax = float(hi[2])
+    far = np.isfinite(vmax) & (dist > vmax * tfs * (1.0 + 1e-12))
+    dbeta = targets[:, 1] - starts[:, 1]
+    rate = np.where(dbeta > 0, hi[1], -lo[1])
+    turning = np.isfinite(rate) & (np.abs(dbeta) > rate * tfs * (1.0 + 1e-12))
+    bound = reach.needs_bound(dist, tfs, np.array([dc.intervals for dc in discs]), lo, hi)
+    out = []
+    for k, dc in enumerate(discs):
+        if far[k]:
+            out.append(f"unreachable: distance {dist[k]:.3g} m exceeds max speed {vmax:g} "
+                       f"m/s x tf {tfs[k]:g} s")
+        elif turning[k]:
+            out.append(f"unreachable: pitch change {dbeta[k]:.3g} rad exceeds pitch-rate "
+                       "bound x tf")
+        elif bound[k]:
+            out.append(reach.infeasible_reason(starts[k], targets[k], float(tfs[k]),
+                                               dc.nodes, dc.substeps, lo, hi))
+        else:
+            out.append("")
+    return out
+
+
+def _reachability(start, target, disc, lo, hi) -> str:
+    """:func:`_reachability_many` of one problem."""
+    return _reachability_many(np.asarray(start, float)[None], np.asarray(target, float)[None],
+                              np.array([disc.tf]), [disc], lo, hi)[0]
 
 
 def _interior(U, lo, hi) -> np.ndarray:

@@ -106,9 +106,7 @@ from missionsim.planning.dpip import (
     _converged,
     _inside,
     _interior,
-    _reachability,
     _start_multipliers,
-    _validated,
     dash_shifted,
     line_search_failure,
     twin_starts,
@@ -302,14 +300,12 @@ class _LaneBounds:
 
     def __init__(self, bounds: _Bounds):
         self.b = bounds
-        self.P = np.zeros((bounds.size, bounds.n))
-        self.P[np.arange(bounds.size), bounds.idx] = 1.0
 
     def slack(self, U: np.ndarray) -> np.ndarray:
         return self.b.sgn * (U.reshape(len(U), -1)[:, self.b.idx] - self.b.c)
 
     def scatter(self, w: np.ndarray) -> np.ndarray:
-        return w @ self.P
+        return np.array([self.b.scatter(row) for row in w]).reshape(len(w), self.b.n)
 
 
 def _kkt_errors(h, X, U, A, B, R, nu, goal, lb: _LaneBounds, z) -> list[dict]:
@@ -436,11 +432,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         lo, hi = self._bounds()
         out: list = [None] * len(problems)
         items = []
-        for i, (start, target, tf) in enumerate(problems):
-            start, target, tf = _validated(start, target, tf)
-            disc = self._discretisation(tf)
-            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
-            verdict = _reachability(start, target, disc, lo, hi)
+        for i, (start, target, _, disc, tiers, verdict) in enumerate(
+                self.set_up(problems, lo, hi)):
             if verdict:
                 out[i] = self._result(disc, start, target,
                                       _interior(tiers[0][0][0][1], lo, hi), 0, False,

@@ -46,19 +46,13 @@ import numpy as np
 from missionsim.jit import njit
 from missionsim.planning.band_stack import _factor_lane, _inertia_lane, _solve_lane
 from missionsim.planning.banded import control_diagonal
+from missionsim.planning.banded import node_controls as _controls
+from missionsim.planning.banded import node_gradient as _gradient
+from missionsim.planning.banded import scatter as _scatter
 from missionsim.planning.riccati import sweep, sweep_solve
 
 #: the kernel's outcomes
 OK, DIVERGED, ITERATION_LIMIT, WRONG_INERTIA, NOT_CONTROLLABLE, NOT_PD = range(6)
-
-
-@njit
-def _scatter(idx, w, n):
-    """The flat control-space vector sum_i w_i e_{idx_i} (``np.bincount``'s order)."""
-    out = np.zeros(n)
-    for i in range(idx.size):
-        out[idx[i]] += w[i]
-    return out
 
 
 @njit
@@ -74,37 +68,6 @@ def _max_step(s, ds, z, dz, frac):
         rate_z = max(rate_z, -dz[i] / z[i])
     rate = max(rate, rate_z)
     return frac / rate if rate > frac else 1.0
-
-
-@njit
-def _gradient(b, h):
-    """``banded.Layout.gradient``: the node-angle gradient of the linear term b (M, 3)
-    in control space (b_k - b_{k+1} for the angles, times 1 / h)."""
-    M = b.shape[0]
-    inv_h = 1.0 / h
-    g = b.copy()
-    for j in range(M - 1):
-        g[j, 0] -= b[j + 1, 0]
-        g[j, 1] -= b[j + 1, 1]
-    for j in range(M):
-        g[j, 0] *= inv_h
-        g[j, 1] *= inv_h
-    return g
-
-
-@njit
-def _controls(v, M, h):
-    """``banded.Layout.controls``: du (M, 3) from the node-angle variables v."""
-    inv_h = 1.0 / h
-    V = v.reshape(M, 3)
-    du = V.copy()
-    for j in range(1, M):
-        du[j, 0] -= V[j - 1, 0]
-        du[j, 1] -= V[j - 1, 1]
-    for j in range(M):
-        du[j, 0] *= inv_h
-        du[j, 1] *= inv_h
-    return du
 
 
 @njit

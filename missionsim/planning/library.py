@@ -338,18 +338,41 @@ def warm_starts(body, tf: float, nodes: int, library: Library | None = None,
     do not depend on the speed). The cell's corners are grouped and averaged in one
     compiled pass (:func:`_shapes_of_cell`).
     """
+    return warm_starts_many(np.asarray(body, float)[None], [tf], nodes, library, [light])[0]
+
+
+def warm_starts_many(bodies, tfs, nodes: int, library: Library | None = None,
+                     lights=None) -> list[list[dict]]:
+    """:func:`warm_starts` of K problems of one node count: body-frame targets ``bodies``
+    (K, 5), final times ``tfs`` (K,), ``lights`` (K,) ("none" each if None); the
+    library and the resampling grids looked up once for all."""
+    bodies = np.asarray(bodies, float).reshape(-1, 5)
+    lights = ["none"] * len(bodies) if lights is None else list(lights)
+    for light in set(lights):
+        if light not in LIGHT_SHAPES:
+            raise ValueError(f"light must be one of {', '.join(LIGHT_SHAPES)}, got "
+                             f"{light!r}")
     if library is None:
-        if not available():
-            return []
-        library = load()
-    if light not in LIGHT_SHAPES:
-        raise ValueError(f"light must be one of {', '.join(LIGHT_SHAPES)}, got {light!r}")
+        library = _installed()
+        if library is None:
+            return [[] for _ in bodies]
     controls, nus, costs, shapes = library.flat
     edges, grid = _resample_grids(controls.shape[1], nodes - 1)
-    U, nu, weight, shape, cost = _shapes_of_cell(
-        np.asarray(body, float), AXES, _CORNERS, _STRIDES, controls, nus, costs, shapes,
-        edges, grid, LIBRARY_TF_S / float(tf), SHAPE_TOL_RAD,
-        MIN_WEIGHT if light == "none" else 0.0)
+    return [_starts(_shapes_of_cell(
+        body, AXES, _CORNERS, _STRIDES, controls, nus, costs, shapes, edges, grid,
+        LIBRARY_TF_S / float(tf), SHAPE_TOL_RAD, MIN_WEIGHT if light == "none" else 0.0),
+        light) for body, tf, light in zip(bodies, tfs, lights, strict=True)]
+
+
+@functools.lru_cache(maxsize=1)
+def _installed() -> Library | None:
+    """The shipped library, or None if it is not installed (looked up once)."""
+    return load() if available() else None
+
+
+def _starts(cell, light: str) -> list[dict]:
+    """The warm starts of one query from its cell pass (:func:`_shapes_of_cell`)."""
+    U, nu, weight, shape, cost = cell
     heavy = weight >= MIN_WEIGHT
     heavy[:1] = True             # the heaviest corner's shape: always kept
     keep = np.ones(len(weight), bool)

@@ -185,6 +185,18 @@ def support_bound(start, target, tf: float, nodes: int, substeps: int, lo, hi,
     return out
 
 
+def needs_bound(dist, tf, intervals, lo, hi) -> np.ndarray:
+    """Where :func:`infeasible_reason` can decide, for K problems (distances ``dist`` (K,)
+    m, final times ``tf`` (K,), ``intervals`` (K,)): a top speed, a nonzero offset, and,
+    unless the turn or pitch rates are bounded, a target farther than u3_max h (N - 3)
+    (what the middle intervals alone can cover)."""
+    vmax = float(hi[2])
+    rates_bounded = bool(np.isfinite(lo[:2]).any() or np.isfinite(hi[:2]).any())
+    if not np.isfinite(vmax):
+        return np.zeros(len(dist), bool)
+    return (dist != 0.0) & (rates_bounded | (dist > vmax * tf / intervals * (intervals - 2)))
+
+
 def infeasible_reason(start, target, tf: float, nodes: int, substeps: int, lo, hi) -> str:
     """Why no admissible controls reach ``target`` (bound (1) along its direction), or ''.
 
@@ -197,8 +209,7 @@ def infeasible_reason(start, target, tf: float, nodes: int, substeps: int, lo, h
     dist = float(np.linalg.norm(target[2:5] - start[2:5]))
     intervals = nodes - 1
     rates_bounded = bool(np.isfinite(lo[:2]).any() or np.isfinite(hi[:2]).any())
-    if not np.isfinite(vmax) or dist == 0.0 or (
-            not rates_bounded and dist <= vmax * tf / intervals * (intervals - 2)):
+    if not needs_bound(np.array([dist]), np.array([tf]), np.array([intervals]), lo, hi)[0]:
         return ""
     b = support_bound(start, target, tf, nodes, substeps, lo, hi)
     if dist <= b["reach_m"] * (1.0 + 1e-9) + 1e-12:
