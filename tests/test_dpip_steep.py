@@ -29,7 +29,7 @@ def _plans(planner, steps):
 
 
 def test_the_light_shape_reaches_the_steep_steps_optimum_in_both_paths():
-    pl = BatchDPIPPlanner(nodes=HARD.nodes)
+    pl = BatchDPIPPlanner(nodes=HARD.nodes, steep_shapes="cheaper")
     (one,), (many,) = _plans(pl, [HARD])
     for m in (one, many):
         assert m.converged and m.cost == pytest.approx(8.083179, rel=1e-6)
@@ -38,7 +38,7 @@ def test_the_light_shape_reaches_the_steep_steps_optimum_in_both_paths():
                                  HARD.nodes, light="cheaper")
     kept = int(one.info["start"].split()[1]) - 1          # "library i"
     assert starts[kept]["light"] and starts[kept]["weight"] == 0.0
-    old = BatchDPIPPlanner(nodes=HARD.nodes, steep_shapes="none")
+    old = BatchDPIPPlanner(nodes=HARD.nodes)    # the default: no light shapes
     (one_old,), (many_old,) = _plans(old, [HARD])
     for m in (one_old, many_old):
         assert m.converged and m.cost == pytest.approx(8.363491, rel=1e-6)

@@ -806,9 +806,7 @@ def test_each_qp_is_settled_as_plan_settles_it(case):
     interior-point steps at every iteration as plan's, and ends at plan's minimum (the
     IPOPT reference, to 1e-6 relative), with no single-solve re-run of any lane."""
     start, target, tf, reference, kept = _PARTED_STEPS[case]
-    # the starts as recorded: 9151/601 is steep, and under the default steep rule its
-    # cell's light shape reaches the same minimum and is kept (tests/test_dpip_steep.py)
-    pl = DPIPPlanner(nodes=25, steep_shapes="none")
+    pl = DPIPPlanner(nodes=25)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         one = pl.plan(start, target, tf)

@@ -89,7 +89,12 @@ class Discretisation:
 
     @property
     def times(self) -> np.ndarray:
-        return np.linspace(0.0, self.tf, self.nodes)
+        """The node times (N,), a new copy each call (of one computed once)."""
+        cached = self.__dict__.get("_times")
+        if cached is None:
+            cached = np.linspace(0.0, self.tf, self.nodes)
+            object.__setattr__(self, "_times", cached)
+        return cached.copy()
 
     def cost(self, controls: np.ndarray, weight: np.ndarray) -> float:
         """sum_k h u_k' R u_k: the integral of u'Ru for piecewise-constant controls."""

@@ -195,12 +195,14 @@ class DPIPPlanner:
     of the p90 time, docs/planning.md; nor on 600 steep ones); ``steep_shapes``: for
     such a steep target, what the library's query does with the shapes of its cell
     lighter than :data:`library.MIN_WEIGHT` (:func:`library.warm_starts`' ``light``):
-    "cheaper" (the default) explores, after the heavy shapes, those predicted cheaper
-    than one of them; "all" every one; "none" none (the earlier rule). Measured on 600
-    random steep steps (seeds 1 and 7): "none" ended above the minimum "cheaper" found
-    on 7 (0.1-2.5 %; on 100 of them with the reference, 99 -> 100 at it), "cheaper"
-    and "all" found the same 7, at +28-31 % and +54-57 % SQP iterations on those steep
-    steps; no cost moved on 900 steps of the whole distribution (docs/planning.md);
+    "none" (the default) none; "cheaper" explores, after the heavy shapes, those
+    predicted cheaper than one of them; "all" every one. Measured on 600 random steep
+    steps (seeds 1 and 7): "none" ended above the minimum "cheaper" found on 7 (0.1-2.5
+    %; on 100 of them with the reference, 99 -> 100 at it), "cheaper" and "all" found
+    the same 7, at +28-31 % and +54-57 % SQP iterations on those steep steps; no cost
+    moved on 900 steps of the whole distribution; but "cheaper" took plan_many's 40
+    random steps of ``bench_plan_many.py`` (3 steep) from 0.68 to 1.30 ms a plan, so it
+    is not the default (docs/planning.md);
     ``first_set_slack``: the first QP's working set
     of the active-set solve holds the bounds the first guess lies within this of (m/s;
     None: an empty set, the earlier rule), later QPs start from the previous one's
@@ -264,7 +266,7 @@ class DPIPPlanner:
     explore_cut_after: int = 3
     explore_iterations: int | None = 20
     explore_steep: bool = False
-    steep_shapes: str = "cheaper"
+    steep_shapes: str = "none"
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
@@ -932,16 +934,32 @@ class DPIPPlanner:
     def _result(self, disc, start, target, U, iterations, converged, reason, t0, info,
                 lo, hi, states=None) -> Manoeuvre:
         """The manoeuvre of the controls ``U`` (``states``: their rollout, if the caller
-        has it already)."""
+        has it already): :meth:`results` of one."""
         X = disc.rollout(start, U) if states is None else states
-        goal = target[list(TERMINAL_INDEX)]
-        error = float(np.max(np.abs(X[-1, list(TERMINAL_INDEX)] - goal)))
-        bound_violation = float(np.max(np.maximum(lo - U, U - hi)))
-        return Manoeuvre(
-            times=disc.times, states=X, controls=U, cost=disc.cost(U, self._weight()),
-            iterations=int(iterations), constraint_error=max(error, bound_violation, 0.0),
-            converged=bool(converged), reason=reason, method=self.name,
-            seconds=time.perf_counter() - t0, info=info)
+        return self.results([disc], np.asarray(start, float)[None],
+                            np.asarray(target, float)[None], np.asarray(U, float)[None],
+                            [iterations], [converged], [reason], t0, [info], lo, hi,
+                            np.asarray(X, float)[None])[0]
+
+    def results(self, discs, starts, targets, U, iterations, converged, reasons, t0, infos,
+                lo, hi, states) -> list[Manoeuvre]:
+        """The manoeuvres of L runs of one node count (controls ``U`` (L, M, 3), their
+        rollouts ``states`` (L, N, 5)): the costs sum_k h u_k' R u_k, the final-constraint
+        errors and the bound violations of all L at once (the same bits as one at a
+        time: each lane's sums are its own), then one Manoeuvre each (its own copy of the
+        states, controls and times)."""
+        h = np.array([dc.h for dc in discs], float)
+        costs = h * np.einsum("lki,ij,lkj->l", U, self._weight(), U)
+        errors = np.max(np.abs(states[:, -1, TI] - targets[:, TI]), axis=1)
+        violations = np.max(np.maximum(lo - U, U - hi), axis=(1, 2))
+        wrong = np.maximum(np.maximum(errors, violations), 0.0)
+        seconds = time.perf_counter() - t0
+        return [Manoeuvre(
+            times=dc.times, states=states[k].copy(), controls=U[k].copy(),
+            cost=float(costs[k]), iterations=int(iterations[k]),
+            constraint_error=float(wrong[k]), converged=bool(converged[k]),
+            reason=reasons[k], method=self.name, seconds=seconds, info=infos[k])
+            for k, dc in enumerate(discs)]
 
     # ---- the QP subproblem: primal-dual interior point, Riccati steps ---------------
     def _qp(self, G, Haug, Psi, grad, U, bounds, psi, z, h, penalty):
@@ -1524,11 +1542,19 @@ def _use_least_squares(rule: str, start, target) -> bool:
 def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
     """nu minimising |grad + (d psi / d u)' nu|: the classic first multiplier estimate
     (compiled: :func:`_multiplier_fit`)."""
+    return _least_squares_many(np.asarray(A, float)[None], np.asarray(B, float)[None], Psi,
+                               np.asarray(grad, float)[None])[0]
+
+
+def _least_squares_many(A, B, Psi, grads) -> np.ndarray:
+    """:func:`_least_squares_multipliers` of L runs (A (L, M, 5, 5), B (L, M, 5, 3),
+    grads (L, M, 3) or (L, 3M)) in one compiled call (:func:`_multiplier_fits`)."""
     A = np.ascontiguousarray(A, float)
-    M = len(A)
-    return _multiplier_fit(A, np.ascontiguousarray(B, float), np.ascontiguousarray(Psi, float),
-                           np.ascontiguousarray(grad, float).reshape(-1),
-                           np.finfo(float).eps * max(3 * M, len(Psi)))
+    M = A.shape[1]
+    Psi = np.ascontiguousarray(Psi, float)
+    return _multiplier_fits(A, np.ascontiguousarray(B, float), Psi,
+                            np.ascontiguousarray(grads, float).reshape(len(A), -1),
+                            np.finfo(float).eps * max(3 * M, len(Psi)))
 
 
 @njit
@@ -1552,17 +1578,40 @@ def _multiplier_fit(A, B, Psi, grad, rcond):
 
 
 def _start_multipliers(nu0, rule, start, target, A, B, grad) -> np.ndarray:
-    """An SQP run's first terminal multipliers, at its first guess (Jacobians ``A``,
-    ``B``, cost gradient ``grad``): ``nu0`` if given; least squares if ``nu0`` is
-    :class:`Fitted` (a library start under ``library_multipliers="fit"``) or
-    ``multiplier_guess`` asks for them (:func:`_use_least_squares`); else zeros."""
-    if isinstance(nu0, Fitted):
-        return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
-    if nu0 is not None:
-        return np.array(nu0, dtype=float).reshape(N_TERMINAL)
-    if _use_least_squares(rule, start, target):
-        return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
-    return np.zeros(N_TERMINAL)
+    """:func:`_start_multipliers_many` of one run."""
+    return _start_multipliers_many([nu0], rule, np.asarray(start, float)[None],
+                                   np.asarray(target, float)[None], np.asarray(A)[None],
+                                   np.asarray(B)[None], np.asarray(grad)[None])[0]
+
+
+def _start_multipliers_many(nu0s, rule, starts, targets, A, B, grads) -> np.ndarray:
+    """L SQP runs' first terminal multipliers (L, 4), each at its first guess (Jacobians
+    ``A`` (L, M, 5, 5), ``B`` (L, M, 5, 3), cost gradients ``grads`` (L, M, 3)): its
+    ``nu0`` if given; least squares if ``nu0`` is :class:`Fitted` (a library start
+    under ``library_multipliers="fit"``) or ``multiplier_guess`` asks for them
+    (:func:`_use_least_squares`); else zeros. The least-squares runs in one compiled
+    call (:func:`_least_squares_many`, each run's own fit)."""
+    out = np.zeros((len(nu0s), N_TERMINAL))
+    fit = np.zeros(len(nu0s), bool)
+    for k, nu0 in enumerate(nu0s):
+        if isinstance(nu0, Fitted):
+            fit[k] = True
+        elif nu0 is not None:
+            out[k] = np.asarray(nu0, dtype=float).reshape(N_TERMINAL)
+        else:
+            fit[k] = _use_least_squares(rule, starts[k], targets[k])
+    if fit.any():
+        out[fit] = _least_squares_many(A[fit], B[fit], _TERMINAL_SELECTOR, grads[fit])
+    return out
+
+
+@njit
+def _multiplier_fits(A, B, Psi, grads, rcond):
+    """:func:`_multiplier_fit` of each of L runs (grads (L, 3M)) -> (L, c)."""
+    out = np.empty((A.shape[0], Psi.shape[0]))
+    for k in range(A.shape[0]):
+        out[k] = _multiplier_fit(A[k], B[k], Psi, grads[k].copy(), rcond)
+    return out
 
 
 def _converged(kkt: dict, tol: float, constraint_tol: float) -> bool:

@@ -106,7 +106,7 @@ from missionsim.planning.dpip import (
     _converged,
     _inside,
     _interior,
-    _start_multipliers,
+    _start_multipliers_many,
     dash_shifted,
     line_search_failure,
     twin_starts,
@@ -550,9 +550,9 @@ class BatchDPIPPlanner(DPIPPlanner):
         its = np.zeros(L, int)
         kkt: list[dict] = [{} for _ in range(L)]
         X, A, B = kern.jacobians(np.arange(L), start, U)
-        for k in range(L):
-            nu[k] = _start_multipliers(lanes[k][4], self.multiplier_guess, start[k],
-                                       target[k], A[k], B[k], 2.0 * h[k] * U[k] @ R.T)
+        nu[:] = _start_multipliers_many(
+            [ln[4] for ln in lanes], self.multiplier_guess, start, target, A, B,
+            np.array([2.0 * h[k] * U[k] @ R.T for k in range(L)]).reshape(U.shape))
         layout = band_stack.LaneLayout(self._layout(discs[0]), h)
         stopped = np.zeros(L, bool)
         for it in range(1, self.max_iterations + 1):
@@ -673,23 +673,23 @@ class BatchDPIPPlanner(DPIPPlanner):
                                              incumbent[lane])
                     if why:
                         stopped[lane], reason[lane] = True, why
-        out = []
+        infos = []
         for k in range(L):
             if not stopped[k]:
                 kk = kkt[k]
                 reason[k] = (f"iteration limit {self.max_iterations} reached: KKT error "
                              f"{max(kk.values()) if kk else float('nan'):.2e}")
-            info = {"inner_iterations": int(inner[k]), "backtracks": int(backtracks[k]),
-                    "second_order_corrections": int(corrections[k]),
-                    "active_set_qps": int(shortcuts[k]),
-                    "regularised_iterations": int(regularised[k]), "nu": nu[k].tolist(),
-                    "kkt": {kk: float(v) for kk, v in kkt[k].items()}, "merit_rho": float(rho[k]),
-                    "terminal_penalty": 0.0, "history": history[k]}
-            # X[k] is the rollout of U[k], bit for bit (``Discretisation.jacobians``)
-            m = self._result(discs[k], start[k], target[k], U[k], int(its[k]),
-                             bool(converged[k]), reason[k], t0, info, lo, hi, X[k].copy())
-            out.append(m)
-        return out
+            infos.append({"inner_iterations": int(inner[k]), "backtracks": int(backtracks[k]),
+                          "second_order_corrections": int(corrections[k]),
+                          "active_set_qps": int(shortcuts[k]),
+                          "regularised_iterations": int(regularised[k]),
+                          "nu": nu[k].tolist(),
+                          "kkt": {kk: float(v) for kk, v in kkt[k].items()},
+                          "merit_rho": float(rho[k]), "terminal_penalty": 0.0,
+                          "history": history[k]})
+        # X[k] is the rollout of U[k], bit for bit (``Discretisation.jacobians``)
+        return self.results(discs, start, target, U, its, converged, reason, t0, infos, lo,
+                            hi, X)
 
     def _retro_stop(self, lane, past, incumbent, reason, now) -> bool:
         """Whether ``plan`` would have stopped ``lane`` at an iteration it has run
