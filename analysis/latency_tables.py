@@ -39,6 +39,10 @@ from pathlib import Path
 import pandas as pd
 
 
+class TableError(ValueError):
+    """Study folders that cannot give the table asked for (the command line exits 2)."""
+
+
 def _rule(ttl) -> str:
     return "off" if pd.isna(ttl) else f"on ({ttl:g} s)"
 
@@ -210,7 +214,7 @@ def changed_runs(new: pd.DataFrame, old: pd.DataFrame, common: bool = False,
     new, old = new.drop_duplicates(keys), old.drop_duplicates(keys)
     both = new.merge(old, on=keys, suffixes=("_new", "_old"), validate="one_to_one")
     if not common and (len(both) != len(new) or len(both) != len(old)):
-        raise SystemExit(f"the two studies hold different runs ({len(new)} and {len(old)} "
+        raise TableError(f"the two studies hold different runs ({len(new)} and {len(old)} "
                          f"rows, {len(both)} in common): not the same grid")
     shared = [c for c in new.columns if c in old.columns and c not in keys
               and c != "wall_time_s"]
@@ -438,9 +442,14 @@ def loss_rows(folders: list[Path], prefix: str) -> list[str]:
     frame = pd.concat([pd.read_csv(f / "results.csv") for f in folders], ignore_index=True)
     t = loss_table(frame)
     if t.empty:
-        raise SystemExit("no protocol has runs both with and without loss in "
+        raise TableError("no protocol has runs both with and without loss in "
                          + ", ".join(str(f) for f in folders))
     return _paired_lines(in_study_order(t), prefix)
+
+
+def _seconds_or_null(text: str) -> float | None:
+    """``--reference-stale``: seconds, or ``null`` for a give-up that is off."""
+    return None if text == "null" else float(text)
 
 
 def main(argv=None) -> int:
@@ -469,12 +478,26 @@ def main(argv=None) -> int:
                    "the delivery probability (missionsim.analysis.volume.plot_levels); "
                    "loss: the pooled folders' age panels "
                    "(missionsim.analysis.latency.plot_age_panels)")
-    p.add_argument("--reference-stale", default=None, metavar="S|null",
+    p.add_argument("--reference-stale", default=..., metavar="S|null", type=_seconds_or_null,
                    help="paired: the stale-fit give-up (s, or null = off) of the reference "
                    "runs, where the dose study swept it (the latency grid's own value)")
     args = p.parse_args(argv)
-    stale = (... if args.reference_stale is None else None
-             if args.reference_stale == "null" else float(args.reference_stale))
+    try:
+        rows = _rows(p, args)
+    except FileNotFoundError as e:
+        p.error(f"{e.filename}: no such file (is {args.kind}'s folder the right kind of "
+                "study folder?)")
+    except pd.errors.EmptyDataError as e:
+        p.error(f"an empty table in {', '.join(map(str, args.folder))}: {e}")
+    except TableError as e:
+        p.error(str(e))
+    print("\n".join(rows))
+    return 0
+
+
+def _rows(p: argparse.ArgumentParser, args: argparse.Namespace) -> list[str]:
+    """The table's Markdown lines for the parsed command line."""
+    stale = args.reference_stale
     if args.kind == "rerun":
         if len(args.folder) != 2:
             p.error("rerun needs two folders: NEW_DIR OLD_DIR")
@@ -527,8 +550,7 @@ def main(argv=None) -> int:
             rows = (dose_rows(folder, args.prefix) if args.kind == "dose" else
                     team_rows(folder, args.prefix) if args.by_team else
                     latency_rows(folder, args.prefix, args.ideal_once))
-    print("\n".join(rows))
-    return 0
+    return rows
 
 
 if __name__ == "__main__":

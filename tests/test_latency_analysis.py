@@ -321,7 +321,7 @@ def test_the_docs_tables_script_compares_a_grid_rerun_run_by_run(tmp_path):
     assert lines[2] == "| SC1 | ideal | 4 | 80 | 0 | 1 | 0 | 0 | - | 0 / 0 |"
     assert lines[3] == "| SC2 | aloha | 4 | 80 | 0.2 | 1 | 1 | 0 | 201 [201-201] | 2 / 0 |"
     assert lines[4] == "| SC3 | all | | | | 2 of 9 | 1 | 0 | | |"   # 3 ideal + 6 aloha
-    with pytest.raises(SystemExit, match="not the same grid"):
+    with pytest.raises(mod.TableError, match="not the same grid"):
         mod.changed_runs(new, old[old.run < 2])
     # a sample re-run (runs 0-1) against the whole old grid: the runs both hold
     sample = new[new.run < 2]
@@ -433,7 +433,7 @@ def test_the_docs_tables_script_compares_a_dose_study_rerun_run_by_run(tmp_path)
     assert lines[6] == "| DC5 | all | | | 12 | 3 | 2 | 1 | 0 | |"
     # a sample (run 0 only) against the whole old study: the runs both hold
     new[new.run == 0].to_csv(tmp_path / "new" / "runs.csv", index=False)
-    with pytest.raises(SystemExit, match="not the same grid"):
+    with pytest.raises(mod.TableError, match="not the same grid"):
         mod.dose_rerun_rows(tmp_path / "new", tmp_path / "old", "DC")
     assert mod.dose_rerun_rows(tmp_path / "new", tmp_path / "old", "DC", common=True)[-1] \
         == "| DC5 | all | | | 4 | 1 | 1 | 1 | 0 | |"
@@ -441,3 +441,32 @@ def test_the_docs_tables_script_compares_a_dose_study_rerun_run_by_run(tmp_path)
     assert mod.main(["rerun", str(tmp_path / "new"), str(tmp_path / "old"), "--prefix", "DC",
                      "--common", "--changed-csv", str(tmp_path / "changed.csv")]) == 0
     assert len(pd.read_csv(tmp_path / "changed.csv")) == 1
+
+
+def test_the_docs_tables_script_refuses_wrong_folders_with_exit_2(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "latency_tables", Path(__file__).parents[1] / "analysis" / "latency_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for argv in (["rerun", str(empty), str(empty)], ["crowding", str(empty)],
+                 ["latency", str(empty), "--by-team"], ["dose", str(empty)],
+                 ["paired", str(empty), "--reference-stale", "soon"]):
+        with pytest.raises(SystemExit) as stop:
+            mod.main(argv)
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and ("no such file" in err or "soon" in err)
+    # two grids that are not the same: refused with the counts, exit 2
+    rows = [{"protocol": "aloha", "team_size": 4, "bitrate_bps": 80.0, "loss": 0.0,
+             "run": r, "converged": True, "t_end_s": 200.0} for r in range(3)]
+    for name, n in (("new", 3), ("old", 2)):
+        (tmp_path / name).mkdir()
+        pd.DataFrame(rows[:n]).to_csv(tmp_path / name / "results.csv", index=False)
+    with pytest.raises(SystemExit) as stop:
+        mod.main(["rerun", str(tmp_path / "new"), str(tmp_path / "old")])
+    assert stop.value.code == 2 and "not the same grid" in capsys.readouterr().err

@@ -288,7 +288,8 @@ def test_dask_workers_with_another_environment_are_refused():
 
 
 def test_the_source_fingerprint_follows_the_code(tmp_path, monkeypatch):
-    """Two copies of the package hash alike; one changed byte changes the hash."""
+    """Two copies of the package hash alike; one changed byte of code or of data changes
+    the hash; caches written at run time do not."""
     import shutil
     from pathlib import Path
 
@@ -308,7 +309,15 @@ def test_the_source_fingerprint_follows_the_code(tmp_path, monkeypatch):
     shutil.copytree(here, copy, ignore=shutil.ignore_patterns("__pycache__", "*.pyc",
                                                                "*.nbi", "*.nbc"))
     same = fingerprint(copy)
+    (copy / "__pycache__").mkdir(exist_ok=True)          # caches a run writes do not count
+    (copy / "__pycache__" / "rng.cpython-311.pyc").write_bytes(b"cache")
+    (copy / "planning" / "steps.solve-1.py311.nbi").write_bytes(b"cache")
+    assert fingerprint(copy) == same
+    library = copy / "planning" / "data" / "manoeuvres.npz"   # data counts, as code does
+    library.write_bytes(library.read_bytes() + b"\0")
+    other_data = fingerprint(copy)
     (copy / "rng.py").write_text((copy / "rng.py").read_text() + "\n")
     changed = fingerprint(copy)
     monkeypatch.undo()
-    assert same == executors.source_fingerprint() and changed != same and len(same) == 16
+    assert same == executors.source_fingerprint() and len(same) == 16
+    assert len({same, other_data, changed}) == 3

@@ -216,18 +216,30 @@ def environment() -> dict[str, str]:
             "numba": numba.__version__ + jit}
 
 
+#: what a machine writes into the package as it runs (byte-code and numba's disk cache)
+CACHE_SUFFIXES = (".pyc", ".nbi", ".nbc")
+
+
+def package_files(root: Path) -> list[Path]:
+    """Every file the package under ``root`` reads: its code and its data (the manoeuvre
+    library, the thesis tables), in path order; caches written at run time left out."""
+    return sorted(p for p in root.rglob("*") if p.is_file()
+                  and "__pycache__" not in p.relative_to(root).parts
+                  and p.suffix not in CACHE_SUFFIXES)
+
+
 @functools.lru_cache(maxsize=1)
 def source_fingerprint() -> str:
-    """The first 16 hex digits of the SHA-256 of every ``.py`` file of the imported
-    missionsim package (relative path and bytes, in path order): equal on two machines
-    exactly when they run the same code."""
+    """The first 16 hex digits of the SHA-256 of every file of the imported missionsim
+    package (:func:`package_files`: relative path and bytes, in path order), code and data
+    alike: equal on two machines exactly when they run the same code on the same data."""
     import hashlib
 
     import missionsim
 
     root = Path(missionsim.__file__).parent
     digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
+    for path in package_files(root):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
