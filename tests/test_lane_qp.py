@@ -4,6 +4,7 @@ a lane against an independent solve of the bounded QP (scipy's SLSQP)."""
 
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy.optimize import minimize
 
 from missionsim.planning import band_stack, banded, lane_qp
@@ -116,42 +117,39 @@ def test_a_lanes_active_set_solve_is_the_bounded_qps_minimiser(seed, local):
     v_ref = _reference(layout, ab, J, g0, psi, U, idx, cb)
     d_ref = layout.controls(v_ref)
 
-    def run(K, row):
-        rep = lambda a: np.ascontiguousarray(np.repeat(a, K, axis=0))   # noqa: E731
-        out = (np.zeros((K, M, 3)), np.zeros((K, 4)), np.zeros((K, nb)),
-               np.zeros((K, nb), bool), np.zeros(K, bool), np.zeros((K, n, 4)),
-               np.zeros((K, 4, 4)))
-        convex = lane_qp.active_set(rep(ab), rep(J), rep(g0), rep(psi), rep(U), idx, sgn, cb,
-                                    np.zeros((K, nb)), np.full(K, 1e-9), np.full(K, 1 / layout.h),
-                                    np.zeros((K, nb), bool), np.array([row], np.int64), local,
-                                    8, False, *out)
-        return convex, [o[row] for o in out]
+    def run():
+        return lane_qp.active_set_lane(ab[0], J[0], g0[0], psi[0], U[0], idx, sgn, cb,
+                                       np.zeros(nb), 1e-9, 1 / layout.h, np.zeros(nb, bool),
+                                       local, 8)
 
-    convex, (d, nu, z, active, settled, YJ, S_inv) = run(1, 0)
-    assert convex[0] == (not local)
+    convex, settled, d, nu, z, active, YJ, S_inv = run()
+    assert convex == (not local)
     assert settled
     assert np.allclose(d, d_ref, atol=1e-5)
     binding = U[0, idx] + d_ref.ravel()[idx] - cb < 1e-6
     assert binding.any() and active.tolist() == binding.tolist()
     assert (z[active] > 0.0).all()
     assert (U[0, idx] + d.ravel()[idx] - cb > 0.0).all()       # strictly inside
-    _, again = run(3, 1)
-    assert all(np.array_equal(a, b) for a, b in zip(again, (d, nu, z, active, settled, YJ,
-                                                            S_inv), strict=True))
+    again = run()
+    assert all(np.array_equal(a, b) for a, b in zip(again[2:], (d, nu, z, active, YJ, S_inv),
+                                                    strict=True))
 
 
-def test_no_lanes_and_a_lane_not_convex():
-    """No rows: nothing settled. A lane whose H is not positive definite is not
-    convex (stage 0) and is left for the later stages."""
+def test_a_lane_not_convex_is_left_for_the_later_stages():
+    """A lane whose H is not positive definite is not convex (stage 1) and is left
+    unsettled for the later stages; the local stage settles it where its held QP's
+    inertia is right."""
     layout, ab, J, g0, psi, U, idx, sgn, cb = _bounded_qp(0)
-    M, n, nb = layout.M, layout.n, idx.size
+    nb = idx.size
     ab = ab.copy()
     ab[0, banded.BAND, 0] = -5.0
-    out = (np.zeros((1, M, 3)), np.zeros((1, 4)), np.zeros((1, nb)), np.zeros((1, nb), bool),
-           np.zeros(1, bool), np.zeros((1, n, 4)), np.zeros((1, 4, 4)))
-    args = (ab, J, g0, psi, U, idx, sgn, cb, np.zeros((1, nb)), np.full(1, 1e-9),
-            np.full(1, 1 / layout.h), np.zeros((1, nb), bool))
-    assert lane_qp.active_set(*args, np.zeros(0, np.int64), False, 8, False, *out).size == 0
-    assert lane_qp.active_set(*args, np.zeros(1, np.int64), False, 8, False,
-                              *out).tolist() == [False]
-    assert not out[4][0]
+    args = (ab[0], J[0], g0[0], psi[0], U[0], idx, sgn, cb, np.zeros(nb), 1e-9,
+            1 / layout.h, np.zeros(nb, bool))
+    convex, settled = lane_qp.active_set_lane(*args, False, 8)[:2]
+    assert not convex and not settled
+    out = lane_qp.active_set_lane(*args, True, 8)
+    assert not out[0]
+    if out[1]:      # settled: its held QP is convex on its constraints' null space
+        held = np.eye(ab.shape[2])[idx[out[5]]]
+        Z = scipy.linalg.null_space(np.vstack([J[0], held]))
+        assert np.linalg.eigvalsh(Z.T @ _dense(ab[0]) @ Z).min() > 0.0

@@ -642,26 +642,26 @@ def test_each_direction_of_the_dash_is_its_own_chain(monkeypatch):
         assert m.info["starts"] == o.info["starts"]
 
 
-def test_a_later_sibling_is_checked_at_the_iterations_it_ran_before_the_incumbent():
-    """plan runs a start after the earlier ones of its tier, so it checks each of the
-    start's iterations against them; in the batch an earlier sibling converges only at
-    iteration ``now``, and the later lane's iterations so far are checked then: the cut
-    (cost > explore_cut x the incumbent's from iteration explore_cut_after on) at
-    iteration 3 stops it, the same costs at iterations 1-2 do not."""
-    from missionsim.planning.dpip_batch import _Incumbent
-
-    pl = DPIPPlanner(nodes=5)
-    inc = _Incumbent(2.0, np.zeros((4, 3)))
-    far = np.ones((4, 3))                     # never within same_minimum of inc
-    reason = ["", ""]
-    kkt = {"feasibility": 0.5, "stationarity": 1.0}
-    early = [(1, 3.5, kkt, far), (2, 3.5, kkt, far)]
-    assert not pl._retro_stop(1, early, inc, reason, 2)
-    assert reason[1] == ""
-    late = early + [(3, 3.5, kkt, far)]       # 3.5 > 1.5 x 2.0 at iteration 3
-    assert pl._retro_stop(1, late, inc, reason, 7)
-    assert reason[1].startswith("stopped at SQP iteration 3: cost 3.5 > 1.5")
-    assert reason[1].endswith("found at iteration 7, when an earlier start converged")
+def test_each_start_runs_against_the_starts_before_it_as_in_plan():
+    """The lanes run one after another in plan's order of a problem's starts, each
+    against the cheapest of the earlier ones converged (its incumbent from the start of
+    its run, as plan's): on fresh steps with exploring tiers, every start stops where
+    plan's does, so the plans' start counts, kept starts and SQP iterations summed over
+    all their starts are plan's, and the plans' costs agree within 1e-9 relative."""
+    steps = random_steps(np.random.default_rng(8), 24)
+    problems = [(s.start, s.target, s.tf) for s in steps]
+    pl = DPIPPlanner(nodes=25)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        many = pl.plan_many(problems)
+        one = [pl.plan(*p) for p in problems]
+    assert sum(o.info["starts"] > 1 for o in one) >= 3     # exploring tiers among them
+    for m, o in zip(many, one, strict=True):
+        assert m.converged and o.converged
+        assert abs(m.cost - o.cost) <= 1e-9 * o.cost, (m.cost, o.cost)
+        assert (m.info["starts"], m.info["start"], m.info["total_iterations"]) == \
+            (o.info["starts"], o.info["start"], o.info["total_iterations"])
+        assert m.reason.split(":")[0] == o.reason.split(":")[0] and m.iterations == o.iterations
 
 
 def test_a_scenario_can_turn_the_dash_exploration_off():
@@ -827,9 +827,9 @@ def test_each_qp_is_settled_as_plan_settles_it(case):
 
 @pytest.mark.parametrize("L", [0, 1, 6])
 def test_lane_kernels_are_each_lanes_own_discretisation(L):
-    """Lanes of mixed tf in one compiled loop: each lane's states, Jacobians and
-    Lagrangian Hessians are those of its own ``Discretisation`` alone, bit for bit (so a
-    plan's bits do not depend on its batch), with no lanes and one lane among the cases."""
+    """Lanes of mixed tf in one compiled loop: each lane's states and Jacobians are
+    those of its own ``Discretisation`` alone, bit for bit (so a plan's bits do not
+    depend on its batch), with no lanes and one lane among the cases."""
     from missionsim.planning.discretise import Discretisation
     from missionsim.planning.dpip_batch import _LaneKernels
 
@@ -838,39 +838,32 @@ def test_lane_kernels_are_each_lanes_own_discretisation(L):
     kern = _LaneKernels(discs)
     start = rng.normal(size=(L, 5))
     U = rng.normal(size=(L, 8, 3))
-    lam = rng.normal(size=(L, 8, 5))
     rows = np.arange(L)
-    X = kern.rollout(rows, start, U)
-    Xj, A, B = kern.jacobians(rows, start, U)
-    H = kern.hessians(rows, X, U, lam)
-    assert X.shape == (L, 9, 5) and H.shape == (L, 8, 8, 8)
+    X, A, B = kern.jacobians(rows, start, U)
+    assert X.shape == (L, 9, 5) and A.shape == (L, 8, 5, 5)
     for k, dc in enumerate(discs):
-        assert np.array_equal(X[k], dc.rollout(start[k], U[k]))
         x, a, b = dc.jacobians(start[k], U[k])
-        assert np.array_equal(Xj[k], x) and np.array_equal(A[k], a) and np.array_equal(B[k], b)
-        assert np.array_equal(H[k], dc.lagrangian_hessians(x, U[k], lam[k]))
+        assert np.array_equal(X[k], x) and np.array_equal(A[k], a) and np.array_equal(B[k], b)
     sub = rows[::-2]
-    assert np.array_equal(kern.rollout(sub, start[sub], U[sub]), X[sub])
+    assert np.array_equal(kern.jacobians(sub, start[sub], U[sub])[0], X[sub])
 
 
 @pytest.mark.parametrize("L", [0, 1, 5])
-def test_the_lanes_costates_are_the_dense_adjoint(L):
-    """The lanes' costates (the single solve's compiled adjoint on each lane) equal the
-    dense recursion lam_k = A_k' lam_{k+1} from lam_M = lam_final, on random interval
+def test_the_costates_are_the_dense_adjoint(L):
+    """The compiled adjoint both paths use (``dpip._costates``) equals the dense
+    recursion lam_k = A_k' lam_{k+1} from lam_M = lam_final, on random interval
     Jacobians of eq. 5.23's structure (the identity but the position rows' angle
-    columns), with no lanes and one lane among the cases."""
-    from missionsim.planning.dpip_batch import _costates
+    columns), with no intervals and one interval among the cases."""
+    from missionsim.planning.dpip import _costates
 
     rng = np.random.default_rng(11 + L)
-    M = 7
-    A = np.tile(np.eye(5), (L, M, 1, 1))
-    A[:, :, 2:5, 0:2] = rng.normal(size=(L, M, 3, 2))
-    lam_final = rng.normal(size=(L, 5))
+    A = np.tile(np.eye(5), (L, 1, 1))
+    A[:, 2:5, 0:2] = rng.normal(size=(L, 3, 2))
+    lam_final = rng.normal(size=5)
     got = _costates(A, lam_final)
-    assert got.shape == (L, M + 1, 5)
-    for k in range(L):
-        ref = np.empty((M + 1, 5))
-        ref[M] = lam_final[k]
-        for j in range(M - 1, -1, -1):
-            ref[j] = A[k, j].T @ ref[j + 1]
-        assert np.allclose(got[k], ref, rtol=1e-13, atol=1e-13)
+    assert got.shape == (L + 1, 5)
+    ref = np.empty((L + 1, 5))
+    ref[L] = lam_final
+    for j in range(L - 1, -1, -1):
+        ref[j] = A[j].T @ ref[j + 1]
+    assert np.allclose(got, ref, rtol=1e-13, atol=1e-13)

@@ -1255,21 +1255,15 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
     """
     if bounds.size and not bounds.u3_only:
         return None, None
-    M, n, nb = layout.M, layout.n, bounds.size
-    out = (np.zeros((1, M, 3)), np.zeros((1, N_TERMINAL)), np.zeros((1, nb)),
-           np.zeros((1, nb), bool), np.zeros(1, bool), np.zeros((1, n, N_TERMINAL)),
-           np.zeros((1, N_TERMINAL, N_TERMINAL)))
+    nb = bounds.size
     work = np.zeros(nb, bool) if guess is None else guess
-    convex = lane_qp.active_set(
-        np.ascontiguousarray(ab, float)[None], np.ascontiguousarray(J, float)[None],
-        layout.gradient(grad)[None], np.ascontiguousarray(psi, float)[None],
-        np.ascontiguousarray(U, float).reshape(1, -1), bounds.idx.astype(np.int64),
-        bounds.sgn, bounds.c, (np.zeros(nb) if z is None else z)[None],
-        np.array([mu_target]), np.array([1.0 / layout.h]),
-        np.ascontiguousarray(work, bool)[None], _ONE_LANE, bool(local), int(tries), False,
-        *out)
-    verdict = None if local else bool(convex[0])
-    d, nu, z_new, active, settled, YJ, S_inv = (o[0] for o in out)
+    convex, settled, d, nu, z_new, active, YJ, S_inv = lane_qp.active_set_lane(
+        np.ascontiguousarray(ab, float), np.ascontiguousarray(J, float),
+        layout.gradient(grad), np.ascontiguousarray(psi, float),
+        np.ascontiguousarray(U, float).reshape(-1), bounds.idx.astype(np.int64),
+        bounds.sgn, bounds.c, np.zeros(nb) if z is None else z, float(mu_target),
+        1.0 / layout.h, np.ascontiguousarray(work, bool), bool(local), int(tries))
+    verdict = None if local else bool(convex)
     if not settled:
         return None, verdict
     return _QPResult(d, nu, z_new, 1, True, "active set", _HeldKKT(layout, YJ, S_inv),
@@ -1291,9 +1285,6 @@ class _HeldKKT:
             raise ValueError("_HeldKKT solves the correction step only (zero linear term)")
         nu = self.S_inv @ psi
         return self.layout.controls(-(self.YJ @ nu)), nu
-
-
-_ONE_LANE = np.zeros(1, np.int64)
 
 
 class _RiccatiKKT:

@@ -89,21 +89,22 @@ problems (``info["batch_size"]``, ``info["batch_seconds"]``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from missionsim.jit import njit
-from missionsim.planning import band_stack, banded, lane_qp
-from missionsim.planning.discretise import TERMINAL_INDEX, _hessians, _sweep
+from missionsim.planning import lane_sqp
+from missionsim.planning.discretise import TERMINAL_INDEX, _sweep
 from missionsim.planning.dpip import (
+    _RUNGS,
+    DEARER_MINIMUM,
+    DEARER_STATIONARITY,
     LINE_SEARCH_CUTS,
-    N_STATES,
     N_TERMINAL,
     DPIPPlanner,
     Fitted,
     _Bounds,
-    _converged,
     _inside,
     _interior,
     _reachability,
@@ -113,18 +114,8 @@ from missionsim.planning.dpip import (
     line_search_failure,
     twin_starts,
 )
-from missionsim.planning.dpip import _costates as _costates_one
 
 TI = list(TERMINAL_INDEX)
-
-
-@dataclass(frozen=True)
-class _Incumbent:
-    """The cheapest converged start of a problem so far (what ``explore_cut`` and the
-    same-minimum stop compare with)."""
-
-    cost: float
-    controls: np.ndarray
 
 
 class _Starts:
@@ -220,18 +211,7 @@ class _DashChain:
             self.stopped = True
 
 
-# ---- batched pieces of the SQP ------------------------------------------------------
-@njit
-def _costates(A: np.ndarray, lam_final: np.ndarray) -> np.ndarray:
-    """The single solve's compiled adjoint (``dpip._costates``) on each lane: A (L, M, 5,
-    5), lam_final (L, 5) -> (L, M+1, 5)."""
-    L, m = A.shape[0], A.shape[1]
-    lam = np.empty((L, m + 1, N_STATES))
-    for k in range(L):
-        lam[k] = _costates_one(A[k], lam_final[k])
-    return lam
-
-
+# ---- the lanes' discretisation -----------------------------------------------------
 @njit
 def _sweep_lanes(start, controls, h, tau, w, wtau, jacobians):
     """``discretise._sweep`` with each lane's own interval: lane k by the kernel on its
@@ -252,21 +232,10 @@ def _sweep_lanes(start, controls, h, tau, w, wtau, jacobians):
     return X, A, B
 
 
-@njit
-def _hessians_lanes(states, controls, lam_next, tau, w, wtau, wtau2):
-    """``discretise._hessians`` with each lane's own Simpson nodes and weights."""
-    L, M = controls.shape[0], controls.shape[1]
-    H = np.empty((L, M, 8, 8))
-    for k in range(L):
-        H[k] = _hessians(states[k:k + 1], controls[k:k + 1], lam_next[k:k + 1], tau[k], w[k],
-                         wtau[k], wtau2[k])[0]
-    return H
-
-
 class _LaneKernels:
-    """The discretisation kernels for lanes of one node count but several tf: each lane
-    by its own tf's interval and Simpson weights (``Discretisation``'s, the same
-    arithmetic per lane as alone), all lanes of a call in one compiled loop."""
+    """The discretisations of lanes of one node count but several tf: each lane's own
+    interval and Simpson nodes and weights (its ``Discretisation``'s), stacked for the
+    compiled loops over lanes (:func:`_sweep_lanes`, ``lane_sqp.sqp_lanes``)."""
 
     def __init__(self, discs):
         self.h = np.array([dc.h for dc in discs], float)
@@ -278,139 +247,9 @@ class _LaneKernels:
         self.tau, self.w = stack("_tau"), stack("_w")
         self.wtau, self.wtau2 = stack("_wtau"), stack("_wtau2")
 
-    def rollout(self, rows, start, U):
-        return _sweep_lanes(np.ascontiguousarray(start, float), np.ascontiguousarray(U, float),
-                            self.h[rows], self.tau[rows], self.w[rows], self.wtau[rows],
-                            False)[0]
-
     def jacobians(self, rows, start, U):
         return _sweep_lanes(np.ascontiguousarray(start, float), np.ascontiguousarray(U, float),
                             self.h[rows], self.tau[rows], self.w[rows], self.wtau[rows], True)
-
-    def hessians(self, rows, X, U, lam):
-        return _hessians_lanes(np.ascontiguousarray(X, float), np.ascontiguousarray(U, float),
-                               np.ascontiguousarray(lam, float), self.tau[rows],
-                               self.w[rows], self.wtau[rows], self.wtau2[rows])
-
-
-def _cost(h, U: np.ndarray, R: np.ndarray) -> np.ndarray:
-    return h * np.einsum("lki,ij,lkj->l", U, R, U)
-
-
-class _LaneBounds:
-    """``dpip._Bounds`` over lanes: slacks (L, nb) and the scatter to (L, 3M)."""
-
-    def __init__(self, bounds: _Bounds):
-        self.b = bounds
-        self.P = np.zeros((bounds.size, bounds.n))
-        self.P[np.arange(bounds.size), bounds.idx] = 1.0
-
-    def slack(self, U: np.ndarray) -> np.ndarray:
-        return self.b.sgn * (U.reshape(len(U), -1)[:, self.b.idx] - self.b.c)
-
-    def scatter(self, w: np.ndarray) -> np.ndarray:
-        return w @ self.P
-
-
-def _kkt_errors(h, X, U, A, B, R, nu, goal, lb: _LaneBounds, z) -> list[dict]:
-    """``dpip._kkt_errors`` for lanes (intervals ``h`` (L,))."""
-    lam = _costates(A, nu @ _PSI)
-    stat = (2.0 * h)[:, None, None] * U @ R.T + np.einsum("lkia,lki->lka", B, lam[:, 1:])
-    comp = np.zeros(len(U))
-    if lb.b.size:
-        stat = stat - lb.scatter(lb.b.sgn * z).reshape(U.shape)
-        comp = np.max(np.abs(lb.slack(U) * z), axis=1)
-    feas = np.max(np.abs(X[:, -1, TI] - goal), axis=1)
-    st = np.max(np.abs(stat), axis=(1, 2)) / h
-    return [{"stationarity": float(a), "feasibility": float(b), "complementarity": float(c)}
-            for a, b, c in zip(st, feas, comp / h, strict=True)]
-
-
-_PSI = np.zeros((N_TERMINAL, N_STATES))
-_PSI[np.arange(N_TERMINAL), TERMINAL_INDEX] = 1.0
-
-
-class _QPs:
-    """The QPs of one SQP iteration of n lanes: steps, multipliers, outcome, and how to
-    solve a correction (batched factors, or the single solve's ``_QPResult``)."""
-
-    def __init__(self, n: int, M: int, nb: int):
-        self.d = np.zeros((n, M, 3))
-        self.nu = np.zeros((n, N_TERMINAL))
-        self.z = np.zeros((n, nb))
-        self.active = np.zeros((n, nb), bool)
-        self.ok = np.zeros(n, bool)
-        self.iterations = np.zeros(n, int)
-        self.shift = np.zeros(n)
-        self.reason = [""] * n
-        self.batched = np.zeros(n, bool)     # settled by a batched solve
-        self.single: dict = {}               # lane -> dpip._QPResult
-        # a batched QP's factors for its correction step: H^-1 J' and S^-1 (held QP)
-        self.YJ = np.zeros((n, 3 * M, N_TERMINAL))
-        self.S_inv = np.zeros((n, N_TERMINAL, N_TERMINAL))
-
-
-def _active_set(planner, layout, ab, J, grad, U, lb: _LaneBounds, psi, z, has_z, guess,
-                mu_target, qps: _QPs, lanes: np.ndarray, local: bool = False) -> np.ndarray:
-    """``dpip._active_set_qp`` for the lanes ``lanes`` (rows of the per-QP arrays), each
-    lane's whole solve one compiled loop (``lane_qp.active_set``); settled lanes are
-    filled in ``qps``. Returns, per lane of ``lanes``, whether its QP is convex on J's
-    null space (the KKT inertia at a zero barrier; all False when ``local``, where it
-    is not checked).
-
-    (0) unless ``local``: the whole QP convex (H positive definite); only those lanes go
-    on. Then up to ``active_set_tries`` working sets, each one factorisation (Cholesky,
-    or LU where the held QP's H is not positive definite) of the QP with the working
-    set's u3 held at its bounds plus the central-path slack, verified by strict
-    feasibility of the other bounds and positive multipliers of the held ones, and
-    re-solved once with the refined slacks. ``local`` (the QP is not convex on J's null
-    space): every held QP's KKT inertia is checked, so an accepted point is a strict
-    local minimiser of the QP (as the single solve's local mode); once a working set's
-    inertia is right, so is any superset's (its held rows' null space lies in the
-    certified one's, unless they lose rank, which the factor's singular S flags), and
-    its count is skipped.
-    """
-    lanes = np.asarray(lanes, np.int64)
-    if not lanes.size:
-        return np.zeros(0, bool)
-    bounds = lb.b
-    before = qps.batched.copy()
-    convex = lane_qp.active_set(
-        np.ascontiguousarray(ab), np.ascontiguousarray(J), layout.gradient(grad), psi,
-        np.ascontiguousarray(U.reshape(len(U), -1)), bounds.idx.astype(np.int64),
-        bounds.sgn, bounds.c, np.where(has_z[:, None], z, 0.0), mu_target, layout.inv_h,
-        np.ascontiguousarray(guess), lanes, local,
-        planner.active_set_tries, False, qps.d, qps.nu, qps.z,
-        qps.active, qps.batched, qps.YJ, qps.S_inv)
-    for lane in np.flatnonzero(qps.batched & ~before):
-        qps.ok[lane], qps.iterations[lane], qps.reason[lane] = True, 1, "active set"
-    return convex
-
-
-def _corrections(layout, qps: _QPs, rows, psi_try):
-    """Second-order correction steps e (len(rows), M, 3) of the lanes ``rows`` (NaN
-    where none can be solved), as ``DPIPPlanner._correction`` solves them: the step's
-    QP once more with its last factorisation (the held variables at zero) and the
-    rollout's terminal residual. For a batched QP that is v = -H^-1 J' S^-1 psi (the
-    zero gradient's H^-1 g is zero)."""
-    M = layout.M
-    rows = np.asarray(rows, int)
-    e = np.full((len(rows), M, 3), np.nan)
-    k = np.flatnonzero(qps.batched[rows])
-    if k.size:
-        r = rows[k]
-        nu = np.einsum("kab,kb->ka", qps.S_inv[r], psi_try[k])
-        v = -np.einsum("kia,ka->ki", qps.YJ[r], nu)
-        e[k] = layout.rows(r).controls(v)
-    for k, r in enumerate(rows):
-        qp = qps.single.get(r)
-        if qp is None or qp.kkt is None or qp.factor is None:
-            continue
-        try:
-            e[k], _ = qp.kkt.solve(qp.factor, np.zeros((M, 3)), psi_try[k])
-        except np.linalg.LinAlgError:
-            continue
-    return e
 
 
 class BatchDPIPPlanner(DPIPPlanner):
@@ -510,248 +349,119 @@ class BatchDPIPPlanner(DPIPPlanner):
                                                                     best))]
 
     def _solve_lanes(self, lanes, lo, hi, t0) -> list:
-        """``DPIPPlanner._solve`` for every lane of one group (the same nodes, any tf), in
-        lockstep: the rollouts, Jacobians and Hessians with each lane's own tf, the
-        rest with each lane's own interval h (:class:`_LaneKernels`,
-        ``band_stack.LaneLayout``)."""
+        """``DPIPPlanner._solve`` for every lane of one group (the same nodes, any tf):
+        each lane's whole SQP run in one compiled call over the lanes
+        (``lane_sqp.sqp_lanes``), lane by lane in their order (a start after the earlier
+        starts of its problem, against the cheapest of them converged, as ``plan`` runs
+        them); here only the first multipliers (``_start_multipliers``) and the results."""
         discs = [ln[0].disc for ln in lanes]
         L, M = len(lanes), discs[0].intervals
         kern = _LaneKernels(discs)
-        h = np.array([dc.h for dc in discs])
+        h = kern.h
         R = self._weight()
-        start = np.array([ln[0].start for ln in lanes])
-        target = np.array([ln[0].target for ln in lanes])
-        U = np.array([ln[2] for ln in lanes])
-        incumbent = [ln[3] for ln in lanes]
-        siblings: dict = {}     # the lanes of one family (a problem's exploring starts)
-        for k, ln in enumerate(lanes):
-            siblings.setdefault(ln[5], []).append(k)
-        # the iterations of a lane with an earlier sibling, which ``plan`` runs after
-        # that sibling: checked by the exploring rules once the sibling converges
-        watch = np.array([siblings[ln[5]][0] < k for k, ln in enumerate(lanes)], bool)
-        past: list[list] = [[] for _ in range(L)]
-        goal = target[:, TI]
-        lb = _LaneBounds(_Bounds.of(lo, hi, M))
-        nb = lb.b.size
-        nu = np.zeros((L, N_TERMINAL))
-        z = np.zeros((L, nb))
-        has_z = np.zeros(L, bool)
-        active = np.zeros((L, nb), bool)
-        has_active = np.zeros(L, bool)
-        if nb and self.first_set_slack is not None:
-            # the first QP's working set, as the single solve's: the bounds the first
-            # guess lies within ``first_set_slack`` of (the library's optima of short
-            # turning steps crawl at u3_min over most intervals, which block principal
-            # pivoting does not reach from an empty set in a few tries; a guess is only
-            # a starting set, verified as any working set is)
-            active[:], has_active[:] = lb.slack(U) <= self.first_set_slack, True
-        rho = np.ones(L)
-        inner = np.zeros(L, int)
-        backtracks = np.zeros(L, int)
-        regularised = np.zeros(L, int)
-        corrections = np.zeros(L, int)
-        shortcuts = np.zeros(L, int)
-        history: list[list] = [[] for _ in range(L)]
-        reason = [""] * L
-        converged = np.zeros(L, bool)
-        its = np.zeros(L, int)
-        kkt: list[dict] = [{} for _ in range(L)]
+        start = np.array([ln[0].start for ln in lanes], float)
+        target = np.array([ln[0].target for ln in lanes], float)
+        U = np.ascontiguousarray(np.array([ln[2] for ln in lanes], float))
+        families: dict = {}
+        family = np.array([families.setdefault(ln[5], len(families)) for ln in lanes],
+                          np.int64)
+        has_inc = np.array([ln[3] is not None for ln in lanes], bool)
+        inc_cost = np.array([ln[3].cost if ln[3] is not None else np.nan for ln in lanes])
+        inc_U = np.array([ln[3].controls if ln[3] is not None else np.zeros((M, 3))
+                          for ln in lanes], float)
+        bounds = _Bounds.of(lo, hi, M)
         X, A, B = kern.jacobians(np.arange(L), start, U)
-        for k in range(L):
-            nu[k] = _start_multipliers(lanes[k][4], self.multiplier_guess, start[k],
-                                       target[k], A[k], B[k], 2.0 * h[k] * U[k] @ R.T)
-        layout = band_stack.LaneLayout(self._layout(discs[0]), h)
-        stopped = np.zeros(L, bool)
-        for it in range(1, self.max_iterations + 1):
-            running = np.flatnonzero(~stopped)
-            if not running.size:
-                break
-            r = running
-            its[r] = it
-            Ur, Xr, Ar, Br = U[r], X[r], A[r], B[r]
-            psi = Xr[:, -1, TI] - goal[r]
-            lam = _costates(Ar, nu[r] @ _PSI)
-            Hst = kern.hessians(r, Xr, Ur, lam[:, 1:])
-            hr = (2.0 * h[r])[:, None, None]
-            Hst[..., 5:, 5:] += hr[..., None] * R
-            grad = hr * Ur @ R.T
-            lay_r = layout.rows(r)
-            qps = self._lane_qps(lay_r, [discs[k] for k in r], Hst, Ar, Br, grad, Ur, lb, psi,
-                                 z[r], has_z[r], active[r], has_active[r])
-            regularised[r] += qps.shift > 0
-            inner[r] += qps.iterations
-            shortcuts[r] += np.array([s == "active set" for s in qps.reason], int)
-            for k in np.flatnonzero(~qps.ok):
-                reason[r[k]] = f"QP subproblem failed at SQP iteration {it}: {qps.reason[k]}"
-                stopped[r[k]] = True
-            q = np.flatnonzero(qps.ok)            # rows of the lanes with a QP step
-            if not q.size:
-                continue
-            lanes_q = r[q]
-            d = qps.d[q]
-            rho[lanes_q] = np.maximum(rho[lanes_q], 1.5 * np.max(np.abs(qps.nu[q]), axis=1) + 1e-6)
-            abs_psi = np.abs(psi[q]).sum(axis=1)
-            merit0 = _cost(h[lanes_q], U[lanes_q], R) + rho[lanes_q] * abs_psi
-            slope = np.sum(grad[q] * d, axis=(1, 2)) - rho[lanes_q] * abs_psi
-            step = np.ones(len(q))
-            U_new = np.full((len(q), M, 3), np.nan)
-            accepted = np.zeros(len(q), bool)
-            for ls in range(LINE_SEARCH_CUTS + 1):
-                s = np.flatnonzero(~accepted)
-                if not s.size:
-                    break
-                lanes_s = lanes_q[s]
-                U_try = U[lanes_s] + step[s, None, None] * d[s]
-                X_try = kern.rollout(lanes_s, start[lanes_s], U_try)
-                psi_try = X_try[:, -1, TI] - goal[lanes_s]
-                merit = _cost(h[lanes_s], U_try, R) + rho[lanes_s] * \
-                    np.abs(psi_try).sum(axis=1)
-                if ls == 0 and self.second_order_correction:
-                    e = _corrections(lay_r, qps, q[s], psi_try)
-                    U_soc = U_try + e
-                    ok = np.isfinite(U_soc).all(axis=(1, 2)) & (U_soc > lo).all(axis=(1, 2)) & \
-                        (U_soc < hi).all(axis=(1, 2))
-                    if ok.any():
-                        k_ok = np.flatnonzero(ok)
-                        X_soc = kern.rollout(lanes_s[k_ok], start[lanes_s[k_ok]],
-                                             U_soc[k_ok])
-                        psi_soc = X_soc[:, -1, TI] - goal[lanes_s[k_ok]]
-                        merit_soc = _cost(h[lanes_s[k_ok]], U_soc[k_ok], R) + \
-                            rho[lanes_s[k_ok]] * \
-                            np.abs(psi_soc).sum(axis=1)
-                        better = merit_soc < merit[k_ok]
-                        take = k_ok[better]
-                        U_try[take] = U_soc[take]
-                        merit[take] = merit_soc[better]
-                        corrections[lanes_s[take]] += 1
-                m0 = merit0[s]
-                good = merit <= m0 + 1e-4 * step[s] * np.minimum(slope[s], 0.0) + 1e-13 * np.abs(m0)
-                U_new[s[good]] = U_try[good]
-                accepted[s[good]] = True
-                step[s[~good]] *= 0.5
-                backtracks[lanes_s[~good]] += 1
-            for k in np.flatnonzero(~accepted):
-                reason[lanes_q[k]] = line_search_failure(it)
-                stopped[lanes_q[k]] = True
-            a = np.flatnonzero(accepted)
-            if not a.size:
-                continue
-            la, qa = lanes_q[a], q[a]
-            # as the single solve: an ulp outside a bound (rounding) is moved back inside
-            U[la] = _inside(U_new[a], lo, hi)
-            active[la], has_active[la] = qps.active[qa], True
-            st = step[a]
-            nu[la] = nu[la] + st[:, None] * (qps.nu[qa] - nu[la])
-            z[la] = np.where(has_z[la, None], z[la] + st[:, None] * (qps.z[qa] - z[la]),
-                             qps.z[qa])
-            has_z[la] = True
-            X[la], A[la], B[la] = kern.jacobians(la, start[la], U[la])
-            errs = _kkt_errors(h[la], X[la], U[la], A[la], B[la], R, nu[la], goal[la], lb,
-                               z[la])
-            costs = _cost(h[la], U[la], R)
-            dmax = np.max(np.abs(d[a]), axis=(1, 2))
-            for k, lane in enumerate(la):
-                kk = kkt[lane] = errs[k]
-                history[lane].append({"step": float(st[k]), "inner": int(qps.iterations[qa[k]]),
-                                      "penalty": 0.0, "shift": float(qps.shift[qa[k]]),
-                                      "d_max": float(dmax[k]), "kkt": max(kk.values()),
-                                      "cost": float(costs[k]), **kk})
-                if watch[lane]:
-                    past[lane].append((it, float(costs[k]), kk, U[lane].copy()))
-                if _converged(kk, self.tol, self.constraint_tol):
-                    converged[lane] = stopped[lane] = True
-                    reason[lane] = (
-                        f"converged: stationarity {kk['stationarity']:.1e}, "
-                        f"complementarity {kk['complementarity']:.1e} <= tol {self.tol:g}; "
-                        f"final-constraint error {kk['feasibility']:.1e} <= "
-                        f"{self.constraint_tol:g}")
-                    # the incumbent of the starts after it (plan runs them after it; the
-                    # ones before it ran from no incumbent or an earlier one)
-                    found = _Incumbent(float(costs[k]), U[lane].copy())
-                    for sib in siblings[lanes[lane][5]]:
-                        if sib > lane and (incumbent[sib] is None
-                                           or found.cost < incumbent[sib].cost):
-                            incumbent[sib] = found
-                            if not stopped[sib] and self._retro_stop(sib, past[sib], found,
-                                                                     reason, it):
-                                stopped[sib] = True
-                elif incumbent[lane] is not None:   # the single solve's rules
-                    why = self._explore_stop(it, history[lane][-1]["cost"], kk, U[lane],
-                                             incumbent[lane])
-                    if why:
-                        stopped[lane], reason[lane] = True, why
+        nu = np.array([_start_multipliers(ln[4], self.multiplier_guess, start[k], target[k],
+                                          A[k], B[k], 2.0 * h[k] * U[k] @ R.T)
+                       for k, ln in enumerate(lanes)], float).reshape(L, N_TERMINAL)
+        has_active = bool(bounds.size) and self.first_set_slack is not None
+        active = np.zeros((L, bounds.size), bool)
+        if has_active:
+            # the first QP's working set, as the single solve's: the bounds the first
+            # guess lies within ``first_set_slack`` of (a starting set, verified as any)
+            active[:] = np.array([bounds.slack(u) for u in U]) <= self.first_set_slack
+        iparams = np.array([
+            self.max_iterations, self.active_set_tries, self.local_active_set,
+            self.second_order_correction, self.explore_cut_after, self.explore_cut is not None,
+            self.explore_iterations or 0, self.explore_iterations is not None,
+            self.same_minimum is not None, self.neighbour_minima, LINE_SEARCH_CUTS,
+            self.max_inner_iterations], np.int64)
+        fparams = np.array([
+            self.tol, self.constraint_tol, self.explore_cut or 0.0, self.same_minimum or 0.0,
+            self.same_minimum_feasibility, DEARER_MINIMUM, DEARER_STATIONARITY])
+        lo_in = _inside(np.full(3, -np.inf), lo, hi)
+        hi_in = _inside(np.full(3, np.inf), lo, hi)
+        U_out, X_out, nu_out, ints, floats, hist, stops = lane_sqp.sqp_lanes(
+            start, np.ascontiguousarray(target[:, TI]), U, X, A, B, nu, h, kern.tau, kern.w,
+            kern.wtau, kern.wtau2, np.ascontiguousarray(R, float),
+            bounds.idx.astype(np.int64), bounds.sgn, bounds.c, lo, hi, lo_in, hi_in, active,
+            has_active, family, has_inc, inc_cost, inc_U, iparams, fparams, _RUNGS)
         out = []
         for k in range(L):
-            if not stopped[k]:
-                kk = kkt[k]
-                reason[k] = (f"iteration limit {self.max_iterations} reached: KKT error "
-                             f"{max(kk.values()) if kk else float('nan'):.2e}")
-            info = {"inner_iterations": int(inner[k]), "backtracks": int(backtracks[k]),
-                    "second_order_corrections": int(corrections[k]),
-                    "active_set_qps": int(shortcuts[k]),
-                    "regularised_iterations": int(regularised[k]), "nu": nu[k].tolist(),
-                    "kkt": {kk: float(v) for kk, v in kkt[k].items()}, "merit_rho": float(rho[k]),
-                    "terminal_penalty": 0.0, "history": history[k]}
-            # X[k] is the rollout of U[k], bit for bit (``Discretisation.jacobians``)
-            m = self._result(discs[k], start[k], target[k], U[k], int(its[k]),
-                             bool(converged[k]), reason[k], t0, info, lo, hi, X[k].copy())
-            out.append(m)
+            code, qp_code, its, inner, backtracks, corrections, shortcuts, regularised, \
+                has_kkt = (int(v) for v in ints[k])
+            kk = dict(zip(_KKT, (float(v) for v in floats[k, 1:]), strict=True)) \
+                if has_kkt else {}
+            history = [{"step": float(r[0]), "inner": int(r[1]), "penalty": 0.0,
+                        "shift": float(r[2]), "d_max": float(r[3]),
+                        "kkt": max(float(r[5]), float(r[6]), float(r[7])),
+                        "cost": float(r[4]), "stationarity": float(r[5]),
+                        "feasibility": float(r[6]), "complementarity": float(r[7])}
+                       for r in hist[k, :its] if not np.isnan(r[0])]
+            info = {"inner_iterations": inner, "backtracks": backtracks,
+                    "second_order_corrections": corrections, "active_set_qps": shortcuts,
+                    "regularised_iterations": regularised, "nu": nu_out[k].tolist(),
+                    "kkt": kk, "merit_rho": float(floats[k, 0]), "terminal_penalty": 0.0,
+                    "history": history}
+            reason = self._lane_reason(code, qp_code, its, kk, stops[k], h[k])
+            # X_out[k] is the rollout of U_out[k], bit for bit (its Jacobians' states)
+            out.append(self._result(discs[k], start[k], target[k], U_out[k], its,
+                                    code == lane_sqp.CONVERGED, reason, t0, info, lo, hi,
+                                    X_out[k]))
         return out
 
-    def _retro_stop(self, lane, past, incumbent, reason, now) -> bool:
-        """Whether ``plan`` would have stopped ``lane`` at an iteration it has run
-        already: ``plan`` runs a start after the earlier ones of its tier, so it checks
-        each of its iterations against the cheapest of them converged; here they run side
-        by side, and an earlier sibling that converges only at iteration ``now`` becomes
-        the incumbent then. So its iterations so far (``past``: iteration, cost,
-        KKT errors, controls) are checked against it
-        (``DPIPPlanner._explore_stop``), and the lane stops now if one of them fails
-        (the reason says at which iteration ``plan`` would have stopped it)."""
-        for it, cost, kkt, U in past:
-            why = self._explore_stop(it, cost, kkt, U, incumbent)
-            if why:
-                reason[lane] = f"{why}; found at iteration {now}, when an earlier start converged"
-                return True
-        return False
+    def _lane_reason(self, code, qp_code, it, kkt, stop, h) -> str:
+        """``DPIPPlanner._solve``'s reason for the stop ``code`` of a lane at SQP
+        iteration ``it`` (``stop``: the lane's :data:`lane_sqp.STOP_VALUES`)."""
+        cost, incumbent, feasibility, gap, residual, mu = (float(v) for v in stop)
+        if code == lane_sqp.CONVERGED:
+            return (f"converged: stationarity {kkt['stationarity']:.1e}, "
+                    f"complementarity {kkt['complementarity']:.1e} <= tol {self.tol:g}; "
+                    f"final-constraint error {kkt['feasibility']:.1e} <= "
+                    f"{self.constraint_tol:g}")
+        if code == lane_sqp.QP_FAILED:
+            why = {
+                lane_sqp.LADDER_TOP: (
+                    "Hessian could not be convexified: the KKT inertia is wrong up to the "
+                    f"ladder's top Levenberg shift {_RUNGS[-1] * h:.3g} (H is not positive "
+                    "definite on the terminal constraints' null space)"),
+                lane_sqp.NOT_CONTROLLABLE:
+                    "terminal constraints not controllable (singular Schur complement)",
+                lane_sqp.DIVERGED: ("interior-point iterates diverged (infeasible QP: target "
+                                    "unreachable within the control bounds?)"),
+                lane_sqp.INNER_LIMIT: (
+                    f"interior point did not converge in {self.max_inner_iterations} steps "
+                    f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
+                    "unreachable within the control bounds?)")}[qp_code]
+            return f"QP subproblem failed at SQP iteration {it}: {why}"
+        if code == lane_sqp.LINE_SEARCH:
+            return line_search_failure(it)
+        if code == lane_sqp.EXPLORE_CUT:
+            return (f"stopped at SQP iteration {it}: cost {cost:.4g} > {self.explore_cut:g} "
+                    f"x the cheapest converged start's {incumbent:.4g}")
+        if code == lane_sqp.DEARER:
+            return (f"stopped at SQP iteration {it}: feasible to {feasibility:.0e} at cost "
+                    f"{cost:.4g} > {DEARER_MINIMUM:g} x the cheapest converged start's "
+                    f"{incumbent:.4g} (converging to a dearer minimum)")
+        if code == lane_sqp.EXPLORE_LIMIT:
+            return (f"stopped at SQP iteration {it}: an exploring start's "
+                    f"{self.explore_iterations} iterations used without converging")
+        if code == lane_sqp.SAME:
+            return (f"stopped at SQP iteration {it}: converging to the minimum already "
+                    f"found (controls within {gap:.1e})")
+        return (f"iteration limit {self.max_iterations} reached: KKT error "
+                f"{max(kkt.values()) if kkt else float('nan'):.2e}")
 
-    def _lane_qps(self, layout, discs, Hst, A, B, grad, U, lb, psi, z, has_z, guess,
-                  has_guess) -> _QPs:
-        """The QPs of the lanes (their per-lane state given), each settled as
-        ``DPIPPlanner._qp_banded`` settles it (``guess``: the working-set guesses): the
-        active set where the whole QP is convex (stage 1), else the local
-        active set (stage 2), each with the single solve's ``active_set_tries`` working
-        sets, in compiled loops over the lanes; a QP neither settles goes, lane by
-        lane, to the single solve's interior point from a zero Levenberg shift up its
-        ladder (``DPIPPlanner._interior_ladder``). So a lane's QP step is ``plan``'s
-        (to the round-off of the band kernels), and the SQP paths agree."""
-        n, M = U.shape[:2]
-        qps = _QPs(n, M, lb.b.size)
-        convex = np.zeros(n, bool)
-        if not lb.b.size or lb.b.u3_only:
-            mu_target = 0.1 * self.constraint_tol * layout.h
-            E = layout.stage_blocks(Hst[:, :, list(banded.REDUCED)][:, :, :, list(banded.REDUCED)])
-            J = layout.constraint_rows(A, B)
-            ab = band_stack.bands(layout, E)
-            work = np.where(has_guess[:, None], guess, False)
-            args = (J, grad, U, lb, psi, z, has_z, work, mu_target, qps)
-            convex = _active_set(self, layout, ab, *args, lanes=np.arange(n))
-            rest = np.flatnonzero(~qps.batched & ~convex)
-            if rest.size and self.local_active_set:
-                _active_set(self, layout, ab, *args, lanes=rest, local=True)
-        for r in np.flatnonzero(~qps.batched):   # the single solve's interior point
-            z_r = z[r] if has_z[r] else None
-            if not lb.b.size or lb.b.u3_only:
-                qp, shift = self._interior_ladder(
-                    self._layout(discs[r]), ab[r], J[r], grad[r], U[r], lb.b, psi[r], z_r,
-                    discs[r].h, bool(convex[r]))
-            else:
-                qp, shift = self._qp_banded(discs[r], Hst[r], A[r], B[r], grad[r], U[r], lb.b,
-                                            psi[r], z_r, guess[r] if has_guess[r] else None)
-            qps.single[r] = qp
-            qps.d[r], qps.nu[r], qps.ok[r] = qp.d, qp.nu, qp.ok
-            qps.iterations[r], qps.shift[r], qps.reason[r] = qp.iterations, shift, qp.reason
-            if qp.z is not None:
-                qps.z[r] = qp.z
-            if qp.active is not None:
-                qps.active[r] = qp.active
-        return qps
+
+#: the order of the lanes' KKT errors (``dpip._kkt_errors``'s keys)
+_KKT = ("stationarity", "feasibility", "complementarity")
