@@ -5,7 +5,8 @@ heading uniform in [-pi, pi], pitches in [-0.5, 0.5] rad, offset length uniform 
 ``--radius`` m, tf by the integration-time rule or 1, 2 or 3 s, all with ``--nodes``),
 plans each with ``BatchDPIPPlanner.plan`` and, in batches of ``--batch``, with
 ``plan_many``, under the planner options ``--options`` (JSON), and prints how many plans
-differ in bits, and every step whose costs differ by more than 1e-6 relative (plan's,
+differ in bits, how many in cost by more than 1e-6 and 1e-9 relative (and the largest
+relative difference), and every step whose costs differ by more than 1e-6 (plan's,
 plan_many's).
 
 Usage: ``python benchmarks/dpip_plan_many_agreement.py [--seed 401] [--n 200]
@@ -62,9 +63,12 @@ def main(argv=None) -> int:
         many += planner.plan_many([(s.start, s.target, s.tf) for s in steps[k:k + args.batch]])
     bits = [i for i in range(len(steps)) if not np.array_equal(single[i].controls,
                                                                  many[i].controls)]
-    cost = [i for i in bits if abs(single[i].cost - many[i].cost) > 1e-6 * abs(single[i].cost)]
+    rel = [abs(single[i].cost - many[i].cost) / abs(single[i].cost) for i in bits]
+    cost = [i for i, r in zip(bits, rel, strict=True) if r > 1e-6]
+    fine = sum(r > 1e-9 for r in rel)
     print(f"seed {args.seed}, options {opts}: {len(bits)} of {len(steps)} differ in bits, "
-          f"{len(cost)} in cost ({time.process_time() - t0:.1f} CPU s)")
+          f"{len(cost)} in cost by more than 1e-6 relative, {fine} by more than 1e-9 "
+          f"(largest {max(rel, default=0.0):.1e}; {time.process_time() - t0:.1f} CPU s)")
     for i in cost:
         print(f"  step {i}: plan {single[i].cost:.6f} ({single[i].info.get('start')}), "
               f"plan_many {many[i].cost:.6f} ({many[i].info.get('start')})")

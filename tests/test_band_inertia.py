@@ -14,7 +14,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from missionsim.planning import banded
+from missionsim.planning import band_stack, banded
 
 B = banded.BAND
 
@@ -145,7 +145,8 @@ def test_dpip_hessians_are_in_the_stage_pattern():
     ab = layout.hessian_band(layout.stage_blocks(W + np.swapaxes(W, 1, 2)))
     ab = layout.add_control_diagonal(ab, np.abs(rng.normal(size=(M, 3))))
     assert not banded.off_pattern(ab)
-    assert not banded.off_pattern(banded.fix_variables(ab, np.array([2, 5, 30])))
+    held = np.isin(np.arange(3 * M), [2, 5, 30])
+    assert not banded.off_pattern(band_stack.fix_variables(ab, held))
 
 
 def _dpip_band(rng, M):
@@ -162,7 +163,8 @@ def test_dpip_fast_count_equals_the_general_recursion(seed):
     rng = np.random.default_rng(seed)
     M = int(rng.integers(2, 60))
     layout, ab = _dpip_band(rng, M)
-    held = banded.fix_variables(ab, np.sort(rng.choice(3 * M, size=M // 3, replace=False)))
+    held = band_stack.fix_variables(ab, np.isin(np.arange(3 * M),
+                                                 rng.choice(3 * M, size=M // 3, replace=False)))
     for band in (ab, layout.add_control_diagonal(ab, np.abs(rng.normal(size=(M, 3)))), held):
         rows, cols = banded._block_index(M)
         assert not band[rows, cols][:, 15:].any()

@@ -33,42 +33,44 @@ def test_the_lu_pivots_past_a_zero_leading_entry():
     for i in range(n - 1):          # a symmetric tridiagonal with a zero diagonal
         H[i, i + 1] = H[i + 1, i] = 1.0 + rng.random()
     H[3, 5] = H[5, 3] = 0.7
-    ab = _band_of(H)[None]
-    J = rng.normal(size=(1, 4, n))
-    g, psi = rng.normal(size=(1, n)), rng.normal(size=(1, 4))
-    fac = band_stack.factor(ab, J, indefinite=True)
-    assert not fac.pd[0] and fac.kind[0] == 1 and fac.ok[0]
-    assert fac.piv[0].tolist() != list(range(n))          # rows were interchanged
-    v, nu = band_stack.solve(fac, g, psi)
-    kkt = np.block([[H, J[0].T], [J[0], np.zeros((4, 4))]])
-    x = np.linalg.solve(kkt, -np.concatenate([g[0], psi[0]]))
-    assert np.allclose(v[0], x[:n], rtol=1e-9, atol=1e-10)
-    assert np.allclose(nu[0], x[n:], rtol=1e-9, atol=1e-10)
+    ab = _band_of(H)
+    J = rng.normal(size=(4, n))
+    g, psi = rng.normal(size=n), rng.normal(size=4)
+    kind, chol, lu, piv, YJ, S, S_inv, pd, singular = band_stack._factor_lane(ab, J, True)
+    assert not pd and kind == 1 and not singular
+    assert piv.tolist() != list(range(n))          # rows were interchanged
+    v, nu = band_stack._solve_lane(kind, chol, lu, piv, J, YJ, S_inv, g, psi)
+    kkt = np.block([[H, J.T], [J, np.zeros((4, 4))]])
+    x = np.linalg.solve(kkt, -np.concatenate([g, psi]))
+    assert np.allclose(v, x[:n], rtol=1e-9, atol=1e-10)
+    assert np.allclose(nu, x[n:], rtol=1e-9, atol=1e-10)
 
 
 def test_singular_hessians_and_schur_complements_are_flagged():
     """An exactly singular H (a zero row and column) and a singular Schur complement
-    (two equal constraint rows) are flagged singular, not ok, and the inertia verdict is
-    wrong; a regular problem beside them is unaffected."""
+    (two equal constraint rows) are flagged singular and the inertia verdict is wrong;
+    a regular problem is neither."""
     rng = np.random.default_rng(2)
     M = 5
     n = 3 * M
+    layout = banded.Layout(M, 0.2)
     E = rng.normal(size=(3, M, 6, 6))
     E = E @ np.swapaxes(E, -1, -2) + 0.1 * np.eye(6)
     E[:, :, 2, 3:] = E[:, :, 3:, 2] = 0.0
-    ab = band_stack.bands(banded.Layout(M, 0.2), E)
+    E += (0.1 + np.maximum(0.0, -np.linalg.eigvalsh(E)[..., :1]))[..., None] * np.eye(6)
+    ab = np.array([layout.hessian_band(e) for e in E])
     ab[0, banded.BAND] -= 30.0           # indefinite ...
-    ab[0] = band_stack.fix(ab[:1], np.arange(n)[None] == 4)[0]
+    ab[0] = band_stack.fix_variables(ab[0], np.arange(n) == 4)
     ab[0, banded.BAND, 4] = 0.0          # ... and singular: row/column 4 zero
     J = rng.normal(size=(3, 4, n))
     J[0, :, 4] = 0.0
     J[1, 3] = J[1, 2]                    # S singular
-    fac = band_stack.factor(ab, J, indefinite=True)
-    assert fac.singular.tolist() == [True, True, False]
-    assert fac.ok.tolist() == [False, False, True]
-    assert band_stack.inertia_right(fac, ab).tolist() == [False, False, True]
-    alone = band_stack.factor(ab[2:], J[2:], indefinite=True)
-    assert np.array_equal(alone.YJ[0], fac.YJ[2]) and np.array_equal(alone.S_inv[0], fac.S_inv[2])
+    flags = []
+    for k in range(3):
+        kind, _, _, _, YJ, S, _, pd, singular = band_stack._factor_lane(ab[k], J[k], True)
+        flags.append((bool(singular), band_stack._inertia_lane(pd, kind, singular, YJ, S,
+                                                               ab[k], False)))
+    assert flags == [(True, 0), (True, 0), (False, 1)]
 
 
 def _bounded_qp(seed, M=6, h=0.2):
@@ -79,7 +81,7 @@ def _bounded_qp(seed, M=6, h=0.2):
     E = rng.normal(size=(1, M, 6, 6))
     E = E @ np.swapaxes(E, -1, -2) + 0.5 * np.eye(6)
     E[:, :, 2, 3:] = E[:, :, 3:, 2] = 0.0
-    ab = band_stack.bands(layout, E)
+    ab = layout.hessian_band(E[0])[None]
     n = 3 * M
     J = rng.normal(size=(1, 4, n))
     g0 = rng.normal(size=(1, n))
@@ -111,9 +113,9 @@ def test_a_lanes_active_set_solve_is_the_bounded_qps_minimiser(seed, local):
     """The whole active-set solve of one lane (from an empty working set): its step is
     the bounded QP's minimiser (held bounds at the central-path slack, at most 1e-6),
     its working set the bounds active there, its multipliers positive, and the same
-    lane among other lanes gets the same bits."""
+    solve run again gets the same bits."""
     layout, ab, J, g0, psi, U, idx, sgn, cb = _bounded_qp(seed)
-    M, n, nb = layout.M, layout.n, idx.size
+    nb = idx.size
     v_ref = _reference(layout, ab, J, g0, psi, U, idx, cb)
     d_ref = layout.controls(v_ref)
 

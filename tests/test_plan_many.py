@@ -37,47 +37,70 @@ def _kkt_solution(ab_k, J_k, g_k, psi_k):
     return x[:n], x[n:], bool((ev > 0).sum() == n and (ev < 0).sum() == c)
 
 
+def _bands(layout, E):
+    """``banded.Layout.hessian_band`` of each problem's stage blocks E (K, M, 6, 6)."""
+    return np.array([layout.hessian_band(e) for e in E])
+
+
+def _factor(ab_k, J_k, indefinite=False):
+    """One problem's band kernels' factors (kind, chol, lu, piv, YJ, S, S_inv, pd,
+    singular)."""
+    return band_stack._factor_lane(np.ascontiguousarray(ab_k), np.ascontiguousarray(J_k),
+                                   indefinite)
+
+
+def _solve(fac, J_k, g_k, psi_k):
+    kind, chol, lu, piv, YJ, _, S_inv, _, _ = fac
+    return band_stack._solve_lane(kind, chol, lu, piv, np.ascontiguousarray(J_k), YJ, S_inv,
+                                  g_k, psi_k)
+
+
+def _inertia_right(fac, ab_k, known=False):
+    kind, _, _, _, YJ, S, _, pd, singular = fac
+    return band_stack._inertia_lane(pd, kind, singular, YJ, S, np.ascontiguousarray(ab_k),
+                                    known)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_band_kernels_solve_each_problem_as_the_dense_kkt_system(seed):
-    """K QPs, each by its own compiled band kernels: the Cholesky solve and the band
-    product equal the dense KKT solve and H x; an indefinite H is flagged, not solved;
-    a problem's bits do not depend on the batch (alone, or among others)."""
+    """Each QP by the compiled band kernels: the Cholesky solve and the band product
+    equal the dense KKT solve and H x; an indefinite H is flagged (kind 2, no solve)
+    without ``indefinite``."""
     rng = np.random.default_rng(seed)
     K, M = 6, 7
     layout = banded.Layout(M, 0.1)
     E, J = _random_qp(rng, K, M, indefinite=(1, 4))
     g, psi = rng.normal(size=(K, 3 * M)), rng.normal(size=(K, 4))
-    ab = band_stack.bands(layout, E)
-    fac = band_stack.factor(ab, J)
-    v, nu = band_stack.solve(fac, g, psi)
-    Hg = band_stack.matvec(ab, g)
-    assert list(np.flatnonzero(~fac.pd)) == [1, 4] and list(np.flatnonzero(~fac.ok)) == [1, 4]
+    ab = _bands(layout, E)
+    pd = []
     for k in range(K):
-        assert np.array_equal(ab[k], layout.hessian_band(E[k]))
-        assert np.allclose(Hg[k], _dense(ab[k]) @ g[k], rtol=1e-13, atol=1e-12)
-        if not fac.pd[k]:
+        fac = _factor(ab[k], J[k])
+        pd.append(bool(fac[7]))
+        Hg = band_stack._matvec_lane(ab[k], g[k])
+        assert np.allclose(Hg, _dense(ab[k]) @ g[k], rtol=1e-13, atol=1e-12)
+        if not fac[7]:
+            assert fac[0] == 2
             continue
+        v, nu = _solve(fac, J[k], g[k], psi[k])
         v_ref, nu_ref, _ = _kkt_solution(ab[k], J[k], g[k], psi[k])
-        assert np.allclose(v[k], v_ref, rtol=1e-9, atol=1e-10)
-        assert np.allclose(nu[k], nu_ref, rtol=1e-9, atol=1e-10)
-        one = band_stack.factor(ab[k:k + 1], J[k:k + 1])
-        v1, nu1 = band_stack.solve(one, g[k:k + 1], psi[k:k + 1])
-        assert np.array_equal(v1[0], v[k]) and np.array_equal(nu1[0], nu[k])
-    none = band_stack.factor(ab[:0], J[:0], indefinite=True)     # no lanes
-    assert none.pd.shape == (0,) and band_stack.inertia_right(none, ab[:0]).shape == (0,)
+        assert np.allclose(v, v_ref, rtol=1e-9, atol=1e-10)
+        assert np.allclose(nu, nu_ref, rtol=1e-9, atol=1e-10)
+    assert list(np.flatnonzero(~np.array(pd))) == [1, 4]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_indefinite_problems_get_an_lu_and_the_inertia_verdict(seed):
     """With ``indefinite``, a problem whose H is not positive definite is solved by its
-    banded LU (the dense KKT solve's v and nu), and ``inertia_right`` gives the dense
-    KKT matrix's inertia verdict, which the single routine's check gives too, on every
-    problem, convex or not on J's null space."""
+    banded LU (the dense KKT solve's v and nu), and the inertia verdict is the dense
+    KKT matrix's, which the single routine's check gives too, on every problem, convex
+    or not on J's null space."""
     rng = np.random.default_rng(10 + seed)
     K, M = 8, 7
     layout = banded.Layout(M, 0.1)
     E, J = _random_qp(rng, K, M)
-    ab = band_stack.bands(layout, E)
+    E[:, :, 2, 3:] = E[:, :, 3:, 2] = 0.0   # DPIP's stage pattern (counted by its recursion)
+    E += (0.1 + np.maximum(0.0, -np.linalg.eigvalsh(E)[..., :1]))[..., None] * np.eye(6)
+    ab = _bands(layout, E)
     # problems 1-7: negative curvature along 1-4 coordinates; on 1-4 the constraint
     # rows span those coordinates (convex on J's null space), on 5-7 they do not
     for k in range(1, K):
@@ -87,95 +110,110 @@ def test_indefinite_problems_get_an_lu_and_the_inertia_verdict(seed):
             J[k, : cols.size] = 0.1 * J[k, : cols.size]
             J[k, np.arange(cols.size), cols] += 10.0
     g, psi = rng.normal(size=(K, 3 * M)), rng.normal(size=(K, 4))
-    fac = band_stack.factor(ab, J, indefinite=True)
-    right = band_stack.inertia_right(fac, ab)
-    v, nu = band_stack.solve(fac, g, psi)
-    verdicts = []
+    verdicts, right, kinds = [], [], []
     for k in range(K):
+        fac = _factor(ab[k], J[k], indefinite=True)
+        kinds.append(int(fac[0]))
+        right.append(_inertia_right(fac, ab[k]) > 0)
+        v, nu = _solve(fac, J[k], g[k], psi[k])
         v_ref, nu_ref, dense_right = _kkt_solution(ab[k], J[k], g[k], psi[k])
-        assert np.allclose(v[k], v_ref, rtol=1e-9, atol=1e-10)
-        assert np.allclose(nu[k], nu_ref, rtol=1e-9, atol=1e-10)
+        assert np.allclose(v, v_ref, rtol=1e-9, atol=1e-10)
+        assert np.allclose(nu, nu_ref, rtol=1e-9, atol=1e-10)
         try:
             banded.factor(ab[k], J[k], M, check_inertia=True)
             verdicts.append(True)
         except banded.InertiaError:
             verdicts.append(False)
         assert dense_right == verdicts[-1]
-    assert right.tolist() == verdicts
-    assert fac.pd.tolist() == [True] + [False] * (K - 1)
-    assert fac.lu_lanes.tolist() == list(range(1, K))
+    assert right == verdicts
+    assert kinds == [0] + [1] * (K - 1)
     assert verdicts == [True] * 5 + [False] * 3
 
 
-def test_negative_counts_are_the_single_routines(monkeypatch):
-    """The batched count of H's non-positive eigenvalues equals
+def test_negative_counts_are_the_single_routines():
+    """The lanes' count of H's non-positive eigenvalues equals
     ``banded.negative_eigenvalues`` per band, limit included, on DPIP-pattern bands of
-    every inertia (no speed coupling between stages, as DPIP's bands: the stage
-    recursion runs on each) and on a band outside the pattern (coupling v_{j-1} with
-    v_{j+1}: the single routine itself)."""
+    every inertia (no speed coupling between stages, as DPIP's bands); a band outside
+    the pattern (coupling v_{j-1} with v_{j+1}) is not counted (-1), and its inertia
+    verdict is unknown (-1: the callers take it as wrong)."""
     rng = np.random.default_rng(9)
     K, M = 8, 7
     layout = banded.Layout(M, 0.1)
-    E, _ = _random_qp(rng, K, M)
+    E, J = _random_qp(rng, K, M)
     E[:, :, 2, 3:] = E[:, :, 3:, 2] = 0.0
-    ab = band_stack.bands(layout, E)
+    ab = _bands(layout, E)
     for k in range(K):
         ab[k, banded.BAND, rng.choice(3 * M, size=k, replace=False)] -= 30.0
-    ab[K - 1, 0, 6] = 0.3           # outside the stage pattern
-    staged = []
-
-    def stage_count(blocks, limits):
-        staged.extend(limits.tolist())
-        return _stage_counts(blocks, limits)
-
-    _stage_counts = band_stack.stage_counts
-    monkeypatch.setattr(band_stack, "stage_counts", stage_count)
-    for limit in (np.inf, 4):
-        got = band_stack.negative_counts(ab, limit)
-        ref = [banded.negative_eigenvalues(ab[k], M, limit=limit) for k in range(K)]
-        assert got.tolist() == ref
-    assert staged == [np.inf] * (K - 1) + [4] * (K - 1)    # every pattern band, each limit
-    assert len(set(band_stack.negative_counts(ab, np.inf).tolist())) > 4
-    limits = np.arange(K) % 4                  # one limit a band (inertia_right's c - pos)
-    got = band_stack.negative_counts(ab, limits)
-    assert got.tolist() == [banded.negative_eigenvalues(ab[k], M, limit=limits[k])
-                            for k in range(K)]
+    counts = []
+    for limit in (np.inf, 4.0, 0.0):
+        for k in range(K):
+            got = band_stack._negative_count(ab[k], limit)
+            assert got == banded.negative_eigenvalues(ab[k], M, limit=limit)
+            counts.append(got)
+    assert len(set(counts[:K])) > 4
+    wide = ab[K - 1].copy()
+    wide[0, 6] = 0.3           # outside the stage pattern
+    assert band_stack._negative_count(wide, np.inf) == -1
+    assert _inertia_right(_factor(wide, J[K - 1], indefinite=True), wide) == -1
 
 
-def test_lane_layout_maps_each_problem_with_its_own_interval():
-    """Problems of several tf in one batch: ``LaneLayout``'s stage blocks, constraint
-    rows, gradient and control maps are each problem's own ``banded.Layout``'s (its h)."""
+def test_the_qp_band_is_the_assembled_stage_sum():
+    """``lane_sqp.qp_band`` at several tf: H's band equals the dense assembly of random
+    stage Hessians (H = sum_k P_k' T' H5_k T P_k, P_k picking (v_{k-1}, v_k), H5_k the
+    (alpha, beta, u) block); J's rows are the final (beta, x, y, z)'s derivatives by the
+    node-angle variables, by central differences of the rollout itself; both equal
+    ``banded.Layout``'s numpy maps."""
+    from missionsim.planning import lane_sqp
+    from missionsim.planning.discretise import Discretisation
+
     rng = np.random.default_rng(8)
-    M, hs = 6, np.array([1.0, 2.0, 3.0, 2.0]) / 6
-    lay = band_stack.LaneLayout(banded.Layout(M, 0.5), hs)
-    K = len(hs)
-    h5 = rng.normal(size=(K, M, 5, 5))
-    A, B = rng.normal(size=(K, M, 5, 5)), rng.normal(size=(K, M, 5, 3))
-    b, v = rng.normal(size=(K, M, 3)), rng.normal(size=(K, 3 * M))
-    E, J = lay.stage_blocks(h5), lay.constraint_rows(A, B)
-    g, du = lay.gradient(b), lay.controls(v)
-    for k, h in enumerate(hs):
-        one = banded.Layout(M, h)
-        assert np.allclose(E[k], one.stage_blocks(h5[k]), rtol=1e-14, atol=1e-12)
-        assert np.allclose(J[k], one.constraint_rows(A[k], B[k]), rtol=1e-14, atol=1e-12)
-        assert np.array_equal(g[k], one.gradient(b[k]))
-        assert np.array_equal(du[k], one.controls(v[k]))
-        assert np.array_equal(band_stack.bands(lay, E)[k], one.hessian_band(E[k]))
-    sub = lay.rows([2, 0])
-    assert np.array_equal(sub.controls(v[[2, 0]]), du[[2, 0]])
+    M = 6
+    red = list(banded.REDUCED)
+    for tf in (1.0, 2.0, 3.0):
+        dc = Discretisation(M + 1, tf)
+        h = dc.h
+        start = np.array([0.3, -0.1, 0.0, 0.0, 0.0])
+        U = np.column_stack([rng.normal(0, 0.5, M), rng.normal(0, 0.2, M),
+                             rng.uniform(0.2, 1.0, M)])
+        _, A, B = dc.jacobians(start, U)
+        W = rng.normal(size=(M, 8, 8))
+        Hst = W + np.swapaxes(W, 1, 2)
+        ab, J = lane_sqp.qp_band(Hst, A, B, h)
+        layout = banded.Layout(M, h)
+        H = np.zeros((3 * M + 3, 3 * M + 3))    # v_{-1} (the start's, held) first
+        for k in range(M):
+            s = slice(3 * k, 3 * k + 6)
+            H[s, s] += layout.T.T @ Hst[k][np.ix_(red, red)] @ layout.T
+        assert np.allclose(_dense(ab), H[3:, 3:], rtol=1e-13, atol=1e-12)
+        eps = 1e-6
+        fd = np.empty((4, 3 * M))
+        for i in range(3 * M):
+            du = layout.controls(eps * np.eye(3 * M)[i])
+            up = dc.rollout(start, U + du)[-1, 1:5]
+            down = dc.rollout(start, U - du)[-1, 1:5]
+            fd[:, i] = (up - down) / (2 * eps)
+        assert np.allclose(J, fd, rtol=1e-6, atol=1e-7)
+        ref_ab = layout.hessian_band(layout.stage_blocks(Hst[:, red][:, :, red]))
+        assert np.allclose(ab, ref_ab, rtol=1e-13, atol=1e-12)
+        assert np.allclose(J, layout.constraint_rows(A, B), rtol=1e-13, atol=1e-13)
 
 
-def test_fixed_variables_match_the_banded_fix():
+def test_fixed_variables_are_the_identitys_rows_and_columns():
+    """``band_stack.fix_variables``: the held variables' rows and columns of the dense
+    matrix replaced by the identity's, the rest unchanged."""
     rng = np.random.default_rng(3)
-    K, M = 3, 6
+    M = 6
     layout = banded.Layout(M, 0.2)
-    E, _ = _random_qp(rng, K, M)
-    fixed = np.zeros((K, 3 * M), bool)
-    fixed[:, 2::3] = rng.random((K, M)) < 0.5
-    ab = band_stack.fix(band_stack.bands(layout, E), fixed)
-    for k in range(K):
-        ref = banded.fix_variables(layout.hessian_band(E[k]), np.flatnonzero(fixed[k]))
-        assert np.array_equal(ab[k], ref)
+    E, _ = _random_qp(rng, 3, M)
+    for e in E:
+        fixed = np.zeros(3 * M, bool)
+        fixed[2::3] = rng.random(M) < 0.5
+        ab = layout.hessian_band(e)
+        ref = _dense(ab)
+        ref[fixed] = 0.0
+        ref[:, fixed] = 0.0
+        ref[fixed, fixed] = 1.0
+        assert np.array_equal(_dense(band_stack.fix_variables(ab, fixed)), ref)
 
 
 def _problems(seed, n, aimed=0.0):
@@ -371,14 +409,16 @@ def test_a_starts_first_qp_that_no_local_minimiser_settles_is_plans(azimuth_deg)
 def test_holding_more_variables_keeps_a_right_inertia(seed):
     """The shortcut of the local stages: a QP whose KKT inertia is right with the set W
     held has it right with any superset held (the free null space shrinks), so
-    ``inertia_right(known=...)`` may skip the count there: on random indefinite QPs
+    ``_inertia_lane(known=True)`` may skip the count there: on random indefinite QPs
     convex on J's null space, the count agrees on every superset tried, and the known
     verdict equals the counted one."""
     rng = np.random.default_rng(20 + seed)
     K, M = 6, 7
     layout = banded.Layout(M, 0.1)
     E, J = _random_qp(rng, K, M)
-    ab = band_stack.bands(layout, E)
+    E[:, :, 2, 3:] = E[:, :, 3:, 2] = 0.0   # DPIP's stage pattern (counted by its recursion)
+    E += (0.1 + np.maximum(0.0, -np.linalg.eigvalsh(E)[..., :1]))[..., None] * np.eye(6)
+    ab = _bands(layout, E)
     for k in range(K):      # negative curvature that the constraint rows span
         cols = rng.choice(3 * M, size=2, replace=False)
         ab[k, banded.BAND, cols] -= 50.0
@@ -387,12 +427,12 @@ def test_holding_more_variables_keeps_a_right_inertia(seed):
     u3 = np.arange(2, 3 * M, 3)
     held = np.zeros((K, 3 * M), bool)
     for _ in range(4):
-        ab_f = band_stack.fix(ab, held)
-        fac = band_stack.factor(ab_f, np.where(held[:, None, :], 0.0, J), indefinite=True)
-        counted = band_stack.inertia_right(fac, ab_f)
-        assert counted[~fac.singular].all()
-        known = band_stack.inertia_right(fac, ab_f, known=np.ones(K, bool))
-        assert known.tolist() == counted.tolist()
+        for k in range(K):
+            ab_f = band_stack.fix_variables(ab[k], held[k])
+            fac = _factor(ab_f, np.where(held[k][None, :], 0.0, J[k]), indefinite=True)
+            counted = _inertia_right(fac, ab_f)
+            assert counted == 1 or fac[8]         # right, unless singular
+            assert _inertia_right(fac, ab_f, known=True) == counted
         held[:, rng.choice(u3, size=2, replace=False)] = True    # a superset next
 
 
@@ -698,12 +738,27 @@ def test_the_shifted_retry_in_every_start_plans_one_at_a_time():
         assert "batch_size" not in m.info
 
 
+def test_bounds_on_the_rates_plan_one_at_a_time():
+    """The compiled QP holds u3's bounds only (plan's active set does too; a QP with
+    bounds on u1 or u2 goes to its interior point), so plan_many solves a planner with
+    ``lower``/``upper`` on the rates by plan: the same plans, bit for bit."""
+    problems = _dash_problems()[:2]
+    pl = DPIPPlanner(nodes=13, lower=(-3.0, -3.0, None), upper=(3.0, 3.0, None))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        many = pl.plan_many(problems)
+        one = [pl.plan(*p) for p in problems]
+    for m, o in zip(many, one, strict=True):
+        assert np.array_equal(m.controls, o.controls)
+        assert "batch_size" not in m.info
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_the_interior_points_kkt_verdict_is_the_inertia_at_its_barrier(seed):
     """The interior point's banded factorisation at a barrier diagonal sig
     (``interior_point.banded_factor``): a wrong inertia iff the KKT matrix at sig (plus
-    the shift) lacks a convex QP's inertia, by the independent stacked count
-    (``band_stack.inertia_right``); a right one certifies sig, and a sig at or above the
+    the shift) lacks a convex QP's inertia, by the lane kernels' own count
+    (``band_stack._inertia_lane``); a right one certifies sig, and a sig at or above the
     certificate is accepted without another check (adding a positive semidefinite term
     keeps a right inertia right; the independent count agrees there too, and a band
     whose inertia is wrong passes unchecked above a certificate: no check ran)."""
@@ -718,9 +773,8 @@ def test_the_interior_points_kkt_verdict_is_the_inertia_at_its_barrier(seed):
     J0 = np.ascontiguousarray(J[0])
 
     def right(sig):
-        band = layout.add_control_diagonal(ab, sig + shift)[None]
-        return bool(band_stack.inertia_right(band_stack.factor(band, J[:1], indefinite=True),
-                                             band)[0])
+        band = layout.add_control_diagonal(ab, sig + shift)
+        return _inertia_right(_factor(band, J0, indefinite=True), band) > 0
 
     def factor(band, sig, has_cert=False, cert=None):
         cert = np.zeros((M, 3)) if cert is None else cert

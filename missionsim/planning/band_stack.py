@@ -1,53 +1,29 @@
-"""K banded QPs of DPIP: one compiled kernel a problem, run in a compiled loop over them.
+"""DPIP's banded QP kernels, compiled, one problem a call.
 
 The QP of one SQP step in node-angle variables (:mod:`missionsim.planning.banded`) has a
-band Hessian H_k (upper bandwidth 5) and four dense constraint rows J_k. Each problem
-("lane") is factorised and solved by its own compiled band kernels (:mod:`missionsim.
-jit`): a banded Cholesky in LAPACK dpbtf2's column-by-column order, and where H is not
-positive definite (as it is wherever the costates bend the path: the KKT matrix may
-still have the inertia of a convex QP) a banded LU with partial pivoting in dgbtf2's
-order, then H^-1 J', the 4x4 Schur complement S = J H^-1 J' and its inverse.
-:func:`inertia_right` decides from Haynsworth's inertia formula whether each QP is
-convex on its constraints' null space (as ``banded.factor`` does for one problem), with
-H's count from the single routine's compiled stage recursion (``banded._stage_count``).
-No arithmetic is shared between lanes, so a problem gets the same bits in any batch.
+band Hessian H (upper bandwidth 5) and four dense constraint rows J. It is factorised
+and solved by compiled band kernels (:mod:`missionsim.jit`): a banded Cholesky in
+LAPACK dpbtf2's column-by-column order, and where H is not positive definite (as it is
+wherever the costates bend the path: the KKT matrix may still have the inertia of a
+convex QP) a banded LU with partial pivoting in dgbtf2's order, then H^-1 J', the 4x4
+Schur complement S = J H^-1 J' and its inverse. :func:`_inertia_lane` decides from
+Haynsworth's inertia formula whether the QP is convex on its constraints' null space,
+with H's count from the stage recursion of :mod:`banded` (``banded._stage_count``).
 
-The lane kernels (``_factor_lane``, ``_solve_lane``, ``_inertia_lane``, ...) are called
-from other compiled loops (``missionsim.planning.lane_qp``: a whole active-set QP a
-lane); the batched functions here (``factor``, ``solve``, ``inertia_right``, ``fix``,
-``matvec``, ``negative_counts``) run them over K problems in one compiled loop.
+They are called from the compiled QP solvers: the active set of one lane
+(:mod:`missionsim.planning.lane_qp`), the interior point
+(:mod:`missionsim.planning.interior_point`), and through them both ``plan`` and
+``plan_many``'s compiled SQP (:mod:`missionsim.planning.lane_sqp`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from missionsim.jit import njit
-from missionsim.planning import banded
-from missionsim.planning.banded import (
-    BAND,
-    _block_index,
-    _stage_count,
-    negative_eigenvalues,
-    stage_counts,
-)
-
-
-def bands(layout, E: np.ndarray) -> np.ndarray:
-    """``banded.Layout.hessian_band`` for K problems: (K, BAND+1, 3M) from E (K, M, 6, 6)."""
-    K = len(E)
-    D = E[:, :, 3:, 3:].copy()
-    D[:, :-1] += E[:, 1:, :3, :3]
-    ab = np.zeros((K, BAND + 1, layout.n))
-    j, p, q = layout.d_src.T
-    ab[:, layout.d_rows, layout.d_cols] = D[:, j, p, q]
-    j, p, q = layout.o_src.T
-    ab[:, layout.o_rows, layout.o_cols] = E[:, j, p, q + 3]
-    return ab
-
+from missionsim.planning.banded import BAND, _stage_count
 
 # ---- one lane's band kernels (compiled) --------------------------------------------
 #: the LU's upper bandwidth after row interchanges (kl + ku), as LAPACK's dgbtrf
@@ -55,9 +31,10 @@ KV = 2 * BAND
 
 
 @njit
-def _fix_lane(ab, fixed):
-    """``banded.fix_variables`` of one band: the variables ``fixed`` (n,) bool get the
-    identity's rows and columns."""
+def fix_variables(ab, fixed):
+    """H's band with the rows and columns of the variables ``fixed`` (n,) bool replaced
+    by the identity's: the Hessian of the QP in which those variables are held at given
+    values (moved to the right-hand side, as ``lane_qp.active_set_lane`` holds them)."""
     out = ab.copy()
     n = ab.shape[1]
     for c in range(n):
@@ -294,10 +271,14 @@ def _negative_count(ab, limit):
 
 @njit
 def _inertia_lane(pd, kind, singular, YJ, S, ab, known):
-    """Whether the QP's KKT matrix has the inertia of a strictly convex QP, by
-    Haynsworth (:func:`inertia_right`) for one problem: 1 right, 0 wrong, -1 unknown
-    here (H's count needed, for a band outside DPIP's stage pattern: a compiled caller
-    takes it as wrong, which sends the QP to the single solve's routine)."""
+    """Whether the QP's KKT matrix has the inertia of a strictly convex QP (H positive
+    definite on J's null space): by Haynsworth, inertia(KKT) = inertia(H) +
+    inertia(-S), so the KKT matrix has n positive and c negative eigenvalues iff H's
+    non-positive eigenvalues (the stage recursion's block pivots, O(N), stopping once
+    above c - pos) and S's positive ones add up to c. 1 right, 0 wrong, -1 unknown here
+    (a band outside DPIP's stage pattern, never DPIP's: the callers take it as wrong).
+    A positive definite H passes, and so does a QP ``known`` right (its inertia
+    certified by the caller) whose factors are finite."""
     if singular or (not pd and kind != 1):
         return 0
     if pd:
@@ -314,211 +295,3 @@ def _inertia_lane(pd, kind, singular, YJ, S, ab, known):
     if neg < 0:
         return -1
     return int(neg + pos == c and finite)
-
-
-# ---- the batched API (K problems; a compiled loop over them) ------------------------
-def matvec(ab: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """H_k x_k for every problem (x (K, n))."""
-    x = np.asarray(x, float)
-    return np.array([_matvec_lane(a, v) for a, v in zip(ab, x, strict=True)]).reshape(x.shape)
-
-
-def fix(ab: np.ndarray, fixed: np.ndarray) -> np.ndarray:
-    """``banded.fix_variables`` for K problems: the variables ``fixed`` (K, n) bool get
-    the identity's rows and columns."""
-    return np.array([_fix_lane(a, f) for a, f in zip(ab, fixed, strict=True)]).reshape(ab.shape)
-
-
-@dataclass
-class Factor:
-    """The factors of the K problems: ``kind`` (K,) 0 Cholesky (``chol``), 1 banded LU
-    (``lu``, ``piv``), 2 neither (H not positive definite, factorised without
-    ``indefinite``); H^-1 J' (K, n, c) and the Schur complements S = J H^-1 J' and their
-    inverses. ``pd``: H_k positive definite; ``singular``: H_k (LU) or S_k singular;
-    ``ok``: solvable."""
-
-    kind: np.ndarray
-    chol: np.ndarray
-    lu: np.ndarray
-    piv: np.ndarray
-    J: np.ndarray
-    YJ: np.ndarray
-    S: np.ndarray
-    S_inv: np.ndarray
-    pd: np.ndarray
-    singular: np.ndarray
-
-    @property
-    def lu_lanes(self) -> np.ndarray:
-        return np.flatnonzero(self.kind == 1)
-
-    @property
-    def ok(self) -> np.ndarray:
-        return (self.kind < 2) & ~self.singular
-
-
-@njit
-def _factor_all(ab, J, indefinite):
-    K, _, n = ab.shape
-    c = J.shape[1]
-    kind = np.empty(K, np.int64)
-    chol = np.zeros((K, BAND + 1, n))
-    lu = np.zeros((K, KV + BAND + 1, n))
-    piv = np.zeros((K, n), np.int64)
-    YJ = np.empty((K, n, c))
-    S = np.empty((K, c, c))
-    S_inv = np.empty((K, c, c))
-    pd = np.empty(K, np.bool_)
-    singular = np.empty(K, np.bool_)
-    for k in range(K):
-        kd, ch, l, p, y, s, si, pdk, sg = _factor_lane(ab[k], J[k], indefinite)
-        kind[k], pd[k], singular[k] = kd, pdk, sg
-        chol[k], YJ[k], S[k], S_inv[k] = ch, y, s, si
-        if kd == 1:
-            lu[k], piv[k] = l, p
-    return kind, chol, lu, piv, YJ, S, S_inv, pd, singular
-
-
-def factor(ab: np.ndarray, J: np.ndarray, indefinite: bool = False) -> Factor:
-    """Factorise K problems (bands ``ab`` (K, BAND+1, n), rows ``J`` (K, c, n)).
-
-    Banded Cholesky of each; with ``indefinite`` a problem whose H is not positive
-    definite gets a banded LU, which solves it whatever H's inertia: the caller decides
-    with :func:`inertia_right` whether the solution is a minimiser. Without it such a
-    problem is flagged (``pd`` false, not ``ok``).
-    """
-    J = np.ascontiguousarray(J, float)
-    kind, chol, lu, piv, YJ, S, S_inv, pd, singular = _factor_all(
-        np.ascontiguousarray(ab, float), J, bool(indefinite))
-    return Factor(kind, chol, lu, piv, J, YJ, S, S_inv, pd, singular)
-
-
-@njit
-def _solve_all(kind, singular, chol, lu, piv, J, YJ, S_inv, g, psi):
-    v = np.zeros_like(g)
-    nu = np.zeros_like(psi)
-    for k in range(len(g)):
-        if kind[k] == 0 or (kind[k] == 1 and not singular[k]):
-            v[k], nu[k] = _solve_lane(kind[k], chol[k], lu[k], piv[k], J[k], YJ[k],
-                                      S_inv[k], g[k], psi[k])
-    return v, nu
-
-
-def solve(fac: Factor, g: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """v (K, n), nu (K, c) of min 1/2 v'H_k v + g_k'v s.t. J_k v + psi_k = 0 for every
-    problem (``banded.solve``: nu = S^-1 (psi - J H^-1 g), v = -H^-1 g - H^-1 J' nu);
-    zeros for a problem of ``kind`` 2 or with a singular LU."""
-    return _solve_all(fac.kind, fac.singular, fac.chol, fac.lu, fac.piv, fac.J, fac.YJ, fac.S_inv,
-                      np.ascontiguousarray(g, float), np.ascontiguousarray(psi, float))
-
-
-@njit
-def _inertia_all(kind, YJ, S, pd, singular, ab, known):
-    out = np.empty(len(ab), np.int64)
-    for k in range(len(ab)):
-        out[k] = _inertia_lane(pd[k], kind[k], singular[k], YJ[k], S[k], ab[k], known[k])
-    return out
-
-
-def inertia_right(fac: Factor, ab: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
-    """Whether each QP's KKT matrix has the inertia of a strictly convex QP (K,) (H
-    positive definite on J's null space): by Haynsworth, inertia(KKT) = inertia(H) +
-    inertia(-S), and the KKT matrix has n positive and c negative eigenvalues iff
-    H's non-positive eigenvalues and S's positive ones add up to c (``banded.factor``'s
-    check). H's count is the single routine's (``banded._stage_count``: the block
-    pivots of the stage-wise LDL^T, O(N), stopping once it exceeds c - pos), run per
-    problem, so a verdict never depends on the batch; it is needed only for the
-    problems factorised by LU. A positive definite H passes, and so does a problem of
-    ``known`` (K,) bool (its inertia known right by the caller) whose factors are not
-    singular and finite. A band outside DPIP's stage pattern (never DPIP's) gets the
-    single routine's verdict (``banded.factor`` with its inertia check)."""
-    K = len(ab)
-    known = np.zeros(K, bool) if known is None else np.ascontiguousarray(known, bool)
-    code = _inertia_all(fac.kind, fac.YJ, fac.S, fac.pd, fac.singular,
-                        np.ascontiguousarray(ab, float), known)
-    for k in np.flatnonzero(code < 0):
-        try:
-            banded.factor(ab[k], fac.J[k], ab.shape[2] // 3, check_inertia=True)
-            code[k] = 1
-        except banded.InertiaError:
-            code[k] = 0
-    return code > 0
-
-
-def negative_counts(ab: np.ndarray, limit) -> np.ndarray:
-    """``banded.negative_eigenvalues(ab[k], M, limit[k])`` for each of K bands (K,;
-    ``limit`` a number or one a band): the
-    stage blocks of all K gathered by one fancy index, then the single routine's
-    compiled recursion over the lanes (``banded.stage_counts``: ``banded._stage_count``
-    per problem, so the same count); a band outside DPIP's stage pattern goes
-    to ``negative_eigenvalues`` itself."""
-    K, _, n = ab.shape
-    M = n // 3
-    rows, cols = _block_index(M)
-    blocks = ab[:, rows, cols]                                   # (K, M, 18)
-    wide = ab[:, 0, 6::3].any(axis=1) | ab[:, 1, 6::3].any(axis=1) | \
-        ab[:, 0, 7::3].any(axis=1)                               # banded.off_pattern
-    stage = ~wide & ~blocks[:, :, 15:].any(axis=(1, 2))
-    out = np.empty(K, int)
-    limits = np.broadcast_to(np.asarray(limit, float), (K,))
-    out[stage] = stage_counts(blocks[stage], np.ascontiguousarray(limits[stage]))
-    for k in np.flatnonzero(~stage):
-        out[k] = negative_eigenvalues(ab[k], M, limit=limits[k])
-    return out
-
-
-class LaneLayout:
-    """``banded.Layout``'s maps for K problems of M stages, each with its own interval
-    h_k (the tf of one instant's steps differ: 1, 2 or 3 s by the integration-time
-    rule), so that problems of every tf share one batched QP. The band's index maps
-    depend on M only (``base``, any layout of M stages); T_k, the gradient and the
-    control maps use each problem's 1 / h_k, the single layout's arithmetic per
-    problem (``rows`` gives the maps of a subset)."""
-
-    def __init__(self, base, h: np.ndarray, T: np.ndarray | None = None):
-        self.base, self.M, self.n = base, base.M, base.n
-        self.d_rows, self.d_cols, self.d_src = base.d_rows, base.d_cols, base.d_src
-        self.o_rows, self.o_cols, self.o_src = base.o_rows, base.o_cols, base.o_src
-        self.h = np.asarray(h, float)
-        self.inv_h = 1.0 / self.h
-        if T is None:   # banded.Layout.T per problem
-            T = np.zeros((len(self.h), 5, 6))
-            T[:, 0, 0] = T[:, 1, 1] = T[:, 4, 5] = 1.0
-            T[:, 2, 0], T[:, 2, 3] = -1.0 / self.h, 1.0 / self.h
-            T[:, 3, 1], T[:, 3, 4] = -1.0 / self.h, 1.0 / self.h
-        self.T = T
-
-    def rows(self, idx) -> LaneLayout:
-        return LaneLayout(self.base, self.h[idx], self.T[idx])
-
-    def stage_blocks(self, h5: np.ndarray) -> np.ndarray:
-        """E_k = T_k' h5_k T_k (K, M, 6, 6)."""
-        T = self.T[:, None]
-        return np.swapaxes(T, -1, -2) @ h5 @ T
-
-    def constraint_rows(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """J_k (K, 4, 3M), as ``banded.Layout.constraint_rows``."""
-        M = self.M
-        C = np.concatenate([A[..., 2:5, 0:2], B[..., 2:5, :]], axis=-1)  # (K, M, 3, 5)
-        JB = C @ self.T[:, None]                                        # (K, M, 3, 6)
-        Jp = JB[..., 3:].copy()
-        Jp[..., :-1, :, :] += JB[..., 1:, :, :3]
-        J = np.zeros((len(A), 4, 3 * M))
-        J[:, 1:, :] = np.swapaxes(Jp, -3, -2).reshape(len(A), 3, 3 * M)
-        J[:, 0, 3 * (M - 1) + 1] = 1.0
-        return J
-
-    def gradient(self, b: np.ndarray) -> np.ndarray:
-        """g_k (K, 3M) of the linear terms b_k (K, M, 3)."""
-        g = b.copy()
-        g[..., :-1, 0:2] -= b[..., 1:, 0:2]
-        g[..., 0:2] *= self.inv_h[:, None, None]
-        return g.reshape(len(b), -1)
-
-    def controls(self, v: np.ndarray) -> np.ndarray:
-        """du_k (K, M, 3) from v_k (K, 3M)."""
-        V = v.reshape(len(v), self.M, 3)
-        du = V.copy()
-        du[..., 1:, 0:2] -= V[..., :-1, 0:2]
-        du[..., 0:2] *= self.inv_h[:, None, None]
-        return du

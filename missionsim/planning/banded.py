@@ -21,8 +21,8 @@ min_{v_k} stage_k + V_{k+1}(v_k)); its arithmetic is exactly a banded Cholesky (
 DPIP's own QPs are factorised by ``band_stack``'s compiled lane kernels (dpbtf2's and
 dgbtf2's column orders), inside the compiled interior point (:mod:`interior_point`) and
 active-set solve (:mod:`lane_qp`), on ``plan`` and plan_many alike; :func:`factor` and
-:func:`solve` here are the one-problem API on LAPACK's dpbtrf/dgbtrf (``band_stack``'s
-check of a band outside DPIP's stage pattern, and the tests' references). The four terminal
+:func:`solve` here are the one-problem API on LAPACK's dpbtrf/dgbtrf (the tests'
+references). The four terminal
 multipliers are carried as right-hand sides (the Bryson-Ho parameter sweep) and found
 from the 4x4 Schur complement S = J H^-1 J'. Same QP, same solution as the explicit
 Riccati sweep (tested against it and against a dense KKT solve).
@@ -535,20 +535,6 @@ def solve(fac: Factor, g: np.ndarray, psi: np.ndarray):
     nu = _schur_inverse(fac) @ (psi - fac.J @ yg)
     v = -yg - fac.YJ @ nu
     return v, nu
-
-
-def fix_variables(ab: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """H's band with the rows and columns ``cols`` replaced by the identity's: the
-    Hessian of the QP in which the variables ``cols`` are held at given values (they are
-    then moved to the right-hand side, as ``lane_qp.active_set`` holds them)."""
-    out = ab.copy()
-    n = ab.shape[1]
-    for off in range(1, BAND + 1):
-        out[BAND - off, cols] = 0.0                 # H[j - off, j]
-        right = cols + off
-        out[BAND - off, right[right < n]] = 0.0     # H[j, j + off]
-    out[BAND, cols] = 1.0
-    return out
 
 
 def matvec(ab: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -1,38 +1,24 @@
-"""``plan_many``: K DPIP manoeuvres solved at once, vectorised over K.
+"""``plan_many``: K DPIP manoeuvres solved at once, each SQP run compiled whole.
 
 The SQP of :meth:`missionsim.planning.dpip.DPIPPlanner.plan` (same problem, same exact
-Lagrangian Hessian, same merit function, stopping test and first guesses), run in
-lockstep on a batch of problems ("lanes"): every SQP iteration of every lane still
-iterating is one pass of batched numpy over a leading lane axis, through the same
-kernels as the single solve (``Discretisation.rollout``/``jacobians``/
-``lagrangian_hessians`` and the ``banded.Layout`` maps, which take leading batch axes):
+Lagrangian Hessian, same QP stages, merit function, stopping test and first guesses) on
+a batch of SQP runs ("lanes": one first guess of one problem each): every lane's whole
+run, all its iterations, is one compiled loop over the lanes
+(:func:`missionsim.planning.lane_sqp.sqp_lanes`), with no Python per lane or per
+iteration in it:
 
-* the rollout, the Jacobians, the costates, the exact Lagrangian Hessians and the KKT
-  errors of all lanes at once;
+* the costates, the exact Lagrangian Hessians, the QP's band and rows in node-angle
+  variables;
 * the QP as the single solve's ``DPIPPlanner._qp_banded`` settles it: its active-set
-  method (its working-set guess, block principal pivoting, the central-path refinement;
-  ``dpip._active_set_qp``), each lane's whole solve one compiled loop
-  (:mod:`missionsim.planning.lane_qp`) on its own band kernels
-  (:mod:`missionsim.planning.band_stack`: Cholesky, banded LU, solves, inertia), in two
-  stages, each with the planner's ``active_set_tries`` working sets:
-
-  1. H positive definite (Cholesky): the QP is convex, its working sets need no
-     further check;
-  2. the others by the local active-set solve (``local_active_set``, the default): every
-     held QP factorised by Cholesky or, where its H is not positive definite, by a
-     banded LU, and its KKT inertia checked (Haynsworth; H's count from the
-     single routine's block-pivot recursion, per lane), so an accepted step is a strict
-     local minimiser of the QP, as in the single solve's local mode (the first QP of a
-     start begins from the bounds its first guess lies within the planner's
-     ``first_set_slack``, as in ``plan``; a QP the single solve finds convex on J's
-     null space with an indefinite H takes the same working sets here, each passing
-     its check);
-
-  a QP neither stage settles goes, lane by lane, to the single solve's interior point
-  from a zero Levenberg shift up its ladder (``DPIPPlanner._interior_ladder``, which
-  ``_qp_banded`` runs after its active set);
-* the line search on the l1 merit with the second-order correction: each backtracking
-  round one batched rollout of the lanes still searching.
+  method (``lane_qp.active_set_lane``, the very routine ``plan`` calls), first where H is
+  positive definite, then as the local active set with each held QP's inertia checked,
+  each with the planner's ``active_set_tries`` working sets (the first QP of a start
+  from the bounds its first guess lies within ``first_set_slack``), and a QP neither
+  stage settles by the interior point from a zero Levenberg shift up its ladder
+  (``interior_point.ladder``, which ``DPIPPlanner._interior_ladder`` runs);
+* the line search on the l1 merit with the second-order correction, the update, the
+  Jacobians, the KKT errors and the cost, the stopping test and the exploring starts'
+  stops (``DPIPPlanner._explore_stop``'s rules).
 
 First guesses are the single solve's
 (``DPIPPlanner._first_guesses``: the manoeuvre library's warm starts, then the multi-start
@@ -40,43 +26,33 @@ tiers) with the same rules (tiers, exploring tiers, ``explore_cut``, the stop on
 minimum already found, the retry of a library start that failed from its fitted
 multipliers from the library's own while no start before it has converged, then the
 converged library starts' twins from the library's multipliers (``twin_starts``, under
-``neighbour_minima``; one round after the tier's retries, side by side), the restart
-of a stalled start once a problem's tiers are done (``_restart_stalled``, the single
-solve's routine, run for that problem alone), and the
-dash exploration of a crawl-and-dash optimum, ``explore_dash``, each direction's chain
-of shifted dashes one shift a round beside the other problems' starts,
-``_dash_chains``): every start
-of an exploring tier runs anyway, so they run side by side as lanes, and a start is
-compared (cut, same-minimum stop) with the cheapest of its problem's starts before it
-(``plan``'s order) converged so far, in earlier rounds or in this one as soon as it
-converges (never with a later one, which ``plan`` runs after it), and then at each of
-the iterations it has already run, as ``plan`` would have checked them (``_retro_stop``:
-a start the rules would have stopped earlier stops now); the retries run in the
-next round, from no incumbent, as ``plan`` runs them; a tier that stops at its first
+``neighbour_minima``; one round after the tier's retries), the restart of a stalled
+start once a problem's tiers are done (``_restart_stalled``, the single solve's routine,
+run for that problem alone), and the dash exploration of a crawl-and-dash optimum,
+``explore_dash``, each direction's chain of shifted dashes one shift a round beside the
+other problems' starts, ``_dash_chains``). Every start of an exploring tier runs anyway,
+so they run in one call, one after another in ``plan``'s order: a lane that converges
+is the incumbent of its problem's later lanes if it is cheaper than theirs, so each
+start runs against the cheapest converged start before it (in earlier rounds or in
+this call), from its first iteration, as in ``plan``; the retries run in the next
+round, from no incumbent, as ``plan`` runs them; a tier that stops at its first
 converged start runs its starts one round each. One round, the next starts of every
-problem that still needs one, is one batch.
-Problems are grouped by their node count only: the steps of one instant have tf 1, 2
-or 3 s (the integration-time rule), and lanes of every tf run in one lockstep, each
-with its own interval h (the discretisation's compiled sweeps run each lane with its
-own tf's interval and Simpson weights, all lanes in one compiled loop, ``_LaneKernels``;
-``band_stack.LaneLayout`` maps the QPs with each lane's 1 / h).
+problem that still needs one, is one call. Problems are grouped by their node count
+only: the steps of one instant have tf 1, 2 or 3 s (the integration-time rule), and
+each lane runs with its own tf's interval and Simpson weights (``_LaneKernels``).
 
-**What it returns.** Every QP is settled as the single solve settles it, so a lane's
-SQP path is ``plan``'s run of the same start, to the round-off of the band kernels (the
-lanes' Cholesky and LU against LAPACK's banded routines): tested, the same shifts and
-interior-point steps at every iteration on steps where the paths once parted, and on
-fresh steps of the target distribution 0 of 1,500 differ in cost by more than 1e-6
-relative (docs/planning.md). It is not bit-identical to ``plan``. (Until then the lanes
-settled the QPs their active set did not by a Levenberg-shifted active set, which can
-reach another local solution of a non-convex QP or another second-order correction,
-and re-ran through the single solve every lane stopped where ``plan`` could go on.)
-Each lane's arithmetic is its own (elementwise, or per-lane compiled kernels), so a
-problem gets the same bits in any batch (tested), which keeps the mission's event log
-the same planned in batches or one at a time.
+**What it returns.** Each lane is ``plan``'s run of the same start, its QPs settled by
+the same compiled routines, its incumbent the same; the two paths differ only in the
+round-off of the SQP's own sums (numpy's against the kernel's loops): tested, the same
+starts, kept start and SQP iterations over all starts on fresh steps, the costs within
+1e-9 relative (docs/planning.md). It is not bit-identical to ``plan``. Each lane's
+arithmetic is its own, so a problem gets the same bits in any batch (tested), which
+keeps the mission's event log the same planned in batches or one at a time.
 
 The registry's ``dpip`` planner is :class:`BatchDPIPPlanner` (``plan`` as before, plus
 ``plan_many``), which the mission calls for the plans of one instant. For
-``qp_solver="riccati"`` or ``active_set_tries=0`` there is no batched QP, and under
+``qp_solver="riccati"``, ``active_set_tries=0`` or control bounds on u1 or u2
+(``lower``/``upper``) there is no compiled QP, and under
 ``shifted_retry="always"`` every start's SQP retries a cut step with a Levenberg shift,
 which the lanes' line search does not: then the problems are solved one at a time by
 :meth:`DPIPPlanner.plan`. (Under the default, ``"rescue"``, the retry runs only for a
@@ -266,13 +242,15 @@ class BatchDPIPPlanner(DPIPPlanner):
         problems = list(problems)
         if not problems:
             return []
+        lo, hi = self._bounds()
         if self.qp_solver != "banded" or self.active_set_tries < 1 or (
-                self.poor_step is not None and self.shifted_retry == "always"):
-            # no batched QP; or the shifted retry in every start's SQP (the lanes' line
-            # search has none): one at a time, by plan
+                self.poor_step is not None and self.shifted_retry == "always") or \
+                not _Bounds.of(lo, hi, 1).u3_only:
+            # no compiled QP (the active set holds u3's bounds only); or the shifted
+            # retry in every start's SQP (the lanes' line search has none): one at a
+            # time, by plan
             return [self.plan(*p) for p in problems]
         t0 = time.perf_counter()
-        lo, hi = self._bounds()
         out: list = [None] * len(problems)
         items = []
         for i, (start, target, tf) in enumerate(problems):

@@ -16,10 +16,10 @@ import numpy as np
 from missionsim.jit import njit
 from missionsim.planning.band_stack import (
     _factor_lane,
-    _fix_lane,
     _inertia_lane,
     _matvec_lane,
     _solve_lane,
+    fix_variables,
 )
 
 
@@ -37,7 +37,7 @@ def _held_qp(ab, J, fixed):
     for i in range(J.shape[1]):
         if fixed[i]:
             Jf[:, i] = 0.0
-    return _fix_lane(ab, fixed), Jf
+    return fix_variables(ab, fixed), Jf
 
 
 @njit

@@ -32,7 +32,7 @@ import functools
 import numpy as np
 from scipy.linalg import lapack
 
-from missionsim.planning import banded
+from missionsim.planning import band_stack, banded
 from missionsim.planning.discretise import TERMINAL_INDEX
 
 #: A violation at most this (m, rad) counts as a feasible point.
@@ -80,8 +80,9 @@ def _newton_step(disc, start, x, psi, free, damping, scale):
     held = np.flatnonzero(~free.reshape(M, 3)[:, 2]) * 3 + 2
     J[:, held] = 0.0
     while damping < 1e12:
-        shifted = banded.fix_variables(
-            layout.add_control_diagonal(ab, np.full((M, 3), damping * scale)), held)
+        shifted = band_stack.fix_variables(
+            layout.add_control_diagonal(ab, np.full((M, 3), damping * scale)),
+            np.isin(np.arange(3 * M), held))
         chol, info = lapack.dpbtrf(shifted, lower=0)
         if info == 0:
             YJ = lapack.dpbtrs(chol, J.T, lower=0)[0]
