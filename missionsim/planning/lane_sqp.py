@@ -38,6 +38,7 @@ from missionsim.planning import interior_point
 from missionsim.planning.banded import BAND
 from missionsim.planning.discretise import _hessians, _sweep
 from missionsim.planning.dpip import _costates
+from missionsim.planning.interior_point import _controls, _gradient, _scatter
 from missionsim.planning.lane_qp import _clip, active_set_lane
 
 #: why a lane stopped (``sqp_lanes``'s ``code``)
@@ -176,7 +177,7 @@ def _kkt(X, U, A, B, R, nu, goal, idx, sgn, cb, z, h):
     nb = idx.size
     comp = 0.0
     if nb:
-        sc = interior_point._scatter(idx, sgn * z, 3 * M)
+        sc = _scatter(idx, sgn * z, 3 * M)
         for k in range(M):
             for a in range(3):
                 stat[k, a] -= sc[3 * k + a]
@@ -255,7 +256,7 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
                     s += 2.0 * h * U[j, b] * R[a, b]
                 grad[j, a] = s
         ab, J = qp_band(Hst, A, B, h)
-        g0 = interior_point._gradient(grad, h).ravel()
+        g0 = _gradient(grad, h).ravel()
         Uf = U.ravel().copy()
         guess = active.copy() if has_active else np.zeros(nb, np.bool_)
         # the QP as DPIPPlanner._qp_banded settles it
@@ -309,7 +310,7 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
             merit = _cost(U_try, R, h) + rho * l1_try
             if ls == 0 and soc:
                 # the second-order correction: the QP once more with its factors
-                e = interior_point._controls(-(YJ @ (S_inv @ psi_try)), M, h)
+                e = _controls(-(YJ @ (S_inv @ psi_try)), M, h)
                 U_soc = U_try + e
                 inside = np.isfinite(U_soc).all()
                 for j in range(M):
