@@ -24,8 +24,9 @@ DIR/failures/cNNNNN.yaml --run 0`` reproduces it event for event). A case whose 
 lane ever comes within detection range of before the time limit
 (``missionsim.mission.reach``), or whose first detection left the team no time to gather
 (the classifier's ``late_detection``), is counted apart, as a limit of the scenario, not
-a failure of the search. A measurement, not a timed test: run it niced (a pool case takes 0.1-5 s,
-an ocean case 5-60 s on one core).
+a failure of the search; one called beyond reach whose run detected the source is a
+bound violation, listed as such and counted with the rest. A measurement, not a timed
+test: run it niced (a pool case takes 0.1-5 s, an ocean case 5-60 s on one core).
 """
 
 from __future__ import annotations
@@ -133,19 +134,34 @@ def group_lines(frame: pd.DataFrame, by: str) -> list[str]:
     return lines
 
 
+def violations(frame: pd.DataFrame) -> pd.Series:
+    """The cases called beyond reach (``limit``) whose run detected the source anyway
+    (converged, or failed without ``never_detected``): a bound that failed, never a limit
+    of the scenario."""
+    detected = frame.converged | ~frame["flags"].fillna("").str.contains("never_detected")
+    return (frame.limit != "") & (frame.cause != "late_detection") & detected
+
+
 def report(frame: pd.DataFrame, seed: int, out: Path) -> str:
     if frame.empty:
         return "no case measured yet\n"
     late = frame.cause == "late_detection"
+    broken = violations(frame)
     frame = frame.assign(all="all", team=frame.team_size.map(_band),
                          limit=frame.limit.where(~late | (frame.limit != ""),
                                                  "detected too late to gather in time"))
-    limited = frame.loc[frame.limit != ""]
-    fair = frame.loc[frame.limit == ""]
+    limited = frame.loc[(frame.limit != "") & ~broken]
+    fair = frame.loc[(frame.limit == "") | broken]
     text = [f"Mission fuzz, seed {seed}: {len(frame)} cases, {len(limited)} of them limits "
             f"of the scenario, counted apart ({int((limited.cause != 'late_detection').sum())}"
             f" beyond what the lanes can detect in time, {int(late.sum())} detected too "
-            "late to gather)", ""]
+            f"late to gather); {int(broken.sum())} bound violations (called beyond reach, "
+            "yet detected: counted with the rest)", ""]
+    if broken.any():
+        text += ["BOUND VIOLATIONS (missionsim.mission.reach called these beyond reach; "
+                 "their runs detected the source):", ""]
+        text += [f"- c{r.case:05d} {'converged' if r.converged else 'FAILED ' + r.cause}: "
+                 f"{r.limit}" for _, r in frame.loc[broken].iterrows()] + [""]
     for by in ("all", "water", "layout", "protocol", "bitrate_bps", "team"):
         text += [*group_lines(fair, by), ""]
     bad = frame.loc[~frame.converged | (frame.pinned_vehicles > 0)]

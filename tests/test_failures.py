@@ -227,25 +227,85 @@ def test_a_run_folder_is_classified_like_a_sweep_row(tmp_path, capsys):
 
 
 def test_a_detection_too_late_to_gather_is_late_detection():
-    """First detection at 10 s with the farthest vehicle 90 m out at the next fix (16 s):
-    at 1 m/s it needs 85 s to come within 5 m, but the run ends at 51 s: late, whatever
-    the search did. At 3 m/s (28 s) it had the time: the usual causes apply. Without a
-    speed the rule is off."""
+    """The summary's check: at 14 s, the first cycle end after the detection, the
+    farthest survivor was 90 m out; the run ends at 51 s, 5 checks later. At 1 m/s
+    lanes, a 1 m step cap, 7 s cycles with a 2 s fix window, it can move at most
+    max(2, 1) + 4 x 7 + max(5, 1) = 35 m by then, short of the 85 m: late, whatever the
+    search did. At 3 m/s (6 + 4 x 21 + 15 = 105 m) it had the time: the usual causes
+    apply. Without a rule, or without the summary's keys, the flag is off; a lost team
+    (every vehicle failed) is never late."""
+    from missionsim.mission.reach import Gathering
+
     path = [(100.0, 0.0, -6.0), (100.0, 0.0, -6.0)] + [(90.0, 0.0, -6.0)] * 5
     rows = fixes(0, path) + switched() + updates(0, 6)
-    summary = {**SUMMARY, "t_first_detection_s": 10.0, "t_end_s": 51.0}
-    late = classify_run(summary, log(rows), SRC, 5.0, 7.0, max_speed=1.0)
+    summary = {**SUMMARY, "t_first_detection_s": 10.0, "t_end_s": 51.0,
+               "t_after_detection_s": 14.0, "far_after_detection_m": 90.0}
+    slow, fast = Gathering(1.0, 1.0, 7.0, 2.0, 0.0), Gathering(3.0, 1.0, 7.0, 2.0, 0.0)
+    assert slow.reach_m(5) == pytest.approx(35.0) and fast.reach_m(5) == pytest.approx(105.0)
+    late = classify_run(summary, log(rows), SRC, 5.0, 7.0, slow)
     assert late.cause == "late_detection" and "late_detection" in late.flags
-    timely = classify_run(summary, log(rows), SRC, 5.0, 7.0, max_speed=3.0)
+    timely = classify_run(summary, log(rows), SRC, 5.0, 7.0, fast)
     assert "late_detection" not in timely.flags and timely.cause != "late_detection"
     assert classify_run(summary, log(rows), SRC, 5.0, 7.0).cause == timely.cause
+    old = {k: v for k, v in summary.items() if k != "far_after_detection_m"}
+    assert classify_run(old, log(rows), SRC, 5.0, 7.0, slow).cause == timely.cause
+    lost = classify_run({**summary, "failed_vehicles": [0]}, log(rows), SRC, 5.0, 7.0, slow)
+    assert lost.cause == "lost_vehicles" and "late_detection" not in lost.flags
+
+
+def _pool_run(tmp_path, name, **over):
+    from missionsim import api
+
+    base = "scenarios/thesis/pool_light_round_robin.yaml"
+    out = tmp_path / name
+    summary = api.run(api.variant(api.load(base), over), run=0, out=out).summary
+    from missionsim import scenario as sc
+    from missionsim.analysis.failures import classify_folder
+
+    return summary, classify_folder(out, sc.load(base)).iloc[0]
+
+
+def test_a_team_that_all_failed_is_lost_not_late(tmp_path):
+    """Every vehicle of the pool trial fails at 30 s, after the first detection (28 s):
+    the run ends there because none is left, so its reason is the failure alone and its
+    cause lost_vehicles (the late rule once took the failure time for the time limit)."""
+    fails = [{"vehicle": i, "t_s": 30.0} for i in range(10)]
+    summary, row = _pool_run(tmp_path, "lost", **{"mission.faults.failures": fails})
+    assert summary["t_first_detection_s"] < 30.0
+    assert summary["reason"] == "all vehicles failed"
+    assert row["cause"] == "lost_vehicles" and "late_detection" not in row["flags"]
+    far = summary["far_after_detection_m"]
+    assert far is None or math.isnan(far)   # no survivor to gather
+
+
+@pytest.mark.parametrize("t_max", [30.0, 40.0, 44.0, 100.0])
+def test_the_reason_and_the_classifier_agree_on_a_late_detection(tmp_path, t_max):
+    """One rule, read by both: the pool trial cut to 30-44 s detects at 28 s with its
+    farthest vehicle 24 m out, too late for a 5 m radius by 40-44 s (at most 7 m by the
+    35 s or 42 s check); the reason says so exactly when the classifier flags
+    late_detection (at 40 s the classifier once read the first fix after the detection
+    and called it never_cooperative). At 100 s neither does."""
+    summary, row = _pool_run(tmp_path, f"t{t_max:g}", **{"stop.max_time_s": t_max})
+    said = "detected too late to gather" in summary["reason"]
+    assert said == ("late_detection" in row["flags"])
+    assert said == (t_max < 100.0)
+    if said:
+        assert row["cause"] == "late_detection"
 
 
 def test_the_fastest_a_mission_moves_a_vehicle():
+    """By hand: the ocean search (1.5 m/s lanes, 14 m step cap, 10 s cycles, 5 s fix
+    window) moves a vehicle at most max(7.5, 14) + max(7.5, 14) = 28 m in one cycle, 14 +
+    2 x 15 + 14 = 58 m in three; a 0.5 m/s current adds 5 m a cycle."""
     from missionsim import scenario as sc
-    from missionsim.mission.reach import max_speed_mps
+    from missionsim.mission.reach import Gathering
 
-    ocean = sc.load("scenarios/ocean/pinger_search.yaml")   # 1.5 m/s lanes, 14 m / 10 s
-    assert max_speed_mps(ocean) == 1.5
-    fast = sc.load("scenarios/ocean/pinger_search.yaml", {"search.max_step_m": 30.0})
-    assert max_speed_mps(fast) == 3.0
+    ocean = Gathering.of(sc.load("scenarios/ocean/pinger_search.yaml"))
+    assert (ocean.speed_mps, ocean.step_m, ocean.cycle_s, ocean.positioning_s) == \
+        (1.5, 14.0, 10.0, 5.0)
+    assert ocean.reach_m(0) == 0.0
+    assert ocean.reach_m(1) == pytest.approx(28.0) and ocean.reach_m(3) == pytest.approx(58.0)
+    drift = Gathering.of(sc.load("scenarios/ocean/pinger_search.yaml",
+                                 {"mission.current_mps": [0.3, 0.4, 0.0]}))
+    assert drift.reach_m(3) == pytest.approx(58.0 + 15.0)
+    assert drift.checks(14.0, 44.0) == 3 and drift.checks(14.0, 43.9) == 2

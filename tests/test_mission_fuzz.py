@@ -11,6 +11,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from missionsim import scenario as sc
@@ -134,9 +135,11 @@ def test_the_nearest_approach_by_hand():
     """One vehicle at (-20, -20, -4), the light at (20, 24, -4): 59.46 m apart
     horizontally, so in 10 s at 1 m/s it comes no nearer than 49.46 m (out of the 8 m
     range); in 60 s it could be there, were it not 24 m off its one lane. A light 6.5 m
-    above the lanes' depth with a 2 m range is out of reach at any time limit: 6.5 m
-    less the 0.5 m fix error on z (xyz), the whole 6.5 m with the fix error on x and y
-    only."""
+    above the lanes' depth with a 2 m range is out of reach at any time limit with the
+    fix error on x and y only (nothing moves the vehicle off its lane depth); with a 0.5
+    m fix error on z (xyz) a leg may overshoot its depth too: with 1 s cycles at 1 m/s
+    (1 m legs) the light is 6.5 - 1 - 0.5 = 5 m out, with 7 s cycles (7 m legs) within
+    reach."""
     starts = np.array([[-20.0, -20.0, -4.0]])
     short = _pool(**{"stop.max_time_s": 10.0})
     far = math.hypot(40.0, 44.0)
@@ -149,7 +152,12 @@ def test_the_nearest_approach_by_hand():
     above = {"source.position_m": [-20.0, -20.0, -1.0], "source.threshold": 0.25,
              "stop.max_time_s": 1e5, "errors.position_m": 0.5}
     xyz = _pool(**above, **{"errors.position_axes": "xyz"})
-    assert reach.nearest_approach_m(xyz, low) == pytest.approx(6.0)
+    assert reach.nearest_approach_m(xyz, low) == 0.0
+    short_legs = _pool(**above, **{"errors.position_axes": "xyz",
+                                   "mission.cycle.positioning_s": 0.4,
+                                   "mission.cycle.sampling_s": 0.6,
+                                   "mission.comms.protocol": {"kind": "ideal"}})
+    assert reach.nearest_approach_m(short_legs, low) == pytest.approx(5.0)
     xy = _pool(**above, **{"errors.position_axes": "xy"})
     assert reach.nearest_approach_m(xy, low) == pytest.approx(6.5)
     assert reach.detection_range_m(xy.source) == pytest.approx(2.0)
@@ -229,9 +237,10 @@ def test_a_run_that_cannot_detect_says_why():
     assert not far["converged"] and math.isnan(far["t_first_detection_s"])
     assert far["reason"].endswith("; the source was never detected: no vehicle can come "
                                   "within the source's detection range (2 m) before "
-                                  "stop.max_time_s (60 s): the nearest is 6 m (the depth "
-                                  "of its lanes, and its start at the exhaustive speed); "
-                                  "the source cannot be detected in time")
+                                  "stop.max_time_s (60 s): the nearest is 6 m (the "
+                                  "depths its way to its lanes can take, and its start at "
+                                  "the exhaustive speed and the current); the source "
+                                  "cannot be detected in time")
     s = _pool(**{"stop.max_time_s": 30.0, "source.position_m": [-20.0, -5.0, -4.0]})
     assert reach.detection_limit(s) is None
     near = simulate_mission(s, 0)   # its way to the lane passes 3.6 m from the light
@@ -243,7 +252,8 @@ def test_a_run_detected_too_late_says_so():
     """Vehicle 0 starts 2 m from the light and detects it in the first cycle; vehicle 1
     starts 55 m away, so at 1 m/s (the lanes' speed, above the 1 m step a 7 s cycle) it
     needs about 45 s more to come within 5 m: a 30 s run ends first and says it was
-    detected too late; with 300 s nothing is said of it."""
+    detected too late (at most 21 m by the check at 28 s); with 300 s nothing is said of
+    it."""
     from missionsim.mission.run import simulate_mission
 
     two = {"team.size": 2, "team.start.positions_m": [[-20.0, -20.0, -4.0],
@@ -255,8 +265,9 @@ def test_a_run_detected_too_late_says_so():
     tail = late["reason"].split("; ", 1)[1]
     assert tail.startswith("the source was detected too late to gather: at 7 s the "
                            "farthest vehicle was "), tail
-    assert tail.endswith("at the fastest a vehicle moves (1 m/s), and the run ended at "
-                         "30 s"), tail
+    assert tail.endswith("m from it, and it could move at most 21 m by the last check "
+                         "at 28 s (lanes at 1 m/s, a step of at most 1 m a cycle); the run "
+                         "ended at 30 s"), tail   # 2 + 7 + 7 + 5 m over 3 cycles
     timely = simulate_mission(_pool(**two, **{"stop.max_time_s": 300.0}), 0)
     assert "too late" not in timely["reason"]
 
@@ -281,3 +292,120 @@ def test_the_lanes_bound_gives_up_on_short_lanes():
                  "mission.exhaustive.spacing_m": 0.5,
                  "source.position_m": [24.0, 0.0, -4.0], "stop.max_time_s": 1e5})
     assert reach.lanes_reach_s(s, np.array([[-22.0, -20.0, -4.0]])) == 0.0
+
+
+def test_a_current_widens_the_reach():
+    """The current carries a vehicle as well as its swimming: in 10 s at 1 m/s with a
+    1 m/s current along x the hand-worked vehicle comes within 59.46 - 20 m; and the
+    lanes give no bound under a current. The pool trial cut to 14 s is out of reach
+    still air (the nearest 10 m from the 8 m range), but with a 1 m/s current along x
+    run 0 detects at 10.8 s, and the bound no longer calls it out of reach (it once left
+    the current out)."""
+    from missionsim.mission.run import simulate_mission
+
+    starts = np.array([[-20.0, -20.0, -4.0]])
+    drift = _pool(**{"stop.max_time_s": 10.0, "mission.current_mps": [1.0, 0.0, 0.0]})
+    assert reach.nearest_approach_m(drift, starts) == pytest.approx(math.hypot(40, 44) - 20)
+    assert reach.lanes_reach_s(_pool(**{"mission.current_mps": [0.0, 0.0, 0.1]}), starts) \
+        == 0.0
+    base = ROOT / "scenarios" / "thesis" / "pool_light_round_robin.yaml"
+    still = sc.load(base, {"stop.max_time_s": 14.0})
+    assert "the nearest is 10 m" in reach.detection_limit(still)
+    assert math.isnan(simulate_mission(still, 0)["t_first_detection_s"])
+    moving = sc.load(base, {"stop.max_time_s": 14.0, "mission.current_mps": [1.0, 0.0, 0.0]})
+    assert reach.detection_limit(moving) is None
+    assert simulate_mission(moving, 0)["t_first_detection_s"] < 14.0
+
+
+def test_the_way_down_to_the_lanes_is_within_reach():
+    """Lanes 7.5 m deep and a light with a 2 m range beside vehicle 0's way down to its
+    first lane: the vehicles swim through the depths between their starts and the lanes,
+    so the light is within reach, and run 0 detects it at 3.2 s (the bound once put every
+    vehicle at its lanes' depth from the start and called it out of reach)."""
+    from missionsim.mission.build import _start_positions
+    from missionsim.mission.run import simulate_mission
+    from missionsim.rng import RunStreams
+
+    s = sc.load(ROOT / "scenarios" / "thesis" / "pool_light_round_robin.yaml", {
+        "mission.exhaustive.depth_m": -7.5, "source.threshold": 0.25,
+        "source.position_m": [-24.54, -23.75, -4.95], "stop.max_time_s": 60.0})
+    starts = _start_positions(s, RunStreams(s.seed, 0).start)
+    lo, hi = reach.depth_range_m(s, starts)
+    assert (lo <= -7.5).all() and (hi >= starts[:, 2]).all()
+    assert reach.detection_limit(s) is None
+    assert simulate_mission(s, 0)["t_first_detection_s"] == pytest.approx(3.2)
+
+
+def test_the_depth_range_holds_where_a_leg_overshoots():
+    """One vehicle sweeping a single lane 4 m deep, with a 1 m fix error on z: at each
+    turn the point one leg ahead lies beside it, so the leg heads mostly up or down and
+    the vehicle strays up to 5.7 m off its lane depth (seeds 0-7, 300 s), beyond the fix
+    error a bound once allowed; never beyond a leg and the error (7 + 1 m)."""
+    from missionsim.log import Recorder
+    from missionsim.mission.run import simulate_mission
+
+    start = [-20.0, 0.0, -4.0]
+    strays = []
+    for seed in range(8):
+        s = _pool(**{"seed": seed, "team.start.positions_m": [start],
+                     "source.threshold": 1e9, "stop.max_time_s": 300.0,
+                     "errors.position_m": 1.0, "errors.position_axes": "xyz",
+                     "mission.exhaustive.low_m": [-10.0, -25.0],
+                     "mission.exhaustive.high_m": [10.0, 25.0]})
+        rec = Recorder(0)
+        simulate_mission(s, 0, rec)
+        z = rec.frame().query("event == 'fix'").true_z.to_numpy()
+        lo, hi = reach.depth_range_m(s, np.array([start]))
+        assert lo[0] == pytest.approx(-12.0) and hi[0] == pytest.approx(4.0)
+        assert (z >= lo[0]).all() and (z <= hi[0]).all(), seed
+        strays.append(float(np.abs(z + 4.0).max()))
+    assert max(strays) > 5.0
+
+
+def test_the_depth_band_holds_a_vehicle_whose_lanes_lie_below_it():
+    """Lanes 7.5 m deep, under a depth controller keeping 1 m off the 8 m floor: the
+    vehicle from 4 m deep holds at 7 m (every fix), so a light on the floor below its
+    start with a 0.5 m range is 1 m below all it can reach (without the band a leg's
+    overshoot could take it there); and the lanes' bound, whose track the band clips,
+    gives none. The run never detects."""
+    from missionsim.log import Recorder
+    from missionsim.mission.run import simulate_mission
+
+    over = {"team.start.positions_m": [[-20.0, -20.0, -4.0]],
+            "source.position_m": [-20.0, -20.0, -8.0], "source.threshold": 4.0,
+            "mission.exhaustive.depth_m": -7.5, "stop.max_time_s": 60.0}
+    banded = _pool(**over, **{"mission.depth_control": True, "pool.seabed_clearance_m": 1.0})
+    starts = np.array([[-20.0, -20.0, -4.0]])
+    assert [float(x[0]) for x in reach.depth_range_m(banded, starts)] == [-7.0, 0.0]
+    assert reach.nearest_approach_m(banded, starts) == pytest.approx(1.0)
+    assert reach.nearest_approach_m(_pool(**over), starts) == 0.0
+    assert reach.lanes_reach_s(banded, starts) == 0.0
+    assert "the nearest is 1 m" in reach.detection_limit(banded)
+    rec = Recorder(0)
+    got = simulate_mission(banded, 0, rec)
+    z = rec.frame().query("event == 'fix'").true_z
+    assert z.min() == -7.0 and math.isnan(got["t_first_detection_s"])
+
+
+def test_a_case_called_beyond_reach_that_detects_is_a_bound_violation(tmp_path):
+    """The fuzzer's report: a case with a limit whose run converged (or detected) is a
+    bound violation, listed and counted with the rest, never a limit of the scenario;
+    one that never detected stays counted apart."""
+    row = {"base": "protocols/pool_ideal.yaml", "water": "pool", "layout": "corner",
+           "protocol": "ideal", "bitrate_bps": 80.0, "team_size": 4, "loss": 0.0,
+           "sensor_noise_pct": 0.0, "position_m": 0.0, "heading_deg": 0.0,
+           "source_x_m": 0.0, "source_y_m": 0.0, "source_z_m": -4.0, "radius_m": 5.0,
+           "pinned_vehicles": 0, "wall_time_s": 1.0, "end_distance_m": 1.0}
+    out = "no vehicle can come within the source's detection range ..."
+    frame = pd.DataFrame([
+        {**row, "case": 0, "converged": True, "t_converged_s": 100.0, "cause": "",
+         "flags": "", "limit": out},
+        {**row, "case": 1, "converged": False, "t_converged_s": math.nan,
+         "cause": "never_detected", "flags": "never_detected", "limit": out},
+        {**row, "case": 2, "converged": True, "t_converged_s": 200.0, "cause": "",
+         "flags": "", "limit": ""}])
+    assert FUZZ.violations(frame).tolist() == [True, False, False]
+    text = FUZZ.report(frame, 1, tmp_path)
+    assert "3 cases, 1 of them limits of the scenario" in text
+    assert "1 bound violations" in text and "- c00000 converged: no vehicle" in text
+    assert "| all | 2 | 2 / 2" in text   # the violation counted with the rest

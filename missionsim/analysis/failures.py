@@ -39,12 +39,14 @@ Causes, the first that applies (``CAUSES`` in this order):
 
 1. ``never_detected``: no positive reading in the whole run;
 2. ``late_detection``: the first detection came too late for the team to gather in
-   time, whatever the search did: the farthest alive vehicle at that instant, swimming
-   straight at the fastest the mission moves a vehicle (``max_speed_mps``: the
-   lawnmower's speed, or a step cap per cycle), could not have come within the radius
-   before the run's end (``t_first + (d_far - radius) / max_speed > t_end``); only when
-   ``classify_run`` is given that speed (``missionsim.mission.reach.max_speed_mps``;
-   ``classify_sweep`` and ``classify_folder`` give it). A limit of the
+   time, whatever the search did: at the first cycle end after it (the summary's
+   ``t_after_detection_s``) the farthest vehicle still alive at the end
+   (``far_after_detection_m``) could not have come within the radius by the run's last
+   convergence check, at the fastest the mission moves a vehicle (the lanes' speed, one
+   capped step a cycle, the current): the run's own rule, the one its reason uses
+   (``missionsim.mission.reach.Gathering``), read from its summary; only when
+   ``classify_run`` is given it (``classify_sweep`` and ``classify_folder`` give it),
+   and never for a run whose vehicles all failed (``lost_vehicles``). A limit of the
    scenario (its time limit against its detection range and lanes), as
    ``never_detected`` may be;
 3. ``lost_vehicles``: every vehicle failed, or a failure left the team without a
@@ -177,33 +179,30 @@ def team_distance(events: pd.DataFrame, source_m) -> pd.Series:
     return pd.Series(d, index=fix.t.to_numpy()).groupby(level=0).max()
 
 
-def _max_speed(scenario) -> float:
-    from missionsim.mission.reach import max_speed_mps  # the mission package is heavy
+def _gathering(scenario):
+    from missionsim.mission.reach import Gathering  # the mission package is heavy
 
-    return max_speed_mps(scenario)
+    return Gathering.of(scenario)
 
 
-def late_detection(summary: Mapping, dist: pd.Series, radius_m: float,
-                   max_speed: float | None) -> bool:
-    """Whether the run's first detection left the farthest alive vehicle (``dist``: the
-    team distance at each fix time) no time to come within ``radius_m`` at
-    ``max_speed`` before the run's end (``t_end_s``, else the last fix)."""
-    t1 = summary.get("t_first_detection_s")
-    if max_speed is None or t1 is None or _isnan(t1) or not len(dist):
+def late_detection(summary: Mapping, radius_m: float, gather) -> bool:
+    """Whether the run's first detection came too late for the team to gather: the
+    run's own rule (``missionsim.mission.reach.Gathering.too_late``, the one its reason
+    uses) on the summary's ``t_after_detection_s`` and ``far_after_detection_m`` (NaN
+    when no vehicle survived: a lost team is no late detection) and ``t_end_s``. False
+    without ``gather`` or those keys (a summary written before they were)."""
+    t, far, t_end = (summary.get(k) for k in ("t_after_detection_s",
+                                               "far_after_detection_m", "t_end_s"))
+    if gather is None or any(v is None or _isnan(v) for v in (t, far, t_end)):
         return False
-    t_end = summary.get("t_end_s")
-    t_end = float(dist.index.max()) if t_end is None or _isnan(t_end) else float(t_end)
-    at = dist[dist.index >= float(t1)]
-    if at.empty:
-        return True
-    return float(t1) + (float(at.iloc[0]) - radius_m) / max_speed > t_end
+    return gather.too_late(float(t), float(far), float(t_end), radius_m)
 
 
 def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: float,
-                 cycle_s: float, max_speed: float | None = None) -> Evidence:
+                 cycle_s: float, gather=None) -> Evidence:
     """The cause (``CAUSES``) of one run's failure to converge, with its evidence. The
     pinned and bounded counts are made on every run, converged or not (a converged run
-    has cause '' and only those two). ``max_speed`` (m/s, ``reach.max_speed_mps``)
+    has cause '' and only those two). ``gather`` (``reach.Gathering.of(scenario)``)
     enables ``late_detection``."""
     if bool(summary.get("converged")):
         return Evidence(True, "", pinned_vehicles=len(pinned_vehicles(events)),
@@ -236,7 +235,7 @@ def classify_run(summary: Mapping, events: pd.DataFrame, source_m, radius_m: flo
                     or _isnan(summary.get("t_first_detection_s")))
     if not detected:
         flags.append("never_detected")
-    elif late_detection(summary, dist, radius_m, max_speed):
+    elif alive and late_detection(summary, radius_m, gather):
         flags.append("late_detection")
     if alive == 0 or (failed and not (switched - failed)):
         flags.append("lost_vehicles")
@@ -314,7 +313,7 @@ def classify_sweep(sweep_dir: str | Path, scenario) -> pd.DataFrame:
     for _, summ in results.iterrows():
         ev = groups.get((summ["point"], summ["run"]), events.iloc[:0])
         e = classify_run(summ.to_dict(), ev, src, scenario.stop.radius_m,
-                         scenario.mission.cycle.cycle_s, _max_speed(scenario))
+                         scenario.mission.cycle.cycle_s, _gathering(scenario))
         rows.append({"point": summ["point"], "run": summ["run"], "converged": e.converged,
                      "cause": e.cause, "flags": ",".join(e.flags),
                      "pinned_vehicles": e.pinned_vehicles,
@@ -341,7 +340,7 @@ def classify_folder(folder: str | Path, scenario) -> pd.DataFrame:
     events = events[[c for c in COLUMNS if c in events.columns]]
     src = scenario.source.position_m[: scenario.dims]
     e = classify_run(summary, events, src, scenario.stop.radius_m,
-                     scenario.mission.cycle.cycle_s, _max_speed(scenario))
+                     scenario.mission.cycle.cycle_s, _gathering(scenario))
     return pd.DataFrame([{"point": 0, "run": summary.get("run", 0), "converged": e.converged,
                           "cause": e.cause, "flags": ",".join(e.flags),
                           "pinned_vehicles": e.pinned_vehicles,

@@ -40,9 +40,11 @@ class Monitor:
     min_separation_m: float = math.inf
     refused_fits: int = 0
     reacquisitions: int = 0
-    #: (time, farthest alive vehicle's true distance) at the first cycle end after the
-    #: first detection (the analyst's view: why a run detected too late, ``run``)
-    after_detection: tuple[float, float] | None = None
+    #: (time, {alive vehicle: true distance}) at the first cycle end at or after the
+    #: first detection (noted when the detecting samples are buffered, which can be a
+    #: cycle late), else at the run's end (``note_end``): the analyst's view of why a
+    #: run detected too late (``gathering``)
+    after_detection: tuple[float, dict[int, float]] | None = None
     #: passages of two vehicles below mission.min_separation_m in continuous time
     #: (``missionsim.mission.separation``); None when no limit is set
     encounters: Encounters | None = None
@@ -182,6 +184,23 @@ class Monitor:
         self._end_failed()
         self._emit_encounters(self.encounters.flush(t))
 
+    def note_end(self, t: float) -> None:
+        """The run ended at ``t``: a detection no cycle end noted is noted here."""
+        if self.after_detection is None and not math.isnan(self.t_first_detection_s):
+            src = np.asarray(self.ctx.source.position_m[: self.ctx.dims])
+            self.after_detection = (t, {v.id: float(np.linalg.norm(v.position(t) - src))
+                                        for v in self.ctx.vehicles if v.alive})
+
+    def gathering(self) -> tuple[float, float] | None:
+        """(when the first detection was noted, the farthest true distance from the
+        source then of the vehicles alive now), or None without a detection or a vehicle
+        alive (``reach.Gathering.too_late``)."""
+        if self.after_detection is None:
+            return None
+        t, dist = self.after_detection
+        alive = [dist[v.id] for v in self.ctx.vehicles if v.alive and v.id in dist]
+        return (t, max(alive)) if alive else None
+
     def finish(self, t: float, reason: str) -> None:
         if not self.ctx.done.triggered:
             self.reason = reason
@@ -200,7 +219,7 @@ class Monitor:
             alive = [v for v in ctx.vehicles if v.alive]
             dist = [float(np.linalg.norm(v.position(t) - src)) for v in alive]
             if self.after_detection is None and alive and t >= self.t_first_detection_s:
-                self.after_detection = (t, max(dist))
+                self.after_detection = (t, {v.id: d for v, d in zip(alive, dist, strict=True)})
             if len(alive) > 1:
                 self._separation(t, alive)
             if alive and max(dist) <= ctx.stop.radius_m:

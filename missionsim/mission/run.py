@@ -35,7 +35,12 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
     continuous time, ``missionsim.mission.separation``; NaN when there was none, and 0
     and NaN without the limit),
     ``refused_fits`` and ``reacquisitions`` (``mission.recovery``),
-    ``failed_vehicles``, ``cooperative_vehicles``, ``t_end_s``, ``team_size``,
+    ``failed_vehicles``, ``cooperative_vehicles``, ``t_end_s``, ``t_after_detection_s``
+    and ``far_after_detection_m`` (the first cycle end at or after the first detection,
+    else the run's end, and the farthest true distance from the source then of the
+    vehicles alive at the end: ``reach.Gathering.too_late``'s inputs, NaN without a
+    detection or a survivor),
+    ``team_size``,
     ``modem_energy_j``, ``modem_tx_energy_j`` and ``propulsion_energy_j`` (team totals, J).
 
     ``progress``, if given, is called now and then with the simulated time (s); it only
@@ -55,6 +60,7 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
         v.advance(ctx.env.now)
     mon = ctx.monitor
     mon.close(float(ctx.env.now))
+    mon.note_end(float(ctx.env.now))
     enc = mon.encounters
     if not ctx.done.triggered:
         mon.reason = f"time limit ({t_max:g} s) reached before all vehicles were within " \
@@ -62,8 +68,9 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
     if mon.reason and math.isnan(mon.t_first_detection_s):
         limit = detection_limit(scenario, run)  # a limit of the scenario, or bad luck
         mon.reason += "; the source was never detected" + (f": {limit}" if limit else "")
-    elif mon.reason:
-        mon.reason += too_late(scenario, mon.after_detection, float(ctx.env.now))
+    gathering = mon.gathering()   # None when every vehicle failed: lost, not late
+    if mon.reason and not math.isnan(mon.t_first_detection_s):
+        mon.reason += too_late(scenario, gathering, float(ctx.env.now))
     stats = ctx.channel.stats
     energy = _account_energy(ctx)
     return {
@@ -73,6 +80,8 @@ def simulate_mission(scenario, run: int = 0, recorder=None, *, planner=None,
         "t_all_cooperative_s": mon.t_all_cooperative_s,
         "t_converged_s": mon.t_converged_s,
         "t_end_s": float(ctx.env.now),
+        "t_after_detection_s": math.nan if gathering is None else gathering[0],
+        "far_after_detection_m": math.nan if gathering is None else gathering[1],
         "updates": mon.rounds,
         "vehicle_updates": mon.vehicle_updates,
         "bytes_on_air": int(stats["bytes_on_air"]),
