@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from missionsim.planning import banded, interior_point
-from missionsim.planning.band_stack import LaneLayout
 from missionsim.planning.dpip import _Bounds
 
 
@@ -36,20 +35,22 @@ def test_the_maps_are_the_change_of_variables(M):
 
 
 def test_every_path_maps_through_the_same_kernel():
-    """The layouts (one problem, K problems of their own intervals) and the interior
-    point give the compiled maps' bits."""
+    """The layout (with leading batch axes), the K-problem forms (each problem its own
+    interval) and the interior point give the compiled maps' bits."""
     rng = np.random.default_rng(3)
     M, h = 9, np.array([0.1, 0.25, 1.0 / 3.0])
     b, v = rng.normal(size=(3, M, 3)), rng.normal(size=(3, 3 * M))
-    lanes = LaneLayout(banded.Layout(M, 0.1), h)
-    g, du = lanes.gradient(b), lanes.controls(v)
+    g, du = banded.node_gradients(b, h), banded.node_controls_many(v, h)
     for k in range(3):
         one = banded.Layout(M, float(h[k]))
         assert np.array_equal(g[k], banded.node_gradient(b[k], h[k]).ravel())
         assert np.array_equal(one.gradient(b[k]), g[k])
         assert np.array_equal(one.controls(v[k]), du[k])
         assert np.array_equal(interior_point._controls(v[k], M, h[k]), du[k])
-    assert banded.Layout(M, 0.1).gradient(b[None, :1]).shape == (1, 1, 3 * M)
+        assert np.array_equal(interior_point._gradient(b[k], h[k]).ravel(), g[k])
+    same = banded.Layout(M, 0.1)
+    assert np.array_equal(same.gradient(b), np.stack([same.gradient(x) for x in b]))
+    assert same.gradient(b[None, :1]).shape == (1, 1, 3 * M)
 
 
 def test_the_scatter_sums_both_bounds_of_a_control():

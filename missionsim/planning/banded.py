@@ -21,8 +21,8 @@ min_{v_k} stage_k + V_{k+1}(v_k)); its arithmetic is exactly a banded Cholesky (
 DPIP's own QPs are factorised by ``band_stack``'s compiled lane kernels (dpbtf2's and
 dgbtf2's column orders), inside the compiled interior point (:mod:`interior_point`) and
 active-set solve (:mod:`lane_qp`), on ``plan`` and plan_many alike; :func:`factor` and
-:func:`solve` here are the one-problem API on LAPACK's dpbtrf/dgbtrf (``band_stack``'s
-check of a band outside DPIP's stage pattern, and the tests' references). The four terminal
+:func:`solve` here are the one-problem API on LAPACK's dpbtrf/dgbtrf (the tests'
+references). The four terminal
 multipliers are carried as right-hand sides (the Bryson-Ho parameter sweep) and found
 from the 4x4 Schur complement S = J H^-1 J'. Same QP, same solution as the explicit
 Riccati sweep (tested against it and against a dense KKT solve).
@@ -63,12 +63,7 @@ class Layout:
 
     def __post_init__(self):
         M, h = self.M, self.h
-        T = np.zeros((5, 6))       # y_k = (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k]
-        T[0, 0] = T[1, 1] = 1.0
-        T[2, 0], T[2, 3] = -1.0 / h, 1.0 / h
-        T[3, 1], T[3, 4] = -1.0 / h, 1.0 / h
-        T[4, 5] = 1.0
-        self.T = T
+        self.T = t_matrix(float(h))
         n = 3 * M
         self.n = n
         # upper band storage ab[BAND + i - j, j] = H[i, j], i <= j, from stage blocks:
@@ -150,6 +145,19 @@ class Layout:
 
 
 # ---- the node-angle maps: the one definition every path uses ---------------------------
+@njit
+def t_matrix(h: float) -> np.ndarray:
+    """T (5, 6): a stage's reduced variables y_k = (alpha_k, beta_k, du1_k, du2_k, du3_k)
+    = T [v_{k-1}; v_k] in the node-angle variables (du_c = (v_k[c] - v_{k-1}[c]) / h for
+    the angles, du3 = v_k[2]). Compiled (plan_many's lanes build their QPs with it)."""
+    T = np.zeros((5, 6))
+    T[0, 0] = T[1, 1] = 1.0
+    T[2, 0], T[2, 3] = -1.0 / h, 1.0 / h
+    T[3, 1], T[3, 4] = -1.0 / h, 1.0 / h
+    T[4, 5] = 1.0
+    return T
+
+
 @njit
 def node_gradient(b: np.ndarray, h: float) -> np.ndarray:
     """g (M, 3), the linear term sum_k b_k' du_k in the node-angle variables v: with
@@ -606,20 +614,6 @@ def solve(fac: Factor, g: np.ndarray, psi: np.ndarray):
     nu = _schur_inverse(fac) @ (psi - fac.J @ yg)
     v = -yg - fac.YJ @ nu
     return v, nu
-
-
-def fix_variables(ab: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """H's band with the rows and columns ``cols`` replaced by the identity's: the
-    Hessian of the QP in which the variables ``cols`` are held at given values (they are
-    then moved to the right-hand side, as ``lane_qp.active_set`` holds them)."""
-    out = ab.copy()
-    n = ab.shape[1]
-    for off in range(1, BAND + 1):
-        out[BAND - off, cols] = 0.0                 # H[j - off, j]
-        right = cols + off
-        out[BAND - off, right[right < n]] = 0.0     # H[j, j + off]
-    out[BAND, cols] = 1.0
-    return out
 
 
 def matvec(ab: np.ndarray, x: np.ndarray) -> np.ndarray:
