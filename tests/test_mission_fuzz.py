@@ -409,3 +409,37 @@ def test_a_case_called_beyond_reach_that_detects_is_a_bound_violation(tmp_path):
     assert "3 cases, 1 of them limits of the scenario" in text
     assert "1 bound violations" in text and "- c00000 converged: no vehicle" in text
     assert "| all | 2 | 2 / 2" in text   # the violation counted with the rest
+
+
+def test_no_case_called_out_of_reach_detects_under_currents_bands_and_z_errors():
+    """One-sided on the axes the bounds once left out: pool fuzz cases cut to 10-60 s
+    with a current (up to 0.5 m/s a component, vertical included), the fix error on z
+    or not, the depth controller on or off, lanes at a drawn depth and a shorter light
+    range drawn; every case the bounds call out of reach is run and never detects (the
+    bounds before the current, the dive to the lanes and the overshoot were counted
+    in: 22 of 1,203 such cases of seeds 1-3 detected)."""
+    from missionsim.errors import ScenarioError
+    from missionsim.mission.run import simulate_mission
+
+    rng = np.random.default_rng(3)
+    flagged = 0
+    for i in range(200):
+        case = fuzz.draw(3, i, fuzz.Ranges(ocean_share=0.0))
+        extra = {"stop.max_time_s": float(rng.choice([10.0, 15.0, 30.0, 60.0])),
+                 "errors.position_axes": str(rng.choice(["xy", "xyz"])),
+                 "mission.depth_control": bool(rng.random() < 0.5),
+                 "mission.current_mps": (rng.uniform(-0.5, 0.5, 3)
+                                         * (rng.random(3) < 0.7)).tolist(),
+                 "mission.exhaustive.depth_m": (float(rng.uniform(-7.5, -0.5))
+                                                if rng.random() < 0.5 else None),
+                 "source.threshold": float(rng.choice([1 / 64, 0.25, 1.0, 4.0]))}
+        try:
+            s = FUZZ.scenario_of(case, extra)
+        except ScenarioError:
+            continue
+        if reach.detection_limit(s) is None:
+            continue
+        flagged += 1
+        got = simulate_mission(s, 0)
+        assert math.isnan(got["t_first_detection_s"]), (i, extra, got["t_first_detection_s"])
+    assert flagged >= 30
