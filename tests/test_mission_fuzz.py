@@ -265,9 +265,9 @@ def test_a_run_detected_too_late_says_so():
     tail = late["reason"].split("; ", 1)[1]
     assert tail.startswith("the source was detected too late to gather: at 7 s the "
                            "farthest vehicle was "), tail
-    assert tail.endswith("m from it, and it could move at most 21 m by the last check "
-                         "at 28 s (lanes at 1 m/s, a step of at most 1 m a cycle); the run "
-                         "ended at 30 s"), tail   # 2 + 7 + 7 + 5 m over 3 cycles
+    assert tail.endswith("m from it, and it could move at most 21 m by 28 s, the run's "
+                         "last cycle end (lanes at 1 m/s, a step of at most 1 m a cycle); "
+                         "the run ended at 30 s"), tail   # 2 + 7 + 7 + 5 m over 3 cycles
     timely = simulate_mission(_pool(**two, **{"stop.max_time_s": 300.0}), 0)
     assert "too late" not in timely["reason"]
 

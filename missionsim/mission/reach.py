@@ -274,8 +274,10 @@ class Gathering:
 
     :meth:`too_late`: a vehicle ``far_m`` from the source at ``t`` that is alive when the
     run ends at ``t_end_s`` must be within the radius at a check for the run to converge,
-    and the last check is at the last cycle end ``t + k T <= t_end_s``; if ``far_m -
-    radius`` exceeds :meth:`reach_m` of that ``k``, it could not. A vehicle that failed
+    and the last check is at the last cycle end ``t + k T <= t_end_s`` or before it (a
+    run stopped by ``stop.max_time_s`` at a cycle end stops before that instant's check);
+    if ``far_m - radius`` exceeds :meth:`reach_m` of that ``k``, it could not. A vehicle
+    that failed
     before the end need not gather, so ``far_m`` is over the vehicles alive at the end.
     A run that ended because every vehicle failed is no late detection (it is lost).
     """
@@ -309,7 +311,7 @@ class Gathering:
 
     def too_late(self, t_s: float, far_m: float, t_end_s: float, radius_m: float) -> bool:
         """Whether a vehicle ``far_m`` from the source at the cycle end ``t_s`` could not
-        have come within ``radius_m`` by the last check at or before ``t_end_s``."""
+        have come within ``radius_m`` by the last cycle end at or before ``t_end_s``."""
         return far_m - radius_m > self.reach_m(self.checks(t_s, t_end_s))
 
 
@@ -330,7 +332,7 @@ def too_late(scenario, after_detection: tuple[float, float] | None, t_end_s: flo
     if k == 0:
         return head + f", with no convergence check left before the run ended at {t_end_s:g} s"
     drift = f", a {gather.current_mps:g} m/s current" if gather.current_mps else ""
-    return head + (f", and it could move at most {gather.reach_m(k):.0f} m by the last check "
-                   f"at {t + k * gather.cycle_s:g} s (lanes at {gather.speed_mps:g} m/s, a "
-                   f"step of at most {gather.step_m:g} m a cycle{drift}); the run ended at "
-                   f"{t_end_s:g} s")
+    return head + (f", and it could move at most {gather.reach_m(k):.0f} m by "
+                   f"{t + k * gather.cycle_s:g} s, the run's last cycle end (lanes at "
+                   f"{gather.speed_mps:g} m/s, a step of at most {gather.step_m:g} m a "
+                   f"cycle{drift}); the run ended at {t_end_s:g} s")
