@@ -194,3 +194,30 @@ def test_the_curves_bracket_and_where_each_rate_loses_half_its_frames():
     # rate 5 (Hamming 14:9, 2048 bits): hard 7.3 dB of SINR, soft 5.2, K=7 3.5
     assert at["hard", 5] == pytest.approx(7.26, abs=0.05)
     assert at["conv_k7", 5] == pytest.approx(3.46, abs=0.05)
+
+
+def test_rm_1_7_soft_bound_against_the_exact_biorthogonal_error():
+    """BCH 128:8 is RM(1, 7), whose 256 words in BPSK are a biorthogonal signal set
+    (128 dimensions, Es = 8 Eb), so maximum-likelihood decoding has the exact word error
+    ``Q(a) + int_{-a}^{inf} phi(x) (1 - (1 - 2 Q(x + a))^(M/2 - 1)) dx``, ``a = sqrt(2
+    Es/N0)``, M = 256 (Proakis & Salehi 2008, sec. 4.4, biorthogonal signals). The soft
+    curve's union bound lies above it, and within 6 %, 2 % and 0.5 % of it at 6, 7 and
+    8 dB; the hard decoder loses far more (at 8 dB: 4.8 % of words against 1.5e-10)."""
+    from scipy import integrate, stats
+
+    code = BLOCK_CODES["bch_128_8"]
+    for db, tight in ((2.0, None), (4.0, None), (6.0, 0.07), (7.0, 0.02), (8.0, 0.005)):
+        g = 10 ** (db / 10)
+        a = math.sqrt(2 * code.k * g)
+
+        def lost(x, a=a):
+            return stats.norm.pdf(x) * -math.expm1(
+                (2 ** code.k // 2 - 1) * math.log1p(-2 * stats.norm.sf(x + a)))
+
+        exact = stats.norm.sf(a) + integrate.quad(lost, -a, np.inf, epsabs=0.0,
+                                                  epsrel=1e-10, limit=400)[0]
+        bound = float(word_error_soft(code, g))
+        assert bound >= exact * (1 - 1e-9), db
+        if tight is not None:
+            assert bound == pytest.approx(exact, rel=tight), db
+    assert float(word_error_hard(code, 10 ** 0.8)) == pytest.approx(0.0476, abs=5e-4)

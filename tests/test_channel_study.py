@@ -53,9 +53,9 @@ def test_equal_levels_under_sinr_behave_like_the_collision_rule():
     assert abs(row["S"] - slotted_aloha_s(1.0)) < 0.08
 
 
-def _collision_twin(comms):
-    """The same series under the collision rule (same geometry, range, protocol)."""
-    channel = comms.channel.model_dump(exclude_unset=True) | {"reception": "collision"}
+def _with_channel(comms, **changes):
+    """The same series with ``changes`` to its channel (same geometry, protocol)."""
+    channel = comms.channel.model_dump(exclude_unset=True) | changes
     return type(comms)(channel=channel, protocol=comms.protocol.model_dump(exclude_unset=True))
 
 
@@ -63,15 +63,15 @@ def test_capture_lifts_throughput_above_the_curves_at_high_load():
     """G = 2 over the 2.7-4 km annulus (levels up to 11 dB apart). Rate 5's Hamming 14:9
     decoded with hard decisions needs 7.3 dB of SINR to keep half its frames, so only a
     packet well above the others captures the sink: measured at this seed, pure ALOHA
-    1.5x its curve and slotted 1.19x (the earlier K=7 stand-in, 3.5 dB: 3.1x and 1.8x).
+    1.5x its curve and slotted 1.19x (the earlier K=7 stand-in, 3.5 dB: 3.1x and 1.7x).
     The same arrivals under the collision rule decode fewer: the lift is capture."""
     for series, curve, factor in (("pure_sinr_disc", pure_aloha_s, 1.3),
                                   ("slotted_sinr_disc", slotted_aloha_s, 1.1)):
         comms = series_comms(series)
         sinr = simulate_point(Point(comms, 20, 2.0, "disc", 4000.0, 800, seed=1,
                                     inner_m=2700.0))
-        collision = simulate_point(Point(_collision_twin(comms), 20, 2.0, "disc", 4000.0,
-                                         800, seed=1, inner_m=2700.0))
+        collision = simulate_point(Point(_with_channel(comms, reception="collision"), 20,
+                                         2.0, "disc", 4000.0, 800, seed=1, inner_m=2700.0))
         assert sinr["S"] > factor * curve(2.0), series
         assert sinr["decoded"] > collision["decoded"], series
         assert sinr["delay_mean_s"] > 0
@@ -81,3 +81,14 @@ def test_bad_point_is_an_error():
     comms = CommsSpec()
     with pytest.raises(ValueError, match="offered_load > 0"):
         simulate_point(Point(comms, 5, 0.0, "ring", 100.0))
+
+
+def test_the_k7_stand_in_gives_back_the_documented_capture_point():
+    """docs/comms.md's channel-study table was measured with the earlier K=7 curve for
+    rate 5; ``psk_decoding: conv_k7`` reproduces its pure-ALOHA capture at G = 2 over the
+    annulus (0.1125 at seed 1, 800 packets: 3.1x the curve)."""
+    k7 = _with_channel(series_comms("pure_sinr_disc"),
+                       modem_options={"psk_decoding": "conv_k7"})
+    row = simulate_point(Point(k7, 20, 2.0, "disc", 4000.0, 800, seed=1, inner_m=2700.0))
+    assert row["S"] == pytest.approx(0.1125, abs=1e-12)
+    assert row["S"] > 3 * pure_aloha_s(2.0)
