@@ -133,6 +133,57 @@ def test_coates_wind_term_meets_knudsen_at_sea_state_2():
     np.testing.assert_allclose(coates, noise.knudsen_psd_db(f, 2.0), atol=2.0)
 
 
+def _ns3_noise_db_hz(f_khz, wind, shipping):
+    """ns-3's ``UanNoiseModelDefault::GetNoiseDbHz`` (nsnam ns-3-dev
+    ``src/uan/model/uan-noise-model-default.cc``), transcribed term by term: turbulence,
+    shipping, wind and thermal spectrum levels (dB re 1 uPa^2/Hz, f in kHz) summed in
+    power; its defaults are wind 1 m/s and shipping 0."""
+    terms = (17.0 - 30.0 * math.log10(f_khz),
+             40.0 + 20.0 * (shipping - 0.5) + 26.0 * math.log10(f_khz)
+             - 60.0 * math.log10(f_khz + 0.03),
+             50.0 + 7.5 * wind ** 0.5 + 20.0 * math.log10(f_khz)
+             - 40.0 * math.log10(f_khz + 0.4),
+             -15.0 + 20.0 * math.log10(f_khz))
+    return 10.0 * math.log10(sum(10.0 ** (t / 10.0) for t in terms))
+
+
+def test_wenz_noise_is_ns3s_default_noise_model():
+    """Our Wenz spectrum against ns-3's default noise model over 0.1-100 kHz and the
+    winds and shipping of both simulators' defaults and ours; and the band levels over
+    the PSK band at 25 kHz the docs quote: 66.4 dB at ns-3's defaults, 75.6 dB at ours
+    (wind 5 m/s, shipping 0.5)."""
+    for wind, shipping in ((1.0, 0.0), (5.0, 0.5), (0.0, 0.5), (10.0, 1.0)):
+        for f in (0.1, 0.5, 1.0, 3.0, 10.0, 25.0, 37.5, 100.0):
+            assert float(noise.wenz_psd_db(f, wind, shipping)) == pytest.approx(
+                _ns3_noise_db_hz(f, wind, shipping), abs=1e-9)
+    ns3_band = noise.band_level_db(lambda f: noise.wenz_psd_db(f, 1.0, 0.0), 25.0, 5000.0)
+    ours_band = noise.band_level_db(lambda f: noise.wenz_psd_db(f, 5.0, 0.5), 25.0, 5000.0)
+    assert ns3_band == pytest.approx(66.4, abs=0.05)
+    assert ours_band == pytest.approx(75.6, abs=0.05)
+
+
+def test_per_over_segments_is_deserts_chunk_model():
+    """DESERT's ``UnderwaterPhysical::getPER`` (signetlabdei/DESERT_Underwater,
+    ``physical/uwphysical/uwphysical.cpp``) takes a BPSK bit error ``erfc(sqrt(SINR)) / 2``
+    (SINR as Eb/N0) and, under its ``CHUNK`` interference model, loses a packet if any
+    chunk of constant interference loses its ``duration x bit rate`` bits,
+    ``1 - (1 - ber)^n``, drawn chunk by chunk. With the band equal to the bit rate ours is
+    the same: the probability that no chunk fails."""
+    from missionsim.comms.reception import packet_error
+
+    s, n0 = 10 ** (12 / 10), 1.0
+    durations, levels = [0.4, 1.1, 0.25], [0.0, 10 ** (6 / 10), 10 ** (9 / 10)]
+    rate = 1000.0
+    survive = 1.0
+    for d, i in zip(durations, levels, strict=True):
+        ber_chunk = 0.5 * math.erfc(math.sqrt(s / (n0 + i)))
+        survive *= (1 - ber_chunk) ** (d * rate)
+    per, worst = packet_error(s, n0, 0.0, durations, levels, sum(durations) * rate,
+                              curve="psk", bandwidth_hz=rate, bitrate_bps=rate)
+    assert per == pytest.approx(1 - survive, rel=1e-12)
+    assert worst == pytest.approx(10 * math.log10(s / (n0 + max(levels))), abs=1e-12)
+
+
 @pytest.mark.parametrize("centre_khz, band_hz", [(25.0, 5000.0), (10.0, 4000.0),
                                                  (37.5, 100.0), (3.0, 2000.0)])
 def test_band_level_against_a_1_hz_riemann_sum(centre_khz, band_hz):
