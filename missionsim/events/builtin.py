@@ -76,6 +76,12 @@ BUILTIN = (
               (PHASE, N_READINGS, REASON)
               + _xyz("", "m", "reacquire: believed position the search restarts around"),
               "mission vehicle"),
+    EventKind("join", "a vehicle on its lanes holding received readings and none of its "
+              "own heads for the best received reading (mission.exhaustive.join_received)",
+              (N_READINGS, VALUE)
+              + _xyz("", "m", "believed position it heads for (the reading's x, y at the "
+                     "vehicle's own depth)"),
+              "mission vehicle"),
     EventKind("update", "a cooperative update: the Newton step from the fit of Optdata "
               "(mission), or a point-mass robot's state after update k (t = k x "
               "search.update_period_s)",

@@ -112,6 +112,8 @@ class Vehicle:
         avoid = ctx.mission.avoidance
         self.neighbours = None if avoid is None else Neighbours(
             self.dims, avoid.max_age_s, ctx.mission.cycle.cycle_s)
+        # mission.exhaustive.join_received: the received reading being joined (value, x, y)
+        self._joining = None
         self._leg = None
         self.leg = Leg(0.0, start, start, np.eye(self.dims), ctx.current)
         self.phase = EXHAUSTIVE
@@ -272,6 +274,8 @@ class Vehicle:
     def _exhaustive_leg(self, t, p_true, p_bel, rot) -> None:
         spec = self.ctx.mission.exhaustive
         leg_m = spec.speed_mps * self.ctx.mission.cycle.cycle_s
+        if spec.join_received and self.phase == EXHAUSTIVE:
+            self._join(t, p_bel)
         direction = self.follower.direction(p_bel, leg_m)
         if self.follower is not self.lawnmower and not np.any(direction):
             self.follower = self.lawnmower  # the re-acquisition pattern is done
@@ -280,6 +284,29 @@ class Vehicle:
             self._heading = math.atan2(direction[1], direction[0])
         self.leg = Leg(t, p_true, p_bel, rot, self.ctx.current,
                        velocity=spec.speed_mps * direction)
+
+    def _join(self, t: float, p_bel) -> None:
+        """``mission.exhaustive.join_received``: on the lanes, holding received readings
+        and none of its own, the vehicle leaves its lanes for the best received reading
+        held: the expanding square about its (x, y) at the vehicle's own depth, as a
+        re-acquisition flies about its best reading, then the lanes. A better received
+        reading re-aims it; its own first detection leaves the lanes' rule in charge
+        (the square it is flying is finished first). Only received rows are used: what
+        the others broadcast of where they found the source."""
+        opt = self.optdata
+        if not len(opt) or opt.own_count:
+            return
+        best = opt.best()
+        if self._joining is not None and best[0] >= self._joining[0]:
+            return
+        self._joining = best[:3]
+        center = np.asarray(p_bel, float).copy()
+        center[:2] = best[1:3]
+        low, high = self.ctx.area
+        wp = expanding_square(center, self.ctx.mission.exhaustive.spacing_m, low, high)
+        self.follower = TrackFollower(p_bel, np.vstack([center[None], wp]))
+        self.ctx.recorder.emit(t, self.id, "join", n_readings=len(opt), value=best[0],
+                               x=center[0], y=center[1], z=_z(center))
 
     def fit_inputs(self):
         """Optdata's (points, values, sample times) for the update batch."""

@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, model_serializer, model_validator
 
 from missionsim.quantities import MAX_EXTENT_M, Coordinate_m, Point2_m, check_box
 from missionsim.spec import Spec
@@ -47,6 +47,22 @@ class ExhaustiveSpec(Spec):
         "becomes the area's cross-track width / (lanes_per_vehicle x team size), so every "
         "vehicle has exactly this many lanes whatever the team size (spacing_m is then "
         "ignored for the lanes; the re-acquisition spiral keeps it); None = spacing_m")
+    join_received: bool = Field(
+        False, description="a vehicle of the mission still on its lanes that holds received "
+        "readings and none of its own leaves its lanes for the best received reading (the "
+        "expanding square about its place at the vehicle's own depth, then the lanes again), "
+        "so that a teammate out of acoustic range of the team joins it once one packet "
+        "reaches it; false = the lanes until the fit is well posed (the thesis)")
+
+    @model_serializer(mode="wrap")
+    def _without_join_off(self, handler):
+        """NOTE: ``join_received: false`` (off) is left out of the dump, so every scenario
+        that does not use it keeps the digest (``Scenario.digest``) it had before the field
+        existed, and stored studies and sweeps of it still resume and pair."""
+        data = handler(self)
+        if isinstance(data, dict) and not self.join_received:
+            data.pop("join_received", None)
+        return data
 
     @model_validator(mode="after")
     def _area(self) -> ExhaustiveSpec:
