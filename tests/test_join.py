@@ -54,3 +54,33 @@ def test_join_off_leaves_the_scenario_digest_unchanged():
     on = sc.load("scenarios/protocols/pool_ideal.yaml",
                  {"mission.exhaustive.join_received": True})
     assert on.digest() != base.digest() and on.mission.exhaustive.join_received
+
+
+@pytest.mark.slow
+def test_a_teammate_out_of_range_of_the_team_joins_it():
+    """Mission fuzz seed 3, case 272 (``drop/ocean_drop_far``, 11 AUVs, event-triggered
+    at 80 bps, 28 % loss): ten vehicles gathered within 20-26 m of the beacon by about
+    8,000 s, while vehicle 0 kept its lanes 4.5-7.7 km away, out of acoustic range; it
+    heard three packets at 5,244-6,402 s (too few rows for a well-posed fit) and switched
+    only at 14,054 s. Joining the best received reading, it reaches the team and the run
+    converges (10,960 s)."""
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "benchmarks"))
+    import mission_fuzz
+
+    from missionsim.batch import fuzz
+
+    case = fuzz.draw(3, 272)
+    out = {}
+    for join in (False, True):
+        s = mission_fuzz.scenario_of(case, {"mission.exhaustive.join_received": join})
+        rec = Recorder(0)
+        out[join] = (simulate_mission(s, 0, rec), rec.frame())
+    before, events = out[False]
+    assert not before["converged"] and "join" not in set(events.event)
+    after, events = out[True]
+    assert after["converged"] and after["t_converged_s"] <= 12000.0
+    assert 0 in set(events[events.event == "join"].vehicle)

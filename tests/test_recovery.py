@@ -349,6 +349,9 @@ def test_late_readings_are_not_a_stale_fit_on_the_entered_clock():
     'entered' clock rows keep entering and no fit is given up."""
     late = _late_run("entered")
     assert "reason" not in late.columns or reacquired(late, "stale") == 0
+    # nor on the rows' mean entry age: a received row's clock starts at its reception
+    mean = _late_run("entered_mean")
+    assert "reason" not in mean.columns or reacquired(mean, "stale") == 0
     assert (late.event == "buffer_insert").sum() > 0
     old = _late_run("measured")
     assert reacquired(old, "stale") >= 4
