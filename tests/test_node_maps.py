@@ -63,3 +63,22 @@ def test_the_scatter_sums_both_bounds_of_a_control():
     np.testing.assert_array_equal(banded.scatter(bounds.idx, w, bounds.n),
                                   np.bincount(bounds.idx, weights=w, minlength=bounds.n))
     assert not banded.scatter(np.zeros(0, np.int64), np.zeros(0), 3).any()
+
+
+def test_the_bounds_and_the_interior_box_are_built_once_and_read_only():
+    lo, hi = np.array([-np.inf, -np.inf, 0.01]), np.array([np.inf, np.inf, 2.5])
+    a, b = _Bounds.of(lo, hi, 6), _Bounds.of(lo.copy(), hi.copy(), 6)
+    assert a is b and not a.idx.flags.writeable and not a.c.flags.writeable
+    assert _Bounds.of(lo, hi, 7) is not a
+    U = np.random.default_rng(1).normal(size=(4, 6, 3))
+    np.testing.assert_array_equal(a.slacks(U), np.array([a.slack(u) for u in U]))
+    from missionsim.planning.dpip import _interior
+    inside = _interior(U[0], lo, hi)
+    assert inside.flags.writeable and inside.min() >= -np.inf
+    assert np.all(inside[:, 2] >= 0.01 + 1e-4 - 1e-15) and np.all(inside[:, 2] <= 2.5 - 1e-3)
+
+
+def test_the_controls_map_given_its_inverse_interval_is_the_same_map():
+    v = np.random.default_rng(2).normal(size=15)
+    h = 0.3
+    assert np.array_equal(banded.node_controls_inv(v, 5, 1.0 / h), banded.node_controls(v, 5, h))

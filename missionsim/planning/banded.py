@@ -181,7 +181,12 @@ def node_gradient(b: np.ndarray, h: float) -> np.ndarray:
 def node_controls(v: np.ndarray, M: int, h: float) -> np.ndarray:
     """du (M, 3) from the node-angle variables v (3M,): du_c,k = (v_k[c] - v_{k-1}[c]) /
     h for the angles (v_{-1} = 0), du3_k = v_k[2]. Compiled (see :func:`node_gradient`)."""
-    inv_h = 1.0 / h
+    return node_controls_inv(v, M, 1.0 / h)
+
+
+@njit
+def node_controls_inv(v: np.ndarray, M: int, inv_h: float) -> np.ndarray:
+    """:func:`node_controls` given 1 / h (a caller that keeps it)."""
     V = v.reshape(M, 3)
     du = V.copy()
     for j in range(1, M):

@@ -30,6 +30,7 @@ points", VII.F); the interior-point steps are reported separately in ``info``.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field, replace
 
@@ -128,12 +129,19 @@ class _Bounds:
 
     @classmethod
     def of(cls, lo, hi, intervals: int) -> _Bounds:
+        """The bounds lo <= u <= hi of ``intervals`` intervals (built once a box and size:
+        the arrays are read-only)."""
+        return _bounds_of(tuple(np.asarray(lo, float).tolist()),
+                          tuple(np.asarray(hi, float).tolist()), int(intervals))
+
+    @classmethod
+    def build(cls, lo, hi, intervals: int) -> _Bounds:
         lo_f = np.broadcast_to(lo, (intervals, 3)).ravel()
         hi_f = np.broadcast_to(hi, (intervals, 3)).ravel()
         i_lo, i_hi = np.flatnonzero(np.isfinite(lo_f)), np.flatnonzero(np.isfinite(hi_f))
-        return cls(np.concatenate([i_lo, i_hi]),
-                   np.concatenate([np.ones(len(i_lo)), -np.ones(len(i_hi))]),
-                   np.concatenate([lo_f[i_lo], hi_f[i_hi]]), 3 * intervals)
+        return cls(_frozen(np.concatenate([i_lo, i_hi])),
+                   _frozen(np.concatenate([np.ones(len(i_lo)), -np.ones(len(i_hi))])),
+                   _frozen(np.concatenate([lo_f[i_lo], hi_f[i_hi]])), 3 * intervals)
 
     @property
     def size(self) -> int:
@@ -146,9 +154,18 @@ class _Bounds:
     def slack(self, U) -> np.ndarray:
         return self.sgn * (U.ravel()[self.idx] - self.c)
 
+    def slacks(self, U) -> np.ndarray:
+        """:meth:`slack` of L control histories U (L, M, 3) -> (L, size)."""
+        return self.sgn * (U.reshape(len(U), -1)[:, self.idx] - self.c)
+
     def scatter(self, w) -> np.ndarray:
         """The flat (M*3,) control-space vector sum_i w_i e_{idx_i} (``banded.scatter``)."""
         return banded.scatter(self.idx, np.ascontiguousarray(w, float), self.n)
+
+
+@functools.lru_cache(maxsize=64)
+def _bounds_of(lo: tuple, hi: tuple, intervals: int) -> _Bounds:
+    return _Bounds.build(np.array(lo), np.array(hi), intervals)
 
 
 @dataclass
@@ -1325,11 +1342,24 @@ def _reachability(start, target, disc, lo, hi) -> str:
 def _interior(U, lo, hi) -> np.ndarray:
     """Move a first guess strictly inside the control box (margin: 1% of a finite box
     width, at most 1e-3)."""
-    U = np.array(U, dtype=float)
+    inner_lo, inner_hi = _interior_box(tuple(np.asarray(lo, float).tolist()),
+                                       tuple(np.asarray(hi, float).tolist()))
+    return np.clip(np.array(U, dtype=float), inner_lo, inner_hi)
+
+
+@functools.lru_cache(maxsize=16)
+def _interior_box(lo: tuple, hi: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_interior`'s box for the bounds ``lo``, ``hi`` (computed once a box)."""
+    lo, hi = np.array(lo), np.array(hi)
     width = hi - lo
     margin = np.where(np.isfinite(width), np.minimum(0.01 * np.where(np.isfinite(width),
                                                                     width, 0.0), 1e-3), 1e-3)
-    return np.clip(U, lo + margin, hi - margin)
+    return _frozen(lo + margin), _frozen(hi - margin)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 
 def _inside(U, lo, hi) -> np.ndarray:

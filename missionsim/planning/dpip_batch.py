@@ -351,7 +351,7 @@ class BatchDPIPPlanner(DPIPPlanner):
         if has_active:
             # the first QP's working set, as the single solve's: the bounds the first
             # guess lies within ``first_set_slack`` of (a starting set, verified as any)
-            active[:] = np.array([bounds.slack(u) for u in U]) <= self.first_set_slack
+            active[:] = bounds.slacks(U) <= self.first_set_slack
         iparams = np.array([
             self.max_iterations, self.active_set_tries, self.local_active_set,
             self.second_order_correction, self.explore_cut_after, self.explore_cut is not None,

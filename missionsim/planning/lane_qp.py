@@ -21,6 +21,7 @@ from missionsim.planning.band_stack import (
     _solve_lane,
     fix_variables,
 )
+from missionsim.planning.banded import node_controls_inv
 
 
 @njit
@@ -115,12 +116,7 @@ def active_set_lane(ab, J, g0, psi, Uf, idx, sgn, cb, z_prev, mu_target, inv_h, 
                 done = True
                 break
             full = _matvec_lane(ab, v) + g0 + J.T @ nu
-            d = v.reshape(M, 3).copy()
-            for j in range(M - 1, 0, -1):
-                d[j, 0] = (d[j, 0] - d[j - 1, 0]) * inv_h
-                d[j, 1] = (d[j, 1] - d[j - 1, 1]) * inv_h
-            d[0, 0] *= inv_h
-            d[0, 1] *= inv_h
+            d = node_controls_inv(v, M, inv_h)
             d_flat = d.ravel()
             fails = False
             for b in range(nb):
