@@ -122,7 +122,7 @@ def test_a_lanes_active_set_solve_is_the_bounded_qps_minimiser(seed, local):
     def run():
         return lane_qp.active_set_lane(ab[0], J[0], g0[0], psi[0], U[0], idx, sgn, cb,
                                        np.zeros(nb), 1e-9, 1 / layout.h, np.zeros(nb, bool),
-                                       local, 8)
+                                       lane_qp.LOCAL if local else lane_qp.CONVEX, 8)
 
     convex, settled, d, nu, z, active, YJ, S_inv = run()
     assert convex == (not local)
@@ -135,22 +135,31 @@ def test_a_lanes_active_set_solve_is_the_bounded_qps_minimiser(seed, local):
     again = run()
     assert all(np.array_equal(a, b) for a, b in zip(again[2:], (d, nu, z, active, YJ, S_inv),
                                                     strict=True))
+    # both stages in one call: the convex stage's, bit for bit (H is positive definite)
+    both = lane_qp.active_set_lane(ab[0], J[0], g0[0], psi[0], U[0], idx, sgn, cb,
+                                   np.zeros(nb), 1e-9, 1 / layout.h, np.zeros(nb, bool),
+                                   lane_qp.BOTH, 8)
+    if not local:
+        assert both[0] and all(np.array_equal(a, b) for a, b in zip(both[1:], again[1:],
+                                                                     strict=True))
 
 
 def test_a_lane_not_convex_is_left_for_the_later_stages():
-    """A lane whose H is not positive definite is not convex (stage 1) and is left
-    unsettled for the later stages; the local stage settles it where its held QP's
-    inertia is right."""
+    """A lane whose H is not positive definite is not convex (the convex stage) and is
+    left unsettled; the local stage settles it only where its held QP's inertia is
+    right, and both stages in one call give the local stage's result."""
     layout, ab, J, g0, psi, U, idx, sgn, cb = _bounded_qp(0)
     nb = idx.size
     ab = ab.copy()
     ab[0, banded.BAND, 0] = -5.0
     args = (ab[0], J[0], g0[0], psi[0], U[0], idx, sgn, cb, np.zeros(nb), 1e-9,
             1 / layout.h, np.zeros(nb, bool))
-    convex, settled = lane_qp.active_set_lane(*args, False, 8)[:2]
+    convex, settled = lane_qp.active_set_lane(*args, lane_qp.CONVEX, 8)[:2]
     assert not convex and not settled
-    out = lane_qp.active_set_lane(*args, True, 8)
+    out = lane_qp.active_set_lane(*args, lane_qp.LOCAL, 8)
     assert not out[0]
+    both = lane_qp.active_set_lane(*args, lane_qp.BOTH, 8)     # the local stage's, bits
+    assert all(np.array_equal(a, b) for a, b in zip(both, out, strict=True))
     if out[1]:      # settled: its held QP is convex on its constraints' null space
         held = np.eye(ab.shape[2])[idx[out[5]]]
         Z = scipy.linalg.null_space(np.vstack([J[0], held]))

@@ -285,6 +285,28 @@ def test_plan_many_edge_cases():
     assert np.array_equal(got.controls, riccati.plan(ok.start, ok.target, ok.tf).controls)
 
 
+@pytest.mark.parametrize("start, target, tf", [
+    ([0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1e-3, 0.0, 1.0], 1.0),      # near the vertical
+    ([0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1e-3, 1.0], 1.0),
+    ([0.4, 0.1, 1.0, 2.0, 3.0], [0.0, 0.1, 1.0, 2.0, 3.0], 1.0),        # zero move
+    ([0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0, 0.0], 1.0),       # behind
+    ([0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, -2.4, 0.0, 0.0], 1.0),       # behind, at the limit
+])
+def test_degenerate_steps_end_as_plans(start, target, tf):
+    """The degenerate targets of the single solve's tests (vertical, zero move, behind,
+    nearly out of reach) end in plan_many as in plan: the same outcome and reason, the
+    same start kept, the cost within 1e-9 relative."""
+    pl = DPIPPlanner(nodes=25)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        one = pl.plan(start, target, tf)
+        many = pl.plan_many([(start, target, tf)])[0]
+    assert many.converged == one.converged
+    assert many.reason.split(":")[0] == one.reason.split(":")[0]
+    assert many.info.get("start") == one.info.get("start")
+    assert abs(many.cost - one.cost) <= 1e-9 * one.cost, (many.cost, one.cost)
+
+
 def _pool(batch: bool):
     return scenarios.validate({
         "model": "mission", "seed": 3,
@@ -881,27 +903,24 @@ def test_each_qp_is_settled_as_plan_settles_it(case):
     assert any(shift > 0.0 for shift, _ in qps(one))    # a shifted QP on the way
 
 
-@pytest.mark.parametrize("L", [0, 1, 6])
-def test_lane_kernels_are_each_lanes_own_discretisation(L):
-    """Lanes of mixed tf in one compiled loop: each lane's states and Jacobians are
-    those of its own ``Discretisation`` alone, bit for bit (so a plan's bits do not
-    depend on its batch), with no lanes and one lane among the cases."""
+def test_a_lanes_states_are_its_controls_rollout():
+    """Each plan's states are its own tf's ``Discretisation`` rollout of its controls,
+    bit for bit (the compiled SQP keeps the accepted trial's rollout and Jacobians), on
+    a batch of mixed tf, with its cost that discretisation's cost of the controls; no
+    problems give no plans."""
     from missionsim.planning.discretise import Discretisation
-    from missionsim.planning.dpip_batch import _LaneKernels
 
-    rng = np.random.default_rng(21 + L)
-    discs = [Discretisation(9, tf) for tf in rng.choice([1.0, 2.0, 3.0], size=L)]
-    kern = _LaneKernels(discs)
-    start = rng.normal(size=(L, 5))
-    U = rng.normal(size=(L, 8, 3))
-    rows = np.arange(L)
-    X, A, B = kern.jacobians(rows, start, U)
-    assert X.shape == (L, 9, 5) and A.shape == (L, 8, 5, 5)
-    for k, dc in enumerate(discs):
-        x, a, b = dc.jacobians(start[k], U[k])
-        assert np.array_equal(X[k], x) and np.array_equal(A[k], a) and np.array_equal(B[k], b)
-    sub = rows[::-2]
-    assert np.array_equal(kern.jacobians(sub, start[sub], U[sub])[0], X[sub])
+    steps = random_steps(np.random.default_rng(31), 8)
+    pl = DPIPPlanner(nodes=13)
+    assert pl.plan_many([]) == []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        many = pl.plan_many([(s.start, s.target, s.tf) for s in steps])
+    assert len({s.tf for s in steps}) > 1
+    for s, m in zip(steps, many, strict=True):
+        dc = Discretisation(13, s.tf)
+        assert np.array_equal(m.states, dc.rollout(s.start, m.controls))
+        assert m.cost == dc.cost(m.controls, np.eye(3))
 
 
 @pytest.mark.parametrize("L", [0, 1, 5])

@@ -967,17 +967,13 @@ class DPIPPlanner:
             ab = layout.add_control_diagonal(ab, np.full((layout.M, 3), floor * h))
         convex = None   # whether the QP is convex on J's null space (None: not known)
         if self.active_set_tries > 0:
-            qp, convex = _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess,
-                                        0.1 * self.constraint_tol * disc.h,
-                                        self.active_set_tries)
+            # the convex stage, and where H is not positive definite the local one
+            qp, convex = _active_set_qp(
+                layout, ab, J, grad, U, bounds, psi, z, guess,
+                0.1 * self.constraint_tol * disc.h, self.active_set_tries,
+                lane_qp.BOTH if self.local_active_set else lane_qp.CONVEX)
             if qp is not None:
                 return qp, floor * h
-            if convex is False and self.local_active_set:
-                qp, _ = _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess,
-                                       0.1 * self.constraint_tol * disc.h,
-                                       self.active_set_tries, local=True)
-                if qp is not None:
-                    return qp, floor * h
         return self._interior_ladder(layout, ab, J, grad, U, bounds, psi, z, h, convex,
                                      floor)
 
@@ -1246,9 +1242,10 @@ def _inside(U, lo, hi) -> np.ndarray:
 
 
 def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
-                   tries, local=False) -> _QPResult | None:
+                   tries, stages=lane_qp.CONVEX) -> _QPResult | None:
     """The QP's solution by guessing which bounds are active and verifying the guess:
-    plan_many's compiled active-set solve (``lane_qp.active_set``) on this one QP.
+    the compiled active-set solve (``lane_qp.active_set_lane``, plan_many's too) on this
+    one QP, in its ``stages`` (the convex stage; the local one; or both).
 
     Hold the bound entries of the working set W at their bounds (plus a central-path
     slack mu_target / z_i ~ 1e-9, the slack the interior point itself stops at, so the
@@ -1256,8 +1253,8 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
     constrained QP (one factorisation, no barrier). The result is the QP's solution
     (a KKT point with strict complementarity and the second-order sufficient
     condition) when (i) the QP is convex (H positive definite, checked first: then
-    every held QP is too) or, ``local``, the held QP's KKT matrix has the inertia of a
-    strictly convex QP (checked: a strict local minimiser), (ii) every bound outside W
+    every held QP is too) or, in the local stage, the held QP's KKT matrix has the
+    inertia of a strictly convex QP (checked: a strict local minimiser), (ii) every bound outside W
     is strictly satisfied and (iii) every multiplier of W is positive. If (ii) or (iii)
     fails, W is updated (violated bounds in, negative multipliers out: block principal
     pivoting) and the solve repeated, at most ``tries`` factorisations; then None and
@@ -1265,8 +1262,8 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
     active set; empty at the first SQP iteration: then try 1 is the plain equality QP).
     Exact up to the 1e-9 slack, not a heuristic: a guess that fails a check is never
     used. Only for bounds on u3 (whose node-angle variable is the control itself).
-    Returns (result or None, whether H is positive definite; None when ``local`` or the
-    bounds are not u3's).
+    Returns (result or None, whether H is positive definite; None in the local stage
+    alone or where the bounds are not u3's).
     """
     if bounds.size and not bounds.u3_only:
         return None, None
@@ -1277,8 +1274,8 @@ def _active_set_qp(layout, ab, J, grad, U, bounds, psi, z, guess, mu_target,
         layout.gradient(grad), np.ascontiguousarray(psi, float),
         np.ascontiguousarray(U, float).reshape(-1), bounds.idx.astype(np.int64),
         bounds.sgn, bounds.c, np.zeros(nb) if z is None else z, float(mu_target),
-        1.0 / layout.h, np.ascontiguousarray(work, bool), bool(local), int(tries))
-    verdict = None if local else bool(convex)
+        1.0 / layout.h, np.ascontiguousarray(work, bool), int(stages), int(tries))
+    verdict = None if stages == lane_qp.LOCAL else bool(convex)
     if not settled:
         return None, verdict
     return _QPResult(d, nu, z_new, 1, True, "active set", _HeldKKT(layout, YJ, S_inv),
@@ -1466,15 +1463,24 @@ def _multiplier_fit(A, B, Psi, grad, rcond):
 
 def _start_multipliers(nu0, rule, start, target, A, B, grad) -> np.ndarray:
     """An SQP run's first terminal multipliers, at its first guess (Jacobians ``A``,
-    ``B``, cost gradient ``grad``): ``nu0`` if given; least squares if ``nu0`` is
-    :class:`Fitted` (a library start under ``library_multipliers="fit"``) or
-    ``multiplier_guess`` asks for them (:func:`_use_least_squares`); else zeros."""
+    ``B``, cost gradient ``grad``): :func:`_given_multipliers`, or least squares where
+    they are to be fitted."""
+    nu = _given_multipliers(nu0, rule, start, target)
+    return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad) if nu is None else nu
+
+
+def _given_multipliers(nu0, rule, start, target) -> np.ndarray | None:
+    """An SQP run's first terminal multipliers where no fit is needed: ``nu0`` if given,
+    zeros unless least squares is asked for; None where least squares fits them (``nu0``
+    :class:`Fitted`, a library start under ``library_multipliers="fit"``, or
+    ``multiplier_guess``'s rule, :func:`_use_least_squares`). plan_many's compiled SQP
+    fits them itself (``lane_sqp``)."""
     if isinstance(nu0, Fitted):
-        return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
+        return None
     if nu0 is not None:
         return np.array(nu0, dtype=float).reshape(N_TERMINAL)
     if _use_least_squares(rule, start, target):
-        return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad)
+        return None
     return np.zeros(N_TERMINAL)
 
 

@@ -69,11 +69,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from missionsim.jit import njit
 from missionsim.planning import lane_sqp
-from missionsim.planning.discretise import TERMINAL_INDEX, _sweep
+from missionsim.planning.discretise import TERMINAL_INDEX
 from missionsim.planning.dpip import (
     _RUNGS,
+    _TERMINAL_SELECTOR,
     DEARER_MINIMUM,
     DEARER_STATIONARITY,
     LINE_SEARCH_CUTS,
@@ -81,10 +81,10 @@ from missionsim.planning.dpip import (
     DPIPPlanner,
     Fitted,
     _Bounds,
+    _given_multipliers,
     _inside,
     _interior,
     _reachability,
-    _start_multipliers,
     _validated,
     dash_shifted,
     line_search_failure,
@@ -188,30 +188,10 @@ class _DashChain:
 
 
 # ---- the lanes' discretisation -----------------------------------------------------
-@njit
-def _sweep_lanes(start, controls, h, tau, w, wtau, jacobians):
-    """``discretise._sweep`` with each lane's own interval: lane k by the kernel on its
-    own (h[k] and its Simpson nodes and weights tau[k], w[k], wtau[k]), the same
-    arithmetic as its ``Discretisation``'s, in one compiled loop over the lanes."""
-    L, M = controls.shape[0], controls.shape[1]
-    size = M if jacobians else 0
-    X = np.empty((L, M + 1, 5))
-    A = np.empty((L, size, 5, 5))
-    B = np.empty((L, size, 5, 3))
-    for k in range(L):
-        x, a, b = _sweep(start[k:k + 1], controls[k:k + 1], h[k], tau[k], w[k], wtau[k],
-                         jacobians)
-        X[k] = x[0]
-        if jacobians:
-            A[k] = a[0]
-            B[k] = b[0]
-    return X, A, B
-
-
 class _LaneKernels:
     """The discretisations of lanes of one node count but several tf: each lane's own
     interval and Simpson nodes and weights (its ``Discretisation``'s), stacked for the
-    compiled loops over lanes (:func:`_sweep_lanes`, ``lane_sqp.sqp_lanes``)."""
+    compiled loop over lanes (``lane_sqp.sqp_lanes``)."""
 
     def __init__(self, discs):
         self.h = np.array([dc.h for dc in discs], float)
@@ -222,10 +202,6 @@ class _LaneKernels:
 
         self.tau, self.w = stack("_tau"), stack("_w")
         self.wtau, self.wtau2 = stack("_wtau"), stack("_wtau2")
-
-    def jacobians(self, rows, start, U):
-        return _sweep_lanes(np.ascontiguousarray(start, float), np.ascontiguousarray(U, float),
-                            self.h[rows], self.tau[rows], self.w[rows], self.wtau[rows], True)
 
 
 class BatchDPIPPlanner(DPIPPlanner):
@@ -348,10 +324,11 @@ class BatchDPIPPlanner(DPIPPlanner):
         inc_U = np.array([ln[3].controls if ln[3] is not None else np.zeros((M, 3))
                           for ln in lanes], float)
         bounds = _Bounds.of(lo, hi, M)
-        X, A, B = kern.jacobians(np.arange(L), start, U)
-        nu = np.array([_start_multipliers(ln[4], self.multiplier_guess, start[k], target[k],
-                                          A[k], B[k], 2.0 * h[k] * U[k] @ R.T)
-                       for k, ln in enumerate(lanes)], float).reshape(L, N_TERMINAL)
+        given = [_given_multipliers(ln[4], self.multiplier_guess, start[k], target[k])
+                 for k, ln in enumerate(lanes)]
+        fit = np.array([g is None for g in given], bool)
+        nu = np.array([np.zeros(N_TERMINAL) if g is None else g for g in given],
+                      float).reshape(L, N_TERMINAL)
         has_active = bool(bounds.size) and self.first_set_slack is not None
         active = np.zeros((L, bounds.size), bool)
         if has_active:
@@ -370,7 +347,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         lo_in = _inside(np.full(3, -np.inf), lo, hi)
         hi_in = _inside(np.full(3, np.inf), lo, hi)
         U_out, X_out, nu_out, ints, floats, hist, stops = lane_sqp.sqp_lanes(
-            start, np.ascontiguousarray(target[:, TI]), U, X, A, B, nu, h, kern.tau, kern.w,
+            start, np.ascontiguousarray(target[:, TI]), U, nu, fit, _TERMINAL_SELECTOR, h,
+            kern.tau, kern.w,
             kern.wtau, kern.wtau2, np.ascontiguousarray(R, float),
             bounds.idx.astype(np.int64), bounds.sgn, bounds.c, lo, hi, lo_in, hi_in, active,
             has_active, family, has_inc, inc_cost, inc_U, iparams, fparams, _RUNGS)
@@ -380,12 +358,11 @@ class BatchDPIPPlanner(DPIPPlanner):
                 has_kkt = (int(v) for v in ints[k])
             kk = dict(zip(_KKT, (float(v) for v in floats[k, 1:]), strict=True)) \
                 if has_kkt else {}
-            history = [{"step": float(r[0]), "inner": int(r[1]), "penalty": 0.0,
-                        "shift": float(r[2]), "d_max": float(r[3]),
-                        "kkt": max(float(r[5]), float(r[6]), float(r[7])),
-                        "cost": float(r[4]), "stationarity": float(r[5]),
-                        "feasibility": float(r[6]), "complementarity": float(r[7])}
-                       for r in hist[k, :its] if not np.isnan(r[0])]
+            history = [{"step": step, "inner": int(inner_k), "penalty": 0.0, "shift": shift,
+                        "d_max": d_max, "kkt": max(stat, feas, comp), "cost": cost,
+                        "stationarity": stat, "feasibility": feas, "complementarity": comp}
+                       for step, inner_k, shift, d_max, cost, stat, feas, comp
+                       in hist[k, :its].tolist() if step == step]     # NaN: no step
             info = {"inner_iterations": inner, "backtracks": backtracks,
                     "second_order_corrections": corrections, "active_set_qps": shortcuts,
                     "regularised_iterations": regularised, "nu": nu_out[k].tolist(),
@@ -408,19 +385,19 @@ class BatchDPIPPlanner(DPIPPlanner):
                     f"final-constraint error {kkt['feasibility']:.1e} <= "
                     f"{self.constraint_tol:g}")
         if code == lane_sqp.QP_FAILED:
-            why = {
-                lane_sqp.LADDER_TOP: (
-                    "Hessian could not be convexified: the KKT inertia is wrong up to the "
-                    f"ladder's top Levenberg shift {_RUNGS[-1] * h:.3g} (H is not positive "
-                    "definite on the terminal constraints' null space)"),
-                lane_sqp.NOT_CONTROLLABLE:
-                    "terminal constraints not controllable (singular Schur complement)",
-                lane_sqp.DIVERGED: ("interior-point iterates diverged (infeasible QP: target "
-                                    "unreachable within the control bounds?)"),
-                lane_sqp.INNER_LIMIT: (
-                    f"interior point did not converge in {self.max_inner_iterations} steps "
-                    f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
-                    "unreachable within the control bounds?)")}[qp_code]
+            if qp_code == lane_sqp.LADDER_TOP:
+                why = ("Hessian could not be convexified: the KKT inertia is wrong up to the "
+                       f"ladder's top Levenberg shift {_RUNGS[-1] * h:.3g} (H is not positive "
+                       "definite on the terminal constraints' null space)")
+            elif qp_code == lane_sqp.NOT_CONTROLLABLE:
+                why = "terminal constraints not controllable (singular Schur complement)"
+            elif qp_code == lane_sqp.DIVERGED:
+                why = ("interior-point iterates diverged (infeasible QP: target unreachable "
+                       "within the control bounds?)")
+            else:
+                why = (f"interior point did not converge in {self.max_inner_iterations} steps "
+                       f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
+                       "unreachable within the control bounds?)")
             return f"QP subproblem failed at SQP iteration {it}: {why}"
         if code == lane_sqp.LINE_SEARCH:
             return line_search_failure(it)

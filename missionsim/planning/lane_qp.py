@@ -40,9 +40,15 @@ def _held_qp(ab, J, fixed):
     return fix_variables(ab, fixed), Jf
 
 
+#: ``active_set_lane``'s stages: the convex stage alone (H positive definite), the local
+#: stage alone (every held QP's inertia checked), or the convex stage and, where H is
+#: not positive definite, the local one (``DPIPPlanner._qp_banded``'s order)
+CONVEX, LOCAL, BOTH = range(3)
+
+
 @njit
 def active_set_lane(ab, J, g0, psi, Uf, idx, sgn, cb, z_prev, mu_target, inv_h, guess,
-                    local, tries):
+                    stages, tries):
     """One lane's QP min 1/2 v'Hv + g0'v s.t. J v + psi = 0 with the control bounds s_b =
     sgn_b (Uf[idx_b] + du[idx_b] - cb_b) >= 0 (du the controls of v, ``inv_h`` the
     lane's 1 / h), by up to ``tries`` working sets from ``guess`` (each bound held at the
@@ -50,12 +56,14 @@ def active_set_lane(ab, J, g0, psi, Uf, idx, sgn, cb, z_prev, mu_target, inv_h, 
     strict feasibility and the held ones' positive multipliers, then re-solved once with
     the refined slacks).
 
-    Unless ``local``, it goes on only if the whole QP is convex (H positive definite),
-    and ``convex`` says so (False when ``local``). ``local``: each held QP's KKT inertia
-    is checked (``band_stack._inertia_lane``), so an accepted point is a strict local
-    minimiser; a superset of a working set already verified is known right. Returns
-    (convex, settled, the step d (M, 3), nu, z, the working set, and the factors a
-    correction step needs: H^-1 J' and S^-1 of the held QP)."""
+    ``stages`` :data:`CONVEX`: only if the whole QP is convex (H positive definite),
+    which ``convex`` says; :data:`LOCAL`: each held QP's KKT inertia is checked
+    (``band_stack._inertia_lane``), so an accepted point is a strict local minimiser; a
+    superset of a working set already verified is known right (``convex`` False);
+    :data:`BOTH`: the convex stage where H is positive definite, else the local one
+    (one call for the two stages: the convex stage's factors serve a try that holds
+    nothing). Returns (convex, settled, the step d (M, 3), nu, z, the working set, and
+    the factors a correction step needs: H^-1 J' and S^-1 of the held QP)."""
     n = ab.shape[1]
     M = n // 3
     nb = idx.size
@@ -63,12 +71,11 @@ def active_set_lane(ab, J, g0, psi, Uf, idx, sgn, cb, z_prev, mu_target, inv_h, 
     d_out, nu_out = np.zeros((M, 3)), np.zeros(c)
     z_out, active_out = np.zeros(nb), np.zeros(nb, np.bool_)
     YJ_out, S_inv_out = np.zeros((n, c)), np.zeros((c, c))
-    convex = False
-    if not local:
-        kind, _, _, _, _, _, _, pd, singular = _factor_lane(ab, J, False)
-        convex = kind == 0 and not singular
-        if not convex:
-            return convex, False, d_out, nu_out, z_out, active_out, YJ_out, S_inv_out
+    whole = _factor_lane(ab, J, False)   # H's Cholesky (the convex stage's check)
+    convex = stages != LOCAL and whole[0] == 0 and not whole[8]
+    if stages == CONVEX and not convex:
+        return convex, False, d_out, nu_out, z_out, active_out, YJ_out, S_inv_out
+    local = not convex
     w = guess.copy()
     slack0 = np.empty(nb)
     for b in range(nb):
@@ -89,8 +96,12 @@ def active_set_lane(ab, J, g0, psi, Uf, idx, sgn, cb, z_prev, mu_target, inv_h, 
         for b in range(nb):
             delta[b] = _clip(mu_target / (z_prev[b] if z_prev[b] > 0.0 else mu_target),
                              1e-13, 1e-6)
-        ab_f, J_f = _held_qp(ab, J, fixed)
-        kind, chol, lu, piv, YJ, S, S_inv, pd, singular = _factor_lane(ab_f, J_f, True)
+        if convex and not fixed.any():  # nothing held: the convex stage's factors
+            ab_f, J_f = ab, J
+            kind, chol, lu, piv, YJ, S, S_inv, pd, singular = whole
+        else:
+            ab_f, J_f = _held_qp(ab, J, fixed)
+            kind, chol, lu, piv, YJ, S, S_inv, pd, singular = _factor_lane(ab_f, J_f, True)
         if local:
             known = has_cert and not (certified & ~w).any()
             alive = _inertia_lane(pd, kind, singular, YJ, S, ab_f, known) > 0

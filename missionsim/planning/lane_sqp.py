@@ -37,9 +37,9 @@ from missionsim.jit import njit
 from missionsim.planning import interior_point
 from missionsim.planning.banded import BAND
 from missionsim.planning.discretise import _hessians, _sweep
-from missionsim.planning.dpip import _costates
+from missionsim.planning.dpip import _costates, _multiplier_fit
 from missionsim.planning.interior_point import _controls, _gradient, _scatter
-from missionsim.planning.lane_qp import _clip, active_set_lane
+from missionsim.planning.lane_qp import BOTH, CONVEX, _clip, active_set_lane
 
 #: why a lane stopped (``sqp_lanes``'s ``code``)
 RUNNING, CONVERGED, QP_FAILED, LINE_SEARCH, EXPLORE_CUT, DEARER, EXPLORE_LIMIT, SAME = range(8)
@@ -55,19 +55,19 @@ HISTORY = ("step", "inner", "shift", "d_max", "cost", "stationarity", "feasibili
 STOP_VALUES = ("cost", "incumbent", "feasibility", "gap", "residual", "mu")
 
 
-@njit
-def _t_matrix(h):
-    """``banded.Layout.T``: y_k = (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k]."""
-    T = np.zeros((5, 6))
-    T[0, 0] = T[1, 1] = 1.0
-    T[2, 0], T[2, 3] = -1.0 / h, 1.0 / h
-    T[3, 1], T[3, 4] = -1.0 / h, 1.0 / h
-    T[4, 5] = 1.0
-    return T
-
-
 #: the reduced stage variables (alpha, beta, u1, u2, u3) of a stage's (x, u) Hessian
 _RED = np.array([0, 1, 5, 6, 7])
+
+
+@njit
+def _t_entries(h):
+    """``banded.Layout.T``'s nonzero entries (row p, column a, value), by row: y_k =
+    (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k] (a_k = v_{k-1}[0], du1 = (v_k[0] -
+    v_{k-1}[0]) / h, ...)."""
+    rows = np.array([0, 1, 2, 2, 3, 3, 4])
+    cols = np.array([0, 1, 0, 3, 1, 4, 5])
+    vals = np.array([1.0, 1.0, -1.0 / h, 1.0 / h, -1.0 / h, 1.0 / h, 1.0])
+    return rows, cols, vals
 
 
 @njit
@@ -76,25 +76,24 @@ def qp_band(Hst, A, B, h):
     ``stage_blocks`` and ``constraint_rows``): E_k = T' H5_k T over (v_{k-1}, v_k), H5_k
     the Hessian's reduced block; H's diagonal blocks D_j = E_j[v_j, v_j] + E_{j+1}[v_j,
     v_j], its coupling blocks O_j = E_j[v_{j-1}, v_j]; J's rows the final (beta, x, y, z)
-    through C_k T, C_k = [A_k[2:5, 0:2] B_k[2:5]]. Returns ab (BAND+1, 3M), J (4, 3M)."""
+    through C_k T, C_k = [A_k[2:5, 0:2] B_k[2:5]]. T's products run over its seven
+    nonzero entries (in the order of the dense product's sums). Returns ab (BAND+1, 3M),
+    J (4, 3M)."""
     M = Hst.shape[0]
     n = 3 * M
-    T = _t_matrix(h)
+    tr, tc, tv = _t_entries(h)
     E = np.zeros((M, 6, 6))
+    TH = np.zeros((6, 5))
     for k in range(M):
-        TH = np.zeros((6, 5))
-        for a in range(6):
+        TH[:] = 0.0
+        for e in range(tr.size):
+            p, a, t = tr[e], tc[e], tv[e]
             for q in range(5):
-                s = 0.0
-                for p in range(5):
-                    s += T[p, a] * Hst[k, _RED[p], _RED[q]]
-                TH[a, q] = s
-        for a in range(6):
-            for b in range(6):
-                s = 0.0
-                for q in range(5):
-                    s += TH[a, q] * T[q, b]
-                E[k, a, b] = s
+                TH[a, q] += t * Hst[k, _RED[p], _RED[q]]
+        for e in range(tr.size):
+            q, b, t = tr[e], tc[e], tv[e]
+            for a in range(6):
+                E[k, a, b] += TH[a, q] * t
     ab = np.zeros((BAND + 1, n))
     for j in range(M):
         for p in range(3):
@@ -113,12 +112,10 @@ def qp_band(Hst, A, B, h):
     JB = np.zeros((M, 3, 6))
     for k in range(M):
         for r in range(3):
-            for b in range(6):
-                s = 0.0
-                for p in range(5):
-                    c = A[k, 2 + r, p] if p < 2 else B[k, 2 + r, p - 2]
-                    s += c * T[p, b]
-                JB[k, r, b] = s
+            for e in range(tr.size):
+                p, b, t = tr[e], tc[e], tv[e]
+                c = A[k, 2 + r, p] if p < 2 else B[k, 2 + r, p - 2]
+                JB[k, r, b] += c * t
     for k in range(M):
         for r in range(3):
             for q in range(3):
@@ -153,9 +150,12 @@ def _residual_l1(X, goal):
 
 
 @njit
-def _rollout(start, U, h, tau, w, wtau):
-    return _sweep(start.reshape(1, 5), U.reshape(1, U.shape[0], 3), h, tau, w, wtau,
-                  False)[0][0]
+def _jacobians(start, U, h, tau, w, wtau):
+    """States (M+1, 5) and interval Jacobians A, B of the controls U (``Discretisation.
+    jacobians``; the states are its rollout's, bit for bit)."""
+    X, A, B = _sweep(start.reshape(1, 5), U.reshape(1, U.shape[0], 3), h, tau, w, wtau,
+                     True)
+    return X[0], A[0], B[0]
 
 
 @njit
@@ -261,12 +261,9 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
         guess = active.copy() if has_active else np.zeros(nb, np.bool_)
         # the QP as DPIPPlanner._qp_banded settles it
         convex, ok, d, qnu, qz, qactive, YJ, S_inv = active_set_lane(
-            ab, J, g0, psi, Uf, idx, sgn, cb, z, mu_target, inv_h, guess, False, tries)
+            ab, J, g0, psi, Uf, idx, sgn, cb, z, mu_target, inv_h, guess,
+            BOTH if local else CONVEX, tries)
         iters, shift, via_set = 1, 0.0, ok
-        if not ok and not convex and local:
-            _, ok, d, qnu, qz, qactive, YJ, S_inv = active_set_lane(
-                ab, J, g0, psi, Uf, idx, sgn, cb, z, mu_target, inv_h, guess, True, tries)
-            via_set = ok
         if not ok:
             i, o = interior_point.ladder(ab, J, h, rungs, convex, grad, U, idx, sgn, cb, psi,
                                          z, has_z, mu_target, max_inner)
@@ -304,9 +301,13 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
         step = 1.0
         accepted = False
         U_new = U
+        # each trial's rollout with its Jacobians (the same states, bit for bit), so the
+        # accepted point's are at hand for the next iteration
+        X_new, A_new, B_new = X, A, B
         for ls in range(cuts + 1):
             U_try = U + step * d
-            psi_try, l1_try = _residual_l1(_rollout(start, U_try, h, tau, w, wtau), goal)
+            X_try, A_try, B_try = _jacobians(start, U_try, h, tau, w, wtau)
+            psi_try, l1_try = _residual_l1(X_try, goal)
             merit = _cost(U_try, R, h) + rho * l1_try
             if ls == 0 and soc:
                 # the second-order correction: the QP once more with its factors
@@ -318,13 +319,16 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
                         if not (U_soc[j, a] > lo[a] and U_soc[j, a] < hi[a]):
                             inside = False
                 if inside:
-                    _, l1_soc = _residual_l1(_rollout(start, U_soc, h, tau, w, wtau), goal)
+                    X_soc, A_soc, B_soc = _jacobians(start, U_soc, h, tau, w, wtau)
+                    _, l1_soc = _residual_l1(X_soc, goal)
                     merit_soc = _cost(U_soc, R, h) + rho * l1_soc
                     if merit_soc < merit:
                         U_try, merit = U_soc, merit_soc
+                        X_try, A_try, B_try = X_soc, A_soc, B_soc
                         corrections += 1
             if merit <= merit0 + 1e-4 * step * min(slope, 0.0) + 1e-13 * abs(merit0):
                 U_new, accepted = U_try, True
+                X_new, A_new, B_new = X_try, A_try, B_try
                 break
             step *= 0.5
             backtracks += 1
@@ -332,17 +336,21 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
             code = LINE_SEARCH
             break
         # the QP keeps U + d strictly inside in exact arithmetic; rounding can put it an
-        # ulp outside: moved back
+        # ulp outside: moved back (and then rolled out again)
         U = np.empty((M, 3))
+        moved = False
         for j in range(M):
             for a in range(3):
                 U[j, a] = _clip(U_new[j, a], lo_in[a], hi_in[a])
+                moved |= U[j, a] != U_new[j, a]
         active, has_active = qactive, True
         nu = nu + step * (qnu - nu)
         z = z + step * (qz - z) if has_z else qz
         has_z = True
-        X, A, B = _sweep(start.reshape(1, 5), U.reshape(1, M, 3), h, tau, w, wtau, True)
-        X, A, B = X[0], A[0], B[0]
+        if moved:
+            X, A, B = _jacobians(start, U, h, tau, w, wtau)
+        else:
+            X, A, B = X_new, A_new, B_new
         stat, feas, comp = _kkt(X, U, A, B, R, nu, goal, idx, sgn, cb, z, h)
         kkt[0], kkt[1], kkt[2] = stat, feas, comp
         has_kkt = True
@@ -371,13 +379,14 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
 
 
 @njit
-def sqp_lanes(start, goal, U0, X0, A0, B0, nu0, h, tau, w, wtau, wtau2, R, idx, sgn, cb,
+def sqp_lanes(start, goal, U0, nu0, fit, selector, h, tau, w, wtau, wtau2, R, idx, sgn, cb,
               lo, hi, lo_in, hi_in, active0, has_active0, family, has_inc, inc_cost, inc_U,
               iparams, fparams, rungs):
     """Every lane's SQP run, lane by lane (module docstring).
 
-    Per lane k: its start (5,), the goal (beta, x, y, z), first controls U0 (M, 3) with
-    their states and Jacobians (X0, A0, B0) and first multipliers nu0, its interval h and
+    Per lane k: its start (5,), the goal (beta, x, y, z), first controls U0 (M, 3), first
+    multipliers nu0, or, where ``fit``, the least-squares ones at U0 (``dpip.
+    _multiplier_fit`` with the terminal rows ``selector``, numpy's cut-off), its interval h and
     Simpson nodes and weights (tau, w, wtau, wtau2), its first working set active0 (if
     has_active0), its family and incumbent (has_inc, inc_cost, inc_U: the cheapest
     converged start run before it). Shared: the weight R, the u3 bounds (idx, sgn, cb:
@@ -406,9 +415,22 @@ def sqp_lanes(start, goal, U0, X0, A0, B0, nu0, h, tau, w, wtau, wtau2, R, idx, 
     has_inc = has_inc.copy()
     inc_cost = inc_cost.copy()
     inc_U = inc_U.copy()
+    rcond = np.finfo(np.float64).eps * max(3 * M, selector.shape[0])
     for k in range(L):
+        U = U0[k].copy()
+        X, A, B = _jacobians(start[k], U, h[k], tau[k], w[k], wtau[k])
+        nu = nu0[k].copy()
+        if fit[k]:
+            grad = np.empty((M, 3))
+            for j in range(M):
+                for a in range(3):
+                    s = 0.0
+                    for b in range(3):
+                        s += 2.0 * h[k] * U[j, b] * R[a, b]
+                    grad[j, a] = s
+            nu = _multiplier_fit(A, B, selector, grad.ravel(), rcond)
         converged = _run_lane(
-            k, start[k], goal[k], U0[k].copy(), X0[k], A0[k], B0[k], nu0[k].copy(), h[k],
+            k, start[k], goal[k], U, X, A, B, nu, h[k],
             tau[k], w[k], wtau[k], wtau2[k], R, idx, sgn, cb, lo, hi, lo_in, hi_in,
             active0[k].copy(), has_active0, has_inc[k], inc_cost[k], inc_U[k], iparams,
             fparams, rungs, out_U, out_X, out_nu, out_i, out_f, hist, stop_vals)
