@@ -882,9 +882,7 @@ def test_each_qp_is_settled_as_plan_settles_it(case):
     interior-point steps at every iteration as plan's, and ends at plan's minimum (the
     IPOPT reference, to 1e-6 relative), with no single-solve re-run of any lane."""
     start, target, tf, reference, kept = _PARTED_STEPS[case]
-    # the starts as recorded: 9151/601 is steep, and under the default steep rule its
-    # cell's light shape reaches the same minimum and is kept (tests/test_dpip_steep.py)
-    pl = DPIPPlanner(nodes=25, steep_shapes="none")
+    pl = DPIPPlanner(nodes=25)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         one = pl.plan(start, target, tf)
@@ -901,6 +899,29 @@ def test_each_qp_is_settled_as_plan_settles_it(case):
 
     assert qps(many) == qps(one)
     assert any(shift > 0.0 for shift, _ in qps(one))    # a shifted QP on the way
+
+
+@pytest.mark.parametrize("L", [0, 1, 6])
+def test_lane_kernels_are_each_lanes_own_discretisation(L):
+    """Lanes of mixed tf in one compiled loop: each lane's states and Jacobians are
+    those of its own ``Discretisation`` alone, bit for bit (so a plan's bits do not
+    depend on its batch), with no lanes and one lane among the cases."""
+    from missionsim.planning.discretise import Discretisation
+    from missionsim.planning.dpip_batch import _LaneKernels
+
+    rng = np.random.default_rng(21 + L)
+    discs = [Discretisation(9, tf) for tf in rng.choice([1.0, 2.0, 3.0], size=L)]
+    kern = _LaneKernels(discs)
+    start = rng.normal(size=(L, 5))
+    U = rng.normal(size=(L, 8, 3))
+    rows = np.arange(L)
+    X, A, B = kern.jacobians(rows, start, U)
+    assert X.shape == (L, 9, 5) and A.shape == (L, 8, 5, 5)
+    for k, dc in enumerate(discs):
+        x, a, b = dc.jacobians(start[k], U[k])
+        assert np.array_equal(X[k], x) and np.array_equal(A[k], a) and np.array_equal(B[k], b)
+    sub = rows[::-2]
+    assert np.array_equal(kern.jacobians(sub, start[sub], U[sub])[0], X[sub])
 
 
 def test_a_lanes_states_are_its_controls_rollout():

@@ -52,6 +52,7 @@ from missionsim.planning.timing import body_offset
 from missionsim.vehicle.params import RANGER
 
 N_STATES, N_CONTROLS, N_TERMINAL = 5, 3, len(TERMINAL_INDEX)
+TI = list(TERMINAL_INDEX)
 
 
 def thesis_first_guess(start, target, intervals: int) -> np.ndarray:
@@ -146,8 +147,8 @@ class _Bounds:
         return self.sgn * (U.ravel()[self.idx] - self.c)
 
     def scatter(self, w) -> np.ndarray:
-        """The flat (M*3,) control-space vector sum_i w_i e_{idx_i}."""
-        return np.bincount(self.idx, weights=w, minlength=self.n)
+        """The flat (M*3,) control-space vector sum_i w_i e_{idx_i} (``banded.scatter``)."""
+        return banded.scatter(self.idx, np.ascontiguousarray(w, float), self.n)
 
 
 @dataclass
@@ -194,12 +195,14 @@ class DPIPPlanner:
     of the p90 time, docs/planning.md; nor on 600 steep ones); ``steep_shapes``: for
     such a steep target, what the library's query does with the shapes of its cell
     lighter than :data:`library.MIN_WEIGHT` (:func:`library.warm_starts`' ``light``):
-    "cheaper" (the default) explores, after the heavy shapes, those predicted cheaper
-    than one of them; "all" every one; "none" none (the earlier rule). Measured on 600
-    random steep steps (seeds 1 and 7): "none" ended above the minimum "cheaper" found
-    on 7 (0.1-2.5 %; on 100 of them with the reference, 99 -> 100 at it), "cheaper"
-    and "all" found the same 7, at +28-31 % and +54-57 % SQP iterations on those steep
-    steps; no cost moved on 900 steps of the whole distribution (docs/planning.md);
+    "none" (the default) none; "cheaper" explores, after the heavy shapes, those
+    predicted cheaper than one of them; "all" every one. Measured on 600 random steep
+    steps (seeds 1 and 7): "none" ended above the minimum "cheaper" found on 7 (0.1-2.5
+    %; on 100 of them with the reference, 99 -> 100 at it), "cheaper" and "all" found
+    the same 7, at +28-31 % and +54-57 % SQP iterations on those steep steps; no cost
+    moved on 900 steps of the whole distribution; but "cheaper" took plan_many's 40
+    random steps of ``bench_plan_many.py`` (3 steep) from 0.68 to 1.30 ms a plan, so it
+    is not the default (docs/planning.md);
     ``first_set_slack``: the first QP's working set
     of the active-set solve holds the bounds the first guess lies within this of (m/s;
     None: an empty set, the earlier rule), later QPs start from the previous one's
@@ -263,7 +266,7 @@ class DPIPPlanner:
     explore_cut_after: int = 3
     explore_iterations: int | None = 20
     explore_steep: bool = False
-    steep_shapes: str = "cheaper"
+    steep_shapes: str = "none"
     qp_solver: str = "banded"
     second_order_correction: bool = True
     active_set_tries: int = 4
@@ -346,17 +349,14 @@ class DPIPPlanner:
         were tried, ``info["start"]``: the one kept; ``iterations`` are that start's).
         """
         t0 = time.perf_counter()
-        start, target, tf = _validated(start, target, tf)
-        disc = self._discretisation(tf)
         lo, hi = self._bounds()
-        verdict = _reachability(start, target, disc, lo, hi)
+        (start, target, tf, disc, tiers, verdict), = self.set_up(
+            [(start, target, tf)], lo, hi, guesses=initial_controls is None)
         if initial_controls is not None:
             nu0 = None if initial_multipliers is None else \
                 np.asarray(initial_multipliers, float).reshape(N_TERMINAL)
             tiers = [([("given", np.array(initial_controls, dtype=float).reshape(
                 disc.intervals, 3), nu0)], False)]
-        else:
-            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
         if verdict:
             return self._result(disc, start, target, _interior(tiers[0][0][0][1], lo, hi),
                                 0, False, verdict, t0, {"infeasible": True}, lo, hi)
@@ -570,9 +570,36 @@ class DPIPPlanner:
                          total_iterations=int(sum(r.iterations for _, r in tried)))
         return best
 
-    def _first_guesses(self, start, target, intervals, tf, lo, hi) -> list:
+    def set_up(self, problems, lo, hi, guesses: bool = True) -> list[tuple]:
+        """What ``plan`` and plan_many do for each of K problems (start, target, tf)
+        before any SQP: (start, target, tf) validated (:func:`_validated_many`), the
+        discretisation, the first guesses' tiers (``_first_guesses``; None unless
+        ``guesses``) and the reachability verdict ('' or why the target is out of
+        reach: :func:`_reachability_many`), one tuple a problem. The geometry of every
+        problem (its distance, whether it is steep or off the nose, its body frame)
+        and the library's queries are computed for all K at once."""
+        starts, targets, tfs = _validated_many(problems)
+        discs = [self._discretisation(tf) for tf in tfs]
+        verdicts = _reachability_many(starts, targets, tfs, discs, lo, hi)
+        tiers = [None] * len(tfs)
+        if guesses:
+            steep, off_axis = _directions(starts, targets)
+            warm = [None] * len(tfs)
+            if self.first_guess == "auto":
+                warm = library.warm_starts_many(
+                    library.body_frame(starts, targets), tfs, self.nodes, None,
+                    [self.steep_shapes if s else "none" for s in steep])
+            tiers = [self._first_guesses(starts[k], targets[k], discs[k].intervals,
+                                         tfs[k], lo, hi, (steep[k], off_axis[k], warm[k]))
+                     for k in range(len(tfs))]
+        return [(starts[k], targets[k], float(tfs[k]), discs[k], tiers[k], verdicts[k])
+                for k in range(len(tfs))]
+
+    def _first_guesses(self, start, target, intervals, tf, lo, hi, known=None) -> list:
         """The first guesses of ``first_guess`` in tiers, tried in order:
-        [([(name, controls, terminal multipliers or None), ...], explore), ...].
+        [([(name, controls, terminal multipliers or None), ...], explore), ...]
+        (``known``: (steep, off axis, the library's warm starts) if computed already,
+        as :meth:`set_up` does for K problems at once).
 
         Within a tier the starts run until one converges, or all of them (keeping the
         cheapest converged) if ``explore``; a later tier runs only if none of a tier
@@ -602,21 +629,26 @@ class DPIPPlanner:
                      guesses.turn_fly_turn_guess(start, target, intervals, tf, lo, hi), None),
                     ("turn other side", np.tile([other, 0.0, 1.0], (intervals, 1)), None)]
 
+        if known is None:
+            steep, off_axis = (bool(v[0]) for v in _directions(start[None], target[None]))
+            warm = None
+        else:
+            steep, off_axis, warm = known
         # built when first read (guesses.LazyStarts): after the library's starts they
         # run only if none of those converged
-        tiers = [(guesses.LazyStarts(first_tier), _off_axis(start, target)),
+        tiers = [(guesses.LazyStarts(first_tier), bool(off_axis)),
                  (guesses.LazyStarts(second_tier), False)]
         if self.first_guess == "multistart":
             return tiers
-        warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1,
-                                   light=self.steep_shapes if _steep(start, target)
-                                   else "none")
+        if warm is None:
+            warm = library.warm_starts(library.body_frame(start, target), tf, intervals + 1,
+                                       light=self.steep_shapes if steep else "none")
         lib_tier = []
         for i, w in enumerate(warm):
             nu = library.world_multipliers(w["nu"], float(start[0]))
             lib_tier.append((f"library {i + 1}", w["controls"],
                              Fitted(nu) if self.library_multipliers == "fit" else nu))
-        if lib_tier and self.explore_steep and _steep(start, target):
+        if lib_tier and self.explore_steep and steep:
             # the first library's 30 deg cells next to the vertical missed the minimum
             # of a steep step that pitches straight towards it (measured:
             # docs/planning.md): explore that pitch loop too (optional since)
@@ -652,7 +684,7 @@ class DPIPPlanner:
         return lo, hi
 
     def _weight(self) -> np.ndarray:
-        return np.eye(3) if self.weight is None else np.asarray(self.weight, float)
+        return _IDENTITY if self.weight is None else np.asarray(self.weight, float)
 
     # ---- the SQP loop ---------------------------------------------------------------
     def _solve(self, disc, start, target, U, lo, hi, t0, incumbent=None,
@@ -902,16 +934,32 @@ class DPIPPlanner:
     def _result(self, disc, start, target, U, iterations, converged, reason, t0, info,
                 lo, hi, states=None) -> Manoeuvre:
         """The manoeuvre of the controls ``U`` (``states``: their rollout, if the caller
-        has it already)."""
+        has it already): :meth:`results` of one."""
         X = disc.rollout(start, U) if states is None else states
-        goal = target[list(TERMINAL_INDEX)]
-        error = float(np.max(np.abs(X[-1, list(TERMINAL_INDEX)] - goal)))
-        bound_violation = float(np.max(np.maximum(lo - U, U - hi)))
-        return Manoeuvre(
-            times=disc.times, states=X, controls=U, cost=disc.cost(U, self._weight()),
-            iterations=int(iterations), constraint_error=max(error, bound_violation, 0.0),
-            converged=bool(converged), reason=reason, method=self.name,
-            seconds=time.perf_counter() - t0, info=info)
+        return self.results([disc], np.asarray(start, float)[None],
+                            np.asarray(target, float)[None], np.asarray(U, float)[None],
+                            [iterations], [converged], [reason], t0, [info], lo, hi,
+                            np.asarray(X, float)[None])[0]
+
+    def results(self, discs, starts, targets, U, iterations, converged, reasons, t0, infos,
+                lo, hi, states) -> list[Manoeuvre]:
+        """The manoeuvres of L runs of one node count (controls ``U`` (L, M, 3), their
+        rollouts ``states`` (L, N, 5)): the costs sum_k h u_k' R u_k, the final-constraint
+        errors and the bound violations of all L at once (the same bits as one at a
+        time: each lane's sums are its own), then one Manoeuvre each (its own copy of the
+        states, controls and times)."""
+        h = np.array([dc.h for dc in discs], float)
+        costs = h * np.einsum("lki,ij,lkj->l", U, self._weight(), U)
+        errors = np.max(np.abs(states[:, -1, TI] - targets[:, TI]), axis=1)
+        violations = np.max(np.maximum(lo - U, U - hi), axis=(1, 2))
+        wrong = np.maximum(np.maximum(errors, violations), 0.0)
+        seconds = time.perf_counter() - t0
+        return [Manoeuvre(
+            times=dc.times, states=states[k].copy(), controls=U[k].copy(),
+            cost=float(costs[k]), iterations=int(iterations[k]),
+            constraint_error=float(wrong[k]), converged=bool(converged[k]),
+            reason=reasons[k], method=self.name, seconds=seconds, info=infos[k])
+            for k, dc in enumerate(discs)]
 
     # ---- the QP subproblem: primal-dual interior point, Riccati steps ---------------
     def _qp(self, G, Haug, Psi, grad, U, bounds, psi, z, h, penalty):
@@ -1064,6 +1112,9 @@ class Fitted:
     fallback: np.ndarray | None = None
 
 
+#: R's default (read-only: shared by every plan)
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
 #: The Levenberg ladder of the banded QP (``DPIPPlanner._interior_ladder``): shifts
 #: 1e-3 h 4^i (i = 0 .. 11) after none.
 _RUNGS = np.array([0.0] + [1e-3 * 4.0 ** i for i in range(12)])
@@ -1151,27 +1202,31 @@ def dash_shifted(controls: np.ndarray, direction: int) -> np.ndarray:
     return V
 
 
-def _steep(start, target, sin_limit: float = np.sin(np.radians(60.0))) -> bool:
-    """Whether the offset is more than 60 degrees above or below the horizontal."""
-    d = np.asarray(target[2:5], float) - np.asarray(start[2:5], float)
-    dist = float(np.linalg.norm(d))
-    return dist > 0.0 and abs(float(d[2])) > sin_limit * dist
+def _directions(starts, targets, sin_steep: float = np.sin(np.radians(60.0)),
+                cos_off: float = np.cos(np.pi / 4)) -> tuple[np.ndarray, np.ndarray]:
+    """(steep, off axis) of K problems (starts, targets (K, 5)), bool (K,) each.
+
+    *Steep*: the offset more than 60 degrees above or below the horizontal (the library's
+    15 deg cells next to the vertical). *Off axis*: the target more than 45 degrees off
+    the start's nose direction; there the problem has several local minima, one per way
+    of bringing the nose round (turn left or right, pitch over the top or under;
+    measured: docs/planning.md), and a single start lands in the nearest, not always the
+    cheapest. A zero offset is neither."""
+    starts = np.asarray(starts, float)
+    targets = np.asarray(targets, float)
+    d = targets[:, 2:5] - starts[:, 2:5]
+    dist = np.linalg.norm(d, axis=1)
+    a, b = starts[:, 0], starts[:, 1]
+    nose = np.stack([np.cos(a) * np.cos(b), np.sin(a) * np.cos(b), -np.sin(b)], axis=1)
+    moving = dist > 0.0
+    return (moving & (np.abs(d[:, 2]) > sin_steep * dist),
+            moving & (np.einsum("ki,ki->k", nose, d) < cos_off * dist))
 
 
-def _off_axis(start, target, cos_limit: float = np.cos(np.pi / 4)) -> bool:
-    """Whether the target lies more than 45 degrees off the start's nose direction.
-
-    There the problem has several local minima, one per way of bringing the nose round
-    (turn left or right, pitch over the top or under; measured: docs/planning.md), and a
-    single start lands in the nearest, not always the cheapest.
-    """
-    d = np.asarray(target[2:5], float) - np.asarray(start[2:5], float)
-    dist = float(np.linalg.norm(d))
-    if dist == 0.0:
-        return False
-    a, b = float(start[0]), float(start[1])
-    nose = np.array([np.cos(a) * np.cos(b), np.sin(a) * np.cos(b), -np.sin(b)])
-    return float(nose @ d) < cos_limit * dist
+def _steep(start, target) -> bool:
+    """Whether one problem is steep (:func:`_directions`)."""
+    return bool(_directions(np.asarray(start, float)[None],
+                            np.asarray(target, float)[None])[0][0])
 
 
 def _positive(value) -> bool:
@@ -1201,25 +1256,66 @@ def _validated(start, target, tf):
     return start, target, tf
 
 
-def _reachability(start, target, disc, lo, hi) -> str:
-    """A reason string if the target is provably out of reach under the bounds, else ''.
+def _validated_many(problems) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K problems (start, target, tf) as starts, targets (K, 5) and tfs (K,), each
+    checked as :func:`_validated` checks one (its ValueError, for the first bad one)."""
+    problems = list(problems)
+    try:
+        starts = np.array([p[0] for p in problems], float).reshape(len(problems), -1)
+        targets = np.array([p[1] for p in problems], float).reshape(len(problems), -1)
+        tfs = np.array([p[2] for p in problems], float).reshape(len(problems))
+        ok = starts.shape[1:] == (5,) and targets.shape[1:] == (5,)
+    except (ValueError, TypeError):
+        ok = False
+    if ok:
+        good = (np.isfinite(starts).all(axis=1) & np.isfinite(targets[:, TI]).all(axis=1)
+                & np.isfinite(tfs) & (tfs > 0))
+        ok = bool(good.all())
+    if not ok:   # the first bad problem's own message (or arrays of ragged good ones)
+        checked = [_validated(*p) for p in problems]
+        starts = np.array([c[0] for c in checked]).reshape(len(problems), 5)
+        targets = np.array([c[1] for c in checked]).reshape(len(problems), 5)
+        tfs = np.array([c[2] for c in checked], float).reshape(len(problems))
+    return starts, targets, tfs
+
+
+def _reachability_many(starts, targets, tfs, discs, lo, hi) -> list[str]:
+    """A reason string per problem (K) if its target is provably out of reach under the
+    bounds, else ''.
 
     Three certificates: the straight-line distance beyond u3_max tf; a pitch change
     beyond the pitch-rate bound times tf; and the support bound of :mod:`reach` (the
     most the discretised vehicle can cover along the target's direction, which counts
-    the turn the first interval must make from the start's nose).
+    the turn the first interval must make from the start's nose), run only where it
+    can decide (:func:`reach.needs_bound`).
     """
-    tf = disc.tf
-    dist = float(np.linalg.norm(target[2:5] - start[2:5]))
-    vmax = hi[2]
-    if np.isfinite(vmax) and dist > vmax * tf * (1.0 + 1e-12):
-        return (f"unreachable: distance {dist:.3g} m exceeds max speed {vmax:g} m/s x "
-                f"tf {tf:g} s")
-    dbeta = float(target[1] - start[1])
-    rate = hi[1] if dbeta > 0 else -lo[1]
-    if np.isfinite(rate) and abs(dbeta) > rate * tf * (1.0 + 1e-12):
-        return f"unreachable: pitch change {dbeta:.3g} rad exceeds pitch-rate bound x tf"
-    return reach.infeasible_reason(start, target, tf, disc.nodes, disc.substeps, lo, hi)
+    dist = np.linalg.norm(targets[:, 2:5] - starts[:, 2:5], axis=1)
+    vmax = float(hi[2])
+    far = np.isfinite(vmax) & (dist > vmax * tfs * (1.0 + 1e-12))
+    dbeta = targets[:, 1] - starts[:, 1]
+    rate = np.where(dbeta > 0, hi[1], -lo[1])
+    turning = np.isfinite(rate) & (np.abs(dbeta) > rate * tfs * (1.0 + 1e-12))
+    bound = reach.needs_bound(dist, tfs, np.array([dc.intervals for dc in discs]), lo, hi)
+    out = []
+    for k, dc in enumerate(discs):
+        if far[k]:
+            out.append(f"unreachable: distance {dist[k]:.3g} m exceeds max speed {vmax:g} "
+                       f"m/s x tf {tfs[k]:g} s")
+        elif turning[k]:
+            out.append(f"unreachable: pitch change {dbeta[k]:.3g} rad exceeds pitch-rate "
+                       "bound x tf")
+        elif bound[k]:
+            out.append(reach.infeasible_reason(starts[k], targets[k], float(tfs[k]),
+                                               dc.nodes, dc.substeps, lo, hi))
+        else:
+            out.append("")
+    return out
+
+
+def _reachability(start, target, disc, lo, hi) -> str:
+    """:func:`_reachability_many` of one problem."""
+    return _reachability_many(np.asarray(start, float)[None], np.asarray(target, float)[None],
+                              np.array([disc.tf]), [disc], lo, hi)[0]
 
 
 def _interior(U, lo, hi) -> np.ndarray:
@@ -1434,11 +1530,19 @@ def _use_least_squares(rule: str, start, target) -> bool:
 def _least_squares_multipliers(A, B, Psi, grad) -> np.ndarray:
     """nu minimising |grad + (d psi / d u)' nu|: the classic first multiplier estimate
     (compiled: :func:`_multiplier_fit`)."""
+    return _least_squares_many(np.asarray(A, float)[None], np.asarray(B, float)[None], Psi,
+                               np.asarray(grad, float)[None])[0]
+
+
+def _least_squares_many(A, B, Psi, grads) -> np.ndarray:
+    """:func:`_least_squares_multipliers` of L runs (A (L, M, 5, 5), B (L, M, 5, 3),
+    grads (L, M, 3) or (L, 3M)) in one compiled call (:func:`_multiplier_fits`)."""
     A = np.ascontiguousarray(A, float)
-    M = len(A)
-    return _multiplier_fit(A, np.ascontiguousarray(B, float), np.ascontiguousarray(Psi, float),
-                           np.ascontiguousarray(grad, float).reshape(-1),
-                           np.finfo(float).eps * max(3 * M, len(Psi)))
+    M = A.shape[1]
+    Psi = np.ascontiguousarray(Psi, float)
+    return _multiplier_fits(A, np.ascontiguousarray(B, float), Psi,
+                            np.ascontiguousarray(grads, float).reshape(len(A), -1),
+                            np.finfo(float).eps * max(3 * M, len(Psi)))
 
 
 @njit
@@ -1462,26 +1566,40 @@ def _multiplier_fit(A, B, Psi, grad, rcond):
 
 
 def _start_multipliers(nu0, rule, start, target, A, B, grad) -> np.ndarray:
-    """An SQP run's first terminal multipliers, at its first guess (Jacobians ``A``,
-    ``B``, cost gradient ``grad``): :func:`_given_multipliers`, or least squares where
-    they are to be fitted."""
-    nu = _given_multipliers(nu0, rule, start, target)
-    return _least_squares_multipliers(A, B, _TERMINAL_SELECTOR, grad) if nu is None else nu
+    """:func:`_start_multipliers_many` of one run."""
+    return _start_multipliers_many([nu0], rule, np.asarray(start, float)[None],
+                                   np.asarray(target, float)[None], np.asarray(A)[None],
+                                   np.asarray(B)[None], np.asarray(grad)[None])[0]
 
 
-def _given_multipliers(nu0, rule, start, target) -> np.ndarray | None:
-    """An SQP run's first terminal multipliers where no fit is needed: ``nu0`` if given,
-    zeros unless least squares is asked for; None where least squares fits them (``nu0``
-    :class:`Fitted`, a library start under ``library_multipliers="fit"``, or
-    ``multiplier_guess``'s rule, :func:`_use_least_squares`). plan_many's compiled SQP
-    fits them itself (``lane_sqp``)."""
-    if isinstance(nu0, Fitted):
-        return None
-    if nu0 is not None:
-        return np.array(nu0, dtype=float).reshape(N_TERMINAL)
-    if _use_least_squares(rule, start, target):
-        return None
-    return np.zeros(N_TERMINAL)
+def _start_multipliers_many(nu0s, rule, starts, targets, A, B, grads) -> np.ndarray:
+    """L SQP runs' first terminal multipliers (L, 4), each at its first guess (Jacobians
+    ``A`` (L, M, 5, 5), ``B`` (L, M, 5, 3), cost gradients ``grads`` (L, M, 3)): its
+    ``nu0`` if given; least squares if ``nu0`` is :class:`Fitted` (a library start
+    under ``library_multipliers="fit"``) or ``multiplier_guess`` asks for them
+    (:func:`_use_least_squares`); else zeros. The least-squares runs in one compiled
+    call (:func:`_least_squares_many`, each run's own fit)."""
+    out = np.zeros((len(nu0s), N_TERMINAL))
+    fit = np.zeros(len(nu0s), bool)
+    for k, nu0 in enumerate(nu0s):
+        if isinstance(nu0, Fitted):
+            fit[k] = True
+        elif nu0 is not None:
+            out[k] = np.asarray(nu0, dtype=float).reshape(N_TERMINAL)
+        else:
+            fit[k] = _use_least_squares(rule, starts[k], targets[k])
+    if fit.any():
+        out[fit] = _least_squares_many(A[fit], B[fit], _TERMINAL_SELECTOR, grads[fit])
+    return out
+
+
+@njit
+def _multiplier_fits(A, B, Psi, grads, rcond):
+    """:func:`_multiplier_fit` of each of L runs (grads (L, 3M)) -> (L, c)."""
+    out = np.empty((A.shape[0], Psi.shape[0]))
+    for k in range(A.shape[0]):
+        out[k] = _multiplier_fit(A[k], B[k], Psi, grads[k].copy(), rcond)
+    return out
 
 
 def _converged(kkt: dict, tol: float, constraint_tol: float) -> bool:

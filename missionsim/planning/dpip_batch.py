@@ -69,23 +69,20 @@ from dataclasses import replace
 
 import numpy as np
 
+from missionsim.jit import njit
 from missionsim.planning import lane_sqp
-from missionsim.planning.discretise import TERMINAL_INDEX
+from missionsim.planning.discretise import TERMINAL_INDEX, _sweep
 from missionsim.planning.dpip import (
     _RUNGS,
-    _TERMINAL_SELECTOR,
     DEARER_MINIMUM,
     DEARER_STATIONARITY,
     LINE_SEARCH_CUTS,
-    N_TERMINAL,
     DPIPPlanner,
     Fitted,
     _Bounds,
-    _given_multipliers,
     _inside,
     _interior,
-    _reachability,
-    _validated,
+    _start_multipliers_many,
     dash_shifted,
     line_search_failure,
     twin_starts,
@@ -188,10 +185,30 @@ class _DashChain:
 
 
 # ---- the lanes' discretisation -----------------------------------------------------
+@njit
+def _sweep_lanes(start, controls, h, tau, w, wtau, jacobians):
+    """``discretise._sweep`` with each lane's own interval: lane k by the kernel on its
+    own (h[k] and its Simpson nodes and weights tau[k], w[k], wtau[k]), the same
+    arithmetic as its ``Discretisation``'s, in one compiled loop over the lanes."""
+    L, M = controls.shape[0], controls.shape[1]
+    size = M if jacobians else 0
+    X = np.empty((L, M + 1, 5))
+    A = np.empty((L, size, 5, 5))
+    B = np.empty((L, size, 5, 3))
+    for k in range(L):
+        x, a, b = _sweep(start[k:k + 1], controls[k:k + 1], h[k], tau[k], w[k], wtau[k],
+                         jacobians)
+        X[k] = x[0]
+        if jacobians:
+            A[k] = a[0]
+            B[k] = b[0]
+    return X, A, B
+
+
 class _LaneKernels:
     """The discretisations of lanes of one node count but several tf: each lane's own
     interval and Simpson nodes and weights (its ``Discretisation``'s), stacked for the
-    compiled loop over lanes (``lane_sqp.sqp_lanes``)."""
+    compiled loops over lanes (:func:`_sweep_lanes`, ``lane_sqp.sqp_lanes``)."""
 
     def __init__(self, discs):
         self.h = np.array([dc.h for dc in discs], float)
@@ -202,6 +219,12 @@ class _LaneKernels:
 
         self.tau, self.w = stack("_tau"), stack("_w")
         self.wtau, self.wtau2 = stack("_wtau"), stack("_wtau2")
+
+    def jacobians(self, rows, start, U):
+        """States and interval Jacobians of each lane's first controls (its first
+        multipliers' fit needs them; the compiled SQP starts from them)."""
+        return _sweep_lanes(np.ascontiguousarray(start, float), np.ascontiguousarray(U, float),
+                            self.h[rows], self.tau[rows], self.w[rows], self.wtau[rows], True)
 
 
 class BatchDPIPPlanner(DPIPPlanner):
@@ -229,11 +252,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         t0 = time.perf_counter()
         out: list = [None] * len(problems)
         items = []
-        for i, (start, target, tf) in enumerate(problems):
-            start, target, tf = _validated(start, target, tf)
-            disc = self._discretisation(tf)
-            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
-            verdict = _reachability(start, target, disc, lo, hi)
+        for i, (start, target, _, disc, tiers, verdict) in enumerate(
+                self.set_up(problems, lo, hi)):
             if verdict:
                 out[i] = self._result(disc, start, target,
                                       _interior(tiers[0][0][0][1], lo, hi), 0, False,
@@ -307,7 +327,7 @@ class BatchDPIPPlanner(DPIPPlanner):
         each lane's whole SQP run in one compiled call over the lanes
         (``lane_sqp.sqp_lanes``), lane by lane in their order (a start after the earlier
         starts of its problem, against the cheapest of them converged, as ``plan`` runs
-        them); here only the first multipliers (``_start_multipliers``) and the results."""
+        them); here only the first multipliers (``_start_multipliers_many``) and the results."""
         discs = [ln[0].disc for ln in lanes]
         L, M = len(lanes), discs[0].intervals
         kern = _LaneKernels(discs)
@@ -324,11 +344,10 @@ class BatchDPIPPlanner(DPIPPlanner):
         inc_U = np.array([ln[3].controls if ln[3] is not None else np.zeros((M, 3))
                           for ln in lanes], float)
         bounds = _Bounds.of(lo, hi, M)
-        given = [_given_multipliers(ln[4], self.multiplier_guess, start[k], target[k])
-                 for k, ln in enumerate(lanes)]
-        fit = np.array([g is None for g in given], bool)
-        nu = np.array([np.zeros(N_TERMINAL) if g is None else g for g in given],
-                      float).reshape(L, N_TERMINAL)
+        X, A, B = kern.jacobians(np.arange(L), start, U)
+        nu = _start_multipliers_many(
+            [ln[4] for ln in lanes], self.multiplier_guess, start, target, A, B,
+            np.array([2.0 * h[k] * U[k] @ R.T for k in range(L)]).reshape(U.shape))
         has_active = bool(bounds.size) and self.first_set_slack is not None
         active = np.zeros((L, bounds.size), bool)
         if has_active:
@@ -347,12 +366,11 @@ class BatchDPIPPlanner(DPIPPlanner):
         lo_in = _inside(np.full(3, -np.inf), lo, hi)
         hi_in = _inside(np.full(3, np.inf), lo, hi)
         U_out, X_out, nu_out, ints, floats, hist, stops = lane_sqp.sqp_lanes(
-            start, np.ascontiguousarray(target[:, TI]), U, nu, fit, _TERMINAL_SELECTOR, h,
-            kern.tau, kern.w,
+            start, np.ascontiguousarray(target[:, TI]), U, X, A, B, nu, h, kern.tau, kern.w,
             kern.wtau, kern.wtau2, np.ascontiguousarray(R, float),
             bounds.idx.astype(np.int64), bounds.sgn, bounds.c, lo, hi, lo_in, hi_in, active,
             has_active, family, has_inc, inc_cost, inc_U, iparams, fparams, _RUNGS)
-        out = []
+        infos, reasons, its_all, conv = [], [], [], []
         for k in range(L):
             code, qp_code, its, inner, backtracks, corrections, shortcuts, regularised, \
                 has_kkt = (int(v) for v in ints[k])
@@ -369,11 +387,13 @@ class BatchDPIPPlanner(DPIPPlanner):
                     "kkt": kk, "merit_rho": float(floats[k, 0]), "terminal_penalty": 0.0,
                     "history": history}
             reason = self._lane_reason(code, qp_code, its, kk, stops[k], h[k])
-            # X_out[k] is the rollout of U_out[k], bit for bit (its Jacobians' states)
-            out.append(self._result(discs[k], start[k], target[k], U_out[k], its,
-                                    code == lane_sqp.CONVERGED, reason, t0, info, lo, hi,
-                                    X_out[k]))
-        return out
+            infos.append(info)
+            reasons.append(reason)
+            its_all.append(its)
+            conv.append(code == lane_sqp.CONVERGED)
+        # X_out[k] is the rollout of U_out[k], bit for bit (its Jacobians' states)
+        return self.results(discs, start, target, U_out, its_all, conv, reasons, t0, infos,
+                            lo, hi, X_out)
 
     def _lane_reason(self, code, qp_code, it, kkt, stop, h) -> str:
         """``DPIPPlanner._solve``'s reason for the stop ``code`` of a lane at SQP

@@ -35,9 +35,9 @@ import numpy as np
 
 from missionsim.jit import njit
 from missionsim.planning import interior_point
-from missionsim.planning.banded import BAND
+from missionsim.planning.banded import BAND, t_matrix
 from missionsim.planning.discretise import _hessians, _sweep
-from missionsim.planning.dpip import _costates, _multiplier_fit
+from missionsim.planning.dpip import _costates
 from missionsim.planning.interior_point import _controls, _gradient, _scatter
 from missionsim.planning.lane_qp import BOTH, CONVEX, _clip, active_set_lane
 
@@ -61,12 +61,13 @@ _RED = np.array([0, 1, 5, 6, 7])
 
 @njit
 def _t_entries(h):
-    """``banded.Layout.T``'s nonzero entries (row p, column a, value), by row: y_k =
-    (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k] (a_k = v_{k-1}[0], du1 = (v_k[0] -
-    v_{k-1}[0]) / h, ...)."""
-    rows = np.array([0, 1, 2, 2, 3, 3, 4])
-    cols = np.array([0, 1, 0, 3, 1, 4, 5])
-    vals = np.array([1.0, 1.0, -1.0 / h, 1.0 / h, -1.0 / h, 1.0 / h, 1.0])
+    """``banded.t_matrix``'s nonzero entries (row p, column a, value) in row order: y_k =
+    (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k] (seven of its 30)."""
+    T = t_matrix(h)
+    rows, cols = np.nonzero(T)
+    vals = np.empty(rows.size)
+    for e in range(rows.size):
+        vals[e] = T[rows[e], cols[e]]
     return rows, cols, vals
 
 
@@ -379,14 +380,13 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
 
 
 @njit
-def sqp_lanes(start, goal, U0, nu0, fit, selector, h, tau, w, wtau, wtau2, R, idx, sgn, cb,
+def sqp_lanes(start, goal, U0, X0, A0, B0, nu0, h, tau, w, wtau, wtau2, R, idx, sgn, cb,
               lo, hi, lo_in, hi_in, active0, has_active0, family, has_inc, inc_cost, inc_U,
               iparams, fparams, rungs):
     """Every lane's SQP run, lane by lane (module docstring).
 
-    Per lane k: its start (5,), the goal (beta, x, y, z), first controls U0 (M, 3), first
-    multipliers nu0, or, where ``fit``, the least-squares ones at U0 (``dpip.
-    _multiplier_fit`` with the terminal rows ``selector``, numpy's cut-off), its interval h and
+    Per lane k: its start (5,), the goal (beta, x, y, z), first controls U0 (M, 3) with
+    their states and Jacobians (X0, A0, B0) and first multipliers nu0, its interval h and
     Simpson nodes and weights (tau, w, wtau, wtau2), its first working set active0 (if
     has_active0), its family and incumbent (has_inc, inc_cost, inc_U: the cheapest
     converged start run before it). Shared: the weight R, the u3 bounds (idx, sgn, cb:
@@ -415,22 +415,9 @@ def sqp_lanes(start, goal, U0, nu0, fit, selector, h, tau, w, wtau, wtau2, R, id
     has_inc = has_inc.copy()
     inc_cost = inc_cost.copy()
     inc_U = inc_U.copy()
-    rcond = np.finfo(np.float64).eps * max(3 * M, selector.shape[0])
     for k in range(L):
-        U = U0[k].copy()
-        X, A, B = _jacobians(start[k], U, h[k], tau[k], w[k], wtau[k])
-        nu = nu0[k].copy()
-        if fit[k]:
-            grad = np.empty((M, 3))
-            for j in range(M):
-                for a in range(3):
-                    s = 0.0
-                    for b in range(3):
-                        s += 2.0 * h[k] * U[j, b] * R[a, b]
-                    grad[j, a] = s
-            nu = _multiplier_fit(A, B, selector, grad.ravel(), rcond)
         converged = _run_lane(
-            k, start[k], goal[k], U, X, A, B, nu, h[k],
+            k, start[k], goal[k], U0[k].copy(), X0[k], A0[k], B0[k], nu0[k].copy(), h[k],
             tau[k], w[k], wtau[k], wtau2[k], R, idx, sgn, cb, lo, hi, lo_in, hi_in,
             active0[k].copy(), has_active0, has_inc[k], inc_cost[k], inc_U[k], iparams,
             fparams, rungs, out_U, out_X, out_nu, out_i, out_f, hist, stop_vals)
