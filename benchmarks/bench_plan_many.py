@@ -12,12 +12,13 @@ nodes, solved, in the same process and interleaved round by round:
 * the same with IPOPT.
 
 Printed: the wall time of each round, ms a plan (median over rounds) and throughput
-ratios, which plans converged, and how far plan_many's costs are from the single solves'
-and from FATROP's where both converged. Then (unless ``--skip-reference``) each step's
-multi-start reference optimum (``missionsim.planning.optimality``: CasADi + IPOPT from 9
-first guesses on the same discretisation, built after the timed rounds): how many of
-plan_many's plans reach it (converged, cost within 1e-4 relative). The load
-(``os.getloadavg``) before and after.
+ratios, in wall time and in CPU time (``time.process_time``, which a busy machine's
+waits do not inflate), which plans converged, and how far plan_many's costs are from
+the single solves' and from FATROP's where both converged. Then (unless
+``--skip-reference``) each step's multi-start reference optimum
+(``missionsim.planning.optimality``: CasADi + IPOPT from 9 first guesses on the same
+discretisation, built after the timed rounds): how many of plan_many's plans reach it
+(converged, cost within 1e-4 relative). The load (``os.getloadavg``) before and after.
 
 Run: ``python benchmarks/bench_plan_many.py [--k 40] [--rounds 3] [--seed 0]
 [--nodes 25] [--skip-ipopt] [--skip-reference]``
@@ -91,23 +92,31 @@ def main(argv=None) -> int:
     print(f"K = {args.k} steps (seed {args.seed}), N = {nodes}, tf "
           f"{sorted({p[2] for p in probs})}, {args.rounds} interleaved rounds")
     times = {k: [] for k in ["plan_many", "dpip one at a time", *solvers]}
+    cpu = {k: [] for k in times}
+
+    def timed(name, run):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = run()
+        times[name].append(time.perf_counter() - t0)
+        cpu[name].append(time.process_time() - c0)
+        return out
+
     for _ in range(args.rounds):
-        t0 = time.perf_counter()
-        many = planner.plan_many(probs)
-        times["plan_many"].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        single = [planner.plan(*p) for p in probs]
-        times["dpip one at a time"].append(time.perf_counter() - t0)
+        many = timed("plan_many", lambda: planner.plan_many(probs))
+        single = timed("dpip one at a time", lambda: [planner.plan(*p) for p in probs])
         refs_out = {}
         for name in solvers:
-            wall, refs_out[name] = reference_solves(refs[name], probs, nodes, lo, hi)
-            times[name].append(wall)
+            refs_out[name] = timed(name, lambda name=name: reference_solves(
+                refs[name], probs, nodes, lo, hi)[1])
     base = statistics.median(times["plan_many"])
-    print(f"{'solver':<22}{'round wall s':>26}{'ms / plan':>11}{'plan_many faster':>18}")
+    base_cpu = statistics.median(cpu["plan_many"])
+    print(f"{'solver':<22}{'round wall s':>26}{'ms / plan':>11}{'plan_many faster':>18}"
+          f"{'CPU ms / plan':>15}{'faster in CPU':>15}")
     for name, walls in times.items():
-        med = statistics.median(walls)
-        print(f"{name:<22}{'/'.join(f'{w:.2f}' for w in walls):>26}"
-              f"{1e3 * med / args.k:>11.2f}{med / base:>17.1f}x")
+        med, med_cpu = statistics.median(walls), statistics.median(cpu[name])
+        print(f"{name:<22}{'/'.join(f'{w:.3f}' for w in walls):>26}"
+              f"{1e3 * med / args.k:>11.2f}{med / base:>17.1f}x"
+              f"{1e3 * med_cpu / args.k:>15.2f}{med_cpu / base_cpu:>14.1f}x")
     conv = np.array([m.converged for m in many])
     same = [abs(a.cost - b.cost) / b.cost for a, b in zip(many, single, strict=True)
             if a.converged and b.converged]
