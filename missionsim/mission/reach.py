@@ -260,7 +260,8 @@ class Gathering:
     cap ``search.max_step_m``, ``c`` the current) a vehicle flies: the rest of the leg it
     flies at ``t``, up to the fix at ``t + p``; ``k - 1`` whole legs from a fix to the
     next; and the first ``T - p`` of the leg from the last fix. Every leg is exhaustive
-    (the lanes or the re-acquisition pattern, at ``v``: at most ``v`` times its duration),
+    (the lanes, the re-acquisition pattern or a join's square, at ``v``: at most ``v``
+    times its duration),
     a step (at most ``s`` from its start: one per fix, capped at ``s`` whatever the rule
     that made it; the straight planner's path turns in place and runs straight to its
     target, and a planned path is taken to stay within its step's length), or station
