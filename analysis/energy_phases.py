@@ -18,7 +18,8 @@
 - ``coop_speed_mps``: the median manoeuvre speed.
 
 It prints the per-group medians and the median paired difference (second group minus
-first) as a numbered Markdown table.
+first) with its percentile bootstrap 95 % interval over the pairs (seed ``--seed``) as a
+numbered Markdown table.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ def main(argv=None) -> int:
     p.add_argument("folder", type=Path)
     p.add_argument("--groups", default="d0,d70")
     p.add_argument("--prefix", default="EP")
+    p.add_argument("--seed", type=int, default=0, help="the bootstrap's seed (default 0)")
     args = p.parse_args(argv)
     from missionsim.analysis.paired import paired_medians_markdown, run_folders
 
@@ -84,7 +86,7 @@ def main(argv=None) -> int:
     rows = pd.DataFrame([{"group": g, "run": r, **run_energy(sub)}
                          for g, r, sub in run_folders(args.folder, (a, b))])
     print("\n".join(paired_medians_markdown(rows, (a, b), LABELS, args.prefix,
-                                           minus=(b, a))))
+                                           minus=(b, a), ci_seed=args.seed)))
     return 0
 
 

@@ -94,6 +94,11 @@ def test_paired_medians_markdown_numbers_rows_and_differences():
     flipped = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time"}, "M",
                                          minus=("b", "a"))
     assert flipped[-1].endswith("| +2 | 1 / 1 |") and len(lines) == 5
+    # with the bootstrap: resamples of the two differences +6, -10 have medians -10, -2
+    # or +6, so the 95 % interval is [-10, +6]; the header says so
+    ci = pa.paired_medians_markdown(rows, ("a", "b"), {"t_s": "time"}, "M", ci_seed=1)
+    assert "median paired difference [95 % CI]" in ci[2]
+    assert ci[-1] == "| M1 | time | 15 | 17 | -2 [-10, +6] | 1 / 1 |"
 
 
 def test_levels_markdown_gives_each_groups_median_and_the_trend():

@@ -28,7 +28,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from missionsim.analysis.censored import BOOTSTRAP, censored_times
+from missionsim.analysis.censored import BOOTSTRAP, bootstrap_median_ci, censored_times
 
 #: the grid axes a reference run is matched on, when the reference table has them
 AXES = ("team_size", "bitrate_bps", "loss")
@@ -156,7 +156,8 @@ def pair_arguments(doc: str, prefix: str, argv=None):
 
 def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
                             labels: dict[str, str], prefix: str,
-                            minus: tuple[str, str] | None = None) -> list[str]:
+                            minus: tuple[str, str] | None = None,
+                            ci_seed: int | None = None) -> list[str]:
     """A numbered Markdown table of per-run metrics of two paired groups.
 
     ``rows``: one row per (``group``, ``run``) with the metric columns of ``labels``.
@@ -164,7 +165,9 @@ def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
     present in both, the median paired difference ``minus[0] - minus[1]`` (default:
     ``columns[0] - columns[1]``) and how many pairs' differences are above and below
     zero. A run with a missing metric (e.g. one that never converged) leaves its pair
-    out. The first line names the pairs. With more than two ``columns`` the table is
+    out. The first line names the pairs. ``ci_seed``: also the percentile bootstrap 95 %
+    interval of the median paired difference (``missionsim.analysis.censored``, resampling
+    the pairs, this seed). With more than two ``columns`` the table is
     :func:`levels_markdown`'s.
     """
     if len(columns) > 2:
@@ -173,15 +176,19 @@ def paired_medians_markdown(rows: pd.DataFrame, columns: tuple[str, str],
     x_name, y_name = minus or columns
     wide = rows.pivot(index="run", columns="group")
     pairs = wide.dropna(how="any").index
+    rng = None if ci_seed is None else np.random.default_rng(ci_seed)
     lines = [f"{len(pairs)} paired runs ({x_name} - {y_name}): "
              f"{', '.join(str(r) for r in pairs)}", "",
-             f"| row | metric | {a} (median) | {b} (median) | median paired difference | "
-             "pairs above / below zero |", "|---|---|---|---|---|---|"]
+             f"| row | metric | {a} (median) | {b} (median) | median paired difference"
+             f"{'' if rng is None else ' [95 % CI]'} | pairs above / below zero |",
+             "|---|---|---|---|---|---|"]
     for i, (m, label) in enumerate((k, v) for k, v in labels.items() if k in rows):
         col = wide[m].loc[pairs]
         diff = col[x_name] - col[y_name]
+        ci = "" if rng is None else " [{:+.4g}, {:+.4g}]".format(
+            *bootstrap_median_ci(diff, rng))
         lines.append(f"| {prefix}{i + 1} | {label} | {col[a].median():.4g} | "
-                     f"{col[b].median():.4g} | {diff.median():+.4g} | "
+                     f"{col[b].median():.4g} | {diff.median():+.4g}{ci} | "
                      f"{int((diff > 0).sum())} / {int((diff < 0).sum())} |")
     return lines
 
