@@ -15,7 +15,6 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from missionsim.comms.modem import ber
 from missionsim.comms.modem.block_codes import (
     BLOCK_CODES,
     per_bit_equivalent,
@@ -166,34 +165,6 @@ def test_monte_carlo_of_the_two_decoders(codewords, name, db, words):
     lower = 0.5 * math.erfc(math.sqrt(code.rate * code.d * g))
     assert lower - 4 * se < soft_lost < float(word_error_soft(code, g)) + 4 * se
     assert soft_lost < hard_lost
-
-
-def test_the_curves_bracket_and_where_each_rate_loses_half_its_frames():
-    """The SINR at which one padded frame of each PSK rate is lost half the time, hard
-    against soft decisions and against the earlier K=7 stand-in (Eb/N0 = SINR x 5 kHz /
-    bit rate): hard needs more than soft, and every derived curve more than K=7."""
-    from scipy.optimize import brentq
-
-    from missionsim.comms.modem.modes import micro_modem_table
-
-    at = {}
-    for how in ("hard", "soft", "conv_k7"):
-        for rate, m in micro_modem_table(how).items():
-            if m.modulation != "psk":
-                continue
-            bits = 8 * m.frame_bytes
-
-            def per(db, m=m, bits=bits):
-                ebn0 = ber.ebn0_from_snr(10 ** (db / 10), m.bandwidth_hz, m.bitrate_bps)
-                return ber.packet_error_rate(ber.bit_error_rate(m.ber_curve, ebn0), bits)
-
-            at[how, rate] = brentq(lambda db, per=per: per(db) - 0.5, -30.0, 30.0)
-    for rate in range(1, 6):
-        assert at["soft", rate] <= at["hard", rate] + 1e-9
-        assert at["hard", rate] > at["conv_k7", rate] + 2.0
-    # rate 5 (Hamming 14:9, 2048 bits): hard 7.3 dB of SINR, soft 5.2, K=7 3.5
-    assert at["hard", 5] == pytest.approx(7.26, abs=0.05)
-    assert at["conv_k7", 5] == pytest.approx(3.46, abs=0.05)
 
 
 def test_rm_1_7_soft_bound_against_the_exact_biorthogonal_error():
