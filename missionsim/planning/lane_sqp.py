@@ -35,7 +35,7 @@ import numpy as np
 
 from missionsim.jit import njit
 from missionsim.planning import interior_point
-from missionsim.planning.banded import BAND
+from missionsim.planning.banded import BAND, t_matrix
 from missionsim.planning.discretise import _hessians, _sweep
 from missionsim.planning.dpip import _costates
 from missionsim.planning.interior_point import _controls, _gradient, _scatter
@@ -55,17 +55,6 @@ HISTORY = ("step", "inner", "shift", "d_max", "cost", "stationarity", "feasibili
 STOP_VALUES = ("cost", "incumbent", "feasibility", "gap", "residual", "mu")
 
 
-@njit
-def _t_matrix(h):
-    """``banded.Layout.T``: y_k = (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k]."""
-    T = np.zeros((5, 6))
-    T[0, 0] = T[1, 1] = 1.0
-    T[2, 0], T[2, 3] = -1.0 / h, 1.0 / h
-    T[3, 1], T[3, 4] = -1.0 / h, 1.0 / h
-    T[4, 5] = 1.0
-    return T
-
-
 #: the reduced stage variables (alpha, beta, u1, u2, u3) of a stage's (x, u) Hessian
 _RED = np.array([0, 1, 5, 6, 7])
 
@@ -79,7 +68,7 @@ def qp_band(Hst, A, B, h):
     through C_k T, C_k = [A_k[2:5, 0:2] B_k[2:5]]. Returns ab (BAND+1, 3M), J (4, 3M)."""
     M = Hst.shape[0]
     n = 3 * M
-    T = _t_matrix(h)
+    T = t_matrix(h)
     E = np.zeros((M, 6, 6))
     for k in range(M):
         TH = np.zeros((6, 5))
