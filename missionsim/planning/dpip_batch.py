@@ -77,15 +77,12 @@ from missionsim.planning.dpip import (
     DEARER_MINIMUM,
     DEARER_STATIONARITY,
     LINE_SEARCH_CUTS,
-    N_TERMINAL,
     DPIPPlanner,
     Fitted,
     _Bounds,
     _inside,
     _interior,
-    _reachability,
-    _start_multipliers,
-    _validated,
+    _start_multipliers_many,
     dash_shifted,
     line_search_failure,
     twin_starts,
@@ -253,11 +250,8 @@ class BatchDPIPPlanner(DPIPPlanner):
         t0 = time.perf_counter()
         out: list = [None] * len(problems)
         items = []
-        for i, (start, target, tf) in enumerate(problems):
-            start, target, tf = _validated(start, target, tf)
-            disc = self._discretisation(tf)
-            tiers = self._first_guesses(start, target, disc.intervals, tf, lo, hi)
-            verdict = _reachability(start, target, disc, lo, hi)
+        for i, (start, target, _, disc, tiers, verdict) in enumerate(
+                self.set_up(problems, lo, hi)):
             if verdict:
                 out[i] = self._result(disc, start, target,
                                       _interior(tiers[0][0][0][1], lo, hi), 0, False,
@@ -331,7 +325,7 @@ class BatchDPIPPlanner(DPIPPlanner):
         each lane's whole SQP run in one compiled call over the lanes
         (``lane_sqp.sqp_lanes``), lane by lane in their order (a start after the earlier
         starts of its problem, against the cheapest of them converged, as ``plan`` runs
-        them); here only the first multipliers (``_start_multipliers``) and the results."""
+        them); here only the first multipliers (``_start_multipliers_many``) and the results."""
         discs = [ln[0].disc for ln in lanes]
         L, M = len(lanes), discs[0].intervals
         kern = _LaneKernels(discs)
@@ -349,9 +343,9 @@ class BatchDPIPPlanner(DPIPPlanner):
                           for ln in lanes], float)
         bounds = _Bounds.of(lo, hi, M)
         X, A, B = kern.jacobians(np.arange(L), start, U)
-        nu = np.array([_start_multipliers(ln[4], self.multiplier_guess, start[k], target[k],
-                                          A[k], B[k], 2.0 * h[k] * U[k] @ R.T)
-                       for k, ln in enumerate(lanes)], float).reshape(L, N_TERMINAL)
+        nu = _start_multipliers_many(
+            [ln[4] for ln in lanes], self.multiplier_guess, start, target, A, B,
+            np.array([2.0 * h[k] * U[k] @ R.T for k in range(L)]).reshape(U.shape))
         has_active = bool(bounds.size) and self.first_set_slack is not None
         active = np.zeros((L, bounds.size), bool)
         if has_active:
@@ -374,7 +368,7 @@ class BatchDPIPPlanner(DPIPPlanner):
             kern.wtau, kern.wtau2, np.ascontiguousarray(R, float),
             bounds.idx.astype(np.int64), bounds.sgn, bounds.c, lo, hi, lo_in, hi_in, active,
             has_active, family, has_inc, inc_cost, inc_U, iparams, fparams, _RUNGS)
-        out = []
+        infos, reasons, its_all, conv = [], [], [], []
         for k in range(L):
             code, qp_code, its, inner, backtracks, corrections, shortcuts, regularised, \
                 has_kkt = (int(v) for v in ints[k])
@@ -392,11 +386,13 @@ class BatchDPIPPlanner(DPIPPlanner):
                     "kkt": kk, "merit_rho": float(floats[k, 0]), "terminal_penalty": 0.0,
                     "history": history}
             reason = self._lane_reason(code, qp_code, its, kk, stops[k], h[k])
-            # X_out[k] is the rollout of U_out[k], bit for bit (its Jacobians' states)
-            out.append(self._result(discs[k], start[k], target[k], U_out[k], its,
-                                    code == lane_sqp.CONVERGED, reason, t0, info, lo, hi,
-                                    X_out[k]))
-        return out
+            infos.append(info)
+            reasons.append(reason)
+            its_all.append(its)
+            conv.append(code == lane_sqp.CONVERGED)
+        # X_out[k] is the rollout of U_out[k], bit for bit (its Jacobians' states)
+        return self.results(discs, start, target, U_out, its_all, conv, reasons, t0, infos,
+                            lo, hi, X_out)
 
     def _lane_reason(self, code, qp_code, it, kkt, stop, h) -> str:
         """``DPIPPlanner._solve``'s reason for the stop ``code`` of a lane at SQP
