@@ -221,6 +221,8 @@ class _LaneKernels:
         self.wtau, self.wtau2 = stack("_wtau"), stack("_wtau2")
 
     def jacobians(self, rows, start, U):
+        """States and interval Jacobians of each lane's first controls (its first
+        multipliers' fit needs them; the compiled SQP starts from them)."""
         return _sweep_lanes(np.ascontiguousarray(start, float), np.ascontiguousarray(U, float),
                             self.h[rows], self.tau[rows], self.w[rows], self.wtau[rows], True)
 
@@ -374,12 +376,11 @@ class BatchDPIPPlanner(DPIPPlanner):
                 has_kkt = (int(v) for v in ints[k])
             kk = dict(zip(_KKT, (float(v) for v in floats[k, 1:]), strict=True)) \
                 if has_kkt else {}
-            history = [{"step": float(r[0]), "inner": int(r[1]), "penalty": 0.0,
-                        "shift": float(r[2]), "d_max": float(r[3]),
-                        "kkt": max(float(r[5]), float(r[6]), float(r[7])),
-                        "cost": float(r[4]), "stationarity": float(r[5]),
-                        "feasibility": float(r[6]), "complementarity": float(r[7])}
-                       for r in hist[k, :its] if not np.isnan(r[0])]
+            history = [{"step": step, "inner": int(inner_k), "penalty": 0.0, "shift": shift,
+                        "d_max": d_max, "kkt": max(stat, feas, comp), "cost": cost,
+                        "stationarity": stat, "feasibility": feas, "complementarity": comp}
+                       for step, inner_k, shift, d_max, cost, stat, feas, comp
+                       in hist[k, :its].tolist() if step == step]     # NaN: no step
             info = {"inner_iterations": inner, "backtracks": backtracks,
                     "second_order_corrections": corrections, "active_set_qps": shortcuts,
                     "regularised_iterations": regularised, "nu": nu_out[k].tolist(),
@@ -404,19 +405,19 @@ class BatchDPIPPlanner(DPIPPlanner):
                     f"final-constraint error {kkt['feasibility']:.1e} <= "
                     f"{self.constraint_tol:g}")
         if code == lane_sqp.QP_FAILED:
-            why = {
-                lane_sqp.LADDER_TOP: (
-                    "Hessian could not be convexified: the KKT inertia is wrong up to the "
-                    f"ladder's top Levenberg shift {_RUNGS[-1] * h:.3g} (H is not positive "
-                    "definite on the terminal constraints' null space)"),
-                lane_sqp.NOT_CONTROLLABLE:
-                    "terminal constraints not controllable (singular Schur complement)",
-                lane_sqp.DIVERGED: ("interior-point iterates diverged (infeasible QP: target "
-                                    "unreachable within the control bounds?)"),
-                lane_sqp.INNER_LIMIT: (
-                    f"interior point did not converge in {self.max_inner_iterations} steps "
-                    f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
-                    "unreachable within the control bounds?)")}[qp_code]
+            if qp_code == lane_sqp.LADDER_TOP:
+                why = ("Hessian could not be convexified: the KKT inertia is wrong up to the "
+                       f"ladder's top Levenberg shift {_RUNGS[-1] * h:.3g} (H is not positive "
+                       "definite on the terminal constraints' null space)")
+            elif qp_code == lane_sqp.NOT_CONTROLLABLE:
+                why = "terminal constraints not controllable (singular Schur complement)"
+            elif qp_code == lane_sqp.DIVERGED:
+                why = ("interior-point iterates diverged (infeasible QP: target unreachable "
+                       "within the control bounds?)")
+            else:
+                why = (f"interior point did not converge in {self.max_inner_iterations} steps "
+                       f"(residual {residual:.1e}, mu {mu:.1e}; infeasible QP: target "
+                       "unreachable within the control bounds?)")
             return f"QP subproblem failed at SQP iteration {it}: {why}"
         if code == lane_sqp.LINE_SEARCH:
             return line_search_failure(it)

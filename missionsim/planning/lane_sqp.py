@@ -39,7 +39,7 @@ from missionsim.planning.banded import BAND, t_matrix
 from missionsim.planning.discretise import _hessians, _sweep
 from missionsim.planning.dpip import _costates
 from missionsim.planning.interior_point import _controls, _gradient, _scatter
-from missionsim.planning.lane_qp import _clip, active_set_lane
+from missionsim.planning.lane_qp import BOTH, CONVEX, _clip, active_set_lane
 
 #: why a lane stopped (``sqp_lanes``'s ``code``)
 RUNNING, CONVERGED, QP_FAILED, LINE_SEARCH, EXPLORE_CUT, DEARER, EXPLORE_LIMIT, SAME = range(8)
@@ -60,30 +60,41 @@ _RED = np.array([0, 1, 5, 6, 7])
 
 
 @njit
+def _t_entries(h):
+    """``banded.t_matrix``'s nonzero entries (row p, column a, value) in row order: y_k =
+    (a_k, b_k, du1, du2, du3) = T [v_{k-1}; v_k] (seven of its 30)."""
+    T = t_matrix(h)
+    rows, cols = np.nonzero(T)
+    vals = np.empty(rows.size)
+    for e in range(rows.size):
+        vals[e] = T[rows[e], cols[e]]
+    return rows, cols, vals
+
+
+@njit
 def qp_band(Hst, A, B, h):
     """The QP's band and rows in node-angle variables (``banded.Layout.hessian_band`` of
     ``stage_blocks`` and ``constraint_rows``): E_k = T' H5_k T over (v_{k-1}, v_k), H5_k
     the Hessian's reduced block; H's diagonal blocks D_j = E_j[v_j, v_j] + E_{j+1}[v_j,
     v_j], its coupling blocks O_j = E_j[v_{j-1}, v_j]; J's rows the final (beta, x, y, z)
-    through C_k T, C_k = [A_k[2:5, 0:2] B_k[2:5]]. Returns ab (BAND+1, 3M), J (4, 3M)."""
+    through C_k T, C_k = [A_k[2:5, 0:2] B_k[2:5]]. T's products run over its seven
+    nonzero entries (in the order of the dense product's sums). Returns ab (BAND+1, 3M),
+    J (4, 3M)."""
     M = Hst.shape[0]
     n = 3 * M
-    T = t_matrix(h)
+    tr, tc, tv = _t_entries(h)
     E = np.zeros((M, 6, 6))
+    TH = np.zeros((6, 5))
     for k in range(M):
-        TH = np.zeros((6, 5))
-        for a in range(6):
+        TH[:] = 0.0
+        for e in range(tr.size):
+            p, a, t = tr[e], tc[e], tv[e]
             for q in range(5):
-                s = 0.0
-                for p in range(5):
-                    s += T[p, a] * Hst[k, _RED[p], _RED[q]]
-                TH[a, q] = s
-        for a in range(6):
-            for b in range(6):
-                s = 0.0
-                for q in range(5):
-                    s += TH[a, q] * T[q, b]
-                E[k, a, b] = s
+                TH[a, q] += t * Hst[k, _RED[p], _RED[q]]
+        for e in range(tr.size):
+            q, b, t = tr[e], tc[e], tv[e]
+            for a in range(6):
+                E[k, a, b] += TH[a, q] * t
     ab = np.zeros((BAND + 1, n))
     for j in range(M):
         for p in range(3):
@@ -102,12 +113,10 @@ def qp_band(Hst, A, B, h):
     JB = np.zeros((M, 3, 6))
     for k in range(M):
         for r in range(3):
-            for b in range(6):
-                s = 0.0
-                for p in range(5):
-                    c = A[k, 2 + r, p] if p < 2 else B[k, 2 + r, p - 2]
-                    s += c * T[p, b]
-                JB[k, r, b] = s
+            for e in range(tr.size):
+                p, b, t = tr[e], tc[e], tv[e]
+                c = A[k, 2 + r, p] if p < 2 else B[k, 2 + r, p - 2]
+                JB[k, r, b] += c * t
     for k in range(M):
         for r in range(3):
             for q in range(3):
@@ -142,9 +151,12 @@ def _residual_l1(X, goal):
 
 
 @njit
-def _rollout(start, U, h, tau, w, wtau):
-    return _sweep(start.reshape(1, 5), U.reshape(1, U.shape[0], 3), h, tau, w, wtau,
-                  False)[0][0]
+def _jacobians(start, U, h, tau, w, wtau):
+    """States (M+1, 5) and interval Jacobians A, B of the controls U (``Discretisation.
+    jacobians``; the states are its rollout's, bit for bit)."""
+    X, A, B = _sweep(start.reshape(1, 5), U.reshape(1, U.shape[0], 3), h, tau, w, wtau,
+                     True)
+    return X[0], A[0], B[0]
 
 
 @njit
@@ -250,12 +262,9 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
         guess = active.copy() if has_active else np.zeros(nb, np.bool_)
         # the QP as DPIPPlanner._qp_banded settles it
         convex, ok, d, qnu, qz, qactive, YJ, S_inv = active_set_lane(
-            ab, J, g0, psi, Uf, idx, sgn, cb, z, mu_target, inv_h, guess, False, tries)
+            ab, J, g0, psi, Uf, idx, sgn, cb, z, mu_target, inv_h, guess,
+            BOTH if local else CONVEX, tries)
         iters, shift, via_set = 1, 0.0, ok
-        if not ok and not convex and local:
-            _, ok, d, qnu, qz, qactive, YJ, S_inv = active_set_lane(
-                ab, J, g0, psi, Uf, idx, sgn, cb, z, mu_target, inv_h, guess, True, tries)
-            via_set = ok
         if not ok:
             i, o = interior_point.ladder(ab, J, h, rungs, convex, grad, U, idx, sgn, cb, psi,
                                          z, has_z, mu_target, max_inner)
@@ -293,9 +302,13 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
         step = 1.0
         accepted = False
         U_new = U
+        # each trial's rollout with its Jacobians (the same states, bit for bit), so the
+        # accepted point's are at hand for the next iteration
+        X_new, A_new, B_new = X, A, B
         for ls in range(cuts + 1):
             U_try = U + step * d
-            psi_try, l1_try = _residual_l1(_rollout(start, U_try, h, tau, w, wtau), goal)
+            X_try, A_try, B_try = _jacobians(start, U_try, h, tau, w, wtau)
+            psi_try, l1_try = _residual_l1(X_try, goal)
             merit = _cost(U_try, R, h) + rho * l1_try
             if ls == 0 and soc:
                 # the second-order correction: the QP once more with its factors
@@ -307,13 +320,16 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
                         if not (U_soc[j, a] > lo[a] and U_soc[j, a] < hi[a]):
                             inside = False
                 if inside:
-                    _, l1_soc = _residual_l1(_rollout(start, U_soc, h, tau, w, wtau), goal)
+                    X_soc, A_soc, B_soc = _jacobians(start, U_soc, h, tau, w, wtau)
+                    _, l1_soc = _residual_l1(X_soc, goal)
                     merit_soc = _cost(U_soc, R, h) + rho * l1_soc
                     if merit_soc < merit:
                         U_try, merit = U_soc, merit_soc
+                        X_try, A_try, B_try = X_soc, A_soc, B_soc
                         corrections += 1
             if merit <= merit0 + 1e-4 * step * min(slope, 0.0) + 1e-13 * abs(merit0):
                 U_new, accepted = U_try, True
+                X_new, A_new, B_new = X_try, A_try, B_try
                 break
             step *= 0.5
             backtracks += 1
@@ -321,17 +337,21 @@ def _run_lane(k, start, goal, U, X, A, B, nu, h, tau, w, wtau, wtau2, R, idx, sg
             code = LINE_SEARCH
             break
         # the QP keeps U + d strictly inside in exact arithmetic; rounding can put it an
-        # ulp outside: moved back
+        # ulp outside: moved back (and then rolled out again)
         U = np.empty((M, 3))
+        moved = False
         for j in range(M):
             for a in range(3):
                 U[j, a] = _clip(U_new[j, a], lo_in[a], hi_in[a])
+                moved |= U[j, a] != U_new[j, a]
         active, has_active = qactive, True
         nu = nu + step * (qnu - nu)
         z = z + step * (qz - z) if has_z else qz
         has_z = True
-        X, A, B = _sweep(start.reshape(1, 5), U.reshape(1, M, 3), h, tau, w, wtau, True)
-        X, A, B = X[0], A[0], B[0]
+        if moved:
+            X, A, B = _jacobians(start, U, h, tau, w, wtau)
+        else:
+            X, A, B = X_new, A_new, B_new
         stat, feas, comp = _kkt(X, U, A, B, R, nu, goal, idx, sgn, cb, z, h)
         kkt[0], kkt[1], kkt[2] = stat, feas, comp
         has_kkt = True
