@@ -745,12 +745,9 @@ def test_a_scenario_can_turn_the_dash_exploration_off():
     assert m_on.cost < m_off.cost
 
 
-def test_the_shifted_retry_in_every_start_plans_one_at_a_time():
-    """Under ``shifted_retry="always"`` plan's SQP retries every step the line search
-    cuts to ``poor_step`` with a Levenberg shift, which the batch's lanes do not, so
-    plan_many solves such a planner's problems by plan: the same plans, bit for bit."""
-    problems = _dash_problems()[:3]
-    pl = DPIPPlanner(nodes=25, shifted_retry="always")
+def _assert_planned_one_at_a_time(pl, problems):
+    """plan_many hands ``pl``'s problems to plan: the same plans, bit for bit, and no
+    batch in their info."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         many = pl.plan_many(problems)
@@ -758,21 +755,23 @@ def test_the_shifted_retry_in_every_start_plans_one_at_a_time():
     for m, o in zip(many, one, strict=True):
         assert np.array_equal(m.controls, o.controls)
         assert "batch_size" not in m.info
+
+
+def test_the_shifted_retry_in_every_start_plans_one_at_a_time():
+    """Under ``shifted_retry="always"`` plan's SQP retries every step the line search
+    cuts to ``poor_step`` with a Levenberg shift, which the batch's lanes do not, so
+    plan_many solves such a planner's problems by plan: the same plans, bit for bit."""
+    _assert_planned_one_at_a_time(DPIPPlanner(nodes=25, shifted_retry="always"),
+                                  _dash_problems()[:3])
 
 
 def test_bounds_on_the_rates_plan_one_at_a_time():
     """The compiled QP holds u3's bounds only (plan's active set does too; a QP with
     bounds on u1 or u2 goes to its interior point), so plan_many solves a planner with
     ``lower``/``upper`` on the rates by plan: the same plans, bit for bit."""
-    problems = _dash_problems()[:2]
-    pl = DPIPPlanner(nodes=13, lower=(-3.0, -3.0, None), upper=(3.0, 3.0, None))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        many = pl.plan_many(problems)
-        one = [pl.plan(*p) for p in problems]
-    for m, o in zip(many, one, strict=True):
-        assert np.array_equal(m.controls, o.controls)
-        assert "batch_size" not in m.info
+    _assert_planned_one_at_a_time(
+        DPIPPlanner(nodes=13, lower=(-3.0, -3.0, None), upper=(3.0, 3.0, None)),
+        _dash_problems()[:2])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
