@@ -2,6 +2,7 @@
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from missionsim.cli.main import main
 from missionsim.studies import dose_response as dr
@@ -185,3 +186,31 @@ def test_rule_pairs_pair_the_give_up_with_the_same_runs_without_it():
     assert p.reacquisitions_on == 3 and p.reacquisitions_off == 0
     assert p.coop_phase_on_s == 150.0 and p.coop_phase_off_s == 150.0
     assert dr.rule_pairs(_table()).empty      # the give-up was not swept
+
+
+def test_a_dose_studys_chunk_size_cuts_its_tasks_and_leaves_its_runs_alone(tmp_path):
+    """``--chunk-size 1``: every run is stored as its own task (what an interrupted study
+    keeps), and the runs table is the default chunking's, value for value."""
+    import yaml
+
+    from missionsim import bundled
+
+    doc = yaml.safe_load(bundled.path("protocols/latency_base.yaml").read_text())
+    doc["team"]["size"] = 4
+    doc["stop"]["max_time_s"] = 300.0
+    base = tmp_path / "base.yaml"
+    base.write_text(yaml.safe_dump(doc))
+    tables = {}
+    for size in (None, 1):
+        table, *_ = dr.run_study(tmp_path / f"dose{size}", runs=2, delays=(0.0,),
+                                 ttls=(None,), executor="serial", jobs=1, scenario=base,
+                                 chunk_size=size)
+        tables[size] = table
+    parts = sorted((tmp_path / "dose1" / "sweep").rglob("parts/*.parquet"))
+    assert len(parts) == 2                          # one task a run
+    assert len(list((tmp_path / "doseNone" / "sweep").rglob("parts/*.parquet"))) == 1
+    pd.testing.assert_frame_equal(tables[None].drop(columns=["wall_time_s"], errors="ignore"),
+                                  tables[1].drop(columns=["wall_time_s"], errors="ignore"))
+    with pytest.raises(SystemExit) as stop:
+        main(["study", "dose", "--out", str(tmp_path / "bad"), "--chunk-size", "0"])
+    assert stop.value.code == 2 and not (tmp_path / "bad").exists()

@@ -125,7 +125,8 @@ def cmd_latency(args) -> int:
                              jobs=args.jobs, scheduler=args.scheduler,
                              scenario=args.scenario and scenario_file(args.scenario),
                              quiet=not show_progress(args), formats=kinds,
-                             reference=args.reference, part=part)
+                             reference=args.reference, part=part,
+                             chunk_size=args.chunk_size)
     n_runs = simulated_runs(table, chosen)
     rows = "" if n_runs == len(table) else (f" ({len(table)} result rows: the ideal "
                                             "channel's at every bit rate and loss)")
@@ -161,6 +162,10 @@ def _add_executor(p) -> None:
                    help="where the runs execute")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler (with --executor dask)")
+    p.add_argument("--chunk-size", type=argtypes.count, default=None, metavar="K",
+                   help="runs of one grid point per task (default: at most 25, one task "
+                   "a worker): an interrupted study keeps every finished task, so smaller "
+                   "tasks lose less; the results do not depend on it")
 
 
 def cmd_channel(args) -> int:
@@ -210,7 +215,8 @@ def cmd_dose(args) -> int:
                                   scale=args.scale,
                                   executor=args.executor,
                                   jobs=args.jobs, scheduler=args.scheduler,
-                                  quiet=not show_progress(args), formats=formats(args))
+                                  quiet=not show_progress(args), formats=formats(args),
+                                  chunk_size=args.chunk_size)
     print(f"dose-response study: {len(table)} runs in {time.perf_counter() - start:.0f} s; "
           f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0

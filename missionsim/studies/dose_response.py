@@ -106,12 +106,14 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, stales=None, *,
               scale: str = "pool",
               executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
               scenario=None, quiet: bool = True, seed: int = 0,
-              formats: tuple[str, ...] = ("csv",)):
+              formats: tuple[str, ...] = ("csv",), chunk_size: int | None = None):
     """Run (or resume) the sweep of ``scale`` (:data:`SCALES`; ``delays``, ``ttls``,
     ``stales`` and ``scenario`` default to the scale's) into ``out/sweep``; write the tables and the
     figure (``runs.csv`` and/or ``runs.parquet``: ``formats``; the summary tables stay
     CSV). ``out`` appears whole when the study is done (:func:`missionsim.io.resumable_dir`:
-    an interrupted study resumes from ``.NAME.partial`` beside it)."""
+    an interrupted study resumes from ``.NAME.partial`` beside it). ``chunk_size``: runs
+    of one point per task (:func:`missionsim.batch.sweep.run_sweep`): an interrupted study
+    keeps every finished task; the runs do not depend on it."""
 
     from missionsim import io
     from missionsim.batch import sweep as sw
@@ -130,7 +132,8 @@ def run_study(out, runs: int = 20, delays=None, ttls=None, stales=None, *,
     with io.resumable_dir(out, replaceable=io.holds("sweep", "runs.csv",
                                                     "runs.parquet")) as work:
         frame = sw.run_sweep(sweep, work / "sweep", make_executor(executor, jobs, scheduler),
-                             quiet=quiet, extra_meta={"study": "dose_response",
+                             quiet=quiet, chunk_size=chunk_size,
+                             extra_meta={"study": "dose_response",
                                                       "scale": scale})
         table = runs_table(frame, stale_s, stale_clock)
         paths = {"runs": io.write_tables(work / "runs", table, formats)[0]}

@@ -280,7 +280,7 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
               executor: str = "processes", jobs: int = 2, scheduler: str | None = None,
               scenario: str | Path | None = None, quiet: bool = True,
               formats: tuple[str, ...] = ("parquet", "csv"), reference=None,
-              part: dict | None = None):
+              part: dict | None = None, chunk_size: int | None = None):
     """Run (or resume) the study into ``out``; returns (tidy result frame, written paths).
 
     ``part``: run only some of the grid's axes' values (:func:`select`'s ``protocols``,
@@ -294,6 +294,8 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
     resumes). Writes ``out/ideal/`` and ``out/protocols/`` (two resumable sweeps), then
     ``out/results.{parquet,csv}`` (``formats``; tidy columns, the ideal rows repeated for
     each bit rate and loss) and the tables and plots of ``missionsim.analysis.latency``.
+    ``chunk_size``: runs of one grid point per task (:func:`missionsim.batch.sweep.run_sweep`;
+    an interrupted study keeps every finished task; the rows do not depend on it).
     """
     import pandas as pd
 
@@ -318,7 +320,7 @@ def run_study(out: str | Path, grid: str = "default", runs: int | None = None, *
                                                     "results.parquet")) as work:
         for sub, sweep in built.items():
             frame = sw.run_sweep(sweep, work / sub, make_executor(executor, jobs, scheduler),
-                                 quiet=quiet,
+                                 quiet=quiet, chunk_size=chunk_size,
                                  extra_meta=study_meta(grid, part, executor, jobs))
             frames.append(tidy(frame).drop(columns="point"))
         table = _replicate_ideal(pd.concat(frames, ignore_index=True), g)
