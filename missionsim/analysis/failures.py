@@ -179,7 +179,9 @@ def team_distance(events: pd.DataFrame, source_m) -> pd.Series:
     return pd.Series(d, index=fix.t.to_numpy()).groupby(level=0).max()
 
 
-def _gathering(scenario):
+def gathering(scenario):
+    """The scenario's late rule (``missionsim.mission.reach.Gathering.of``), built once a
+    scenario and shared by every run classified under it."""
     from missionsim.mission.reach import Gathering  # the mission package is heavy
 
     return Gathering.of(scenario)
@@ -309,11 +311,12 @@ def classify_sweep(sweep_dir: str | Path, scenario) -> pd.DataFrame:
                         for p in parts], ignore_index=True)
     groups = dict(tuple(events.groupby(["point", "run"])))
     src = scenario.source.position_m[: scenario.dims]
+    gather = gathering(scenario)
     rows = []
     for _, summ in results.iterrows():
         ev = groups.get((summ["point"], summ["run"]), events.iloc[:0])
         e = classify_run(summ.to_dict(), ev, src, scenario.stop.radius_m,
-                         scenario.mission.cycle.cycle_s, _gathering(scenario))
+                         scenario.mission.cycle.cycle_s, gather)
         rows.append({"point": summ["point"], "run": summ["run"], "converged": e.converged,
                      "cause": e.cause, "flags": ",".join(e.flags),
                      "pinned_vehicles": e.pinned_vehicles,
@@ -340,7 +343,7 @@ def classify_folder(folder: str | Path, scenario) -> pd.DataFrame:
     events = events[[c for c in COLUMNS if c in events.columns]]
     src = scenario.source.position_m[: scenario.dims]
     e = classify_run(summary, events, src, scenario.stop.radius_m,
-                     scenario.mission.cycle.cycle_s, _gathering(scenario))
+                     scenario.mission.cycle.cycle_s, gathering(scenario))
     return pd.DataFrame([{"point": 0, "run": summary.get("run", 0), "converged": e.converged,
                           "cause": e.cause, "flags": ",".join(e.flags),
                           "pinned_vehicles": e.pinned_vehicles,

@@ -96,11 +96,9 @@ def evidence(summary: dict, events: pd.DataFrame, scenario) -> dict:
     """The pinned and bounded tests (every run) and the classifier's cause and evidence
     (failures)."""
     pinned = failures.pinned_vehicles(events)
-    from missionsim.mission.reach import Gathering
-
     e = failures.classify_run(summary, events, scenario.source.position_m[: scenario.dims],
                               scenario.stop.radius_m, scenario.mission.cycle.cycle_s,
-                              Gathering.of(scenario))
+                              failures.gathering(scenario))
     return {"converged": bool(summary.get("converged")),
             "t_converged_s": summary.get("t_converged_s"),
             "pinned_vehicles": len(pinned), "blocked_vehicles": len(blocked(events, pinned)),

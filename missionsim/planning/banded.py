@@ -42,7 +42,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import blas, lapack
+from scipy.linalg import lapack
 
 from missionsim.jit import njit
 
@@ -620,7 +620,3 @@ def solve(fac: Factor, g: np.ndarray, psi: np.ndarray):
     v = -yg - fac.YJ @ nu
     return v, nu
 
-
-def matvec(ab: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """H x for H in upper band storage (BLAS dsbmv)."""
-    return blas.dsbmv(BAND, 1.0, ab, x, lower=0)

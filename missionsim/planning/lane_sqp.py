@@ -36,9 +36,11 @@ import numpy as np
 from missionsim.jit import njit
 from missionsim.planning import interior_point
 from missionsim.planning.banded import BAND, t_matrix
+from missionsim.planning.banded import node_controls as _controls
+from missionsim.planning.banded import node_gradient as _gradient
+from missionsim.planning.banded import scatter as _scatter
 from missionsim.planning.discretise import _hessians, _sweep
 from missionsim.planning.dpip import _costates
-from missionsim.planning.interior_point import _controls, _gradient, _scatter
 from missionsim.planning.lane_qp import BOTH, CONVEX, _clip, active_set_lane
 
 #: why a lane stopped (``sqp_lanes``'s ``code``)
