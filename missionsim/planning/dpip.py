@@ -810,10 +810,7 @@ class DPIPPlanner:
                             **{k: float(v) for k, v in kkt.items()}})
             if _converged(kkt, self.tol, self.constraint_tol):
                 converged = True
-                reason = (f"converged: stationarity {kkt['stationarity']:.1e}, "
-                          f"complementarity {kkt['complementarity']:.1e} <= tol {self.tol:g}; "
-                          f"final-constraint error {kkt['feasibility']:.1e} <= "
-                          f"{self.constraint_tol:g}")
+                reason = converged_reason(kkt, self.tol, self.constraint_tol)
                 break
             if incumbent is not None:
                 reason = self._explore_stop(it, history[-1]["cost"], kkt, U, incumbent,
@@ -821,8 +818,7 @@ class DPIPPlanner:
                 if reason:
                     break
         else:
-            reason = (f"iteration limit {self.max_iterations} reached: KKT error "
-                      f"{max(kkt.values()) if kkt else float('nan'):.2e}")
+            reason = iteration_limit_reason(self.max_iterations, kkt)
         info = {"inner_iterations": inner_total, "backtracks": backtracks,
                 "second_order_corrections": corrections, "active_set_qps": shortcuts,
                 "shifted_qps": retries,
@@ -853,25 +849,20 @@ class DPIPPlanner:
         feasibility = kkt["feasibility"]
         if self.explore_cut is not None and it >= self.explore_cut_after \
                 and cost > self.explore_cut * incumbent.cost:
-            return (f"stopped at SQP iteration {it}: cost {cost:.4g} > {self.explore_cut:g} "
-                    f"x the cheapest converged start's {incumbent.cost:.4g}")
+            return explore_cut_reason(it, cost, self.explore_cut, incumbent.cost)
         if feasibility <= 1e-4 and cost > DEARER_MINIMUM * incumbent.cost and not (
                 self.neighbour_minima
                 and kkt["stationarity"] > DEARER_STATIONARITY * self.tol):
-            return (f"stopped at SQP iteration {it}: feasible to {feasibility:.0e} at cost "
-                    f"{cost:.4g} > {DEARER_MINIMUM:g} x the cheapest converged start's "
-                    f"{incumbent.cost:.4g} (converging to a dearer minimum)")
+            return dearer_reason(it, feasibility, cost, incumbent.cost)
         if capped and self.explore_iterations is not None and it >= self.explore_iterations \
                 and not (feasibility <= 1e-4 and cost < incumbent.cost):
-            return (f"stopped at SQP iteration {it}: an exploring start's "
-                    f"{self.explore_iterations} iterations used without converging")
+            return explore_limit_reason(it, self.explore_iterations)
         if self.same_minimum is None:
             return ""
         gap = float(np.max(np.abs(U - incumbent.controls)))
         if feasibility <= self.same_minimum_feasibility and gap <= self.same_minimum * max(
                 1.0, float(np.max(np.abs(incumbent.controls)))):
-            return (f"stopped at SQP iteration {it}: converging to the minimum already "
-                    f"found (controls within {gap:.1e})")
+            return same_minimum_reason(it, gap)
         return ""
 
     def _shifted_step(self, disc, start, goal, R, rho, merit0, merit_cut, qp_args, lo, hi,
@@ -1174,6 +1165,40 @@ def line_search_failure(iteration: int) -> str:
     """The reason a start stops when no cut of its SQP step passes (both paths)."""
     return (f"line search failed at SQP iteration {iteration} (no step of at least "
             f"2^-{LINE_SEARCH_CUTS} of the QP's lowers the merit)")
+
+
+# The other reasons a start stops, shared by plan and plan_many (``_stalled`` and the
+# agreement checks read them, so the two paths must word them alike).
+def converged_reason(kkt: dict, tol: float, constraint_tol: float) -> str:
+    return (f"converged: stationarity {kkt['stationarity']:.1e}, "
+            f"complementarity {kkt['complementarity']:.1e} <= tol {tol:g}; "
+            f"final-constraint error {kkt['feasibility']:.1e} <= {constraint_tol:g}")
+
+
+def iteration_limit_reason(max_iterations: int, kkt: dict) -> str:
+    return (f"iteration limit {max_iterations} reached: KKT error "
+            f"{max(kkt.values()) if kkt else float('nan'):.2e}")
+
+
+def explore_cut_reason(it: int, cost: float, cut: float, incumbent_cost: float) -> str:
+    return (f"stopped at SQP iteration {it}: cost {cost:.4g} > {cut:g} "
+            f"x the cheapest converged start's {incumbent_cost:.4g}")
+
+
+def dearer_reason(it: int, feasibility: float, cost: float, incumbent_cost: float) -> str:
+    return (f"stopped at SQP iteration {it}: feasible to {feasibility:.0e} at cost "
+            f"{cost:.4g} > {DEARER_MINIMUM:g} x the cheapest converged start's "
+            f"{incumbent_cost:.4g} (converging to a dearer minimum)")
+
+
+def explore_limit_reason(it: int, explore_iterations: int) -> str:
+    return (f"stopped at SQP iteration {it}: an exploring start's "
+            f"{explore_iterations} iterations used without converging")
+
+
+def same_minimum_reason(it: int, gap: float) -> str:
+    return (f"stopped at SQP iteration {it}: converging to the minimum already "
+            f"found (controls within {gap:.1e})")
 
 
 def _stalled(m: Manoeuvre, best: Manoeuvre | None, wide: bool = False) -> bool:

@@ -70,7 +70,7 @@ from dataclasses import replace
 import numpy as np
 
 from missionsim.jit import njit
-from missionsim.planning import lane_sqp
+from missionsim.planning import dpip, lane_sqp
 from missionsim.planning.discretise import TERMINAL_INDEX, _sweep
 from missionsim.planning.dpip import (
     _RUNGS,
@@ -400,10 +400,7 @@ class BatchDPIPPlanner(DPIPPlanner):
         iteration ``it`` (``stop``: the lane's :data:`lane_sqp.STOP_VALUES`)."""
         cost, incumbent, feasibility, gap, residual, mu = (float(v) for v in stop)
         if code == lane_sqp.CONVERGED:
-            return (f"converged: stationarity {kkt['stationarity']:.1e}, "
-                    f"complementarity {kkt['complementarity']:.1e} <= tol {self.tol:g}; "
-                    f"final-constraint error {kkt['feasibility']:.1e} <= "
-                    f"{self.constraint_tol:g}")
+            return dpip.converged_reason(kkt, self.tol, self.constraint_tol)
         if code == lane_sqp.QP_FAILED:
             if qp_code == lane_sqp.LADDER_TOP:
                 why = ("Hessian could not be convexified: the KKT inertia is wrong up to the "
@@ -422,20 +419,14 @@ class BatchDPIPPlanner(DPIPPlanner):
         if code == lane_sqp.LINE_SEARCH:
             return line_search_failure(it)
         if code == lane_sqp.EXPLORE_CUT:
-            return (f"stopped at SQP iteration {it}: cost {cost:.4g} > {self.explore_cut:g} "
-                    f"x the cheapest converged start's {incumbent:.4g}")
+            return dpip.explore_cut_reason(it, cost, self.explore_cut, incumbent)
         if code == lane_sqp.DEARER:
-            return (f"stopped at SQP iteration {it}: feasible to {feasibility:.0e} at cost "
-                    f"{cost:.4g} > {DEARER_MINIMUM:g} x the cheapest converged start's "
-                    f"{incumbent:.4g} (converging to a dearer minimum)")
+            return dpip.dearer_reason(it, feasibility, cost, incumbent)
         if code == lane_sqp.EXPLORE_LIMIT:
-            return (f"stopped at SQP iteration {it}: an exploring start's "
-                    f"{self.explore_iterations} iterations used without converging")
+            return dpip.explore_limit_reason(it, self.explore_iterations)
         if code == lane_sqp.SAME:
-            return (f"stopped at SQP iteration {it}: converging to the minimum already "
-                    f"found (controls within {gap:.1e})")
-        return (f"iteration limit {self.max_iterations} reached: KKT error "
-                f"{max(kkt.values()) if kkt else float('nan'):.2e}")
+            return dpip.same_minimum_reason(it, gap)
+        return dpip.iteration_limit_reason(self.max_iterations, kkt)
 
 
 #: the order of the lanes' KKT errors (``dpip._kkt_errors``'s keys)
